@@ -521,6 +521,8 @@ from pidsynth import cli_run as _cli_run  # noqa: E402,F401
 from pidsynth import cli_export as _cli_export  # noqa: E402,F401
 from pidsynth import cli_init as _cli_init  # noqa: E402,F401
 from pidsynth import cli_report as _cli_report  # noqa: E402,F401
+from pidsynth import cli_batch as _cli_batch  # noqa: E402,F401
+from pidsynth import cli_sweep as _cli_sweep  # noqa: E402,F401
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())

@@ -1,0 +1,3 @@
+"""``pidsynth batch amigo``."""
+
+from __future__ import annotations

@@ -1,0 +1,3 @@
+"""``pidsynth batch convex``."""
+
+from __future__ import annotations

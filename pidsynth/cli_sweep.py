@@ -1,0 +1,3 @@
+"""``pidsynth sweep``."""
+
+from __future__ import annotations
