@@ -77,6 +77,10 @@ class Evaluation:
         Closed-loop poles of the full MIMO loop (z-plane if ``dt`` else s-plane).
     dt
         Sample time of the poles (None: continuous).
+    mimo
+        Optional callable ``omega -> (G_l, C)``: the paired plant ``G_l[i, j] = G[out_i, in_j]``
+        (loops x loops x len(omega)) and the controllers ``C_i`` (loops x len(omega)) as the loop
+        sees them (sampled: exact ZOH), for MIMO requirements; ``None`` when not available.
     """
 
     problem: Problem
@@ -86,6 +90,7 @@ class Evaluation:
     loop_gain: Callable[[int, np.ndarray], np.ndarray] | None = None
     poles: np.ndarray | None = None
     dt: float | None = None
+    mimo: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None
     cache: dict = field(default_factory=dict, repr=False, compare=False)
 
 

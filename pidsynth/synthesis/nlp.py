@@ -201,6 +201,10 @@ class SymbolicLoop:
     samples: int
     gains: list[dict[str, Any]] = field(default_factory=list)
     a_cl: Any = None  # closed-loop state matrix (free response), for the stability constraint
+    #: per grid frequency: the loops' controller responses C_i (complex CasADi pairs) and the paired plant
+    #: G_l[i][j] = G[out_i, in_j] (numeric), for MIMO requirements (:mod:`pidsynth.constraints.mimo`)
+    controller: list = field(default_factory=list)
+    plant_loop: np.ndarray | None = None
 
 
 def frequency_grid(problem: Problem, points: int) -> np.ndarray:
@@ -278,9 +282,10 @@ def build_symbolic_loop(problem: Problem, scaling: GainScaling, omega: np.ndarra
         ys[sc.name] = ca.horzcat(*y_cols)
         us[sc.name] = ca.horzcat(*u_cols)
 
-    s_re, s_im = _symbolic_sensitivities(problem, gains, coeffs, plant_d, omega)
+    s_re, s_im, ctrl, plant_loop = _symbolic_sensitivities(problem, gains, coeffs, plant_d, omega)
     a_cl = _balanced(_closed_loop_matrix(problem, coeffs, plant_d), theta)
-    return SymbolicLoop(problem, theta, ys, us, targets, s_re, s_im, omega, problem.step, N, gains, a_cl)
+    return SymbolicLoop(problem, theta, ys, us, targets, s_re, s_im, omega, problem.step, N, gains, a_cl,
+                        ctrl, plant_loop)
 
 
 def _balanced(a_cl: Any, theta: Any) -> Any:
@@ -357,6 +362,8 @@ def _symbolic_sensitivities(problem, gains, coeffs, plant_d, omega):
     else:
         G = problem.plant.frequency_response(omega)
     s_re, s_im = [[] for _ in range(nl)], [[] for _ in range(nl)]
+    controllers = []
+    plant_loop = np.array([[G[li.output, lj.input, :] for lj in problem.loops] for li in problem.loops])
     for k, wk in enumerate(omega):
         ctrl = []
         for i, lp in enumerate(problem.loops):
@@ -376,6 +383,7 @@ def _symbolic_sensitivities(problem, gains, coeffs, plant_d, omega):
                 if lp.structure.has_derivative:
                     c = c + _C(0.0, kd * wk) / _C(1.0, tf * wk)
                 ctrl.append(c)
+        controllers.append(ctrl)
         # M = I + diag(C) Gl, Gl[i][j] = G[out_i, in_j]
         M = []
         for i, li in enumerate(problem.loops):
@@ -393,7 +401,7 @@ def _symbolic_sensitivities(problem, gains, coeffs, plant_d, omega):
             s = cof / det
             s_re[i].append(s.re)
             s_im[i].append(s.im)
-    return [ca.vertcat(*v) for v in s_re], [ca.vertcat(*v) for v in s_im]
+    return [ca.vertcat(*v) for v in s_re], [ca.vertcat(*v) for v in s_im], controllers, plant_loop
 
 
 # ---------------------------------------------------------------------- objective

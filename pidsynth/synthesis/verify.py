@@ -171,8 +171,14 @@ def evaluate_design(problem: Problem, gains: list[PIDGains]) -> Evaluation:
     def loop_gain(i: int, w: np.ndarray) -> np.ndarray:
         return loop_gains(problem, gains, w, plant_fr)[i]
 
+    def mimo(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        w = np.atleast_1d(np.asarray(w, dtype=float))
+        G = plant_fr(w)
+        paired = np.array([[G[lo.output, li.input] for li in problem.loops] for lo in problem.loops])
+        return paired, _controller_response(problem, gains, w)
+
     return Evaluation(problem=problem, responses=responses, omega=omega, sensitivity=S,
-                      loop_gain=loop_gain, poles=poles, dt=pole_dt)
+                      loop_gain=loop_gain, poles=poles, dt=pole_dt, mimo=mimo)
 
 
 def claimed_evaluation(problem: Problem, nlp: object, theta: np.ndarray) -> Evaluation:
