@@ -82,7 +82,11 @@ def problem_from_spec(spec: object) -> Problem:
             kwargs["band"] = float(req.spec.band)
         if req.spec.type == "rise_time" and req.spec.levels is not None:
             kwargs["levels"] = tuple(float(v) for v in req.spec.levels)
-        if req.spec.type == "gain_margin" and not req.limit > 1:
+        if req.spec.type in ("mimo_ms", "disk_margin") and req.spec.at is not None:
+            kwargs["at"] = req.spec.at
+        if req.spec.type == "disk_margin" and req.spec.simultaneous is not None:
+            kwargs["simultaneous"] = bool(req.spec.simultaneous)
+        if req.spec.type in ("gain_margin", "disk_margin") and not req.limit > 1:
             raise spec_error(s, f"{req.path}.limit", f"a gain margin limit must exceed 1 (0 dB), found {req.limit:g}")
         if req.spec.type in ("ms", "mt") and not req.limit >= 1:
             raise spec_error(s, f"{req.path}.limit", f"an {req.spec.type} limit is a peak magnitude >= 1, found {req.limit:g}")

@@ -665,7 +665,7 @@ def evaluate_requirements(
             if claimed is not None:
                 if isinstance(req, _FrequencyRequirement) and claimed.loop_gain is None and not isinstance(req, (SensitivityPeak, ComplementarySensitivityPeak)):
                     claim = req.claimed_from_grid(claimed, inst.loop)
-                elif isinstance(req, Stability):
+                elif isinstance(req, Stability) or (getattr(req, "needs_mimo", False) and claimed.mimo is None):
                     claim = None
                 else:
                     claim = req.measure(claimed, inst).value
@@ -685,3 +685,7 @@ def evaluate_requirements(
                 hard=req.hard,
             ))
     return results
+
+
+# The MIMO requirements live in their own module; importing it registers them in REQUIREMENT_TYPES.
+from pidsynth.constraints import mimo as _mimo  # noqa: E402,F401

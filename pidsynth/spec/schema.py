@@ -26,7 +26,9 @@ from pidsynth.spec.reader import Position, YamlDocument, describe, parse_path
 TIME_DOMAIN_REQUIREMENTS = (
     "overshoot", "rise_time", "settling_time", "steady_state_error", "peak_control", "coupling",
 )
-FREQUENCY_DOMAIN_REQUIREMENTS = ("gain_margin", "phase_margin", "ms", "mt")
+FREQUENCY_DOMAIN_REQUIREMENTS = ("gain_margin", "phase_margin", "ms", "mt", "mimo_ms", "disk_margin")
+#: requirements on the full MIMO loop (see pidsynth.constraints.mimo)
+MIMO_REQUIREMENTS = ("mimo_ms", "disk_margin")
 REQUIREMENT_TYPES = TIME_DOMAIN_REQUIREMENTS + FREQUENCY_DOMAIN_REQUIREMENTS + ("stability",)
 GAINS = ("kp", "ki", "kd")
 EXPORT_FORMATS = ("c", "st", "python", "json")
@@ -294,13 +296,14 @@ def _limit(kind: str | None, value: Any) -> float | None:
         if number <= 0:
             raise ValueError(f"expected a time > 0 s, found {value!r}")
         return number
-    if kind == "gain_margin":
+    if kind in ("gain_margin", "disk_margin"):
         if isinstance(value, str) and value.strip().endswith("dB"):
             number = 10.0 ** (to_quantity(value, "decibel") / 20.0)
         else:
             number = to_quantity(value, "ratio")
+        what = "gain margin" if kind == "gain_margin" else "disk gain margin"
         if number < 1:
-            raise ValueError(f"expected a gain margin >= 1 (>= 0 dB), found {value!r}; write e.g. 2 or '6 dB'")
+            raise ValueError(f"expected a {what} >= 1 (>= 0 dB), found {value!r}; write e.g. 2 or '6 dB'")
         return number
     if kind == "phase_margin":
         number = math.radians(to_number(value)) if not isinstance(value, str) or _is_plain(value) else \
@@ -308,11 +311,11 @@ def _limit(kind: str | None, value: Any) -> float | None:
         if not 0 < number < math.pi:
             raise ValueError(f"expected a phase margin between 0 and 180 deg, found {value!r}")
         return number
-    if kind in ("ms", "mt"):
+    if kind in ("ms", "mt", "mimo_ms"):
         number = to_number(value)
         if number < 1:
-            raise ValueError(f"expected a peak {'|S|' if kind == 'ms' else '|T|'} >= 1 (a plain number, "
-                             f"e.g. 1.4), found {value!r}")
+            what = {"ms": "|S|", "mt": "|T|", "mimo_ms": "singular value of S"}[kind]
+            raise ValueError(f"expected a peak {what} >= 1 (a plain number, e.g. 1.4), found {value!r}")
         return number
     number = any_quantity(value)[0]
     if number <= 0:
@@ -355,7 +358,8 @@ class RequirementSpec(Section):
     type
         ``overshoot``, ``rise_time``, ``settling_time``, ``steady_state_error``,
         ``gain_margin``, ``phase_margin``, ``ms``, ``mt``, ``peak_control``,
-        ``coupling`` or ``stability``.
+        ``coupling``, ``stability``, or on the full MIMO loop ``mimo_ms``
+        (peak singular value of S) and ``disk_margin`` (symmetric disk margin).
     name
         Label in reports (default: the type).
     limit
@@ -364,7 +368,15 @@ class RequirementSpec(Section):
         rise and settling times in s; gain_margin as an absolute ratio (``"6 dB"``
         accepted; :attr:`limit_db` gives dB); phase_margin in rad (a bare number
         is read as degrees); ms and mt plain numbers >= 1; peak_control in the
-        plant input's unit. Upper limits except the margins (lower limits).
+        plant input's unit; mimo_ms a plain number >= 1; disk_margin as a disk
+        gain margin (2 + alpha)/(2 - alpha), absolute or in dB like gain_margin.
+        Upper limits except the margins (lower limits).
+    at
+        mimo_ms and disk_margin only: where the loop is broken, ``output``
+        (mimo_ms default) or ``input`` (disk_margin default: the actuators).
+    simultaneous
+        disk_margin only: true (default) for all channels perturbed at once,
+        false for each loop with the others closed.
     min_decay_rate
         stability only: every closed-loop pole decays at least this fast (1/s, >= 0).
     loops
@@ -394,6 +406,8 @@ class RequirementSpec(Section):
     levels: tuple[float, float] | None = None
     hard: Boolean = True
     weight: Number(ge=0.0) = 1.0
+    at: Choice("input", "output", nullable=True) = None
+    simultaneous: Boolean | None = None
 
     _limit_dimension: str | None = PrivateAttr(None)
 
@@ -488,6 +502,12 @@ class RequirementSpec(Section):
                 raise issue(("min_decay_rate",), "'min_decay_rate' applies to stability only", at_key=True)
             if self.limit is None:
                 raise issue(("limit",), f"required key 'limit' is missing (the {self.type} limit)")
+        if self.at is not None and self.type not in MIMO_REQUIREMENTS:
+            raise issue(("at",), f"'at' applies to {' and '.join(MIMO_REQUIREMENTS)} only", at_key=True)
+        if self.simultaneous is not None and self.type != "disk_margin":
+            raise issue(("simultaneous",), "'simultaneous' applies to disk_margin only", at_key=True)
+        if self.type == "mimo_ms" and self.loops != "all":
+            raise issue(("loops",), "mimo_ms measures the full loop: remove 'loops'", at_key=True)
         if self.type == "peak_control" and self.loops != "all":
             raise issue(("loops",), "peak_control limits plant inputs: use 'inputs', not 'loops'", at_key=True)
         return self
