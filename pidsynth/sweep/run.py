@@ -1,0 +1,208 @@
+"""Running a sweep: serially, on a local process pool or on a Dask cluster; resuming.
+
+Every finished point is written at once to ``DIR/points/<spec hash>.json``;
+a re-run skips the points whose hash is already there, so an interrupted
+sweep resumes where it stopped (a point that failed is tried again). The
+table (``sweep.csv``, ``sweep.parquet`` with pyarrow) and the report
+(``sweep.html``) are rewritten from all the points at the end.
+
+Execution engines are off the shelf: :class:`concurrent.futures.ProcessPoolExecutor`
+with the ``spawn`` start method (workers import pidsynth afresh, safe with
+every solver library), or a Dask :class:`distributed.Client` -- on a
+:class:`distributed.LocalCluster` it starts, or on an existing scheduler at
+``tcp://HOST:PORT`` (pidsynth must be importable on its workers).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from pidsynth.errors import NotApplicableError
+from pidsynth.sweep.expand import SweepPoint, expand_sweep
+from pidsynth.sweep.points import PointResult, point_from_dict, point_to_dict, run_job
+from pidsynth.sweep.schema import Sweep
+
+__all__ = ["SweepResult", "run_sweep", "read_done"]
+
+Progress = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """What :func:`run_sweep` did.
+
+    Attributes
+    ----------
+    points
+        Every point's result, by index.
+    skipped
+        How many points were already done in the directory (resumed, not run).
+    csv, parquet, html
+        The files written (``parquet`` None without pyarrow).
+    """
+
+    points: tuple[PointResult, ...]
+    skipped: int
+    csv: Path
+    parquet: Path | None
+    html: Path | None
+
+    @property
+    def failed(self) -> tuple[PointResult, ...]:
+        """Points without a verified design (an error or a solver failure)."""
+        return tuple(p for p in self.points if not p.finished)
+
+
+def read_done(out_dir: Path) -> dict[str, PointResult]:
+    """Points already finished in ``out_dir`` (by spec hash); unreadable records are ignored."""
+    done = {}
+    folder = Path(out_dir) / "points"
+    if not folder.is_dir():
+        return done
+    for file in sorted(folder.glob("*.json")):
+        try:
+            point = point_from_dict(json.loads(file.read_text(encoding="utf-8")))
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+        if point.finished and file.stem == point.spec_hash:
+            done[point.spec_hash] = point
+    return done
+
+
+def _job(point: SweepPoint) -> tuple[str, int, str, dict[str, Any], str]:
+    return (point.text or "", point.index, point.base, point.values, point.spec_hash)
+
+
+def _serial(jobs: list[tuple]) -> Iterator[PointResult]:
+    for job in jobs:
+        yield run_job(job)
+
+
+def _pool(jobs: list[tuple], workers: int) -> Iterator[PointResult]:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        futures = [pool.submit(run_job, job) for job in jobs]
+        for future in as_completed(futures):
+            yield future.result()
+
+
+def _dask(jobs: list[tuple], scheduler: str, workers: int) -> Iterator[PointResult]:
+    from distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler == "local":
+        cluster = LocalCluster(n_workers=max(workers, 1), threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler, timeout="30s")
+    try:
+        futures = [client.submit(run_job, job, pure=False) for job in jobs]
+        for future in as_completed(futures):
+            yield future.result()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _engine(jobs: list[tuple], workers: int, scheduler: str | None) -> Iterable[PointResult]:
+    if scheduler is not None:
+        if scheduler != "local" and "://" not in scheduler:
+            raise NotApplicableError(f"--scheduler: expected 'local' or a Dask scheduler address such as "
+                                     f"tcp://HOST:8786, found {scheduler!r}")
+        return _dask(jobs, scheduler, workers)
+    if workers < 1:
+        raise NotApplicableError(f"--workers: expected at least 1 worker, found {workers}")
+    if workers == 1 or len(jobs) <= 1:
+        return _serial(jobs)
+    return _pool(jobs, min(workers, len(jobs)))
+
+
+def _save(out_dir: Path, point: PointResult) -> None:
+    from pidsynth.results import write_atomic
+
+    write_atomic(out_dir / "points" / f"{point.spec_hash}.json",
+                 json.dumps(point_to_dict(point), indent=1, allow_nan=False) + "\n")
+
+
+def run_sweep(sweep: Sweep, out_dir: str | Path, *, workers: int = 1, scheduler: str | None = None,
+              progress: Progress | None = None, report: bool = True) -> SweepResult:
+    """Run every point not yet done in ``out_dir`` and write the table and report.
+
+    Parameters
+    ----------
+    sweep
+        From :func:`~pidsynth.sweep.load_sweep`.
+    out_dir
+        The sweep directory (created).
+    workers
+        Local worker processes (1: in this process); with ``scheduler="local"``
+        the number of Dask workers (default 1 there too).
+    scheduler
+        None for local execution, ``"local"`` for a Dask ``LocalCluster``, or
+        a scheduler address (``tcp://HOST:PORT``).
+    progress
+        Receives one line per point done: ``[n/N] point i: status ... in t s``.
+    report
+        Also write ``sweep.html``.
+
+    Returns
+    -------
+    SweepResult
+    """
+    from pidsynth.sweep.table import table_columns, table_rows, write_csv, write_parquet
+
+    say = progress or (lambda _line: None)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    points = expand_sweep(sweep)
+    done = read_done(out)
+    results: dict[int, PointResult] = {}
+    jobs_by_hash: dict[str, list[SweepPoint]] = {}
+    skipped = 0
+    for point in points:
+        if point.error is not None:
+            results[point.index] = PointResult(index=point.index, base=point.base, values=point.values,
+                                               spec_hash=point.spec_hash, status="failed", error=point.error)
+        elif point.spec_hash in done:
+            results[point.index] = replace(done[point.spec_hash], index=point.index, base=point.base,
+                                           values=point.values)
+            skipped += 1
+        else:
+            jobs_by_hash.setdefault(point.spec_hash, []).append(point)
+    total = len(points)
+    count = len(results)
+    for k, point in enumerate(sorted(results.values(), key=lambda p: p.index), 1):
+        note = "resumed" if point.finished else "invalid spec"
+        say(f"[{k}/{total}] point {point.index}: {point.status} ({note})" + (f": {point.error}" if point.error else ""))
+    jobs = [_job(group[0]) for group in jobs_by_hash.values()]
+    for result in _engine(jobs, workers, scheduler):
+        if result.finished:
+            _save(out, result)
+        for twin in jobs_by_hash[result.spec_hash]:
+            results[twin.index] = replace(result, index=twin.index, base=twin.base, values=twin.values)
+            count += 1
+            objective = f", objective {result.objective:.6g}" if result.objective is not None else ""
+            error = f": {result.error}" if result.error else ""
+            say(f"[{count}/{total}] point {twin.index}: {result.status}{objective} in {result.time_s or 0:.2f} s"
+                f"{error}")
+    ordered = tuple(results[i] for i in sorted(results))
+    swept = [axis.path for axis in sweep.axes]
+    columns = table_columns(ordered, swept)
+    rows = table_rows(ordered, columns)
+    csv_path = write_csv(out / "sweep.csv", rows, columns)
+    parquet_path = write_parquet(out / "sweep.parquet", rows, columns)
+    html_path = None
+    if report:
+        from pidsynth.sweep.report import write_sweep_report
+
+        html_path = write_sweep_report(sweep, ordered, out)
+    return SweepResult(points=ordered, skipped=skipped, csv=csv_path, parquet=parquet_path, html=html_path)
