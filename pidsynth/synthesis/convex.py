@@ -102,7 +102,7 @@ class ConvexDesign:
     start
         The feasible start used.
     refinements
-        Grid refinement rounds after the first convergence.
+        Grid refinement rounds (at most three after each convergence with a given filter).
     violations
         Per iterate, ``max(0, max |S| - ms)`` on the grid in use at that iterate.
     omega
@@ -470,7 +470,7 @@ def convex_pid_design(
     iterates = [start_gains]
     history = [float(x[1])]
     violations = [max(0.0, _peaks(F, basis, x)[0] - ms)]
-    iterations, refinements, status, used = 0, 0, "max_iterations", ""
+    iterations, refinements, round_refinements, status, used = 0, 0, 0, "max_iterations", ""
     outer = 0
     while True:
         program = _build_program(F, basis, scale, ms, mt, cs_max, _signed_bounds(bounds, sign), names)
@@ -492,10 +492,11 @@ def convex_pid_design(
         if not converged:
             break
         # peaks between the design points: add the dense points around them and go on
-        if refinements < _REFINEMENTS:
+        if round_refinements < _REFINEMENTS:
             extra = _peak_points(fresp, sign, w, x, struct, tf, dt, meth, prewarp, ms, mt)
             if extra.size:
                 refinements += 1
+                round_refinements += 1
                 w = np.unique(np.concatenate([w, extra]))
                 F = sign * fresp(w)
                 basis = controller_basis(w, struct, tf=tf, dt=dt, method=meth, prewarp=prewarp)
@@ -512,6 +513,7 @@ def convex_pid_design(
                     if _feasible(F, new_basis, trial, ms, mt, cs_max):
                         break
                 outer += 1
+                round_refinements = 0
                 tf, basis, x = new_tf, new_basis, trial
                 iterates.append(_gains(x, sign, tf, names))
                 history.append(float(x[1]))
