@@ -1,0 +1,549 @@
+"""The robustness-constrained load-disturbance design: minimum IAE subject to Ms (and Mt).
+
+The standard problem of process control (Åström, Panagopoulos and Hägglund,
+"Design of PI controllers based on non-convex optimization", *Automatica* 34
+(1998) 585–601; Åström and Hägglund, *Advanced PID Control*, ISA 2006, ch. 6–7):
+for a unit step load disturbance at the plant input with the setpoint at zero,
+
+    minimize   IAE = ∫ |e(t)| dt
+    subject to Ms = max |1/(1 + C G)| ≤ M_s   (and Mt = max |C G/(1 + C G)| ≤ M_t),
+               a stable closed loop,
+
+over PI or PID gains (PID with a fixed derivative filter time constant or a
+fixed ratio N). All times are in seconds, frequencies in rad/s.
+
+:func:`load_disturbance_problem` states the problem as an ordinary
+:class:`~pidsynth.synthesis.problem.Problem` (so the spec route, the NLP and
+the verifier all see it); :func:`tune_load_disturbance` solves it "globally in
+practice" for a SISO loop: a direct search over two or three log-gains from
+the classical rules and a log grid of starts, with the load response computed
+in the frequency domain (exact dead time ``e^{-jωL}``, inverse FFT) and the
+Ms/Mt constraints on a frequency grid that is refined where the dense check
+finds a peak between grid points. The design returned is the best one that
+the independent verifier (:func:`pidsynth.synthesis.synthesize.verify_gains`)
+confirms; its IAE, Ms and Mt are the verifier's numbers.
+
+Why not the general NLP: it unrolls the sampled closed loop with the dead time
+as a shift register over the whole horizon and builds the stability condition
+by repeated squaring of that closed-loop matrix; for these plants the set-up
+alone takes minutes, which a batch of seventy plants cannot afford.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from pidsynth.errors import NotApplicableError, PlantError, SolverError
+from pidsynth.plant.lti import Plant
+from pidsynth.synthesis.pid import PIDGains, Structure
+from pidsynth.synthesis.problem import (
+    LoopConfig,
+    Objective,
+    ObjectiveKind,
+    Problem,
+    Scenario,
+    ScenarioKind,
+    SolverOptions,
+)
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from pidsynth.synthesis.synthesize import SynthesisResult
+
+__all__ = ["LoadDisturbanceDesign", "LoadResponse", "default_horizon", "load_disturbance_problem",
+           "load_response", "tune_load_disturbance"]
+
+LOAD_SCENARIO = "load"
+_FFT_POINTS = 2**14
+_MS_GRID_POINTS = 400
+_DENSE_POINTS = 6000
+_BACKOFF = 2e-4  # design Ms to the limit * (1 - backoff) so the verifier's dense grid confirms it
+_SETTLED = 2e-3  # the response is settled when the last half of the window stays below this fraction of its peak
+
+
+# ---------------------------------------------------------------------- problem
+def default_horizon(plant: Plant) -> float:
+    """A simulated time (s) long enough for the load response of a robust PI(D) to settle.
+
+    Twenty-five ultimate periods ``2π/ω180`` of the plant (the closed loop of an
+    Ms ≈ 1.4 design crosses over below ω180); for a plant without a phase
+    crossover, twenty-five times the sum of its time constants and dead time.
+    """
+    from pidsynth.synthesis.ultimate import ultimate_point
+
+    try:
+        return 25.0 * ultimate_point(plant).tu
+    except (NotApplicableError, PlantError, ValueError):
+        poles = plant.poles()
+        lags = sum(1.0 / abs(p) for p in poles if abs(p) > 1e-12)
+        scale = lags + plant.total_delay()
+        if not scale > 0:
+            raise PlantError("the plant has neither dynamics nor dead time: give the horizon (s) explicitly") from None
+        return 25.0 * scale
+
+
+def load_disturbance_problem(
+    plant: Plant,
+    *,
+    structure: str | Structure = "pi",
+    ms: float = 1.4,
+    mt: float | None = None,
+    filter_time_constant: float | None = None,
+    filter_ratio: float | None = None,
+    dt: float | None = None,
+    horizon: float | None = None,
+    name: str = "load-disturbance",
+) -> Problem:
+    """The problem "minimize the IAE of a unit load step at the plant input, Ms ≤ ms (Mt ≤ mt), stable".
+
+    Parameters
+    ----------
+    plant
+        A SISO plant (exact dead time).
+    structure
+        ``"pi"`` or ``"pid"`` (integral action is needed: the load error must return to zero).
+    ms, mt
+        Limits on the sensitivity and complementary-sensitivity peaks (``mt=None``: no Mt limit).
+    filter_time_constant
+        PID only: a fixed derivative filter time constant ``tf`` in seconds.
+    filter_ratio
+        PID only: a fixed ratio N with ``tf = kd / (kp N)``; default N = 10 when neither is given.
+    dt
+        Controller sample time in seconds; ``None`` for a continuous-time design.
+    horizon
+        Simulated time in seconds; default :func:`default_horizon`.
+    name
+        The problem's label.
+
+    Returns
+    -------
+    Problem
+        One loop, one scenario ``"load"`` (unit step at input 0, r = 0), objective IAE,
+        requirements ``ms`` (``mt``) and stability.
+    """
+    from pidsynth.constraints.requirements import ComplementarySensitivityPeak, SensitivityPeak, Stability
+
+    if not plant.is_siso:
+        raise PlantError(f"the load-disturbance design is for SISO plants; this one has {plant.noutputs} outputs and "
+                         f"{plant.ninputs} inputs (use plant.subsystem(output, input))")
+    try:
+        structure = Structure(structure)
+    except ValueError as exc:
+        raise ValueError(f"structure must be 'pi' or 'pid', found {structure!r}") from exc
+    if structure not in (Structure.PI, Structure.PID):
+        raise ValueError(f"structure must be 'pi' or 'pid' (integral action removes the load error), found {structure.value!r}")
+    if not (isinstance(ms, (int, float)) and ms > 1):
+        raise ValueError(f"ms must be a number > 1 (e.g. 1.4), found {ms!r}")
+    if mt is not None and not (isinstance(mt, (int, float)) and mt >= 1):
+        raise ValueError(f"mt must be a number >= 1 (e.g. 1.3) or None, found {mt!r}")
+    if structure is Structure.PI and (filter_time_constant is not None or filter_ratio is not None):
+        raise ValueError("a derivative filter (filter_time_constant, filter_ratio) is only meaningful for structure 'pid'")
+    if filter_time_constant is not None and filter_ratio is not None:
+        raise ValueError("give either filter_time_constant (s) or filter_ratio (N), not both")
+    if structure is Structure.PID and filter_time_constant is None and filter_ratio is None:
+        filter_ratio = 10.0
+    requirements = [SensitivityPeak(float(ms))]
+    if mt is not None:
+        requirements.append(ComplementarySensitivityPeak(float(mt)))
+    requirements.append(Stability(0.0))
+    loop = LoopConfig("loop", 0, 0, structure, filter_ratio=filter_ratio, filter_time_constant=filter_time_constant)
+    return Problem(
+        plant=plant,
+        loops=(loop,),
+        scenarios=(Scenario(LOAD_SCENARIO, ScenarioKind.LOAD, 1.0, input=0),),
+        requirements=tuple(requirements),
+        objective=Objective(ObjectiveKind.IAE),
+        horizon=float(horizon) if horizon is not None else default_horizon(plant),
+        dt=dt,
+        solver=SolverOptions(start_rules=("amigo", "simc", "imc", "chr-load-0", "chr-load-20", "zn-step",
+                                          "zn-ultimate", "cohen-coon", "tyreus-luyben")),
+        name=name,
+    )
+
+
+# ---------------------------------------------------------------------- fast evaluation
+@dataclass(frozen=True)
+class LoadResponse:
+    """The load response of one gain set, computed in the frequency domain.
+
+    Attributes
+    ----------
+    t, y
+        Time (s) and output for a unit load step at the plant input (r = 0), over twice the horizon.
+    iae, ie
+        ``∫|y| dt`` and ``∫ y dt`` (s · output units).
+    ms, mt
+        Peaks of |S| and |T| on the evaluation grid.
+    settled
+        The second half of the window stays below a small fraction of the peak: the response
+        decayed within the horizon (and, the inverse transform being causal, the loop is stable).
+    """
+
+    t: np.ndarray = field(repr=False)
+    y: np.ndarray = field(repr=False)
+    iae: float
+    ie: float
+    ms: float
+    mt: float
+    settled: bool
+
+
+class _Evaluator:
+    """Frequency responses precomputed once per plant; each gain set costs two FFT-sized products."""
+
+    def __init__(self, problem: Problem, ms_grid: np.ndarray) -> None:
+        from pidsynth.synthesis.verify import plant_response
+
+        self.problem = problem
+        self.loop = problem.loops[0]
+        self.dt = problem.dt
+        plant_fr = plant_response(problem)
+        if problem.dt is None:
+            self.n = _FFT_POINTS
+            self.h = 2.0 * problem.horizon / self.n
+        else:
+            self.n = 2 ** int(math.ceil(math.log2(max(2.0 * problem.horizon / problem.dt, 256))))
+            self.h = problem.dt
+        k = np.arange(self.n // 2 + 1)
+        w = 2 * math.pi * k / (self.n * self.h)
+        w[0] = w[1] * 1e-6  # the DC value as a limit (integral action: Y(0) = 1/ki)
+        self.w_fft = w
+        self._plant_fr = plant_fr
+        self.g_fft = plant_fr(w)[0, 0]
+        if problem.dt is None:
+            self.step_fft = 1.0 / (1j * w)
+        else:
+            self.step_fft = 1.0 / (1.0 - np.exp(-1j * w * problem.dt))
+        self.set_grid(ms_grid)
+
+    def set_grid(self, grid: np.ndarray) -> None:
+        self.w_grid = np.asarray(grid, dtype=float)
+        self.g_grid = self._plant_fr(self.w_grid)[0, 0]
+
+    def controller(self, gains: PIDGains, w: np.ndarray) -> np.ndarray:
+        if self.dt is None:
+            return gains.frequency_response(w)
+        from pidsynth.synthesis.verify import design_recurrences
+
+        rec = design_recurrences(self.problem, [gains])[0]
+        zinv = np.exp(-1j * w * self.dt)
+        num = sum(c * zinv**j for j, c in enumerate(rec.by))
+        den = sum(c * zinv**j for j, c in enumerate(rec.a))
+        return num / den
+
+    def response(self, gains: PIDGains) -> LoadResponse:
+        c = self.controller(gains, self.w_fft)
+        with np.errstate(all="ignore"):
+            big_y = self.g_fft * self.step_fft / (1.0 + self.g_fft * c)
+            y = np.fft.irfft(big_y, n=self.n) / (self.h if self.dt is None else 1.0)
+        peak = float(np.max(np.abs(y))) if np.all(np.isfinite(y)) else math.inf
+        half = self.n // 2
+        settled = bool(math.isfinite(peak) and peak > 0 and np.max(np.abs(y[half:])) <= _SETTLED * peak)
+        s, t = self.sensitivities(gains)
+        return LoadResponse(np.arange(self.n) * self.h, y, float(np.sum(np.abs(y)) * self.h), float(np.sum(y) * self.h),
+                            float(np.max(np.abs(s))), float(np.max(np.abs(t))), settled)
+
+    def sensitivities(self, gains: PIDGains, w: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        if w is None:
+            w, g = self.w_grid, self.g_grid
+        else:
+            g = self._plant_fr(w)[0, 0]
+        loop_gain = g * self.controller(gains, w)
+        with np.errstate(all="ignore"):
+            s = 1.0 / (1.0 + loop_gain)
+        return s, 1.0 - s
+
+
+def load_response(problem: Problem, gains: PIDGains) -> LoadResponse:
+    """The load response of ``gains`` on a :func:`load_disturbance_problem` (frequency-domain, exact delay)."""
+    return _Evaluator(problem, _ms_grid(problem, 400)).response(gains)
+
+
+def _ms_grid(problem: Problem, points: int) -> np.ndarray:
+    from pidsynth.synthesis.verify import verification_grid
+
+    return verification_grid(problem, points)
+
+
+# ---------------------------------------------------------------------- the design
+@dataclass(frozen=True)
+class LoadDisturbanceDesign:
+    """The verified minimum-IAE design.
+
+    Attributes
+    ----------
+    gains
+        The controller (parallel form, derivative filter ``tf`` in seconds).
+    iae
+        The verified IAE of the unit load step (s · output units).
+    ms, mt
+        The verified sensitivity peaks (dense grid).
+    met
+        Every requirement verified met (Ms, Mt, stability).
+    start
+        The start the winning local search began from (a rule id or ``grid-k``).
+    starts_tried
+        Every start a local search ran from.
+    solve_time_s
+        Wall time of the whole design, verification included.
+    result
+        The :class:`~pidsynth.synthesis.synthesize.SynthesisResult` (problem, verdict, AMIGO baseline).
+    """
+
+    gains: PIDGains
+    iae: float
+    ms: float
+    mt: float
+    met: bool
+    start: str
+    starts_tried: tuple[str, ...]
+    solve_time_s: float
+    result: SynthesisResult = field(repr=False)
+
+
+@dataclass(frozen=True)
+class _Local:
+    start: str
+    x: np.ndarray
+    value: float
+    iterations: int
+
+
+class _Search:
+    """Log-gain parametrization and the local search of one problem."""
+
+    def __init__(self, problem: Problem, evaluator: _Evaluator, sign: float) -> None:
+        self.problem = problem
+        self.ev = evaluator
+        self.loop = problem.loops[0]
+        self.names = self.loop.free_gains
+        self.sign = sign
+        ms_req, mt_req = _limits(problem)
+        self.ms_lim = ms_req * (1 - _BACKOFF)
+        self.mt_lim = None if mt_req is None else mt_req * (1 - _BACKOFF)
+        self.scale = 1.0
+
+    def gains(self, x: np.ndarray) -> PIDGains:
+        values = {n: self.sign * math.exp(min(float(v), 700.0)) for n, v in zip(self.names, x)}
+        return self.loop.gains(**values)
+
+    def x_of(self, gains: PIDGains) -> np.ndarray | None:
+        values = [getattr(gains, n) * self.sign for n in self.names]
+        if not all(v > 0 and math.isfinite(v) for v in values):
+            return None
+        return np.log(values)
+
+    def objective(self, x: np.ndarray) -> float:
+        r = self.ev.response(self.gains(x))
+        if not (math.isfinite(r.iae) and r.settled):
+            # outside the stable, settled set: a large value growing with the distance from it
+            return 1e3 + (min(r.iae, 1e6) / self.scale if math.isfinite(r.iae) else 1e6)
+        return r.iae / self.scale
+
+    def constraints(self, x: np.ndarray) -> np.ndarray:
+        s, t = self.ev.sensitivities(self.gains(x))
+        with np.errstate(all="ignore"):
+            rows = [1.0 - np.abs(s) / self.ms_lim]  # |S| <= Ms  <=>  1 - |S| / Ms >= 0 (O(1) rows)
+            if self.mt_lim is not None:
+                rows.append(1.0 - np.abs(t) / self.mt_lim)
+        out = np.concatenate(rows)
+        return np.where(np.isfinite(out), out, -1e3)
+
+    def feasible(self, x: np.ndarray) -> bool:
+        return bool(np.min(self.constraints(x)) >= -1e-9)
+
+    def local(self, name: str, x0: np.ndarray) -> _Local:
+        from scipy.optimize import minimize
+
+        res = minimize(self.objective, x0, method="SLSQP",
+                       constraints=[{"type": "ineq", "fun": self.constraints}],
+                       bounds=[(v - 7.0, v + 7.0) for v in x0],
+                       options={"maxiter": 200, "ftol": 1e-10})
+        x = np.asarray(res.x, dtype=float)
+        value = self.objective(x) if self.feasible(x) else math.inf
+        return _Local(name, x, value, int(res.nit))
+
+
+def _limits(problem: Problem) -> tuple[float, float | None]:
+    from pidsynth.constraints.requirements import ComplementarySensitivityPeak, SensitivityPeak
+
+    ms = next((r.limit for r in problem.requirements if isinstance(r, SensitivityPeak)), math.inf)
+    mt = next((r.limit for r in problem.requirements if isinstance(r, ComplementarySensitivityPeak)), None)
+    return ms, mt
+
+
+def _plant_sign(problem: Problem) -> float:
+    w = np.array([1e-6 / problem.horizon])
+    g = problem.plant.frequency_response(w)[0, 0, 0]
+    if not np.isfinite(g):
+        g = problem.plant.frequency_response(w * 10)[0, 0, 0]
+    # integrating plants: G ≈ k/(jω), the sign of k is the sign of -Im G
+    value = g.real if abs(g.real) >= abs(g.imag) else -g.imag
+    return 1.0 if value >= 0 else -1.0
+
+
+def _grid_starts(search: _Search, centre: np.ndarray, grid: int) -> list[tuple[str, np.ndarray]]:
+    """The feasible, settled points of a log grid around ``centre`` that are local minima on the grid."""
+    if grid <= 1:
+        return []
+    offsets = np.linspace(-math.log(10.0), math.log(10.0), grid)
+    axes = [offsets] * centre.size
+    if centre.size == 3:
+        axes[2] = np.linspace(-math.log(10.0), math.log(10.0), max(3, grid // 2))
+    mesh = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
+    values = np.full(mesh.shape[:-1], math.inf)
+    for idx in np.ndindex(values.shape):
+        x = centre + mesh[idx]
+        if search.feasible(x):
+            v = search.objective(x)
+            if v < 1e3:
+                values[idx] = v
+    minima = []
+    for idx in np.ndindex(values.shape):
+        v = values[idx]
+        if not math.isfinite(v):
+            continue
+        neighbours = [values[tuple(min(max(i + d, 0), n - 1) for i, d, n in zip(idx, delta, values.shape))]
+                      for delta in np.ndindex(*(3,) * len(idx))
+                      for delta in [tuple(d - 1 for d in delta)] if any(delta)]
+        if all(v <= u for u in neighbours):
+            minima.append((v, idx))
+    minima.sort()
+    return [(f"grid-{k + 1}", centre + mesh[idx]) for k, (_, idx) in enumerate(minima[:3])]
+
+
+def tune_load_disturbance(
+    plant: Plant | Problem,
+    *,
+    structure: str | Structure = "pi",
+    ms: float = 1.4,
+    mt: float | None = None,
+    filter_time_constant: float | None = None,
+    filter_ratio: float | None = None,
+    dt: float | None = None,
+    horizon: float | None = None,
+    grid: int = 5,
+    baselines: tuple[str, ...] = ("amigo",),
+    progress: Callable[[str], None] | None = None,
+) -> LoadDisturbanceDesign:
+    """Minimum-IAE load-disturbance PI/PID under Ms (Mt), global in practice, verified.
+
+    Parameters
+    ----------
+    plant
+        A SISO plant, or a ready :func:`load_disturbance_problem` (the other problem arguments are then ignored).
+    structure, ms, mt, filter_time_constant, filter_ratio, dt, horizon
+        As in :func:`load_disturbance_problem`.
+    grid
+        Points per gain axis of the log grid of starts (a factor 10 either side of the AMIGO
+        gains; ``grid // 2`` on the derivative axis); 0 or 1: the rules only.
+    baselines
+        Rules verified beside the optimum (into ``result.baselines``).
+    progress
+        Optional callable receiving one-line progress messages.
+
+    Returns
+    -------
+    LoadDisturbanceDesign
+        The best verified design; ``met`` is False when no local optimum could be verified
+        (the best compromise is returned, with the verifier's numbers).
+
+    Raises
+    ------
+    SolverError
+        When no start gives a stable closed loop.
+    """
+    from pidsynth.synthesis.starts import classical_starts
+    from pidsynth.synthesis.synthesize import Baseline, SolverReport, SynthesisResult, verify_gains
+
+    say = progress or (lambda _msg: None)
+    t0 = time.perf_counter()
+    problem = plant if isinstance(plant, Problem) else load_disturbance_problem(
+        plant, structure=structure, ms=ms, mt=mt, filter_time_constant=filter_time_constant,
+        filter_ratio=filter_ratio, dt=dt, horizon=horizon)
+    if len(problem.loops) != 1 or not problem.loops[0].structure.has_integral:
+        raise ValueError("tune_load_disturbance needs a one-loop problem with integral action (PI or PID)")
+    starts = classical_starts(problem)
+    sign = _plant_sign(problem)
+    tried: list[str] = []
+    iterations = 0
+    for _attempt in range(4):
+        grid_w = _ms_grid(problem, _MS_GRID_POINTS)
+        ev = _Evaluator(problem, grid_w)
+        search = _Search(problem, ev, sign)
+        named = [(st.name, search.x_of(st.gains[0])) for st in starts]
+        named = [(n, x) for n, x in named if x is not None]
+        if not named:
+            raise SolverError("no classical rule gives gains of the plant's sign to start from; "
+                              "check the plant's sign and units")
+        ref = search.objective(named[0][1]) * search.scale
+        search.scale = ref if math.isfinite(ref) and 0 < ref < 1e3 else 1.0
+        centre = dict(named).get("amigo", named[0][1])
+        named += _grid_starts(search, centre, grid)
+        locals_ = []
+        for name, x0 in named:
+            loc = search.local(name, x0)
+            tried.append(name)
+            iterations += loc.iterations
+            locals_.append(loc)
+        # grid refinement: where the dense check finds |S| above the limit between grid points
+        for _round in range(3):
+            best = sorted((loc for loc in locals_ if math.isfinite(loc.value)), key=lambda loc: loc.value)
+            if not best:
+                break
+            dense = _ms_grid(problem, _DENSE_POINTS)
+            extra = []
+            for loc in best[:3]:
+                s, t = ev.sensitivities(search.gains(loc.x), dense)
+                bad = np.abs(s) > search.ms_lim * (1 + 0.5 * _BACKOFF)
+                if search.mt_lim is not None:
+                    bad |= np.abs(t) > search.mt_lim * (1 + 0.5 * _BACKOFF)
+                extra.extend(dense[bad])
+            if not extra:
+                break
+            ev.set_grid(np.unique(np.concatenate([ev.w_grid, np.asarray(extra)])))
+            locals_ = [search.local(loc.start, loc.x) for loc in best[:3]]
+            iterations += sum(loc.iterations for loc in locals_)
+        ranked = sorted((loc for loc in locals_ if math.isfinite(loc.value)), key=lambda loc: loc.value)
+        if not ranked:
+            raise SolverError("no local search from the rules or the grid reached a stable design meeting Ms; "
+                              f"try a larger ms than {_limits(problem)[0]:g} or a longer horizon")
+        if ev.response(search.gains(ranked[0].x)).settled or _attempt == 3:
+            break
+        problem = replace(problem, horizon=2 * problem.horizon)
+        say(f"load response not settled within the horizon: horizon doubled to {problem.horizon:.4g} s")
+    say(f"{len(tried)} local searches, best IAE {ranked[0].value * search.scale:.6g} from {ranked[0].start}")
+    chosen = None
+    for loc in ranked[:4]:
+        gains = search.gains(loc.x)
+        verdict, evaluation = verify_gains(problem, [gains])
+        say(f"verified {loc.start}: {'met' if verdict.met else 'not met'}, IAE {verdict.objective:.6g}")
+        if chosen is None or (verdict.met and not chosen[1].met):
+            chosen = (loc, verdict, evaluation, gains)
+        if verdict.met:
+            break
+    loc, verdict, evaluation, gains = chosen
+    base = []
+    for st in starts:
+        if st.name in baselines:
+            b_verdict, _ = verify_gains(problem, list(st.gains))
+            base.append(Baseline(st.name, st.gains, b_verdict, st.notes, st.source))
+    elapsed = time.perf_counter() - t0
+    status = "met" if verdict.met else ("not_met" if verdict.stable else "solver_failed")
+    report = SolverReport(status="direct search (SLSQP from rules and a log grid)", iterations=iterations,
+                          solve_time_s=elapsed, build_time_s=0.0, start_point=loc.start, starts_tried=tuple(tried),
+                          history=())
+    result = SynthesisResult(problem, status, (gains,), verdict, report, tuple(base), (), evaluation)
+    measured = {r.name: r.measured for r in verdict.requirements}
+    mt_value = measured.get("mt")
+    if mt_value is None:
+        mt_value = float(np.max(np.abs(1.0 - evaluation.sensitivity[0])))
+    return LoadDisturbanceDesign(gains=gains, iae=verdict.objective, ms=measured["ms"], mt=float(mt_value),
+                                 met=verdict.met, start=loc.start, starts_tried=tuple(tried), solve_time_s=elapsed,
+                                 result=result)
