@@ -43,13 +43,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 from pydantic import BeforeValidator, Field, PrivateAttr, ValidationError, model_validator
 
 from pidsynth.errors import SpecError
 from pidsynth.spec.fields import (
-    SI_UNITS, Integer, Name, Section, any_quantity, did_you_mean, issue, to_number,
+    SI_UNITS, Name, Section, any_quantity, did_you_mean, issue, to_number,
 )
 from pidsynth.spec.reader import FieldPath, YamlDocument, describe, format_path, parse_path, read_yaml_file
 
@@ -190,31 +190,46 @@ def _axes(value: Any) -> dict[str, Axis]:
 
 
 # ------------------------------------------------------------------------------ the file
-class RandomSpec(Section):
-    """Seeded random sampling: ``samples`` points (>= 1) from the generator seeded with ``seed``."""
+@dataclass(frozen=True)
+class RandomSampling:
+    """``mode: {random: {samples: n, seed: s}}``: n points from the generator seeded with s (default 0)."""
 
-    samples: Integer(ge=1) = Field(description="the number of random points")
-    seed: Integer(ge=0) = 0
+    samples: int
+    seed: int = 0
 
 
-class RandomMode(Section):
-    """``mode: {random: {samples: n, seed: s}}``."""
-
-    random: RandomSpec = Field(description="samples and seed, e.g. {samples: 20, seed: 1}")
+def _whole(value: Any, key: str, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or (
+            isinstance(value, float) and not value.is_integer()) or value < low:
+        raise issue(("random", key), f"expected a whole number >= {low}, found {describe(value)}")
+    return int(value)
 
 
 def _mode(value: Any) -> Any:
+    choices = "'grid', 'zip' or {random: {samples: n, seed: s}}"
     if isinstance(value, str):
         key = value.strip().lower()
         if key == "random":
             raise issue((), "random mode needs its samples: write mode: {random: {samples: 20, seed: 1}}")
         if key not in ("grid", "zip"):
-            raise issue((), f"expected 'grid', 'zip' or {{random: {{samples, seed}}}}, found {value!r}"
-                            f"{did_you_mean(key, ('grid', 'zip', 'random'))}")
+            raise issue((), f"expected {choices}, found {value!r}{did_you_mean(key, ('grid', 'zip', 'random'))}")
         return key
-    if isinstance(value, dict):
-        return value
-    raise issue((), f"expected 'grid', 'zip' or {{random: {{samples, seed}}}}, found {describe(value)}")
+    if not isinstance(value, dict):
+        raise issue((), f"expected {choices}, found {describe(value)}")
+    for key in value:
+        if key != "random":
+            raise issue((key,), f"unknown key {key!r}{did_you_mean(str(key), ['random'])}; expected {choices}",
+                        at_key=True)
+    inner = value.get("random")
+    if not isinstance(inner, dict):
+        raise issue(("random",), f"expected {{samples: n, seed: s}}, found {describe(inner)}")
+    for key in inner:
+        if key not in ("samples", "seed"):
+            raise issue(("random", key), f"unknown key {key!r}{did_you_mean(str(key), ['samples', 'seed'])}; "
+                                         "expected samples, seed", at_key=True)
+    if "samples" not in inner:
+        raise issue(("random",), "required key 'samples' is missing (the number of random points)")
+    return RandomSampling(_whole(inner["samples"], "samples", 1), _whole(inner.get("seed", 0), "seed", 0))
 
 
 def _pairs(value: Any) -> tuple[tuple[str, str], ...]:
@@ -248,7 +263,7 @@ class SweepFile(Section):
     base: Name(nullable=True, what="a spec file path") = None
     specs: Name(nullable=True, what="a folder of spec files") = None
     sweep: Annotated[Any, BeforeValidator(_axes)] = Field(default_factory=dict)  # dict[str, Axis]
-    mode: Annotated[Literal["grid", "zip"] | RandomMode, BeforeValidator(_mode)] = "grid"
+    mode: Annotated[Any, BeforeValidator(_mode)] = "grid"  # "grid", "zip" or RandomSampling
     report: ReportOptions = ReportOptions()
 
     _document: YamlDocument | None = PrivateAttr(None)
@@ -263,7 +278,7 @@ class SweepFile(Section):
         if self.base is not None and not self.sweep:
             raise issue(("sweep",), "required key 'sweep' is missing: which fields to sweep, e.g. "
                                     "'requirements.ms.limit: [1.2, 1.4]'")
-        random = isinstance(self.mode, RandomMode)
+        random = isinstance(self.mode, RandomSampling)
         for key, axis in self.sweep.items():
             if axis.is_range and random and axis.samples is not None:
                 raise issue(("sweep", key, "samples"), "in random mode a range is sampled uniformly; the number "
@@ -365,12 +380,12 @@ def load_sweep(path: str | Path) -> Sweep:
                 raise document.error(("sweep", axis.path), f"{exc} (in {label})", at_key=True) from None
         fields.append(tuple(located))
     _check_keys_exist(document, model, bases, fields)
-    random = model.mode if isinstance(model.mode, RandomMode) else None
+    random = model.mode if isinstance(model.mode, RandomSampling) else None
     return Sweep(
         source=document.source, name=model.name or Path(document.source).stem.removesuffix(".sweep"),
         bases=tuple(bases), axes=tuple(model.sweep.values()), fields=tuple(fields),
         mode="random" if random else str(model.mode),
-        samples=random.random.samples if random else None, seed=random.random.seed if random else None,
+        samples=random.samples if random else None, seed=random.seed if random else None,
         pareto=model.report.pareto,
     )
 
