@@ -114,13 +114,15 @@ def _dask(jobs: list[tuple], scheduler: str, workers: int) -> Iterator[PointResu
 
 
 def _engine(jobs: list[tuple], workers: int, scheduler: str | None) -> Iterable[PointResult]:
-    if scheduler is not None:
-        if scheduler != "local" and "://" not in scheduler:
-            raise NotApplicableError(f"--scheduler: expected 'local' or a Dask scheduler address such as "
-                                     f"tcp://HOST:8786, found {scheduler!r}")
-        return _dask(jobs, scheduler, workers)
+    if scheduler is not None and scheduler != "local" and "://" not in scheduler:
+        raise NotApplicableError(f"--scheduler: expected 'local' or a Dask scheduler address such as "
+                                 f"tcp://HOST:8786, found {scheduler!r}")
     if workers < 1:
         raise NotApplicableError(f"--workers: expected at least 1 worker, found {workers}")
+    if not jobs:
+        return iter(())
+    if scheduler is not None:
+        return _dask(jobs, scheduler, workers)
     if workers == 1 or len(jobs) <= 1:
         return _serial(jobs)
     return _pool(jobs, min(workers, len(jobs)))
