@@ -89,7 +89,10 @@ def parse_quantity(value: object, dimension: str) -> float:
     if isinstance(value, bool):
         raise ValueError(f"expected a {dimension} quantity, found a boolean {value!r}")
     if isinstance(value, (int, float)):
-        result = float(value)
+        try:
+            result = float(value)
+        except OverflowError:
+            raise ValueError(f"expected a finite {dimension}, found an integer too large for double precision") from None
     elif isinstance(value, str):
         match = _QUANTITY.match(value)
         if match is None:
@@ -100,7 +103,7 @@ def parse_quantity(value: object, dimension: str) -> float:
         number, unit = match.groups()
         if unit not in _UNITS:
             raise ValueError(
-                f"unknown unit {unit!r} in {value!r}; {dimension} units are "
+                f"unknown unit {unit!r} in {value!r}{_did_you_mean(unit, dimension)}; {dimension} units are "
                 f"{', '.join(units_of(dimension)) or 'none (plain number)'}"
             )
         unit_dimension, factor = _UNITS[unit]
@@ -110,6 +113,8 @@ def parse_quantity(value: object, dimension: str) -> float:
                 f"({', '.join(units_of(dimension)) or 'plain number'})"
             )
         result = float(number) * factor
+        if result == 0 and number.lower().partition("e")[0].lstrip("+-").replace(".", "").strip("0"):
+            raise ValueError(f"{number!r} underflows double precision (it rounds to 0); found {value!r}")
     else:
         raise ValueError(
             f"expected a {dimension} quantity (number or string like "
@@ -118,6 +123,16 @@ def parse_quantity(value: object, dimension: str) -> float:
     if not math.isfinite(result):
         raise ValueError(f"expected a finite {dimension}, found {value!r}")
     return result
+
+
+def _did_you_mean(unit: str, dimension: str) -> str:
+    """``"; did you mean 'ms'?"`` for a unit that differs only in case or by a typo, else ``""``."""
+    import difflib
+
+    options = units_of(dimension)
+    by_case = [u for u in options if u.lower() == unit.lower()]
+    close = by_case or difflib.get_close_matches(unit, options, n=1, cutoff=0.7)
+    return f"; did you mean {close[0]!r}?" if close else ""
 
 
 def _example(dimension: str) -> str:

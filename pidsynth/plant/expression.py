@@ -37,6 +37,15 @@ from pidsynth.units import parse_quantity
 __all__ = ["parse_plant"]
 
 _MAX_EXPONENT = 64
+# Limits that keep hostile or mistyped input from hanging the parser: a plant of
+# higher order is not numerically usable anyway, and the exact rational arithmetic
+# must not grow numbers without bound.
+_MAX_LENGTH = 10_000  # characters of an expression
+_MAX_DEPTH = 100  # nested parentheses, signs and powers
+_MAX_DEGREE = 64  # of the numerator and of the denominator
+_MAX_BITS = 20_000  # of each exact coefficient's numerator and denominator
+_MAX_DIGITS = 64  # significant digits of one number literal
+_MAX_DECIMAL_EXPONENT = 400  # |e| in a literal such as 1e-400
 
 _NUMBER = re.compile(r"(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
@@ -152,6 +161,7 @@ class _Parser:
         self.text = text
         self.tokens = _tokenize(text)
         self.index = 0
+        self.depth = 0
 
     # -- helpers
     @property
@@ -165,6 +175,19 @@ class _Parser:
 
     def error(self, message: str, position: int) -> ExpressionError:
         return ExpressionError(message, expression=self.text, position=position)
+
+    def checked(self, value: _Value, position: int) -> _Value:
+        """``value`` if its degrees and exact coefficients stay within the parser's limits."""
+        for poly, what in ((value.num, "numerator"), (value.den, "denominator")):
+            if poly.size - 1 > _MAX_DEGREE:
+                raise self.error(
+                    f"the {what} reaches degree {poly.size - 1}, more than {_MAX_DEGREE}; "
+                    "such a model is not numerically usable", position)
+            for c in poly:
+                if max(c.numerator.bit_length(), c.denominator.bit_length()) > _MAX_BITS:
+                    raise self.error(
+                        "the coefficients grow beyond double precision; rescale the expression", position)
+        return value
 
     # -- grammar
     def parse(self) -> _Value:
@@ -200,24 +223,35 @@ class _Parser:
             start = self.token.pos
             right = self.factor()
             if op.text == "*":
-                value = _Value(
+                value = self.checked(_Value(
                     _trim(np.polymul(value.num, right.num)),
                     _trim(np.polymul(value.den, right.den)),
                     value.delay + right.delay,
                     right.origin if right.delay else value.origin,
-                )
+                ), op.pos)
             else:
                 if right.is_zero:
                     raise self.error("division by zero: the divisor is identically zero", start)
-                value = _Value(
+                value = self.checked(_Value(
                     _trim(np.polymul(value.num, right.den)),
                     _trim(np.polymul(value.den, right.num)),
                     value.delay - right.delay,
                     op.pos if right.delay else value.origin,
-                )
+                ), op.pos)
         return value
 
     def factor(self) -> _Value:
+        # every cycle of the recursive descent passes here: bound it before Python's stack is
+        self.depth += 1
+        if self.depth > _MAX_DEPTH:
+            raise self.error(f"the expression nests more than {_MAX_DEPTH} levels deep; simplify it",
+                             self.token.pos)
+        try:
+            return self._factor()
+        finally:
+            self.depth -= 1
+
+    def _factor(self) -> _Value:
         if self.token.kind == "op" and self.token.text in "+-":
             op = self.advance()
             operand = self.factor()
@@ -251,15 +285,14 @@ class _Parser:
         for _ in range(n):
             num = np.polymul(num, base.num)
             den = np.polymul(den, base.den)
+            self.checked(_Value(num, den, Fraction(0), start), start)
         return _Value(_trim(num), _trim(den), base.delay * n, base.origin)
 
     def atom(self) -> _Value:
         token = self.token
         if token.kind == "num":
             self.advance()
-            if not math.isfinite(float(token.text)):
-                raise self.error(f"the number {token.text} overflows double precision", token.pos)
-            return _constant(Fraction(token.text), token.pos)
+            return _constant(self._number(token), token.pos)
         if token.kind == "ident":
             return self._identifier()
         if token.kind == "(":
@@ -281,6 +314,27 @@ class _Parser:
         raise self.error(
             f"expected a number, s, exp(...) or '(' here, found the operator {token.text!r}", token.pos
         )
+
+    def _number(self, token: _Token) -> Fraction:
+        """The exact value of a number literal, refusing what a double cannot hold."""
+        text = token.text.lower()
+        mantissa, _, exponent = text.partition("e")
+        digits = mantissa.replace(".", "").strip("0")
+        if not digits:
+            return Fraction(0)
+        if len(mantissa) > _MAX_DIGITS:
+            raise self.error(f"the number has more than {_MAX_DIGITS} digits; write it with an exponent "
+                             "(e.g. 1.5e-3)", token.pos)
+        power = exponent.lstrip("+-").lstrip("0")
+        if len(power) > 3 or (exponent and abs(int(exponent)) > _MAX_DECIMAL_EXPONENT):
+            what = "underflows" if exponent.startswith("-") else "overflows"
+            raise self.error(f"the number {token.text} {what} double precision", token.pos)
+        number = float(token.text)
+        if not math.isfinite(number):
+            raise self.error(f"the number {token.text} overflows double precision", token.pos)
+        if number == 0:
+            raise self.error(f"the number {token.text} underflows double precision (it rounds to 0)", token.pos)
+        return Fraction(token.text)
 
     def _close(self, opening: _Token) -> None:
         token = self.token
@@ -348,7 +402,7 @@ class _Parser:
         else:
             num = np.polyadd(np.polymul(left.num, right.den), sign * np.polymul(right.num, left.den))
             den = np.polymul(left.den, right.den)
-        return _Value(_trim(num), _trim(den), left.delay, left.origin)
+        return self.checked(_Value(_trim(num), _trim(den), left.delay, left.origin), pos)
 
 
 def _show(value: Fraction) -> str:
@@ -489,6 +543,12 @@ def parse_plant(
     if head is not None:
         return _parse_triple(text, head.group(1).lower(), head.end(), labels)
 
+    if len(text) > _MAX_LENGTH:
+        raise ExpressionError(
+            f"the plant expression has {len(text)} characters, more than {_MAX_LENGTH}; "
+            "give a long model as transfer_function or state_space in the spec",
+            expression=text[:60] + "...", position=0,
+        )
     value = _Parser(text).parse()
     if value.is_zero:
         raise ExpressionError("the transfer function is identically zero", expression=text, position=0)

@@ -138,7 +138,10 @@ def to_number(value: Any, *, allow_inf: bool = False) -> float:
         except ValueError:
             raise ValueError(f"expected a number, found {describe(value)}") from None
     elif isinstance(value, (int, float)):
-        number = float(value)
+        try:
+            number = float(value)
+        except OverflowError:
+            raise ValueError("expected a finite number, found an integer too large for double precision") from None
     else:
         raise ValueError(f"expected a number, found {describe(value)}")
     if math.isnan(number) or (math.isinf(number) and not allow_inf):

@@ -34,6 +34,8 @@ FieldPath = tuple[PathElement, ...]
 
 _CORE = "tag:yaml.org,2002:"
 _MAX_NODES = 100_000  # guards against alias bombs ("billion laughs")
+_MAX_DEPTH = 64  # nesting of lists and mappings; a spec needs about six levels
+_MAX_CHARACTERS = 5_000_000  # a spec is a few kilobytes; this bounds parsing time
 
 
 class Position(NamedTuple):
@@ -235,13 +237,20 @@ def read_yaml(text: str, *, source: str = "<string>") -> YamlDocument:
     import ruamel.yaml
     from ruamel.yaml.error import MarkedYAMLError, YAMLError
 
+    if len(text) > _MAX_CHARACTERS:
+        raise SpecError(f"the spec has {len(text)} characters, more than {_MAX_CHARACTERS}; "
+                        "is this the right file?", file=source, line=1, column=1)
     yaml = ruamel.yaml.YAML(typ="rt")
     try:
+        # the event stream is flat: check the nesting before the (recursive) composer sees it
+        _check_depth(yaml.parse(text), source)
         root = yaml.compose(text)
     except MarkedYAMLError as exc:
         raise _syntax_error(exc, source) from exc
     except YAMLError as exc:
-        raise SpecError(f"YAML error: {exc}", file=source, line=1, column=1) from exc
+        raise SpecError(f"YAML error: {_first_text_line(exc)}", file=source, line=1, column=1) from exc
+    except RecursionError as exc:  # the depth check bounds nesting; this is the last resort
+        raise SpecError("the YAML nests too deeply to read", file=source, line=1, column=1) from exc
     if root is None:
         raise SpecError(
             "the spec is empty; expected a mapping with at least a 'plant' section",
@@ -257,6 +266,28 @@ def read_yaml(text: str, *, source: str = "<string>") -> YamlDocument:
             f"found {describe(data)}",
         )
     return document
+
+
+def _check_depth(events: Iterable[Any], source: str) -> None:
+    from ruamel.yaml.events import CollectionEndEvent, CollectionStartEvent
+
+    depth = 0
+    for event in events:
+        if isinstance(event, CollectionStartEvent):
+            depth += 1
+            if depth > _MAX_DEPTH:
+                mark = event.start_mark
+                raise SpecError(
+                    f"lists and mappings nest more than {_MAX_DEPTH} levels deep; a spec needs only a few",
+                    file=source, line=mark.line + 1, column=mark.column + 1,
+                )
+        elif isinstance(event, CollectionEndEvent):
+            depth -= 1
+
+
+def _first_text_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
 
 
 def _syntax_error(exc: Any, source: str) -> SpecError:
@@ -381,7 +412,8 @@ def _yaml_int(text: str, node: Any, builder: _Builder) -> int:
             return sign * int(body, 0)
         return sign * int(body, 10)
     except ValueError as exc:
-        raise builder.fail(node, f"cannot read {text!r} as an integer") from exc
+        too_long = f" ({len(body)} digits)" if len(body) > 300 else ""
+        raise builder.fail(node, f"cannot read {_clip(text)!r} as an integer{too_long}") from exc
 
 
 def _yaml_float(text: str, node: Any, builder: _Builder) -> float:
@@ -395,7 +427,11 @@ def _yaml_float(text: str, node: Any, builder: _Builder) -> float:
     try:
         return float(lowered)
     except ValueError as exc:
-        raise builder.fail(node, f"cannot read {text!r} as a number") from exc
+        raise builder.fail(node, f"cannot read {_clip(text)!r} as a number") from exc
+
+
+def _clip(text: str, width: int = 40) -> str:
+    return text if len(text) <= width else text[: width - 3] + "..."
 
 
 def _position(node: Any) -> Position:
