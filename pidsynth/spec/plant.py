@@ -85,6 +85,9 @@ class TransferFunctionSpec(Section):
             num.pop(0)
         if not den:
             raise issue(("den",), "expected a denominator with a non-zero coefficient, found all zeros")
+        if not num:
+            raise issue(("num",), "the transfer function is identically zero (every numerator coefficient "
+                                  "is 0): the plant would not respond; check the gain")
         if len(num) > len(den):
             raise issue(("num",), f"the transfer function is improper (numerator degree {len(num) - 1} > "
                                   f"denominator degree {len(den) - 1}); a physical plant needs a proper model")
@@ -137,6 +140,9 @@ class StateSpaceSpec(Section):
     @model_validator(mode="after")
     def _shapes(self) -> StateSpaceSpec:
         n = len(self.A)
+        if n == 0:
+            raise issue(("A",), "expected at least one state, found an empty A; a static gain is "
+                                "transfer_function: {num: [K], den: [1]}")
         if any(len(row) != n for row in self.A):
             raise issue(("A",), f"expected a square A, found {n} rows of {len(self.A[0])} entries")
         m = len(self.B[0]) if self.B else 0
@@ -145,9 +151,17 @@ class StateSpaceSpec(Section):
             raise issue(("B",), f"expected B with {n} rows (one per state, like A), found {len(self.B)}")
         if self.C and len(self.C[0]) != n:
             raise issue(("C",), f"expected C with {n} columns (one per state, like A), found {len(self.C[0])}")
-        if self.D is not None and (len(self.D) != p or len(self.D[0]) != m):
+        if self.D is not None and (len(self.D) != p or (len(self.D[0]) if self.D else 0) != m):
             raise issue(("D",), f"expected D of shape {p}x{m} (outputs x inputs), "
                                 f"found {len(self.D)}x{len(self.D[0]) if self.D else 0}")
+        if m == 0 or p == 0:
+            raise issue(("B",) if m == 0 else ("C",), "expected at least one input (a column of B) and one "
+                                                      "output (a row of C)")
+        if not any(any(row) for row in self.B) or not any(any(row) for row in self.C):
+            if self.D is None or not any(any(row) for row in self.D):
+                raise issue(("B",) if not any(any(row) for row in self.B) else ("C",),
+                            "the plant is identically zero (B or C is all zeros and D is zero): it would not "
+                            "respond; check the matrices")
         for key, count, what in (("input_delay", m, "inputs"), ("output_delay", p, "outputs")):
             given = getattr(self, key)
             if len(given) not in (0, 1, count):
