@@ -10,7 +10,9 @@ PI loop on K e^{-s}/(s + 1), minimum IAE) with the Ms limit at 12 values from
 1.3 to 2.0. Each engine runs into a fresh directory, so nothing is resumed.
 Wall-clock time includes starting the workers (a spawned process imports
 pidsynth and its solvers, about a second each) and writing the table and
-report; the tables of all engines must agree (timings excepted).
+report; the tables of all engines must agree (timings excepted). "mean point s"
+is the average run time of one point inside its worker: when it grows with
+the number of workers, the workers are competing for the CPUs.
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
                    (f"Dask LocalCluster, {args.workers} workers", {"workers": args.workers, "scheduler": "local"})]
         tables = []
         print(f"{args.points} points on {os.cpu_count()} CPUs (load average {os.getloadavg()[0]:.1f})")
-        print(f"{'engine':34s} {'wall s':>8s} {'points/s':>9s} {'speed-up':>9s}")
+        print(f"{'engine':34s} {'wall s':>8s} {'points/s':>9s} {'speed-up':>9s} {'mean point s':>13s}")
         serial = None
         for label, options in engines:
             out = Path(folder) / label.split(",")[0].replace(" ", "-")
@@ -58,7 +60,10 @@ def main(argv: list[str] | None = None) -> int:
             result = run_sweep(sweep, out, **options)
             wall = time.perf_counter() - t0
             serial = serial or wall
-            print(f"{label:34s} {wall:8.2f} {len(result.points) / wall:9.3f} {serial / wall:8.2f}x", flush=True)
+            times = [p.time_s for p in result.points if p.time_s is not None]
+            mean = sum(times) / len(times) if times else float("nan")
+            print(f"{label:34s} {wall:8.2f} {len(result.points) / wall:9.3f} {serial / wall:8.2f}x {mean:13.2f}",
+                  flush=True)
             if result.failed:
                 print(f"  {len(result.failed)} points failed: {result.failed[0].error}", file=sys.stderr)
             rows = read_csv(result.csv)

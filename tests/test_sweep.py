@@ -19,7 +19,13 @@ import pytest
 
 from pidsynth.errors import SpecError
 from pidsynth.sweep import (
-    TIMING_COLUMNS, expand_sweep, load_sweep, locate_field, pareto_mask, run_point, run_sweep,
+    TIMING_COLUMNS,
+    expand_sweep,
+    load_sweep,
+    locate_field,
+    pareto_mask,
+    run_point,
+    run_sweep,
 )
 from pidsynth.sweep.table import pyarrow_available, read_csv
 
@@ -58,8 +64,8 @@ BAD_SWEEPS = [
     ("base: base.yaml\nspecs: folder\nsweep: {horizon: [1]}\n", r":2:1: specs: give either 'base'"),
     ("base: base.yaml\n", r"required key 'sweep' is missing"),
     ("base: base.yaml\nsweep:\n  requirements.foo.limit: [1.2]\n",
-     r":3:3: sweep\.requirements\.foo\.limit: no item of requirements is named or typed 'foo'; "
-     r"the items are \[0\] \(ms\)"),
+     (r":3:3: sweep\.requirements\.foo\.limit: no item of requirements is named or typed 'foo'; "
+      r"the items are \[0\] \(ms\)")),
     ("base: base.yaml\nsweep:\n  requirements[3].limit: [1.2]\n",
      r":3:3: .*requirements has 1 item; expected an index 0\.\.0, found \[3\]"),
     ("base: base.yaml\nsweep:\n  plant.fopdt.Q: [1]\n", r":3:3: .*unknown key 'Q'"),
@@ -233,6 +239,15 @@ def test_folder_of_specs_runs_each_spec_with_each_point(tmp_path):
         ("specs/a.yaml", 1.3), ("specs/a.yaml", 1.6), ("specs/b.yaml", 1.3), ("specs/b.yaml", 1.6)]
 
 
+@pytest.mark.parametrize("name, count", [("ms_tradeoff.sweep.yaml", 6), ("delay_spread.sweep.yaml", 8)])
+def test_example_sweeps_load_and_expand(name, count):
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "examples" / "sweeps" / name
+    points = expand_sweep(load_sweep(path))
+    assert len(points) == count and all(p.error is None for p in points)
+
+
 # ------------------------------------------------------------------------------ Pareto
 @pytest.mark.parametrize("xs, ys, max_x, max_y, front", [
     # (3, 4) is dominated by (2, 3); equal points do not dominate each other
@@ -311,7 +326,7 @@ def test_amigo_baseline_is_recorded_per_point(siso):
 
 
 def test_csv_has_one_row_per_point_in_a_stable_column_order(siso):
-    sweep, result, out, lines = siso
+    _sweep, result, out, lines = siso
     rows = read_csv(out / "sweep.csv")
     assert [r["point"] for r in rows] == ["0", "1", "2"]
     header = list(rows[0])

@@ -101,7 +101,7 @@ def test_html_report_is_self_contained_with_front_and_table(with_failure):
 
 
 def test_rerun_resumes_and_still_exits_1_for_the_invalid_point(with_failure, capsys):
-    code, out, _err = with_failure
+    _code, out, _err = with_failure
     path = out.parent / "ms.sweep.yaml"
     assert main(["sweep", str(path), "--out", str(out), "--quiet"]) == 1
     assert capsys.readouterr().err == ""

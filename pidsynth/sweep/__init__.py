@@ -10,7 +10,13 @@ one record per point under ``points/`` (what resuming reads). See
 from __future__ import annotations
 
 from pidsynth.sweep.expand import SweepPoint, expand_sweep, spec_hash
-from pidsynth.sweep.points import BaselineValue, LoopGains, PointResult, RequirementValue, run_point
+from pidsynth.sweep.points import (
+    BaselineValue,
+    LoopGains,
+    PointResult,
+    RequirementValue,
+    run_point,
+)
 from pidsynth.sweep.report import pareto_mask, render_sweep_report, write_sweep_report
 from pidsynth.sweep.run import SweepResult, read_done, run_sweep
 from pidsynth.sweep.schema import Axis, Sweep, load_sweep, locate_field

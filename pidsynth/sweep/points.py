@@ -24,8 +24,15 @@ from dataclasses import dataclass, field
 from typing import Any
 
 __all__ = [
-    "BaselineValue", "LoopGains", "PointResult", "RequirementValue", "LOWER_LIMIT_TYPES",
-    "point_from_dict", "point_to_dict", "run_job", "run_point",
+    "LOWER_LIMIT_TYPES",
+    "BaselineValue",
+    "LoopGains",
+    "PointResult",
+    "RequirementValue",
+    "point_from_dict",
+    "point_to_dict",
+    "run_job",
+    "run_point",
 ]
 
 # requirement types whose verified value must stay above the limit (larger is better)

@@ -75,9 +75,9 @@ def default_pairs(sweep: Sweep, points: Sequence[PointResult]) -> list[tuple[str
     swept_names = set()
     for (_label, spec), fields in zip(sweep.bases, sweep.fields):
         for field_path in fields:
-            if len(field_path) >= 2 and field_path[0] == "requirements" and isinstance(field_path[1], int):
-                if field_path[1] < len(spec.requirements):
-                    swept_names.add(spec.requirements[field_path[1]].label)
+            if (len(field_path) >= 2 and field_path[0] == "requirements" and isinstance(field_path[1], int)
+                    and field_path[1] < len(spec.requirements)):
+                swept_names.add(spec.requirements[field_path[1]].label)
     by_name = {r.key: r.name for p in points for r in p.requirements}
     chosen = [k for k in keys if by_name.get(k) in swept_names]
     if not chosen:

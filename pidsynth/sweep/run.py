@@ -26,7 +26,7 @@ from pidsynth.sweep.expand import SweepPoint, expand_sweep
 from pidsynth.sweep.points import PointResult, point_from_dict, point_to_dict, run_job
 from pidsynth.sweep.schema import Sweep
 
-__all__ = ["SweepResult", "run_sweep", "read_done"]
+__all__ = ["SweepResult", "read_done", "run_sweep"]
 
 Progress = Callable[[str], None]
 

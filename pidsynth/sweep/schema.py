@@ -45,13 +45,32 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
 
-from pydantic import BeforeValidator, Field, PrivateAttr, ValidationError, model_validator
+from pydantic import (
+    BeforeValidator,
+    Field,
+    PrivateAttr,
+    ValidationError,
+    model_validator,
+)
 
 from pidsynth.errors import SpecError
 from pidsynth.spec.fields import (
-    SI_UNITS, Name, Section, any_quantity, did_you_mean, issue, to_number,
+    SI_UNITS,
+    Name,
+    Section,
+    any_quantity,
+    did_you_mean,
+    issue,
+    to_number,
 )
-from pidsynth.spec.reader import FieldPath, YamlDocument, describe, format_path, parse_path, read_yaml_file
+from pidsynth.spec.reader import (
+    FieldPath,
+    YamlDocument,
+    describe,
+    format_path,
+    parse_path,
+    read_yaml_file,
+)
 
 __all__ = ["Axis", "Sweep", "SweepFile", "load_sweep", "locate_field"]
 
@@ -150,9 +169,8 @@ def _axis(path: str, value: Any) -> Axis:
     if not (math.isfinite(low) and math.isfinite(high)) or not low <= high:
         raise issue(("range",), f"expected finite ends with low <= high, found [{ends[0]}, {ends[1]}]")
     samples = value.get("samples")
-    if samples is not None:
-        if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-            raise issue(("samples",), f"expected a whole number of samples >= 1, found {describe(samples)}")
+    if samples is not None and (isinstance(samples, bool) or not isinstance(samples, int) or samples < 1):
+        raise issue(("samples",), f"expected a whole number of samples >= 1, found {describe(samples)}")
     scale = value.get("scale", "linear")
     if scale not in ("linear", "log"):
         raise issue(("scale",), f"expected 'linear' or 'log', found {describe(scale)}")
@@ -425,7 +443,8 @@ def locate_field(data: Any, path: str) -> FieldPath:
         last = depth == len(elements) - 1
         if isinstance(node, dict):
             if isinstance(element, int):
-                raise ValueError(f"{here} is a mapping, not a list; use a key ({_keys(node)}), not [{element}]")
+                raise ValueError(  # noqa: TRY004 -- a wrong path is bad input (SpecError), not a type error
+                    f"{here} is a mapping, not a list; use a key ({_keys(node)}), not [{element}]")
             if element not in node and not last:
                 raise ValueError(f"no key {element!r} under {here}{did_you_mean(element, list(node))}; "
                                  f"the keys there are {_keys(node)}")
@@ -439,7 +458,8 @@ def locate_field(data: Any, path: str) -> FieldPath:
             concrete.append(index)
             node = node[index]
         else:
-            raise ValueError(f"{here} is a value ({describe(node)}), it has no field {element!r}")
+            raise ValueError(  # noqa: TRY004 -- as above
+                f"{here} is a value ({describe(node)}), it has no field {element!r}")
     return tuple(concrete)
 
 
