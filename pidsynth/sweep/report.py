@@ -191,7 +191,7 @@ _TEMPLATE = """<!DOCTYPE html>
 <h2>2. All points</h2>
 <div class="wide"><table class="points">
 <thead><tr><th>point</th>{% if several_bases %}<th>spec</th>{% endif %}{% for s in swept %}<th>{{ s }}</th>{% endfor %}
-<th>status</th><th>objective</th>{% for k in keys %}<th>{{ k.key }}{% if k.unit %} [{{ k.unit }}]{% endif %}</th>{% endfor %}
+<th>status</th><th>objective{% if objective_kind %} ({{ objective_kind }}){% endif %}</th>{% for k in keys %}<th>{{ k.key }}{% if k.unit %} [{{ k.unit }}]{% endif %}</th>{% endfor %}
 <th>solve time [s]</th><th>error</th></tr></thead>
 <tbody>
 {% for row in rows %}
@@ -250,6 +250,7 @@ def render_sweep_report(sweep: Sweep, points: Sequence[PointResult]) -> str:
         points=points, finished=sum(p.finished for p in points), met=sum(p.status == "met" for p in points),
         failed=sum(not p.finished for p in points), figures=figures, swept=[a.path for a in sweep.axes],
         several_bases=len(sweep.bases) > 1, keys=keys, rows=rows,
+        objective_kind="/".join(sorted({p.objective_type for p in points if p.objective_type})),
     )
 
 
