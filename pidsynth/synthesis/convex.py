@@ -582,14 +582,18 @@ def convex_setup(problem: object) -> ConvexSetup:
     Raises
     ------
     NotApplicableError
-        More than one loop, a structure other than PI/PID, fixed gains, no hard
-        ``ms`` requirement on the loop, or the matched discretization.
+        More than one loop, several plant models, a structure other than PI/PID,
+        fixed gains, no hard ``ms`` requirement on the loop, or the matched discretization.
     """
     from pidsynth.constraints.requirements import ComplementarySensitivityPeak, SensitivityPeak
 
     if len(problem.loops) != 1:  # type: ignore[attr-defined]
         raise NotApplicableError(f"the convex design tunes one SISO loop, the problem has {len(problem.loops)} "
                                  "loops; use the NLP (solver method nlp) for coupled loops")
+    robust = getattr(problem, "robust", None)
+    if robust is not None and getattr(robust, "models", ()):
+        raise NotApplicableError("the convex design tunes for one plant model; use the NLP for robust "
+                                 "(multi-model) synthesis")
     loop = problem.loops[0]  # type: ignore[attr-defined]
     if loop.structure not in (Structure.PI, Structure.PID):
         raise NotApplicableError(f"the convex design maximizes the integral gain of a PI or PID loop, loop "
