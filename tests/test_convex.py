@@ -12,13 +12,28 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pidsynth.constraints.requirements import ComplementarySensitivityPeak, SensitivityPeak
+from pidsynth.constraints.requirements import (
+    ComplementarySensitivityPeak,
+    SensitivityPeak,
+)
 from pidsynth.errors import NotApplicableError, SolverError, SpecError
 from pidsynth.plant.lti import Plant
-from pidsynth.synthesis.convex import controller_basis, convex_pid_design, convex_start, synthesize_convex
+from pidsynth.synthesis.convex import (
+    controller_basis,
+    convex_pid_design,
+    convex_start,
+    synthesize_convex,
+)
 from pidsynth.synthesis.discretize import discretize_pid
 from pidsynth.synthesis.pid import PIDGains, Structure
-from pidsynth.synthesis.problem import LoopConfig, Objective, Problem, Scenario, SolverOptions, VerificationOptions
+from pidsynth.synthesis.problem import (
+    LoopConfig,
+    Objective,
+    Problem,
+    Scenario,
+    SolverOptions,
+    VerificationOptions,
+)
 
 DENSE = np.logspace(-4, 3, 200_001)
 
@@ -211,7 +226,10 @@ def test_bad_input(plant, kwargs, error, match):
 
 
 # ---------------------------------------------------------------------- problems
-def _problem(plant=FOPDT, requirements=(SensitivityPeak(1.4),), loops=None, dt=0.05):
+MS_14 = (SensitivityPeak(1.4),)
+
+
+def _problem(plant=FOPDT, requirements=MS_14, loops=None, dt=0.05):
     return Problem(
         plant=plant, loops=loops or (LoopConfig("y", 0, 0, "pi"),),
         scenarios=(Scenario("load", "load_step", 1.0, input=0),), requirements=requirements,

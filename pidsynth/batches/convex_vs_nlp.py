@@ -26,8 +26,14 @@ import numpy as np
 from pidsynth.plant.lti import Plant
 from pidsynth.synthesis.pid import PIDGains, Structure
 
-__all__ = ["ComparisonRow", "comparison_problem", "compare_convex_nlp", "format_comparison_table",
-           "comparison_csv", "comparison_json"]
+__all__ = [
+    "ComparisonRow",
+    "compare_convex_nlp",
+    "comparison_csv",
+    "comparison_json",
+    "comparison_problem",
+    "format_comparison_table",
+]
 
 #: classical rules the NLP starts from (its usual process-control set)
 NLP_START_RULES = ("amigo", "simc", "imc", "chr-load-0", "zn-step", "zn-ultimate")
@@ -117,7 +123,13 @@ def comparison_problem(plant: Plant, *, structure: str | Structure = "pi", ms: f
                        name: str = "convex-vs-nlp") -> object:
     """The shared problem: one loop, max ki, ``SensitivityPeak(ms)``, a unit load step at the input."""
     from pidsynth.constraints.requirements import SensitivityPeak
-    from pidsynth.synthesis.problem import LoopConfig, Objective, Problem, Scenario, SolverOptions
+    from pidsynth.synthesis.problem import (
+        LoopConfig,
+        Objective,
+        Problem,
+        Scenario,
+        SolverOptions,
+    )
 
     loop = LoopConfig("loop", 0, 0, Structure(structure), filter_ratio=FILTER_RATIO)
     return Problem(

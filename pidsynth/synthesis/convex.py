@@ -585,7 +585,10 @@ def convex_setup(problem: object) -> ConvexSetup:
         More than one loop, several plant models, a structure other than PI/PID,
         fixed gains, no hard ``ms`` requirement on the loop, or the matched discretization.
     """
-    from pidsynth.constraints.requirements import ComplementarySensitivityPeak, SensitivityPeak
+    from pidsynth.constraints.requirements import (
+        ComplementarySensitivityPeak,
+        SensitivityPeak,
+    )
 
     if len(problem.loops) != 1:  # type: ignore[attr-defined]
         raise NotApplicableError(f"the convex design tunes one SISO loop, the problem has {len(problem.loops)} "
@@ -610,12 +613,12 @@ def convex_setup(problem: object) -> ConvexSetup:
     if dt is not None and problem.method is Method.MATCHED:  # type: ignore[attr-defined]
         raise NotApplicableError("the matched controller discretization is not linear in the gains; "
                                  "use tustin, backward, forward or zoh with the convex design")
-    options = dict(
-        structure=loop.structure, ms=min(ms), mt=min(mt) if mt else None, dt=dt,
-        method=problem.method if dt is not None else Method.TUSTIN,  # type: ignore[attr-defined]
-        prewarp=problem.prewarp if dt is not None else None,  # type: ignore[attr-defined]
-        bounds=dict(loop.bounds) or None,
-    )
+    options = {
+        "structure": loop.structure, "ms": min(ms), "mt": min(mt) if mt else None, "dt": dt,
+        "method": problem.method if dt is not None else Method.TUSTIN,  # type: ignore[attr-defined]
+        "prewarp": problem.prewarp if dt is not None else None,  # type: ignore[attr-defined]
+        "bounds": dict(loop.bounds) or None,
+    }
     if loop.structure is Structure.PID:
         if loop.filter_time_constant is not None:
             options["filter_time_constant"] = loop.filter_time_constant
@@ -663,7 +666,13 @@ def synthesize_convex(problem: object, *, progress: Callable[[str], None] | None
         The convex iteration fails.
     """
     from pidsynth.synthesis.starts import classical_starts
-    from pidsynth.synthesis.synthesize import Baseline, SolverReport, SynthesisResult, _discrepancies, verify_gains
+    from pidsynth.synthesis.synthesize import (
+        Baseline,
+        SolverReport,
+        SynthesisResult,
+        _discrepancies,
+        verify_gains,
+    )
 
     say = progress or (lambda _msg: None)
     t_start = time.perf_counter()
