@@ -43,7 +43,7 @@ from pidsynth.errors import ExpressionError, PidsynthError, SpecError
 from pidsynth.synthesis.pid import PIDGains
 
 __all__ = [
-    "EXIT_OK", "EXIT_NOT_MET", "EXIT_BAD_INPUT", "EXIT_INTERNAL",
+    "EXIT_OK", "EXIT_NOT_MET", "EXIT_BAD_INPUT", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_TERMINATED",
     "app", "main", "handle_errors", "error_line", "parse_controller", "format_time",
 ]
 
@@ -107,8 +107,10 @@ def handle_errors(command: F) -> F:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             return command(*args, **kwargs)
-        except (typer.Exit, typer.Abort, KeyboardInterrupt):
+        except (typer.Exit, typer.Abort):
             raise
+        except KeyboardInterrupt as exc:  # typer would turn it into a silent exit 130
+            raise typer.Exit(_interrupted(exc)) from None
         except Exception as exc:  # noqa: BLE001 -- the command line's last line of defence
             if _is_parser_error(exc):
                 raise
@@ -499,20 +501,53 @@ def analyze(
 
 
 # ------------------------------------------------------------------------------ entry point
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report it
+EXIT_TERMINATED = 143  # 128 + SIGTERM
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C so that every ``finally`` (temporary files) runs."""
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise _Terminated()
+
+
+def _interrupted(exc: BaseException) -> int:
+    terminated = isinstance(exc, _Terminated) or isinstance(exc.__cause__, _Terminated)
+    what = "terminated (SIGTERM)" if terminated else "interrupted"
+    typer.echo(f"pidsynth: {what}; files written by earlier runs are unchanged", err=True)
+    return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line (the ``pidsynth`` console script) and return the exit code."""
+    """Run the command line (the ``pidsynth`` console script) and return the exit code.
+
+    SIGINT (Ctrl-C) and SIGTERM end a command with one line on stderr and exit
+    code 130 or 143; outputs are only ever replaced whole (see :mod:`pidsynth.cli_run`).
+    """
+    import signal
+
+    try:
+        previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    except ValueError:  # not the main thread: leave signals alone
+        previous = None
     try:
         code = app(args=argv, prog_name="pidsynth", standalone_mode=False)
     except typer.Exit as exc:
         return int(exc.exit_code)
-    except typer.Abort:
-        typer.echo("pidsynth: aborted", err=True)
-        return 130
+    except typer.Abort as exc:  # click turns KeyboardInterrupt into Abort
+        return _interrupted(exc)
+    except KeyboardInterrupt as exc:
+        return _interrupted(exc)
     except Exception as exc:
         if not _is_parser_error(exc):
             raise
         exc.show()  # type: ignore[attr-defined]
         return EXIT_BAD_INPUT
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     return code if isinstance(code, int) else EXIT_OK
 
 
@@ -525,4 +560,7 @@ from pidsynth import cli_batch as _cli_batch  # noqa: E402,F401
 from pidsynth import cli_sweep as _cli_sweep  # noqa: E402,F401
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    # ``python -m pidsynth.cli``: the commands are registered on the imported module's app, not on __main__'s
+    from pidsynth.cli import main as _main
+
+    sys.exit(_main())

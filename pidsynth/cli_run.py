@@ -1,18 +1,37 @@
 """``pidsynth run`` and ``pidsynth demo``: the full pipeline from the command line.
 
 Registered on :data:`pidsynth.cli.app` when :mod:`pidsynth.cli` is imported.
+
+Nothing is lost on failure or interruption: every output is first written into
+a staging directory inside the output directory, and only when all of them
+exist are they renamed into place, with SIGINT and SIGTERM held back for those
+few renames. An interrupted or failed run leaves the previous run's files as
+they were and no temporary file behind.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+import shutil
+import signal
+import tempfile
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
 from pidsynth.cli import EXIT_OK, app, handle_errors
+
+# Test hook: "PHASE:FILE" makes a run stop at PHASE ("solve": once the NLP is built,
+# "write": with result.json staged but nothing renamed) until FILE can be opened
+# for reading (a FIFO blocks until a writer opens it), so that a test can interrupt
+# it there without sleeping.
+_HOOK_VARIABLE = "PIDSYNTH_TEST_PAUSE"
+_STAGING_PREFIX = ".pidsynth-staging-"
 
 
 def _progress(quiet: bool, *, console: object | None = None):
@@ -79,25 +98,88 @@ def _progress(quiet: bool, *, console: object | None = None):
     return say
 
 
-def _run(spec_path: Path, out: Path, *, quiet: bool, as_json: bool) -> int:
+def _pause(phase: str) -> None:
+    """The test hook (see ``_HOOK_VARIABLE``); nothing unless the variable names this phase."""
+    setting = os.environ.get(_HOOK_VARIABLE, "")
+    name, _, path = setting.partition(":")
+    if name != phase or not path:
+        return
+    typer.echo(f"pidsynth: paused at {phase}", err=True)
+    with open(path, encoding="utf-8") as handle:
+        handle.read()
+
+
+def _with_hooks(say: Callable[[str], None]) -> Callable[[str], None]:
+    def hooked(message: str) -> None:
+        say(message)
+        if message.startswith("NLP built"):
+            _pause("solve")
+
+    return hooked
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM wait until the block ends (where the platform allows it)."""
+    block = getattr(signal, "pthread_sigmask", None)
+    if block is None:
+        yield
+        return
+    wanted = {signal.SIGINT, signal.SIGTERM}
+    previous = block(signal.SIG_BLOCK, wanted)
+    try:
+        yield
+    finally:
+        block(signal.SIG_SETMASK, previous)
+
+
+def write_run_outputs(result: Any, spec: Any, out: Path, say: Callable[[str], None]) -> list[Path]:
+    """Write result.json, summary.txt, the exports and the report of a run into ``out``, all or nothing.
+
+    Everything is rendered into a staging directory inside ``out`` first; the
+    files are then renamed into place with SIGINT/SIGTERM held back. Returns
+    the final paths. On any failure or interruption before the renames,
+    ``out`` is left as it was (no partial or temporary file).
+    """
+    from pidsynth.results import write_outputs
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=_STAGING_PREFIX, dir=out))
+    try:
+        staged = write_outputs(result, stage)
+        _pause("write")
+        if spec.outputs.export:
+            from pidsynth.export import write_exports
+
+            staged += write_exports(result, stage, tuple(spec.outputs.export), advice=result.problem.dt is not None)
+        if spec.outputs.report:
+            from pidsynth.reports import write_report
+
+            say("rendering the report")
+            staged.append(write_report(result, stage))
+        relative = [Path(p).resolve().relative_to(stage.resolve()) for p in staged]
+        final = [out / r for r in relative]
+        with _signals_held():
+            for source, target in zip(staged, final):
+                target.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(source, target)
+        return final
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+def _run(spec_path: Path, out: Path, *, quiet: bool, as_json: bool, time_limit: float | None = None) -> int:
     from pidsynth.pipeline import exit_code, run_spec
-    from pidsynth.results import result_dict, summary_text, write_outputs
+    from pidsynth.results import result_dict, summary_text
     from pidsynth.spec import load_spec
 
     say = _progress(quiet or as_json)
     spec = load_spec(spec_path)
     say(f"spec {spec_path} loaded")
-    result = run_spec(spec, progress=say)
-    paths = write_outputs(result, out)
-    if spec.outputs.export:
-        from pidsynth.export import write_exports
-
-        paths += write_exports(result, out, tuple(spec.outputs.export), advice=result.problem.dt is not None)
-    if spec.outputs.report:
-        from pidsynth.reports import write_report
-
-        say("rendering the report")
-        paths.append(write_report(result, out))
+    limit = {} if time_limit is None else {"time_limit": time_limit}
+    result = run_spec(spec, progress=_with_hooks(say), **limit)
+    paths = write_run_outputs(result, spec, out, say)
     for p in paths:
         say(f"wrote {p}")
     if as_json:
@@ -114,13 +196,19 @@ def run(
     out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("pidsynth-out"),
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress or summary.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print result.json to stdout.")] = False,
+    time_limit: Annotated[str | None, typer.Option(
+        "--time-limit", metavar="TIME",
+        help="Wall-clock limit of the whole synthesis, e.g. 30s or 2min; the best verified design so far "
+             "is written with status time_limit.")] = None,
 ) -> None:
     """Synthesize, verify and write DIR/result.json and DIR/summary.txt.
 
     Exit code 0: every requirement verified as met; 1: best compromise, some
-    requirement not met; 2: bad input; 3: solver or internal failure.
+    requirement not met; 2: bad input; 3: solver or internal failure, or the
+    time limit ran out (status time_limit); 130/143: interrupted (SIGINT/SIGTERM),
+    earlier outputs left as they were.
     """
-    code = _run(spec, out, quiet=quiet, as_json=as_json)
+    code = _run(spec, out, quiet=quiet, as_json=as_json, time_limit=_time_limit(time_limit))
     if code != EXIT_OK:
         raise typer.Exit(code)
 
@@ -139,4 +227,23 @@ def demo(
         raise typer.Exit(code)
 
 
-__all__ = ["run", "demo"]
+def _time_limit(text: str | None) -> float | None:
+    """``"30s"``, ``"30 s"``, ``"2min"`` or ``"500ms"`` -> seconds; bad values are bad input (exit 2)."""
+    import re
+
+    from pidsynth.errors import NotApplicableError
+    from pidsynth.units import parse_quantity
+
+    if text is None:
+        return None
+    spaced = re.sub(r"^\s*([-+]?[\d.]+(?:[eE][-+]?\d+)?)\s*([A-Za-zµ]+)\s*$", r"\1 \2", text)
+    try:
+        seconds = parse_quantity(spaced, "time")
+    except ValueError as exc:
+        raise NotApplicableError(f"--time-limit: {exc}") from None
+    if not seconds > 0:
+        raise NotApplicableError(f"--time-limit: expected a positive time such as 30s, found {text!r}")
+    return seconds
+
+
+__all__ = ["run", "demo", "write_run_outputs"]

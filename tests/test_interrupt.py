@@ -1,0 +1,138 @@
+"""Interrupted runs lose nothing: SIGINT/SIGTERM during the solve and during writing.
+
+A real ``python -m pidsynth.cli run`` child is stopped at a known point by the
+``PIDSYNTH_TEST_PAUSE`` hook of :mod:`pidsynth.cli_run` (it blocks opening a
+FIFO that nobody writes), the test reads the child's stderr line by line until
+the child says it is paused, and then signals it: no sleeps, no races. The
+earlier good outputs must stay byte-identical, the exit code must be 130
+(SIGINT) or 143 (SIGTERM) with a one-line message and no traceback, and no
+staging directory or temporary file may be left behind.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from pidsynth.cli import main
+
+REPO = Path(__file__).resolve().parents[1]
+
+SPEC = """\
+name: interrupted
+plant: {expression: "1/(s+1)^2"}
+sample_time: 20 ms
+controller:
+  loops:
+    - {output: 0, structure: pi}
+horizon: 8 s
+requirements:
+  - {type: overshoot, limit: 10 %}
+  - {type: ms, limit: 1.6}
+start: {rules: [simc]}
+verification: {frequency_points: 300, oversample: 2}
+outputs: {export: [json, c], report: true}
+"""
+
+pytestmark = pytest.mark.skipif(not hasattr(os, "mkfifo") or sys.platform == "win32",
+                                reason="needs POSIX signals and FIFOs")
+
+
+def _snapshot(directory: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(directory)): p.read_bytes() for p in sorted(directory.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def good_run(tmp_path_factory):
+    """A completed run whose outputs the interrupted runs must not touch."""
+    root = tmp_path_factory.mktemp("interrupt")
+    spec = root / "spec.yaml"
+    spec.write_text(SPEC, encoding="utf-8")
+    out = root / "good"
+    assert main(["run", str(spec), "--out", str(out), "--quiet"]) in (0, 1)
+    files = _snapshot(out)
+    assert {"result.json", "summary.txt", "report.html", "export/controllers.json"} <= set(files)
+    return spec, out, files
+
+
+def _interrupted_run(spec: Path, out: Path, phase: str, signum: int) -> tuple[int, list[str]]:
+    fifo = out.parent / f"{out.name}.fifo"
+    os.mkfifo(fifo)
+    env = dict(os.environ, PIDSYNTH_TEST_PAUSE=f"{phase}:{fifo}", PYTHONPATH=str(REPO))
+    child = subprocess.Popen(
+        [sys.executable, "-m", "pidsynth.cli", "run", str(spec), "--out", str(out)],
+        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env,
+        cwd=out.parent,
+    )
+    lines = []
+    try:
+        for line in child.stderr:  # type: ignore[union-attr]
+            lines.append(line.rstrip("\n"))
+            if line.startswith(f"pidsynth: paused at {phase}"):
+                child.send_signal(signum)
+                break
+        lines += [line.rstrip("\n") for line in child.stderr]  # type: ignore[union-attr]
+        code = child.wait(timeout=120)
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.wait()
+    assert any(line.startswith(f"pidsynth: paused at {phase}") for line in lines), "\n".join(lines)
+    return code, lines
+
+
+@pytest.mark.parametrize("phase, signum, code, word", [
+    ("solve", signal.SIGINT, 130, "interrupted"),
+    ("solve", signal.SIGTERM, 143, "terminated"),
+    ("write", signal.SIGINT, 130, "interrupted"),
+    ("write", signal.SIGTERM, 143, "terminated"),
+])
+def test_an_interrupted_run_keeps_the_earlier_outputs(good_run, tmp_path, phase, signum, code, word):
+    spec, good, files = good_run
+    out = tmp_path / "out"
+    shutil.copytree(good, out)
+    returned, lines = _interrupted_run(spec, out, phase, signum)
+    assert returned == code, "\n".join(lines)
+    text = "\n".join(lines)
+    assert "Traceback" not in text, text
+    messages = [line for line in lines if line.startswith("pidsynth: ") and "paused" not in line]
+    assert len(messages) == 1 and word in messages[0] and "unchanged" in messages[0], text
+    assert lines[-1] == messages[0], text
+    assert _snapshot(out) == files  # byte-identical, and nothing added (no staging dir, no .tmp file)
+    assert not [p for p in out.rglob("*") if p.name.startswith(".")]
+
+
+def test_a_failed_run_keeps_the_earlier_outputs(good_run, tmp_path):
+    """An error after the spec loaded (here: the plant cannot be stabilized) writes nothing."""
+    spec, good, files = good_run
+    out = tmp_path / "out"
+    shutil.copytree(good, out)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(SPEC.replace('"1/(s+1)^2"', '"1/(s-1)^2"'), encoding="utf-8")
+    code = main(["run", str(bad), "--out", str(out), "--quiet"])
+    assert code == 3
+    assert _snapshot(out) == files
+
+
+def test_the_staged_writer_cleans_up_when_rendering_fails(good_run, tmp_path, monkeypatch):
+    """A failure while rendering the report (after result.json was staged) leaves no trace."""
+    import pidsynth.reports as reports
+
+    spec, good, files = good_run
+    out = tmp_path / "out"
+    shutil.copytree(good, out)
+
+    def broken(result, out_dir):
+        raise RuntimeError("renderer failed")
+
+    monkeypatch.setattr(reports, "write_report", broken)
+    code = main(["run", str(spec), "--out", str(out), "--quiet"])
+    assert code == 3
+    assert _snapshot(out) == files
+    assert not [p for p in out.rglob("*") if p.name.startswith(".")]
