@@ -38,7 +38,7 @@ def amigo(
     out: Annotated[Path | None, typer.Option("--out", "-o", help="Write DIR/amigo.csv and DIR/amigo.json.")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress lines.")] = False,
     plants: Annotated[str | None, typer.Option("--plants", hidden=True, help="FAMILY:VALUE,... instead of the batch.")] = None,
-    grid: Annotated[int, typer.Option("--grid", hidden=True, help="Points per gain axis of the start grid.")] = 5,
+    grid: Annotated[int, typer.Option("--grid", hidden=True, help="Points per gain axis of the start grid.")] = 9,
 ) -> None:
     """Minimum IAE for a unit load step subject to Ms <= M on the Åström–Hägglund test batch, beside AMIGO.
 

@@ -160,7 +160,7 @@ def run_amigo_batch(
     ms: float = 1.4,
     subset: bool = False,
     plants: Sequence[BatchPlant] | None = None,
-    grid: int = 5,
+    grid: int = 9,
     progress: Callable[[str], None] | None = None,
 ) -> tuple[AmigoRow, ...]:
     """Run the optimum and AMIGO on the batch (or its subset, or the given ``plants``).

@@ -64,6 +64,7 @@ _FFT_POINTS = 2**14
 _MS_GRID_POINTS = 400
 _DENSE_POINTS = 6000
 _BACKOFF = 2e-4  # design Ms to the limit * (1 - backoff) so the verifier's dense grid confirms it
+_GRID_SPAN = 100.0  # the start grid spans this factor either side of the AMIGO gains (islands far from the rules)
 _SETTLED = 2e-3  # the response is settled when the last half of the window stays below this fraction of its peak
 
 
@@ -392,10 +393,10 @@ def _grid_starts(search: _Search, centre: np.ndarray, grid: int) -> list[tuple[s
     """The feasible, settled points of a log grid around ``centre`` that are local minima on the grid."""
     if grid <= 1:
         return []
-    offsets = np.linspace(-math.log(10.0), math.log(10.0), grid)
+    offsets = np.linspace(-math.log(_GRID_SPAN), math.log(_GRID_SPAN), grid)
     axes = [offsets] * centre.size
     if centre.size == 3:
-        axes[2] = np.linspace(-math.log(10.0), math.log(10.0), max(3, grid // 2))
+        axes[2] = np.linspace(-math.log(_GRID_SPAN), math.log(_GRID_SPAN), max(3, grid // 2))
     mesh = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
     values = np.full(mesh.shape[:-1], math.inf)
     for idx in np.ndindex(values.shape):
@@ -428,7 +429,7 @@ def tune_load_disturbance(
     filter_ratio: float | None = None,
     dt: float | None = None,
     horizon: float | None = None,
-    grid: int = 5,
+    grid: int = 9,
     baselines: tuple[str, ...] = ("amigo",),
     progress: Callable[[str], None] | None = None,
 ) -> LoadDisturbanceDesign:
@@ -441,8 +442,9 @@ def tune_load_disturbance(
     structure, ms, mt, filter_time_constant, filter_ratio, dt, horizon
         As in :func:`load_disturbance_problem`.
     grid
-        Points per gain axis of the log grid of starts (a factor 10 either side of the AMIGO
-        gains; ``grid // 2`` on the derivative axis); 0 or 1: the rules only.
+        Points per gain axis of the log grid of starts (a factor 100 either side of the AMIGO
+        gains; ``grid // 2`` on the derivative axis); 0 or 1: the rules only. The three best
+        grid points that are local minima on the grid start local searches too.
     baselines
         Rules verified beside the optimum (into ``result.baselines``).
     progress
