@@ -71,6 +71,9 @@ def problem_from_spec(spec: object) -> Problem:
     scenarios = tuple(
         Scenario(name=sc.name, kind=sc.type, size=sc.size, loop=sc.loop, input=sc.input) for sc in resolved.scenarios
     )
+    if not scenarios:
+        raise spec_error(s, "scenarios", "expected at least one scenario (a step experiment to tune for); "
+                                         "remove the key for a reference step on each loop", at_key=True)
     requirements: list[Requirement] = []
     for req in resolved.requirements:
         cls = REQUIREMENT_TYPES[req.spec.type]
@@ -107,6 +110,9 @@ def problem_from_spec(spec: object) -> Problem:
     )
     weights = dict(resolved.objective_weights)
     parameters, allocation = _physical_description(s)
+    from pidsynth.spec.robust import build_model_set
+
+    robust = build_model_set(s)
     try:
         return Problem(
             plant=resolved.plant, loops=tuple(loops), scenarios=scenarios, requirements=tuple(requirements),
@@ -114,7 +120,7 @@ def problem_from_spec(spec: object) -> Problem:
             horizon=horizon, dt=resolved.sample_time, method=Method(s.controller.method),
             prewarp=s.controller.prewarp, solver=solver, verification=verification,
             name=s.name or Path(str(s.source)).stem,
-            plant_parameters=parameters, allocation=allocation,
+            plant_parameters=parameters, allocation=allocation, robust=robust,
         )
     except ValueError as exc:
         raise SpecError(str(exc), file=str(s.source)) from exc

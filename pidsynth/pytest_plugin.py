@@ -18,6 +18,12 @@ Modes (``--pidsynth-mode``):
     Items carry the marker ``pidsynth_synthesize`` (deselect with
     ``-m "not pidsynth_synthesize"``).
 
+A spec with a ``robust`` section (several plant models) keeps one item per
+requirement instance: it checks the requirement on every optimization model
+and reports the worst one, e.g. ``x: overshoot 7.2 % > limit 5 % (scenario
+step-x) on model heavy-soft-weak``. (The Monte Carlo check is part of
+``pidsynth run``'s result, not of the items.)
+
 Every item carries the marker ``pidsynth``. The fixture ``pidsynth_result``
 gives hand-written tests the same per-session cache.
 """
@@ -222,7 +228,7 @@ class RequirementItem(pytest.Item):
         self.mode = mode
 
     def runtest(self) -> None:
-        from pidsynth.testing import _finding, describe_finding
+        from pidsynth.testing import _finding, describe_finding, worst_model
 
         outcome = _cached(self.config, self.path, self.mode)
         if outcome is _NO_DESIGN:
@@ -232,7 +238,7 @@ class RequirementItem(pytest.Item):
         if len(results) <= self.index:
             raise RequirementFailed(f"the verifier returned {len(results)} results, expected more than "
                                     f"{self.index}; the spec changed during the session?")
-        finding = _finding(results[self.index], self.label, outcome.problem)
+        finding = _finding(results[self.index], self.label, outcome.problem, worst_model(outcome, self.index))
         text = describe_finding(finding)
         if not finding.met and finding.hard:
             raise RequirementFailed(text)

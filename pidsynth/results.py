@@ -3,6 +3,17 @@
 JSON has no infinity: ``inf`` is written as the string ``"inf"`` (``"-inf"``),
 NaN as ``null``, as everywhere in pidsynth's JSON output. Timings live under
 ``solver`` and ``timings`` only, so two runs of one spec differ nowhere else.
+
+Robust (multi-model) synthesis adds one key, ``robust`` (absent otherwise;
+schema 1 is unchanged for single-model results): ``objective`` (``worst`` or
+``mean``), ``met_on_all``, ``models`` (per optimization model, nominal first:
+``label``, ``met``, ``stable``, ``objective``, ``requirements`` rows as at the
+top level), ``worst_models`` (per top-level requirement row, the label of the
+model whose result it is: the top-level rows are each requirement's worst model)
+and ``monte_carlo`` (``null`` or ``count``, ``seed``, ``met``, ``fraction_met``,
+``failed_models`` and ``worst``: per requirement instance ``name``, ``loop``,
+``scenario``, ``limit``, ``measured``, ``margin``, ``met``, ``hard``, ``model``,
+``unit``, ``limit_display``, ``measured_display``).
 """
 
 from __future__ import annotations
@@ -49,6 +60,27 @@ def _gains_row(name: str, structure: str, g: PIDGains) -> dict[str, Any]:
 def _verdict(v: Verdict) -> dict[str, Any]:
     return {"met": v.met, "stable": v.stable, "objective": v.objective,
             "requirements": [_requirement_row(r) for r in v.requirements]}
+
+
+def _robust(result: SynthesisResult) -> dict[str, Any] | None:
+    rb = result.robust
+    if rb is None:
+        return None
+    mc = rb.monte_carlo
+    return {
+        "objective": rb.objective,
+        "met_on_all": rb.met_on_all,
+        "models": [{"label": m.label, **_verdict(m.verdict)} for m in rb.models],
+        "worst_models": list(rb.worst_models),
+        "monte_carlo": None if mc is None else {
+            "count": mc.count, "seed": mc.seed, "met": mc.met, "fraction_met": mc.fraction_met,
+            "failed_models": list(mc.failed_models),
+            "worst": [{"name": w.name, "loop": w.loop, "scenario": w.scenario, "limit": w.limit,
+                       "measured": w.measured, "margin": w.margin, "met": w.met, "hard": w.hard, "model": w.model,
+                       "unit": w.unit, "limit_display": w.limit_display, "measured_display": w.measured_display}
+                      for w in mc.worst],
+        },
+    }
 
 
 def result_dict(result: SynthesisResult) -> dict[str, Any]:
@@ -113,6 +145,9 @@ def result_dict(result: SynthesisResult) -> dict[str, Any]:
             for b in result.baselines
         ],
     }
+    robust = _robust(result)
+    if robust is not None:
+        data["robust"] = robust
     return json_value(data)
 
 
@@ -170,6 +205,7 @@ def summary_text(result: SynthesisResult) -> str:
         lines += ["", "claimed vs verified discrepancies:", *[f"  {d}" for d in result.discrepancies]]
     if result.solver.conflicting:
         lines += ["", "requirements that could not be met together: " + ", ".join(result.solver.conflicting)]
+    lines += _robust_lines(result)
     lines += ["", "classical baselines (verified the same way):"]
     for b in result.baselines:
         failed = sorted({r.name for r in b.verdict.requirements if not r.met})
@@ -183,6 +219,31 @@ def summary_text(result: SynthesisResult) -> str:
         f"start '{result.solver.start_point}'",
     ]
     return "\n".join(lines) + "\n"
+
+
+def _robust_lines(result: SynthesisResult) -> list[str]:
+    rb = result.robust
+    if rb is None:
+        return []
+    lines = ["", f"robust design ({rb.objective}-case objective) on {len(rb.models)} models "
+                 f"(the requirement rows above are each requirement's worst model):"]
+    for m in rb.models:
+        failed = sorted({f"{r.name}[{r.loop}]" if r.loop else r.name for r in m.verdict.failed() if r.hard})
+        verdict = "meets all" if m.verdict.met else "fails " + ", ".join(failed)
+        lines.append(f"  {m.label:28s} objective {_fmt(m.verdict.objective)}  {verdict}")
+    worst = [f"{r.name}" + (f"[{r.loop}]" if r.loop else "") + f" -> {label}"
+             for r, label in zip(result.verdict.requirements, rb.worst_models)]
+    lines.append("  worst model per requirement: " + ", ".join(worst))
+    mc = rb.monte_carlo
+    if mc is not None:
+        lines += ["", f"Monte Carlo check on {mc.count} models not used in the optimization (seed {mc.seed}): "
+                      f"{mc.met} of {mc.count} meet every requirement ({100 * mc.fraction_met:.1f} %)"]
+        for w in mc.worst:
+            where = f"{w.loop or 'all'}" + (f" / {w.scenario}" if w.scenario else "")
+            mark = "PASS" if w.met else "FAIL"
+            lines.append(f"  [{mark}] {w.name:20s} {where:24s} worst {_fmt(w.measured_display)} {w.unit:4s} "
+                         f"(limit {_fmt(w.limit_display)}) on {w.model}")
+    return lines
 
 
 def write_outputs(result: SynthesisResult, out_dir: Path) -> list[Path]:

@@ -54,6 +54,9 @@ class CheckResult:
         The verified :class:`~pidsynth.synthesis.synthesize.Verdict`.
     source
         Where the gains came from: ``"stored gains"`` or the result.json path.
+    worst_models
+        Robust specs: per verdict row, the label of the plant model whose
+        result it is (each row is the requirement on its worst model); empty otherwise.
     """
 
     name: str
@@ -61,6 +64,7 @@ class CheckResult:
     gains: tuple[PIDGains, ...]
     verdict: Any
     source: str
+    worst_models: tuple[str, ...] = ()
 
     @property
     def met(self) -> bool:
@@ -87,6 +91,8 @@ class Finding:
         The verdict and whether the requirement is a constraint.
     margin
         Signed distance to the limit in display units (>= 0 met).
+    model
+        Robust specs: the plant model the value belongs to (the requirement's worst); else None.
     """
 
     name: str
@@ -99,6 +105,7 @@ class Finding:
     met: bool
     hard: bool
     margin: float
+    model: str | None = None
 
 
 # ---------------------------------------------------------------------- the stored design
@@ -204,8 +211,22 @@ def check_design(spec: object) -> CheckResult:
     spec = _load(spec)
     gains, source = stored_design(spec)
     problem = problem_from_spec(spec)
+    if problem.robust is not None:
+        from pidsynth.synthesis.robust import verify_models
+
+        checked = verify_models(problem, list(gains))
+        return CheckResult(problem.name, problem, gains, checked.verdict, source, checked.worst_models)
     verdict, _ = verify_gains(problem, list(gains))
     return CheckResult(problem.name, problem, gains, verdict, source)
+
+
+def worst_model(outcome: object, index: int) -> str | None:
+    """The plant model of row ``index`` of a robust check or result (None for a single-model design)."""
+    models = getattr(outcome, "worst_models", None)
+    if models is None:
+        robust = getattr(outcome, "robust", None)
+        models = robust.worst_models if robust is not None else ()
+    return models[index] if 0 <= index < len(models) else None
 
 
 def check(spec: object) -> Any:
@@ -214,7 +235,7 @@ def check(spec: object) -> Any:
 
 
 # ---------------------------------------------------------------------- findings
-def _finding(r: Any, name: str | None = None, problem: Any | None = None) -> Finding:
+def _finding(r: Any, name: str | None = None, problem: Any | None = None, model: str | None = None) -> Finding:
     req = r.requirement
     measured = req.to_display(r.measured)
     limit = req.to_display(r.limit)
@@ -226,7 +247,7 @@ def _finding(r: Any, name: str | None = None, problem: Any | None = None) -> Fin
                 unit = problem.plant.input_units[lp.input] or ""
     margin = (limit - measured) if req.upper else (measured - limit)
     return Finding(name or r.name, r.loop, r.scenario, measured, limit, unit, bool(req.upper), bool(r.met),
-                   bool(r.hard), margin)
+                   bool(r.hard), margin, model)
 
 
 def _finding_from_row(row: Mapping[str, Any]) -> Finding:
@@ -321,6 +342,8 @@ def describe_finding(f: Finding) -> str:
     else:
         op = ">" if f.upper else "<"
     where = f" (scenario {f.scenario})" if f.scenario else ""
+    if f.model is not None:
+        where += f" on model {f.model}"
     soft = "" if f.hard else " [soft]"
     return (f"{f.loop or 'all loops'}: {f.name} {_number(f.measured)}{unit} {op} limit "
             f"{_number(f.limit)}{unit}{where}{soft}")

@@ -435,6 +435,29 @@ def _solver(result: SynthesisResult) -> dict[str, Any]:
     }
 
 
+def _robust(result: SynthesisResult) -> dict[str, Any] | None:
+    """The per-model tables and the Monte Carlo summary of a robust design (None otherwise)."""
+    rb = getattr(result, "robust", None)
+    if rb is None:
+        return None
+    models = []
+    for m in rb.models:
+        failed = sorted({f"{r.name} [{r.loop}]" if r.loop else r.name for r in m.verdict.failed() if r.hard})
+        models.append({"label": m.label, "met": m.verdict.met, "failed": failed,
+                       "objective": format_number(m.verdict.objective, 6),
+                       "requirements": [requirement_row(r) for r in m.verdict.requirements]})
+    mc = rb.monte_carlo
+    monte_carlo = None
+    if mc is not None:
+        monte_carlo = {
+            "count": mc.count, "seed": mc.seed, "met": mc.met, "percent": format_number(100 * mc.fraction_met, 4),
+            "worst": [{"name": w.name, "loop": w.loop or "all", "scenario": w.scenario or "–",
+                       "limit": format_number(w.limit_display), "measured": format_number(w.measured_display),
+                       "unit": w.unit, "model": w.model, "met": w.met} for w in mc.worst],
+        }
+    return {"objective": rb.objective, "models": models, "monte_carlo": monte_carlo}
+
+
 # ---------------------------------------------------------------------- entry points
 def report_context(result: SynthesisResult) -> dict[str, Any]:
     """Everything the template shows, as plain strings, numbers, lists and inline SVG."""
@@ -465,6 +488,7 @@ def report_context(result: SynthesisResult) -> dict[str, Any]:
         "solver": _solver(result),
         "horizon": format_number(problem.horizon),
         "oversample": problem.verification.oversample,
+        "robust": _robust(result),
     }
 
 

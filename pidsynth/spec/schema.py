@@ -21,6 +21,7 @@ from pidsynth.spec.fields import (
     _reference_validator, any_quantity, issue, list_of, to_number, to_quantity,
 )
 from pidsynth.spec.plant import PlantSpec
+from pidsynth.spec.robust import RobustSpec
 from pidsynth.spec.reader import Position, YamlDocument, describe, parse_path
 
 TIME_DOMAIN_REQUIREMENTS = (
@@ -671,6 +672,9 @@ class Spec(Section):
         See the respective classes; all have defaults.
     check
         Optional: the stored design that ``check`` mode verifies, see :class:`CheckSpec`.
+    robust
+        Optional: parameter spread and models for robust (multi-model) synthesis,
+        see :class:`~pidsynth.spec.robust.RobustSpec`.
     """
 
     schema_version: Annotated[int, BeforeValidator(_schema_version)] = Field(1, alias="schema")
@@ -689,6 +693,7 @@ class Spec(Section):
     verification: VerificationSpec = VerificationSpec()
     outputs: OutputsSpec = OutputsSpec()
     check: CheckSpec | None = None
+    robust: RobustSpec | None = None
 
     _document: YamlDocument | None = PrivateAttr(None)
 
@@ -712,6 +717,10 @@ class Spec(Section):
             if self.controller.method != "tustin":
                 raise issue(("controller", "prewarp"), f"pre-warping applies to method 'tustin' only, "
                                                        f"not {self.controller.method!r}")
+        if self.robust is not None:
+            from pidsynth.spec.robust import sample_models
+
+            sample_models(self)  # names and ranges against the plant kind; raises at the offending key
         if dt is not None and self.horizon is not None and self.horizon < 2 * dt:
             raise issue(("horizon",), f"expected a horizon of at least two samples ({2 * dt:g} s), "
                                       f"found {self.horizon:g} s")

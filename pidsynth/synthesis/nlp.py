@@ -233,11 +233,16 @@ def _controller_coefficients(problem: Problem, gains: list[dict[str, Any]]) -> l
     return out
 
 
-def build_symbolic_loop(problem: Problem, scaling: GainScaling, omega: np.ndarray) -> SymbolicLoop:
-    """Unroll every scenario and evaluate the loop-at-a-time sensitivities on ``omega``."""
+def build_symbolic_loop(problem: Problem, scaling: GainScaling, omega: np.ndarray, theta: Any = None) -> SymbolicLoop:
+    """Unroll every scenario and evaluate the loop-at-a-time sensitivities on ``omega``.
+
+    ``theta`` is the vector of variables to build on (new symbols when None);
+    the models of a robust problem share one.
+    """
     import casadi as ca
 
-    theta = ca.SX.sym("theta", scaling.size)
+    if theta is None:
+        theta = ca.SX.sym("theta", scaling.size)
     gains = scaling.gains_symbolic(theta, problem)
     coeffs = _controller_coefficients(problem, gains)
     plant_d = problem.plant.discretize(problem.step)
@@ -452,6 +457,7 @@ class BlockInfo:
     instance: Instance
     start: int
     stop: int
+    model: int = 0  # index into Problem.models
 
 
 @dataclass(frozen=True)
@@ -487,8 +493,22 @@ class SynthesisNLP:
         self.omega = omega if omega is not None else frequency_grid(problem, problem.solver.frequency_points)
         self.elastic = elastic
         self.sym = build_symbolic_loop(problem, self.scaling, self.omega)
+        # robust synthesis: the closed loop of every further model on the same variables
+        self.model_problems = tuple(problem.for_model(plant) for plant in problem.models)
+        self.syms = (self.sym, *(build_symbolic_loop(pm, self.scaling, self.omega, self.sym.theta)
+                                 for pm in self.model_problems[1:]))
         self.u_scale = self._u_scale()
         f = _objective(self.sym, problem, self.scaling, self.u_scale)
+        self._f_models = None  # the vector of model objectives (epigraph form of a worst-case objective)
+        if len(self.syms) > 1 and problem.objective.kind is not ObjectiveKind.MAX_INTEGRAL_GAIN:
+            from pidsynth.synthesis.problem import RobustObjective
+
+            values = [f, *(_objective(sm, pm, self.scaling, self.u_scale)
+                           for sm, pm in zip(self.syms[1:], self.model_problems[1:]))]
+            if problem.robust.objective is RobustObjective.MEAN:
+                f = sum(values[1:], values[0]) / len(values)
+            else:
+                self._f_models = ca.vertcat(*values)
 
         from pidsynth.constraints.requirements import Stability
 
@@ -497,17 +517,18 @@ class SynthesisNLP:
         requirements = list(problem.requirements)
         if not any(isinstance(r, Stability) for r in requirements):
             requirements.append(Stability(0.0))  # the closed loop must be stable, always
-        for req in requirements:
-            for inst in req.instances(problem):
-                expr = req.constraints(self.sym, inst)
-                if expr is None:
-                    continue
-                size = expr.shape[0]
-                blocks.append(BlockInfo(req, inst, offset, offset + size))
-                # stability is never relaxed: the starts are stable, and an unstable compromise is no answer
-                soft.append((elastic or not req.hard) and not isinstance(req, Stability))
-                g_parts.append(expr)
-                offset += size
+        for model, (sym_m, problem_m) in enumerate(zip(self.syms, self.model_problems)):
+            for req in requirements:
+                for inst in req.instances(problem_m):
+                    expr = req.constraints(sym_m, inst)
+                    if expr is None:
+                        continue
+                    size = expr.shape[0]
+                    blocks.append(BlockInfo(req, inst, offset, offset + size, model))
+                    # stability is never relaxed: the starts are stable, and an unstable compromise is no answer
+                    soft.append((elastic or not req.hard) and not isinstance(req, Stability))
+                    g_parts.append(expr)
+                    offset += size
         self.blocks = tuple(blocks)
         self._soft = soft
         nslack = sum(soft)
@@ -528,10 +549,12 @@ class SynthesisNLP:
         self._band = np.zeros(offset, dtype=int)  # 0: none, 1: phase margin, 2: gain margin
         self._band_loop = np.zeros(offset, dtype=int)
         self._band_freq = np.zeros(offset, dtype=int)
+        self._band_model = np.zeros(offset, dtype=int)
         for bl, is_soft in zip(blocks, soft):
             if isinstance(bl.requirement, (PhaseMargin, GainMargin)):
                 self._band[bl.start:bl.stop] = 1 if isinstance(bl.requirement, PhaseMargin) else 2
                 self._band_loop[bl.start:bl.stop] = bl.instance.loop
+                self._band_model[bl.start:bl.stop] = bl.model
                 self._band_freq[bl.start:bl.stop] = np.arange(bl.stop - bl.start)
             elif isinstance(bl.requirement, (_FrequencyRequirement, Stability)) or bl.stop - bl.start <= 2:
                 self._always[bl.start:bl.stop] = True
@@ -543,15 +566,21 @@ class SynthesisNLP:
         self._slack = slack
         self._g_all = ca.vertcat(*g_parts) if g_parts else ca.SX(0, 1)
         self._g_all_fun = ca.Function("g_all", [self.sym.theta], [self._g_all])
-        self._f_raw = ca.Function("f", [self.sym.theta], [f])
-        self._outputs = ca.Function(
-            "outputs", [self.sym.theta],
-            [*[self.sym.y[s.name] for s in problem.scenarios], *[self.sym.u[s.name] for s in problem.scenarios],
-             *self.sym.s_re, *self.sym.s_im],
-        )
+        worst = self._f_models is not None
+        self._f_raw = ca.Function("f", [self.sym.theta], [ca.mmax(self._f_models) if worst else f])
+        self._outputs_of = [
+            ca.Function("outputs", [self.sym.theta],
+                        [*[sm.y[s.name] for s in problem.scenarios], *[sm.u[s.name] for s in problem.scenarios],
+                         *sm.s_re, *sm.s_im])
+            for sm in self.syms
+        ]
+        self._outputs = self._outputs_of[0]
+        # worst case: minimize t subject to J_m / f_scale <= t for every model m
+        self._epigraph = ca.SX.sym("t", 1 if worst else 0)
         self._fsym = f
         self._penalty = penalty
-        self._x = ca.vertcat(self.sym.theta, slack)
+        self._x = ca.vertcat(self.sym.theta, self._epigraph, slack)
+        self._slack_offset = self.scaling.size + self._epigraph.shape[0]
         self.ng = offset
         self.build_time_s = time.perf_counter() - t0
         self.solver_build_time_s = 0.0
@@ -580,6 +609,9 @@ class SynthesisNLP:
                 if k >= 0:
                     select[r, int(k)] = 1.0
             g = g - ca.mtimes(select, self._slack)
+        if self._f_models is not None:
+            f = self._epigraph[0]
+            g = ca.vertcat(g, self._f_models / f_scale - self._epigraph[0])
         nlp = {"x": self._x, "f": f + self._penalty, "g": g}
         ipopt = {
             "print_level": opts.print_level,
@@ -600,9 +632,9 @@ class SynthesisNLP:
         """The (unscaled) objective of a gain set as the NLP sees it."""
         return float(self._f_raw(self.scaling.theta(gains)))
 
-    def outputs_at(self, theta: np.ndarray) -> tuple[dict, dict, np.ndarray]:
-        """The NLP model's own responses and sensitivities at ``theta`` (for the claim)."""
-        res = self._outputs(theta)
+    def outputs_at(self, theta: np.ndarray, model: int = 0) -> tuple[dict, dict, np.ndarray]:
+        """The NLP model's own responses and sensitivities at ``theta`` (for the claim) on one plant model."""
+        res = self._outputs_of[model](theta)
         ns = len(self.problem.scenarios)
         nl = len(self.problem.loops)
         ys = {s.name: np.asarray(res[i]) for i, s in enumerate(self.problem.scenarios)}
@@ -625,7 +657,16 @@ class SynthesisNLP:
         with np.errstate(divide="ignore", invalid="ignore"):
             L = 1.0 / s - 1.0
         rows = np.flatnonzero(self._band)
-        values = L[self._band_loop[rows], self._band_freq[rows]]
+        if len(self.syms) > 1:
+            every = []
+            for model in range(len(self.syms)):
+                _, _, s_m = self.outputs_at(theta, model)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    every.append(1.0 / s_m - 1.0)
+            L = np.stack(every)[self._band_model[rows]]
+            values = L[np.arange(rows.size), self._band_loop[rows], self._band_freq[rows]]
+        else:
+            values = L[self._band_loop[rows], self._band_freq[rows]]
         mag = np.abs(values)
         pm_band = (mag > CROSSOVER_BAND[0]) & (mag < CROSSOVER_BAND[1])
         gm_band = (mag < 1.0) & (values.real < 0) & (np.abs(values.imag) < np.abs(values.real))
@@ -659,9 +700,13 @@ class SynthesisNLP:
             if k >= 0 and np.isfinite(values0[k_row]):
                 slack0[k] = max(slack0[k], values0[k_row])
         slack0 = slack0 + 1e-3
-        lbx = np.concatenate([lo, np.zeros(self.nslack)])
-        ubx = np.concatenate([hi, np.maximum(10 * slack0, 1.0)])
-        x0 = np.concatenate([theta0, slack0]) if self.nslack else theta0
+        nepi = self._epigraph.shape[0]
+        # the epigraph variable starts at the worst model's (scaled) objective
+        worst0 = float(self._f_raw(theta0)) / f_scale if nepi else 0.0
+        t0 = np.full(nepi, worst0 if math.isfinite(worst0) else 1.0)
+        lbx = np.concatenate([lo, np.full(nepi, -np.inf), np.zeros(self.nslack)])
+        ubx = np.concatenate([hi, np.full(nepi, np.inf), np.maximum(10 * slack0, 1.0)])
+        x0 = np.concatenate([theta0, t0, slack0]) if self.nslack or nepi else theta0
         elapsed, iterations, history, status, success = 0.0, 0, [], "not run", False
         for _round in range(_MAX_EXCHANGE_ROUNDS):
             rows = np.flatnonzero(keep)
@@ -687,7 +732,7 @@ class SynthesisNLP:
             x0 = np.asarray(res["x"]).ravel()
             theta = x0[: self.scaling.size]
             values = np.asarray(self._g_all_fun(theta)).ravel()
-            slack_of_row = np.where(self._row_slack >= 0, x0[self.scaling.size + np.maximum(self._row_slack, 0)], 0.0) if self.nslack else 0.0
+            slack_of_row = np.where(self._row_slack >= 0, x0[self._slack_offset + np.maximum(self._row_slack, 0)], 0.0) if self.nslack else 0.0
             applicable = self._applicable(theta)
             missing = (~keep) & applicable & ((values - slack_of_row > 1e-9) | ~np.isfinite(values))
             if not np.any(missing):
@@ -698,7 +743,7 @@ class SynthesisNLP:
         k = 0
         for b_idx, is_soft in enumerate(self._soft):
             if is_soft:
-                slacks[b_idx] = float(x0[self.scaling.size + k])
+                slacks[b_idx] = float(x0[self._slack_offset + k])
                 k += 1
         return NLPSolution(
             theta=theta,

@@ -8,7 +8,7 @@ verifier and the baselines all work on. It is built from a spec by
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 
 import numpy as np
@@ -194,6 +194,53 @@ class ScenarioSignals:
     target: np.ndarray
 
 
+class RobustObjective(StrEnum):
+    """How the objectives of several plant models combine."""
+
+    WORST = "worst"
+    MEAN = "mean"
+
+
+@dataclass(frozen=True)
+class ModelSet:
+    """Plant models besides the nominal one, for robust (multi-model) synthesis.
+
+    Parameters
+    ----------
+    models
+        Optimization models other than the nominal ``Problem.plant``: every
+        hard requirement must hold on each of them too.
+    labels
+        One label per model, e.g. ``"mass+20%,stiffness-10%"``.
+    objective
+        ``worst``: minimize the largest model objective (epigraph form);
+        ``mean``: minimize the mean over all models (nominal included).
+    monte_carlo, monte_carlo_labels
+        Models sampled from the parameter ranges and not used in the
+        optimization, for the verifier's Monte Carlo check.
+    monte_carlo_seed
+        The seed the Monte Carlo models were drawn with (reported).
+    nominal_label
+        The label of ``Problem.plant``.
+    """
+
+    models: tuple[Plant, ...] = ()
+    labels: tuple[str, ...] = ()
+    objective: RobustObjective = RobustObjective.WORST
+    monte_carlo: tuple[Plant, ...] = ()
+    monte_carlo_labels: tuple[str, ...] = ()
+    monte_carlo_seed: int | None = None
+    nominal_label: str = "nominal"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "objective", RobustObjective(self.objective))
+        if len(self.labels) != len(self.models):
+            raise ValueError(f"expected one label per robust model ({len(self.models)}), found {len(self.labels)}")
+        if len(self.monte_carlo_labels) != len(self.monte_carlo):
+            raise ValueError(f"expected one label per Monte Carlo model ({len(self.monte_carlo)}), "
+                             f"found {len(self.monte_carlo_labels)}")
+
+
 @dataclass(frozen=True)
 class Problem:
     """A resolved synthesis problem.
@@ -211,6 +258,8 @@ class Problem:
         Simulated time per scenario in seconds.
     method, prewarp
         Controller discretization.
+    robust
+        Further plant models (robust synthesis); ``None`` for a single model.
     """
 
     plant: Plant
@@ -229,9 +278,17 @@ class Problem:
     #: allocation matrix (rows: generalized forces, columns: inputs) when the model has one
     plant_parameters: tuple[tuple[str, float, str], ...] = ()
     allocation: tuple[tuple[float, ...], ...] | None = None
+    robust: ModelSet | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "method", Method(self.method))
+        if self.robust is not None:
+            shape = (self.plant.noutputs, self.plant.ninputs)
+            for label, model in zip(self.robust.labels + self.robust.monte_carlo_labels,
+                                    self.robust.models + self.robust.monte_carlo):
+                if (model.noutputs, model.ninputs) != shape:
+                    raise ValueError(f"robust model {label} has {model.noutputs} outputs and {model.ninputs} inputs; "
+                                     f"every model needs the nominal plant's {shape[0]} and {shape[1]}")
         if not self.loops:
             raise ValueError("a problem needs at least one loop")
         if not self.scenarios:
@@ -248,6 +305,22 @@ class Problem:
             if not (0 <= lp.output < self.plant.noutputs and 0 <= lp.input < self.plant.ninputs):
                 raise ValueError(f"loop {lp.name} pairs output {lp.output} and input {lp.input}, outside the plant's "
                                  f"{self.plant.noutputs} outputs and {self.plant.ninputs} inputs")
+
+    @property
+    def models(self) -> tuple[Plant, ...]:
+        """Every optimization model: the nominal plant first, then the robust models."""
+        return (self.plant, *(self.robust.models if self.robust is not None else ()))
+
+    @property
+    def model_labels(self) -> tuple[str, ...]:
+        """Labels of :attr:`models` (``("nominal",)`` for a single-model problem)."""
+        if self.robust is None:
+            return ("nominal",)
+        return (self.robust.nominal_label, *self.robust.labels)
+
+    def for_model(self, plant: Plant) -> Problem:
+        """The same problem on another plant model, as a single-model problem."""
+        return replace(self, plant=plant, robust=None)
 
     @property
     def pairing(self) -> tuple[tuple[int, int], ...]:

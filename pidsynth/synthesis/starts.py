@@ -184,9 +184,14 @@ def _first_line(exc: Exception) -> str:
 
 
 def _instability(problem: Problem, gains: list[PIDGains]) -> float:
-    """Distance from stability (<= 0 stable): log spectral radius, or max Re(s) in continuous time."""
+    """Distance from stability (<= 0 stable): log spectral radius, or max Re(s) in continuous time.
+
+    On a robust problem, the largest over every optimization model.
+    """
     from pidsynth.synthesis.verify import closed_loop_poles
 
+    if problem.robust is not None:
+        return max(_instability(problem.for_model(plant), gains) for plant in problem.models)
     try:
         poles, dt = closed_loop_poles(problem, gains)
     except (ValueError, np.linalg.LinAlgError):
@@ -204,30 +209,40 @@ def stabilize_start(problem: Problem, start: StartPoint, *, max_halvings: int = 
 
     Per-loop rules ignore the coupling, so their gains can destabilize the
     coupled loop. Greedy detuning: halve all gains of the one loop whose
-    halving reduces the instability most, until the loop is stable (the
-    derivative filter follows the loop's own rule). Returns None when that
-    fails.
+    halving reduces the instability most, or quarter only its integral gain
+    (a longer integral time: on an integrating plant, halving every gain keeps
+    Ti, and with Ti below the plant's lag no gain is stable), until the loop
+    is stable (the derivative filter follows the loop's own rule). Returns
+    None when that fails.
     """
     gains = list(start.gains)
     level = _instability(problem, gains)
     if level < 0:
         return start
     factors = [1.0] * len(gains)
+    integral = [1.0] * len(gains)
     for _ in range(max_halvings):
         best = None
         for i in range(len(gains)):
-            trial = list(gains)
             g = gains[i]
-            trial[i] = problem.loops[i].gains(kp=g.kp * 0.5, ki=g.ki * 0.5, kd=g.kd * 0.5)
-            value = _instability(problem, trial)
-            if best is None or value < best[0]:
-                best = (value, i, trial)
+            moves = [(0.5, 0.5, 0.5)] + ([(1.0, 0.25, 1.0)] if g.ki else [])
+            for move in moves:
+                trial = list(gains)
+                trial[i] = problem.loops[i].gains(kp=g.kp * move[0], ki=g.ki * move[1], kd=g.kd * move[2])
+                value = _instability(problem, trial)
+                if best is None or value < best[0]:
+                    best = (value, i, trial, move)
         if best is None:
             return None
-        level, i, gains = best
-        factors[i] *= 0.5
+        level, i, gains, move = best
+        if move[0] == 0.5:
+            factors[i] *= 0.5
+        else:
+            integral[i] *= move[1]
         if level < 0:
-            detuned = ", ".join(f"{lp.name} x{f:g}" for lp, f in zip(problem.loops, factors) if f != 1.0)
+            detuned = ", ".join(
+                f"{lp.name} x{f:g}" + (f" (ki x{k:g})" if k != 1.0 else "")
+                for lp, f, k in zip(problem.loops, factors, integral) if f != 1.0 or k != 1.0)
             return StartPoint(start.name, tuple(gains), (*start.notes, f"detuned for MIMO stability: {detuned}"),
                               start.source, start.variant)
     return None

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,6 +27,9 @@ from pidsynth.synthesis.pid import PIDGains
 from pidsynth.synthesis.problem import ObjectiveKind, Problem
 from pidsynth.synthesis.starts import StartPoint, classical_starts, stabilize_start
 from pidsynth.synthesis.verify import claimed_evaluation, design_recurrences, evaluate_design
+
+if TYPE_CHECKING:
+    from pidsynth.synthesis.robust import RobustReport
 
 Progress = Callable[[str], None]
 _DEFAULT_STARTS = 2  # the best two ranked starts are always solved
@@ -98,6 +102,10 @@ class SynthesisResult:
         Verified requirements (with the solver's claims) and objective.
     baselines
         The classical rules, verified the same way.
+    robust
+        Robust synthesis: the requirements on every model and the Monte Carlo
+        check (None for a single-model problem); :attr:`verdict` then holds,
+        per requirement, the worst model's result.
     """
 
     problem: Problem = field(repr=False)
@@ -108,6 +116,7 @@ class SynthesisResult:
     baselines: tuple[Baseline, ...]
     discrepancies: tuple[str, ...] = ()
     evaluation: Evaluation | None = field(default=None, repr=False)
+    robust: RobustReport | None = None
 
     @property
     def met(self) -> bool:
@@ -152,8 +161,28 @@ def verified_objective(problem: Problem, ev: Evaluation, gains: list[PIDGains]) 
     return total
 
 
-def verify_gains(problem: Problem, gains: list[PIDGains], claimed: Evaluation | None = None) -> tuple[Verdict, Evaluation]:
-    """Verified requirement table and objective of one gain set."""
+def verify_gains(problem: Problem, gains: list[PIDGains],
+                 claimed: Evaluation | Sequence[Evaluation | None] | None = None) -> tuple[Verdict, Evaluation]:
+    """Verified requirement table and objective of one gain set.
+
+    On a robust problem every requirement is verified on every optimization
+    model and each row is the worst model's (see :mod:`pidsynth.synthesis.robust`);
+    the evaluation returned is the nominal model's. ``claimed`` is the
+    solver's view, of the nominal model or one per model.
+    """
+    if problem.robust is not None:
+        from pidsynth.synthesis.robust import verify_models
+
+        checked = verify_models(problem, gains, claimed)
+        return checked.verdict, checked.evaluation
+    if claimed is not None and not isinstance(claimed, Evaluation):
+        claimed = claimed[0] if claimed else None
+    return verify_single_model(problem, gains, claimed)
+
+
+def verify_single_model(problem: Problem, gains: list[PIDGains],
+                        claimed: Evaluation | None = None) -> tuple[Verdict, Evaluation]:
+    """Verified requirement table and objective of one gain set on ``problem.plant`` alone."""
     from pidsynth.constraints.requirements import Stability
 
     ev = evaluate_design(problem, gains)
@@ -221,7 +250,7 @@ def synthesize(problem: Problem, *, progress: Progress | None = None) -> Synthes
         solve_time += sol.solve_time_s
         iterations += sol.iterations
         say(f"start {st.name}: {sol.status} after {sol.iterations} iterations ({sol.solve_time_s:.2f} s)")
-        claimed = claimed_evaluation(problem, nlp, sol.theta)
+        claimed = _claims(problem, nlp, sol.theta)
         verdict, ev = verify_gains(problem, sol.gains, claimed)
         candidates.append((st, sol, verdict, ev, nlp))
 
@@ -230,6 +259,10 @@ def synthesize(problem: Problem, *, progress: Progress | None = None) -> Synthes
     # violation between grid points, add those frequencies and solve again.
     while rounds < 4 and not best[2].met and _frequency_failures(best[2]):
         extra = _peak_frequencies(problem, best[3], best[2])
+        if problem.robust is not None:
+            # the violation may be on any model: add every model's sensitivity peaks
+            extra = np.concatenate([extra, *(_peak_frequencies(pm, evaluate_design(pm, best[1].gains), best[2])
+                                             for pm in best[4].model_problems[1:])])
         if extra.size == 0:
             break
         rounds += 1
@@ -239,7 +272,7 @@ def synthesize(problem: Problem, *, progress: Progress | None = None) -> Synthes
         sol = nlp.solve(list(best[1].gains))
         solve_time += sol.solve_time_s
         iterations += sol.iterations
-        claimed = claimed_evaluation(problem, nlp, sol.theta)
+        claimed = _claims(problem, nlp, sol.theta)
         verdict, ev = verify_gains(problem, sol.gains, claimed)
         say(f"grid refinement {rounds}: {sol.status}, {'met' if verdict.met else 'not met'}")
         candidates.append((best[0], sol, verdict, ev, nlp))
@@ -265,8 +298,25 @@ def synthesize(problem: Problem, *, progress: Progress | None = None) -> Synthes
         start_point=st.name, starts_tried=tuple(tried), history=sol.history, elastic=bool(conflicting),
         grid_rounds=rounds, conflicting=conflicting,
     )
+    robust = None
+    if problem.robust is not None:
+        from pidsynth.synthesis.robust import robust_report, verify_models
+
+        robust = robust_report(problem, list(sol.gains), verify_models(problem, list(sol.gains),
+                                                                       _claims(problem, used, sol.theta)))
+        if robust.monte_carlo is not None:
+            mc = robust.monte_carlo
+            say(f"Monte Carlo check: {mc.met} of {mc.count} sampled models meet every requirement")
     say(f"done in {time.perf_counter() - t_start:.2f} s: {status}")
-    return SynthesisResult(problem, status, tuple(sol.gains), verdict, report, tuple(baselines), discrepancies, ev)
+    return SynthesisResult(problem, status, tuple(sol.gains), verdict, report, tuple(baselines), discrepancies, ev,
+                           robust)
+
+
+def _claims(problem: Problem, nlp: SynthesisNLP, theta: np.ndarray) -> Evaluation | tuple[Evaluation, ...]:
+    """The solver's own view of its solution: of the plant, or of every model of a robust problem."""
+    if problem.robust is None:
+        return claimed_evaluation(problem, nlp, theta)
+    return tuple(claimed_evaluation(pm, nlp, theta, k) for k, pm in enumerate(nlp.model_problems))
 
 
 def _rank_starts(nlp: SynthesisNLP, starts: list[StartPoint]) -> list[StartPoint]:

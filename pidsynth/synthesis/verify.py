@@ -181,9 +181,12 @@ def evaluate_design(problem: Problem, gains: list[PIDGains]) -> Evaluation:
                       loop_gain=loop_gain, poles=poles, dt=pole_dt, mimo=mimo)
 
 
-def claimed_evaluation(problem: Problem, nlp: object, theta: np.ndarray) -> Evaluation:
-    """The NLP model's own view of its solution: sampled responses and the grid sensitivities."""
-    ys, us, s = nlp.outputs_at(theta)  # type: ignore[attr-defined]
+def claimed_evaluation(problem: Problem, nlp: object, theta: np.ndarray, model: int = 0) -> Evaluation:
+    """The NLP model's own view of its solution: sampled responses and the grid sensitivities.
+
+    ``model`` indexes ``problem.models`` (robust synthesis); pass the problem of that model.
+    """
+    ys, us, s = nlp.outputs_at(theta, model) if model else nlp.outputs_at(theta)  # type: ignore[attr-defined]
     t = np.arange(problem.samples) * problem.step
     responses = {}
     for sc in problem.scenarios:
