@@ -26,6 +26,8 @@ from pidsynth.synthesis.load_disturbance import (
 )
 from pidsynth.synthesis.pid import PIDGains, Structure
 
+pytest_plugins = ["pytester"]
+
 
 def _ms_fopdt(kp: float, ki: float, T: float, L: float) -> float:
     w = np.logspace(-4, 3, 40000)
@@ -207,3 +209,38 @@ def test_mimo_plant_is_rejected() -> None:
     plant = Plant(np.diag([-1.0, -2.0]), np.eye(2), np.eye(2), np.zeros((2, 2)))
     with pytest.raises(PlantError, match="SISO"):
         load_disturbance_problem(plant)
+
+
+# ---------------------------------------------------------------------- the spec route
+def test_the_example_spec_states_this_problem_and_its_stored_gains_verify(pytester) -> None:
+    """The example spec is the same problem; the pytest plugin's check passes on its stored gains."""
+    import importlib.metadata
+    import shutil
+    from pathlib import Path
+
+    import pidsynth.pytest_plugin  # noqa: F401 -- imported before pytester runs (it drops modules imported inside)
+    from pidsynth.plant.fopdt import FOPDT
+    from pidsynth.testing import check
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "load_disturbance_fopdt.pidsynth.yaml"
+    verdict = check(example)
+    assert verdict.met
+    ms = next(r.measured for r in verdict.requirements if r.name == "ms")
+    # the stored gains, checked against the closed form: the 100 ms Tustin PI adds the ZOH's lag
+    assert ms == pytest.approx(1.4, abs=2e-3)
+    # the same problem through the Python API gives the same IAE for these gains
+    problem = load_disturbance_problem(FOPDT(1.0, 1.0, 1.0).plant(), dt=0.1, horizon=40.0)
+    from pidsynth.synthesis.synthesize import verify_gains
+
+    same, _ = verify_gains(problem, [PIDGains(0.346, 0.3547)])
+    assert same.objective == pytest.approx(verdict.objective, rel=1e-6)
+    assert verdict.objective >= 1 / 0.3547 * (1 - 2e-3)  # IAE >= IE = 1/ki
+
+    installed = any(ep.value == "pidsynth.pytest_plugin" for ep in importlib.metadata.entry_points(group="pytest11"))
+    shutil.copy(example, pytester.path / example.name)
+    quiet = ("no:cacheprovider", "no:unraisableexception", "no:hypothesispytest", "no:benchmark")
+    result = pytester.runpytest(*([] if installed else ["-p", "pidsynth.pytest_plugin"]),
+                                *(a for p in quiet for a in ("-p", p)),
+                                "-W", "ignore::pytest.PytestAssertRewriteWarning", "-v")
+    result.assert_outcomes(passed=2)
+    result.stdout.fnmatch_lines(["*load_disturbance_fopdt.pidsynth.yaml::y::ms PASSED*"])
