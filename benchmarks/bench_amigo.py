@@ -29,7 +29,12 @@ def main(argv: list[str] | None = None) -> int:
 
     from pathlib import Path
 
-    from pidsynth.batches.amigo import format_amigo_table, rows_csv, rows_json, run_amigo_batch
+    from pidsynth.batches.amigo import (
+        format_amigo_table,
+        rows_csv,
+        rows_json,
+        run_amigo_batch,
+    )
     from pidsynth.results import write_atomic
 
     structures = ("pi", "pid") if args.structure == "both" else (args.structure,)

@@ -46,7 +46,12 @@ def amigo(
     optimum meets Ms on every plant and is no worse than AMIGO wherever AMIGO meets Ms; 1 otherwise;
     2: bad input.
     """
-    from pidsynth.batches.amigo import format_amigo_table, rows_csv, rows_json, run_amigo_batch
+    from pidsynth.batches.amigo import (
+        format_amigo_table,
+        rows_csv,
+        rows_json,
+        run_amigo_batch,
+    )
     from pidsynth.results import write_atomic
 
     if structure not in ("pi", "pid"):

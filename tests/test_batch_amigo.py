@@ -13,7 +13,12 @@ import json
 
 import pytest
 
-from pidsynth.batches.amigo import AmigoRow, amigo_gains, format_amigo_table, run_amigo_batch
+from pidsynth.batches.amigo import (
+    AmigoRow,
+    amigo_gains,
+    format_amigo_table,
+    run_amigo_batch,
+)
 from pidsynth.cli import main
 from pidsynth.plant.test_batch import batch_plant
 from pidsynth.synthesis.pid import PIDGains

@@ -39,8 +39,8 @@ def _ms_fopdt(kp: float, ki: float, T: float, L: float) -> float:
 def _simulate_fopdt_load(kp: float, ki: float, T: float, L: float, horizon: float, h: float = 1e-3) -> np.ndarray:
     """Unit load step at the input of e^{-sL}/(1+sT) under PI, r = 0: exact first-order step, delay buffer."""
     a = math.exp(-h / T)
-    m = int(round(L / h))
-    n = int(round(horizon / h))
+    m = round(L / h)
+    n = round(horizon / h)
     u_hist = np.zeros(m + 1)
     y = np.zeros(n + 1)
     integral = 0.0
@@ -131,13 +131,13 @@ def _coarse_grid(kps: np.ndarray, kis: np.ndarray, horizon: float = 100.0, h: fl
     n = A.shape[0]
     big = expm(np.block([[A, B], [np.zeros((1, n + 1))]]) * h)
     Ad, Bd = big[:n, :n], big[:n, n:]
-    m = int(round(_DELAY / h))
+    m = round(_DELAY / h)
     x = np.zeros((n, kp.size))
     buf = np.zeros((m + 1, kp.size))
     integral = np.zeros(kp.size)
     iae = np.zeros(kp.size)
     tail = np.zeros(kp.size)
-    steps = int(round(horizon / h))
+    steps = round(horizon / h)
     with np.errstate(all="ignore"):
         for k in range(steps):
             y = (C @ x).ravel()

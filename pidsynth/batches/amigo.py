@@ -180,7 +180,10 @@ def run_amigo_batch(
     progress
         Optional callable receiving one line per plant.
     """
-    from pidsynth.synthesis.load_disturbance import load_disturbance_problem, tune_load_disturbance
+    from pidsynth.synthesis.load_disturbance import (
+        load_disturbance_problem,
+        tune_load_disturbance,
+    )
 
     say = progress or (lambda _msg: None)
     members = tuple(plants) if plants is not None else amigo_test_batch(subset=subset)

@@ -128,7 +128,11 @@ def load_disturbance_problem(
         One loop, one scenario ``"load"`` (unit step at input 0, r = 0), objective IAE,
         requirements ``ms`` (``mt``) and stability.
     """
-    from pidsynth.constraints.requirements import ComplementarySensitivityPeak, SensitivityPeak, Stability
+    from pidsynth.constraints.requirements import (
+        ComplementarySensitivityPeak,
+        SensitivityPeak,
+        Stability,
+    )
 
     if not plant.is_siso:
         raise PlantError(f"the load-disturbance design is for SISO plants; this one has {plant.noutputs} outputs and "
@@ -209,7 +213,7 @@ class _Evaluator:
             self.n = _FFT_POINTS
             self.h = 2.0 * problem.horizon / self.n
         else:
-            self.n = 2 ** int(math.ceil(math.log2(max(2.0 * problem.horizon / problem.dt, 256))))
+            self.n = 2 ** math.ceil(math.log2(max(2.0 * problem.horizon / problem.dt, 256)))
             self.h = problem.dt
         k = np.arange(self.n // 2 + 1)
         w = 2 * math.pi * k / (self.n * self.h)
@@ -372,7 +376,10 @@ class _Search:
 
 
 def _limits(problem: Problem) -> tuple[float, float | None]:
-    from pidsynth.constraints.requirements import ComplementarySensitivityPeak, SensitivityPeak
+    from pidsynth.constraints.requirements import (
+        ComplementarySensitivityPeak,
+        SensitivityPeak,
+    )
 
     ms = next((r.limit for r in problem.requirements if isinstance(r, SensitivityPeak)), math.inf)
     mt = next((r.limit for r in problem.requirements if isinstance(r, ComplementarySensitivityPeak)), None)
@@ -462,7 +469,12 @@ def tune_load_disturbance(
         When no start gives a stable closed loop.
     """
     from pidsynth.synthesis.starts import classical_starts
-    from pidsynth.synthesis.synthesize import Baseline, SolverReport, SynthesisResult, verify_gains
+    from pidsynth.synthesis.synthesize import (
+        Baseline,
+        SolverReport,
+        SynthesisResult,
+        verify_gains,
+    )
 
     say = progress or (lambda _msg: None)
     t0 = time.perf_counter()
