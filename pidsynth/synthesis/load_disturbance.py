@@ -413,13 +413,13 @@ def _grid_starts(search: _Search, centre: np.ndarray, grid: int) -> list[tuple[s
             if v < 1e3:
                 values[idx] = v
     minima = []
-    for idx in np.ndindex(values.shape):
+    shape = values.shape
+    steps = [tuple(d - 1 for d in delta) for delta in np.ndindex(*(3,) * len(shape)) if any(d != 1 for d in delta)]
+    for idx in np.ndindex(shape):
         v = values[idx]
         if not math.isfinite(v):
             continue
-        neighbours = [values[tuple(min(max(i + d, 0), n - 1) for i, d, n in zip(idx, delta, values.shape))]
-                      for delta in np.ndindex(*(3,) * len(idx))
-                      for delta in [tuple(d - 1 for d in delta)] if any(delta)]
+        neighbours = (values[tuple(min(max(i + d, 0), n - 1) for i, d, n in zip(idx, step, shape))] for step in steps)
         if all(v <= u for u in neighbours):
             minima.append((v, idx))
     minima.sort()
