@@ -386,8 +386,10 @@ def convex_pid_design(
         Fixed derivative filter ``tf`` in seconds (PID).
     filter_ratio
         Alternatively ``tf = kd/(kp N)`` with N = ``filter_ratio``: the filter is held fixed during the
-        convex iterations and updated from the converged gains in outer rounds (while the update keeps
-        the constraints met on the grid).
+        convex iterations and moved towards ``kd/(kp N)`` of the converged gains in outer rounds (the
+        gains backed off slightly where needed to stay feasible, so the objective is monotone within a
+        round, not across rounds). Where no move is feasible the returned ``tf`` differs from the
+        ratio; it is always the filter that the design's Ms holds for.
     cs_max
         Optional limit on the noise sensitivity ``|C S|`` (second-order cone after linearization).
     bounds
@@ -501,24 +503,35 @@ def convex_pid_design(
                 F = sign * fresp(w)
                 basis = controller_basis(w, struct, tf=tf, dt=dt, method=meth, prewarp=prewarp)
                 continue
-        if (struct is Structure.PID and filter_ratio is not None and filter_time_constant is None and outer < 4
+        if (struct is Structure.PID and filter_ratio is not None and filter_time_constant is None and outer < 8
                 and x[0] > 0 and x[2] > 0):
-            new_tf = _ratio_tf(x[0], x[2], filter_ratio)
-            if abs(new_tf - tf) > 1e-3 * tf:
-                new_basis = controller_basis(w, struct, tf=new_tf, dt=dt, method=meth, prewarp=prewarp)
-                # the start has no derivative term, so it is feasible for any filter: back off towards it
+            target = _ratio_tf(x[0], x[2], filter_ratio)
+            if abs(target - tf) > 1e-3 * tf:
+                # move the filter towards kd/(kp N) (halving the step at most three times), backing the
+                # gains off slightly towards the start (which has no derivative term, so it is feasible
+                # for any filter) where the new filter alone would violate the limits
+                accepted = None
                 x0 = np.array([start_gains.kp, start_gains.ki, start_gains.kd]) * sign
-                for t in np.linspace(1.0, 0.0, 21):
-                    trial = x0 + t * (x - x0)
-                    if _feasible(F, new_basis, trial, ms, mt, cs_max):
+                for step in (1.0, 0.5, 0.25, 0.125):
+                    cand = tf + step * (target - tf)
+                    w_c = _extend_grid(w, cand, dt)
+                    F_c = sign * fresp(w_c) if w_c.size != w.size else F
+                    b_c = controller_basis(w_c, struct, tf=cand, dt=dt, method=meth, prewarp=prewarp)
+                    for t in (1.0, 0.99, 0.95, 0.9, 0.8, 0.5):
+                        trial = x0 + t * (x - x0)
+                        if _feasible(F_c, b_c, trial, ms, mt, cs_max):
+                            accepted = (cand, w_c, F_c, b_c, trial)
+                            break
+                    if accepted is not None:
                         break
-                outer += 1
-                round_refinements = 0
-                tf, basis, x = new_tf, new_basis, trial
-                iterates.append(_gains(x, sign, tf, names))
-                history.append(float(x[1]))
-                violations.append(max(0.0, _peaks(F, basis, x)[0] - ms))
-                continue
+                if accepted is not None:
+                    outer += 1
+                    round_refinements = 0
+                    tf, w, F, basis, x = accepted
+                    iterates.append(_gains(x, sign, tf, names))
+                    history.append(float(x[1]))
+                    violations.append(max(0.0, _peaks(F, basis, x)[0] - ms))
+                    continue
         break
 
     got_ms, got_mt = _peaks(F, basis, x)
@@ -527,6 +540,18 @@ def convex_pid_design(
         status=status, history=tuple(history), ms=got_ms, mt=got_mt, solver=str(used),
         iterates=tuple(iterates), start=start_gains, refinements=refinements, violations=tuple(violations), omega=w,
     )
+
+
+def _extend_grid(w: np.ndarray, tf: float, dt: float | None) -> np.ndarray:
+    """The grid continued with the same log density up to ``10/tf`` (below Nyquist) when it ends earlier."""
+    hi = 10.0 / tf
+    if dt is not None:
+        hi = min(hi, math.pi / dt * (1 - 1e-6))
+    if hi <= w[-1] * 1.001:
+        return w
+    density = (w.size - 1) / math.log(w[-1] / w[0])
+    count = max(math.ceil(density * math.log(hi / w[-1])), 2)
+    return np.concatenate([w, np.logspace(math.log10(w[-1]), math.log10(hi), count + 1)[1:]])
 
 
 def _ratio_tf(kp: float, kd: float, ratio: float | None) -> float:
