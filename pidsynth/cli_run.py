@@ -144,8 +144,10 @@ def write_run_outputs(result: Any, spec: Any, out: Path, say: Callable[[str], No
     from pidsynth.results import write_outputs
 
     out = Path(out)
+    created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=_STAGING_PREFIX, dir=out))
+    committed = False
     try:
         staged = write_outputs(result, stage)
         _pause("write")
@@ -164,9 +166,13 @@ def write_run_outputs(result: Any, spec: Any, out: Path, say: Callable[[str], No
             for source, target in zip(staged, final):
                 target.parent.mkdir(parents=True, exist_ok=True)
                 os.replace(source, target)
+            committed = True
         return final
     finally:
         shutil.rmtree(stage, ignore_errors=True)
+        if created and not committed:
+            with contextlib.suppress(OSError):  # only if still empty
+                out.rmdir()
 
 
 def _run(spec_path: Path, out: Path, *, quiet: bool, as_json: bool, time_limit: float | None = None) -> int:

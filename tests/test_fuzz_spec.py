@@ -490,3 +490,45 @@ def test_cli_bad_specs_exit_2_with_one_line(text, command, tmp_path):
     assert code == 2, err
     assert err.count("\n") == 1 and "Traceback" not in err and err.startswith(f"{spec}:"), err
     assert not (tmp_path / "out").exists()
+
+
+def _sample_time_sanity() -> bool:
+    import pidsynth.pipeline as pipeline
+
+    return hasattr(pipeline, "_MIN_SAMPLES")
+
+
+@pytest.mark.xfail(not _sample_time_sanity(), strict=True, raises=AssertionError,
+                   reason="a sample time of a few samples per horizon is synthesized (patch J-pipeline-run-spec)")
+@pytest.mark.parametrize("sample_time", ["20 s", "2 s"])
+def test_a_sample_time_in_the_wrong_unit_is_refused(monkeypatch, sample_time):
+    """20 s meant as 20 ms: the default 20 s horizon of a 1 s plant holds 2 samples."""
+    import pidsynth.pipeline as pipeline
+
+    def started(*args, **kwargs):
+        raise AssertionError("the synthesis started")
+
+    monkeypatch.setattr(pipeline, "synthesize", started)
+    spec = parse_spec(f"plant: {{expression: '1/(s+1)'}}\nsample_time: {sample_time}\n"
+                      "requirements: [{type: ms, limit: 1.6}]\n", source=SOURCE)
+    with pytest.raises(SpecError, match=r"sample_time: the sample time .* fewer than 20: is the unit right") as info:
+        pipeline.run_spec(spec)
+    assert LOCATED.match(info.value.one_line()) and info.value.line == 2
+
+
+def _integer_limits() -> bool:
+    try:
+        parse_spec("plant: {expression: '1/(s+1)'}\nsolver: {frequency_points: 100000000}\n")
+    except SpecError:
+        return True
+    return False
+
+
+@pytest.mark.xfail(not _integer_limits(), strict=True, raises=pytest.fail.Exception,
+                   reason="sizes that would build a huge NLP load (patch J-schema-integer-limits)")
+@pytest.mark.parametrize("section, key", [("solver", "frequency_points"), ("solver", "max_iterations"),
+                                          ("verification", "frequency_points"), ("verification", "oversample"),
+                                          ])
+def test_sizes_that_would_hang_the_synthesis_are_refused(section, key):
+    with pytest.raises(SpecError, match=rf"{section}\.{key}: expected an integer .*<= \d+, found 10000000000"):
+        parse_spec(f"plant: {{expression: '1/(s+1)'}}\n{section}: {{{key}: 10000000000}}\n", source=SOURCE)

@@ -11,6 +11,8 @@ staging directory or temporary file may be left behind.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import shutil
 import signal
@@ -136,3 +138,38 @@ def test_the_staged_writer_cleans_up_when_rendering_fails(good_run, tmp_path, mo
     assert code == 3
     assert _snapshot(out) == files
     assert not [p for p in out.rglob("*") if p.name.startswith(".")]
+
+
+def test_names_in_a_spec_cannot_direct_writes_outside_the_output_directory(tmp_path):
+    """The spec's name and loop names look like paths: every file still lands inside --out."""
+    root = tmp_path / "root"
+    (root / "specs").mkdir(parents=True)
+    spec = root / "specs" / "spec.yaml"
+    spec.write_text(SPEC.replace("name: interrupted", "name: ../../escape").replace(
+        "{output: 0, structure: pi}", "{name: ../../evil, output: 0, structure: pi}").replace(
+        "export: [json, c]", "export: []"), encoding="utf-8")
+    out = root / "out"
+    assert main(["run", str(spec), "--out", str(out), "--quiet"]) in (0, 1)
+    outside = {p for p in root.rglob("*") if out not in p.parents and p != out}
+    assert outside == {root / "specs", spec}
+    assert (out / "result.json").is_file() and not [p for p in out.rglob("*") if p.name.startswith(".")]
+
+
+def test_a_loop_name_that_is_no_identifier_fails_the_c_export_and_writes_nothing(tmp_path):
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(SPEC.replace("{output: 0, structure: pi}", "{name: ../../evil, output: 0, structure: pi}")
+                    .replace("report: true", "report: false"), encoding="utf-8")
+    out = tmp_path / "out"
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        code = main(["run", str(spec), "--out", str(out), "--quiet"])
+    assert code == 2 and "a loop name must be ASCII letters" in err.getvalue() and err.getvalue().count("\n") == 1
+    assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["spec.yaml"]
+
+
+def test_an_output_path_that_is_a_file_is_bad_input(good_run, tmp_path):
+    spec, _, _ = good_run
+    blocker = tmp_path / "out"
+    blocker.write_text("not a directory", encoding="utf-8")
+    code = main(["run", str(spec), "--out", str(blocker), "--quiet"])
+    assert code == 2 and blocker.read_text(encoding="utf-8") == "not a directory"
