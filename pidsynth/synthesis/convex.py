@@ -573,7 +573,7 @@ def _signed_bounds(bounds: Mapping[str, tuple[float, float]], sign: float) -> di
 
 def _peak_points(fresp: Callable, sign: float, w: np.ndarray, x: np.ndarray, struct: Structure, tf: float,
                  dt: float | None, meth: Method, prewarp: float | None, ms: float, mt: float | None) -> np.ndarray:
-    """Dense-grid frequencies near a peak of |S| or |T| that exceeds its limit (empty when none does)."""
+    """Dense-grid frequencies where |S| or |T| exceeds its limit, with their neighbours (empty when none does)."""
     logw = np.log(w)
     dense = np.exp(np.interp(np.arange((w.size - 1) * _DENSE_FACTOR + 1) / _DENSE_FACTOR, np.arange(w.size), logw))
     L = sign * fresp(dense) * (x @ controller_basis(dense, struct, tf=tf, dt=dt, method=meth, prewarp=prewarp))
@@ -583,9 +583,12 @@ def _peak_points(fresp: Callable, sign: float, w: np.ndarray, x: np.ndarray, str
     for mag, limit in ((np.abs(S), ms), (np.abs(1.0 - S), mt)):
         if limit is None or np.max(mag) <= limit:
             continue
-        k = int(np.argmax(mag))
-        extra.extend(dense[max(k - 2 * _DENSE_FACTOR, 0): k + 2 * _DENSE_FACTOR + 1: 2])
-    return np.asarray(extra)
+        # every violating dense point and its neighbours: with dead time, |S| has many lobes at high
+        # frequency and the peak can move from one to the next between rounds
+        bad = np.nonzero(mag > limit)[0]
+        near = np.unique(np.clip(np.concatenate([bad - 2, bad - 1, bad, bad + 1, bad + 2]), 0, dense.size - 1))
+        extra.extend(dense[near])
+    return np.unique(np.asarray(extra))
 
 
 # ---------------------------------------------------------------------- problems (spec pipeline)
