@@ -103,6 +103,7 @@ def problem_from_spec(spec: object) -> Problem:
         max_iterations=s.solver.max_iterations, time_limit=float(s.solver.time_limit),
         tolerance=float(s.solver.tolerance), frequency_points=s.solver.frequency_points,
         multistart=s.start.multistart, seed=s.start.seed, start_rules=resolved.start_rules,
+        method=s.solver.method,
     )
     verification = VerificationOptions(
         frequency_points=s.verification.frequency_points, oversample=s.verification.oversample,
@@ -150,6 +151,15 @@ def run_spec(spec: object, *, progress: Progress | None = None) -> SynthesisResu
             "shorten 'horizon' or raise 'sample_time' (at most 20000 samples)",
             file=str(getattr(spec, "source", None)),
         )
+    if problem.solver.method == "convex":
+        from pidsynth.errors import NotApplicableError
+        from pidsynth.synthesis.convex import synthesize_convex
+
+        try:
+            return synthesize_convex(problem, progress=progress)
+        except NotApplicableError as exc:
+            raise SpecError(f"solver.method convex: {exc}", file=str(getattr(spec, "source", None)),
+                            field="solver.method") from exc
     return synthesize(problem, progress=progress)
 
 

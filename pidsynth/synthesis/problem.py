@@ -174,6 +174,12 @@ class SolverOptions:
     start_rules: tuple[str, ...] | None = None  # None: every applicable rule
     print_level: int = 0
     hessian: str = "limited-memory"
+    #: "nlp" (CasADi/IPOPT) or "convex" (convex-concave design of a single PI/PID loop)
+    method: str = "nlp"
+
+    def __post_init__(self) -> None:
+        if self.method not in ("nlp", "convex"):
+            raise ValueError(f"the solver method must be 'nlp' or 'convex', found {self.method!r}")
 
 
 @dataclass(frozen=True)

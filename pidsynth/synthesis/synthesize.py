@@ -223,6 +223,14 @@ def synthesize(problem: Problem, *, progress: Progress | None = None) -> Synthes
     say(f"{len(baselines)} classical baselines verified")
 
     stable_starts = [s for s in (stabilize_start(problem, st) for st in starts) if s is not None]
+    if problem.solver.start_rules is None or "convex" in problem.solver.start_rules:
+        from pidsynth.synthesis.convex import convex_start
+
+        convex = convex_start(problem)  # single PI/PID loop with an ms requirement; None otherwise
+        convex = stabilize_start(problem, convex) if convex is not None else None
+        if convex is not None:
+            stable_starts.append(convex)
+            say(f"convex start: {convex.notes[0]}")
     if not stable_starts:
         raise SolverError(
             "no starting point gives a stable closed loop, even detuned (every classical rule and pole "
