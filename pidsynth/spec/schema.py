@@ -594,13 +594,16 @@ class StartSpec(Section):
 
 
 class SolverSpec(Section):
-    """IPOPT settings: ``max_iterations`` (300), ``time_limit`` (60 s), ``tolerance`` (1e-8),
-    ``frequency_points`` of the NLP's frequency constraints (120)."""
+    """Solver settings: ``method`` (``nlp``, the default: the CasADi/IPOPT NLP; ``convex``: the
+    convex-concave design of one PI/PID loop under its ms/mt requirements), and IPOPT's
+    ``max_iterations`` (300), ``time_limit`` (60 s), ``tolerance`` (1e-8), ``frequency_points``
+    of the NLP's frequency constraints (120)."""
 
-    max_iterations: Integer(ge=1) = 300
+    method: Choice("nlp", "convex") = "nlp"
+    max_iterations: Integer(ge=1, le=100_000) = 300
     time_limit: Quantity("time", gt=0.0) = 60.0
     tolerance: Number(gt=0.0) = 1e-8
-    frequency_points: Integer(ge=8) = 120
+    frequency_points: Integer(ge=8, le=5000) = 120
 
 
 class VerificationSpec(Section):
@@ -608,8 +611,8 @@ class VerificationSpec(Section):
     simulated at dt/oversample between samples, 8), ``tolerance`` of the claimed-vs-verified
     discrepancy that is reported (1e-3)."""
 
-    frequency_points: Integer(ge=16) = 4000
-    oversample: Integer(ge=1) = 8
+    frequency_points: Integer(ge=16, le=500_000) = 4000
+    oversample: Integer(ge=1, le=1000) = 8
     tolerance: Number(gt=0.0) = 1e-3
 
 
