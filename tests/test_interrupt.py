@@ -63,15 +63,18 @@ def good_run(tmp_path_factory):
     return spec, out, files
 
 
-def _interrupted_run(spec: Path, out: Path, phase: str, signum: int) -> tuple[int, list[str]]:
+def _start(spec: Path, out: Path, phase: str) -> subprocess.Popen:
     fifo = out.parent / f"{out.name}.fifo"
     os.mkfifo(fifo)
     env = dict(os.environ, PIDSYNTH_TEST_PAUSE=f"{phase}:{fifo}", PYTHONPATH=str(REPO))
-    child = subprocess.Popen(
+    return subprocess.Popen(
         [sys.executable, "-m", "pidsynth.cli", "run", str(spec), "--out", str(out)],
         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env,
         cwd=out.parent,
     )
+
+
+def _signal_when_paused(child: subprocess.Popen, phase: str, signum: int) -> tuple[int, list[str]]:
     lines = []
     try:
         for line in child.stderr:  # type: ignore[union-attr]
@@ -80,7 +83,7 @@ def _interrupted_run(spec: Path, out: Path, phase: str, signum: int) -> tuple[in
                 child.send_signal(signum)
                 break
         lines += [line.rstrip("\n") for line in child.stderr]  # type: ignore[union-attr]
-        code = child.wait(timeout=120)
+        code = child.wait(timeout=300)
     finally:
         if child.poll() is None:
             child.kill()
@@ -89,17 +92,33 @@ def _interrupted_run(spec: Path, out: Path, phase: str, signum: int) -> tuple[in
     return code, lines
 
 
-@pytest.mark.parametrize("phase, signum, code, word", [
+CASES = [
     ("solve", signal.SIGINT, 130, "interrupted"),
     ("solve", signal.SIGTERM, 143, "terminated"),
     ("write", signal.SIGINT, 130, "interrupted"),
     ("write", signal.SIGTERM, 143, "terminated"),
-])
-def test_an_interrupted_run_keeps_the_earlier_outputs(good_run, tmp_path, phase, signum, code, word):
-    spec, good, files = good_run
-    out = tmp_path / "out"
-    shutil.copytree(good, out)
-    returned, lines = _interrupted_run(spec, out, phase, signum)
+]
+
+
+@pytest.fixture(scope="module")
+def interrupted(good_run, tmp_path_factory):
+    """Every case's child started at once (they run side by side), then each signalled where it paused."""
+    spec, good, _ = good_run
+    root = tmp_path_factory.mktemp("interrupted")
+    children = []
+    for k, (phase, _, _, _) in enumerate(CASES):
+        out = root / f"out{k}"
+        shutil.copytree(good, out)
+        children.append((out, _start(spec, out, phase)))
+    return {case: (out, *_signal_when_paused(child, case[0], case[1]))
+            for (out, child), case in zip(children, CASES)}
+
+
+@pytest.mark.parametrize("case", CASES, ids=[f"{c[0]}-{signal.Signals(c[1]).name}" for c in CASES])
+def test_an_interrupted_run_keeps_the_earlier_outputs(good_run, interrupted, case):
+    _, _, files = good_run
+    _, _, code, word = case
+    out, returned, lines = interrupted[case]
     assert returned == code, "\n".join(lines)
     text = "\n".join(lines)
     assert "Traceback" not in text, text
