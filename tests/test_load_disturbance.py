@@ -244,3 +244,13 @@ def test_the_example_spec_states_this_problem_and_its_stored_gains_verify(pytest
                                 "-W", "ignore::pytest.PytestAssertRewriteWarning", "-v")
     result.assert_outcomes(passed=2)
     result.stdout.fnmatch_lines(["*load_disturbance_fopdt.pidsynth.yaml::y::ms PASSED*"])
+
+
+def test_integrating_plant_with_a_short_delay_starts_from_amigo_for_integrating_processes() -> None:
+    """G6 with L = 0.01 s: the ultimate-point rules start far off; AMIGO's integrating form does not."""
+    d = tune_load_disturbance(batch_plant("G6", 0.01).plant, structure="pi", grid=5)
+    assert d.met and d.ms <= 1.4 * (1 + 1e-4)
+    assert d.iae >= (1.0 / d.gains.ki) * (1 - 2e-3)  # IAE >= IE = 1/ki
+    # AMIGO for integrating processes, Kv = 1 and apparent dead time 1 s: kp = 0.35, Ti = 13.4 s, IE = 13.4/0.35
+    assert d.iae < 13.4 / 0.35
+    assert d.result.problem.horizon >= 100.0  # a hundred apparent dead times

@@ -94,23 +94,6 @@ def _finite(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def _integrating_model(plant: Plant) -> tuple[float, float]:
-    """``(Kv, L)`` of the ramp asymptote ``Kv (t - L)`` of an integrating plant's step response.
-
-    With ``G(s) = H(s)/s`` and H rational times ``e^{-s L0}``: ``Kv = H(0)`` and
-    ``L = L0 - H'(0)/H(0)`` (dead time plus the lags' time constants minus the zeros').
-    """
-    num, den = plant.tf()
-    num = np.atleast_1d(np.asarray(num, dtype=float)).ravel()
-    den = np.trim_zeros(np.atleast_1d(np.asarray(den, dtype=float)).ravel(), "b")  # divide by s
-    den = den[:-1] if den.size and den[-1] == 0 else den
-    h0 = num[-1] / den[-1]
-    dnum = num[-2] if num.size > 1 else 0.0
-    dden = den[-2] if den.size > 1 else 0.0
-    slope = (dnum * den[-1] - num[-1] * dden) / den[-1] ** 2  # H'(0)
-    return float(h0), float(plant.total_delay() - slope / h0)
-
-
 def amigo_gains(plant: Plant, structure: str | Structure, *, filter_ratio: float | None = None,
                 filter_time_constant: float | None = None) -> tuple[PIDGains, str]:
     """The AMIGO controller of a batch plant and the model it used.
@@ -121,17 +104,14 @@ def amigo_gains(plant: Plant, structure: str | Structure, *, filter_ratio: float
     (Åström and Hägglund 2004, J. Process Control 14, 635–650; these are the limits of the FOPDT
     formulas for ``T → ∞`` with ``K/T = Kv``), with ``Kv`` and ``L`` from the ramp asymptote.
     """
+    from pidsynth.synthesis.load_disturbance import amigo_integrating
     from pidsynth.synthesis.rules import tune
 
     structure = Structure(structure)
     ratio = filter_ratio if filter_ratio is not None else 10.0
     poles = plant.poles()
     if np.any(np.abs(poles) < 1e-12):
-        kv, lag = _integrating_model(plant)
-        if structure is Structure.PI:
-            gains = PIDGains.from_ideal(0.35 / (kv * lag), 13.4 * lag)
-        else:
-            gains = PIDGains.from_ideal(0.45 / (kv * lag), 8.0 * lag, 0.5 * lag, filter_ratio=ratio)
+        gains, kv, lag = amigo_integrating(plant, structure, filter_ratio=ratio)
         model = f"integrating Kv={kv:.4g}, L={lag:.4g}"
     else:
         result = tune(plant, "amigo", structure=structure, filter_ratio=ratio)

@@ -56,8 +56,8 @@ if TYPE_CHECKING:
 
     from pidsynth.synthesis.synthesize import SynthesisResult
 
-__all__ = ["LoadDisturbanceDesign", "LoadResponse", "default_horizon", "load_disturbance_problem",
-           "load_response", "tune_load_disturbance"]
+__all__ = ["LoadDisturbanceDesign", "LoadResponse", "amigo_integrating", "default_horizon", "integrating_model",
+           "load_disturbance_problem", "load_response", "tune_load_disturbance"]
 
 LOAD_SCENARIO = "load"
 _FFT_POINTS = 2**14
@@ -65,7 +65,8 @@ _MS_GRID_POINTS = 400
 _DENSE_POINTS = 6000
 _BACKOFF = 2e-4  # design Ms to the limit * (1 - backoff) so the verifier's dense grid confirms it
 _GRID_SPAN = 100.0  # the start grid spans this factor either side of the AMIGO gains (islands far from the rules)
-_SETTLED = 2e-3  # the response is settled when the last half of the window stays below this fraction of its peak
+_SETTLED = 2e-3  # settled: the last half of the window stays below this fraction of the peak
+_PENALTY = 1e3  # objective values from here up mark gains whose load response did not settle
 
 
 # ---------------------------------------------------------------------- problem
@@ -75,18 +76,22 @@ def default_horizon(plant: Plant) -> float:
     Twenty-five ultimate periods ``2π/ω180`` of the plant (the closed loop of an
     Ms ≈ 1.4 design crosses over below ω180); for a plant without a phase
     crossover, twenty-five times the sum of its time constants and dead time.
+    An integrating plant gets at least a hundred times its apparent dead time
+    (dead time plus the other lags): the integral time of a robust PI there is
+    about 13 apparent dead times (AMIGO), and the load response lasts several.
     """
     from pidsynth.synthesis.ultimate import ultimate_point
 
+    poles = plant.poles()
+    lags = sum(1.0 / abs(p) for p in poles if abs(p) > 1e-12)
+    apparent = lags + plant.total_delay()
+    floor = 100.0 * apparent if np.any(np.abs(poles) <= 1e-12) else 0.0
     try:
-        return 25.0 * ultimate_point(plant).tu
+        return max(25.0 * ultimate_point(plant).tu, floor)
     except (NotApplicableError, PlantError, ValueError):
-        poles = plant.poles()
-        lags = sum(1.0 / abs(p) for p in poles if abs(p) > 1e-12)
-        scale = lags + plant.total_delay()
-        if not scale > 0:
+        if not apparent > 0:
             raise PlantError("the plant has neither dynamics nor dead time: give the horizon (s) explicitly") from None
-        return 25.0 * scale
+        return max(25.0 * apparent, floor)
 
 
 def load_disturbance_problem(
@@ -276,6 +281,37 @@ def _ms_grid(problem: Problem, points: int) -> np.ndarray:
     return verification_grid(problem, points)
 
 
+def integrating_model(plant: Plant) -> tuple[float, float]:
+    """``(Kv, L)`` of the ramp asymptote ``Kv (t - L)`` of an integrating plant's step response.
+
+    With ``G(s) = H(s)/s`` and H rational times ``e^{-s L0}``: ``Kv = H(0)`` and
+    ``L = L0 - H'(0)/H(0)`` (dead time plus the lags' time constants minus the zeros').
+    """
+    num, den = plant.tf()
+    num = np.atleast_1d(np.asarray(num, dtype=float)).ravel()
+    den = np.trim_zeros(np.atleast_1d(np.asarray(den, dtype=float)).ravel(), "b")  # divide by s
+    den = den[:-1] if den.size and den[-1] == 0 else den
+    h0 = num[-1] / den[-1]
+    dnum = num[-2] if num.size > 1 else 0.0
+    dden = den[-2] if den.size > 1 else 0.0
+    slope = (dnum * den[-1] - num[-1] * dden) / den[-1] ** 2  # H'(0)
+    return float(h0), float(plant.total_delay() - slope / h0)
+
+
+def amigo_integrating(plant: Plant, structure: str | Structure, *, filter_ratio: float = 10.0
+                      ) -> tuple[PIDGains, float, float]:
+    """The AMIGO controller of an integrating plant, with the ``(Kv, L)`` of :func:`integrating_model`.
+
+    PI ``kp = 0.35/(Kv L)``, ``Ti = 13.4 L``; PID ``kp = 0.45/(Kv L)``, ``Ti = 8 L``, ``Td = 0.5 L``
+    (Åström and Hägglund 2004, J. Process Control 14, 635–650: the limits of the FOPDT AMIGO
+    formulas for ``T → ∞`` with ``K/T = Kv``); derivative filter ``Td/N``.
+    """
+    kv, lag = integrating_model(plant)
+    if Structure(structure) is Structure.PI:
+        return PIDGains.from_ideal(0.35 / (kv * lag), 13.4 * lag), kv, lag
+    return PIDGains.from_ideal(0.45 / (kv * lag), 8.0 * lag, 0.5 * lag, filter_ratio=filter_ratio), kv, lag
+
+
 # ---------------------------------------------------------------------- the design
 @dataclass(frozen=True)
 class LoadDisturbanceDesign:
@@ -348,7 +384,7 @@ class _Search:
         r = self.ev.response(self.gains(x))
         if not (math.isfinite(r.iae) and r.settled):
             # outside the stable, settled set: a large value growing with the distance from it
-            return 1e3 + (min(r.iae, 1e6) / self.scale if math.isfinite(r.iae) else 1e6)
+            return _PENALTY + (min(r.iae, 1e6) / self.scale if math.isfinite(r.iae) else 1e6)
         return r.iae / self.scale
 
     def constraints(self, x: np.ndarray) -> np.ndarray:
@@ -372,6 +408,8 @@ class _Search:
                        options={"maxiter": 200, "ftol": 1e-10})
         x = np.asarray(res.x, dtype=float)
         value = self.objective(x) if self.feasible(x) else math.inf
+        if value >= _PENALTY:  # not settled within the horizon (or unstable): no candidate
+            value = math.inf
         return _Local(name, x, value, int(res.nit))
 
 
@@ -410,7 +448,7 @@ def _grid_starts(search: _Search, centre: np.ndarray, grid: int) -> list[tuple[s
         x = centre + mesh[idx]
         if search.feasible(x):
             v = search.objective(x)
-            if v < 1e3:
+            if v < _PENALTY:
                 values[idx] = v
     minima = []
     shape = values.shape
@@ -484,6 +522,13 @@ def tune_load_disturbance(
     if len(problem.loops) != 1 or not problem.loops[0].structure.has_integral:
         raise ValueError("tune_load_disturbance needs a one-loop problem with integral action (PI or PID)")
     starts = classical_starts(problem)
+    loop = problem.loops[0]
+    if not any(st.name == "amigo" for st in starts) and np.any(np.abs(problem.plant.poles()) <= 1e-12):
+        # the FOPDT rules do not apply to an integrating plant; AMIGO's integrating form does
+        from pidsynth.synthesis.starts import StartPoint
+
+        gains, _, _ = amigo_integrating(problem.plant, loop.structure, filter_ratio=loop.filter_ratio or 10.0)
+        starts = [StartPoint("amigo", (loop.conform(gains),), ("AMIGO for integrating processes",)), *starts]
     sign = _plant_sign(problem)
     tried: list[str] = []
     iterations = 0
@@ -497,7 +542,7 @@ def tune_load_disturbance(
             raise SolverError("no classical rule gives gains of the plant's sign to start from; "
                               "check the plant's sign and units")
         ref = search.objective(named[0][1]) * search.scale
-        search.scale = ref if math.isfinite(ref) and 0 < ref < 1e3 else 1.0
+        search.scale = ref if math.isfinite(ref) and 0 < ref < _PENALTY else 1.0
         centre = dict(named).get("amigo", named[0][1])
         named += _grid_starts(search, centre, grid)
         locals_ = []
@@ -525,10 +570,13 @@ def tune_load_disturbance(
             locals_ = [search.local(loc.start, loc.x) for loc in best[:3]]
             iterations += sum(loc.iterations for loc in locals_)
         ranked = sorted((loc for loc in locals_ if math.isfinite(loc.value)), key=lambda loc: loc.value)
-        if not ranked:
-            raise SolverError("no local search from the rules or the grid reached a stable design meeting Ms; "
-                              f"try a larger ms than {_limits(problem)[0]:g} or a longer horizon")
-        if ev.response(search.gains(ranked[0].x)).settled or _attempt == 3:
+        if ranked and ev.response(search.gains(ranked[0].x)).settled:
+            break
+        if _attempt == 3:
+            if not ranked:
+                raise SolverError("no local search from the rules or the grid reached a stable design meeting Ms "
+                                  f"whose load response settles within {problem.horizon:.4g} s; try a larger ms "
+                                  f"than {_limits(problem)[0]:g} or a longer horizon")
             break
         problem = replace(problem, horizon=2 * problem.horizon)
         say(f"load response not settled within the horizon: horizon doubled to {problem.horizon:.4g} s")
