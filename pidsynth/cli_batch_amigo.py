@@ -42,9 +42,10 @@ def amigo(
 ) -> None:
     """Minimum IAE for a unit load step subject to Ms <= M on the Åström–Hägglund test batch, beside AMIGO.
 
-    Prints the table (plant, gains, IAE, Ms, AMIGO's gains, IAE and Ms, solve time). Exit code 0: the
-    optimum meets Ms on every plant and is no worse than AMIGO wherever AMIGO meets Ms; 1 otherwise;
-    2: bad input.
+    Prints the table: plant, gains, IAE, Ms, AMIGO's gains, IAE and Ms, solve time.
+
+    Exit code 0: the optimum meets Ms on every plant and is no worse than AMIGO wherever AMIGO meets Ms.
+    1: otherwise. 2: bad input.
     """
     from pidsynth.batches.amigo import (
         format_amigo_table,
