@@ -24,9 +24,11 @@ the independent verifier (:func:`pidsynth.synthesis.synthesize.verify_gains`)
 confirms; its IAE, Ms and Mt are the verifier's numbers.
 
 Why not the general NLP: it unrolls the sampled closed loop with the dead time
-as a shift register over the whole horizon and builds the stability condition
-by repeated squaring of that closed-loop matrix; for these plants the set-up
-alone takes minutes, which a batch of seventy plants cannot afford.
+as a shift register over the whole horizon, and its stability condition
+squares that closed-loop matrix symbolically some twenty times; for a plant with
+a dead time of many integration steps, setting up IPOPT on that expression
+takes minutes (the same NLP without the stability rows is set up in seconds
+and finds the same PI), which a batch of seventy plants cannot afford.
 """
 
 from __future__ import annotations
