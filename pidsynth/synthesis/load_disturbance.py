@@ -28,7 +28,7 @@ as a shift register over the whole horizon, and its stability condition
 squares that closed-loop matrix symbolically some twenty times; for a plant with
 a dead time of many integration steps, setting up IPOPT on that expression
 takes minutes (the same NLP without the stability rows is set up in seconds
-and finds the same PI), which a batch of seventy plants cannot afford.
+and finds the same PI), which a batch of about a hundred plants cannot afford.
 """
 
 from __future__ import annotations
