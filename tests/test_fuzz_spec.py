@@ -532,3 +532,18 @@ def _integer_limits() -> bool:
 def test_sizes_that_would_hang_the_synthesis_are_refused(section, key):
     with pytest.raises(SpecError, match=rf"{section}\.{key}: expected an integer .*<= \d+, found 10000000000"):
         parse_spec(f"plant: {{expression: '1/(s+1)'}}\n{section}: {{{key}: 10000000000}}\n", source=SOURCE)
+
+
+@pytest.mark.parametrize("extra, message", [
+    ("objective: {type: iea}", r"objective\.type: .*found 'iea'; did you mean 'iae'\?"),
+    ("controller: {loops: [{output: 0, structure: pdi}]}", r"structure: .*found 'pdi'; did you mean 'pid'\?"),
+    ("controller: {method: tustn}", r"controller\.method: .*did you mean 'tustin'\?"),
+    ("requirements: [{type: overshot, limit: 5 %}]", r"did you mean 'overshoot'\?"),
+    ("start: {rules: [amgio]}", r"start\.rules\[0\]: unknown rule 'amgio'; did you mean 'amigo'\?"),
+    ("controller: {loops: [{output: positon}]}", r"no output named 'positon'.*did you mean 'position'\?"),
+])
+def test_misspelt_values_get_a_did_you_mean(extra, message):
+    text = "plant: {expression: '1/(s+1)', outputs: [position], inputs: [current]}\n" + extra + "\n"
+    with pytest.raises(SpecError, match=message) as info:
+        problem_from_spec(parse_spec(text, source=SOURCE))
+    assert LOCATED.match(info.value.one_line())

@@ -48,7 +48,9 @@ def issue(subpath: tuple[str | int, ...], message: str, *, at_key: bool = False)
 
 def did_you_mean(word: str, options: Sequence[str]) -> str:
     """``"; did you mean 'plant'?"`` or an empty string."""
-    close = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
+    # a transposition ('iea' for 'iae') first: difflib's ratio ranks it below other near misses
+    close = [o for o in options if isinstance(word, str) and len(o) > 1 and sorted(o) == sorted(word) and o != word]
+    close = close or difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
     if not close and isinstance(word, str):
         lowered = {o.lower(): o for o in options}
         close = [lowered[word.lower()]] if word.lower() in lowered else []
