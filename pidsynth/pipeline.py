@@ -142,14 +142,26 @@ def _physical_description(spec: object) -> tuple[tuple, tuple | None]:
     return rows, tuple(tuple(float(v) for v in row) for row in matrix)
 
 
-def run_spec(spec: object, *, progress: Progress | None = None) -> SynthesisResult:
-    """Synthesize the controllers a spec asks for (no files written)."""
+_MIN_SAMPLES = 20  # fewer samples per horizon than this is a unit slip, not a design
+
+
+def run_spec(spec: object, *, progress: Progress | None = None, time_limit: float | None = None) -> SynthesisResult:
+    """Synthesize the controllers a spec asks for (no files written); ``time_limit`` in s bounds the whole synthesis."""
     problem = problem_from_spec(spec)
     if problem.samples > 20000:
         raise SpecError(
             f"the horizon {problem.horizon:g} s holds {problem.samples} samples of {problem.step:g} s; "
             "shorten 'horizon' or raise 'sample_time' (at most 20000 samples)",
             file=str(getattr(spec, "source", None)),
+        )
+    if problem.dt is not None and problem.samples < _MIN_SAMPLES:
+        from pidsynth.spec import spec_error
+
+        raise spec_error(
+            spec, "sample_time",
+            f"the sample time {problem.dt:g} s leaves {problem.samples} samples in the {problem.horizon:g} s "
+            f"horizon, fewer than {_MIN_SAMPLES}: is the unit right (ms rather than s)? Shorten 'sample_time' "
+            "or lengthen 'horizon'",
         )
     if problem.solver.method == "convex":
         from pidsynth.errors import NotApplicableError
@@ -160,7 +172,7 @@ def run_spec(spec: object, *, progress: Progress | None = None) -> SynthesisResu
         except NotApplicableError as exc:
             raise SpecError(f"solver.method convex: {exc}", file=str(getattr(spec, "source", None)),
                             field="solver.method") from exc
-    return synthesize(problem, progress=progress)
+    return synthesize(problem, progress=progress, time_limit=time_limit)
 
 
 def exit_code(result: SynthesisResult) -> int:

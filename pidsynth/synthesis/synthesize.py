@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -196,7 +196,8 @@ def verify_single_model(problem: Problem, gains: list[PIDGains],
 
 
 # ---------------------------------------------------------------------- main entry
-def synthesize(problem: Problem, *, progress: Progress | None = None) -> SynthesisResult:
+def synthesize(problem: Problem, *, progress: Progress | None = None,
+               time_limit: float | None = None) -> SynthesisResult:
     """Tune all loops of ``problem`` at once and verify the result.
 
     Parameters
@@ -205,6 +206,11 @@ def synthesize(problem: Problem, *, progress: Progress | None = None) -> Synthes
         The resolved problem.
     progress
         Optional callable receiving one-line progress messages.
+    time_limit
+        Wall-clock seconds for the whole synthesis (None: no limit). No solve
+        starts after it and no IPOPT run is allowed longer; the best verified
+        design so far is returned with status ``"time_limit"`` (the best stable
+        classical baseline when no solve finished).
 
     Returns
     -------
@@ -213,6 +219,10 @@ def synthesize(problem: Problem, *, progress: Progress | None = None) -> Synthes
     """
     say = progress or (lambda _msg: None)
     t_start = time.perf_counter()
+    deadline = math.inf if time_limit is None else t_start + time_limit
+    if time_limit is not None and time_limit < problem.solver.time_limit:
+        problem = replace(problem, solver=replace(problem.solver, time_limit=time_limit))
+    timed_out = False
     starts = classical_starts(problem)
     say(f"starting points: {', '.join(s.name for s in starts)}")
 
@@ -221,6 +231,8 @@ def synthesize(problem: Problem, *, progress: Progress | None = None) -> Synthes
         verdict, _ = verify_gains(problem, list(st.gains))
         baselines.append(Baseline(st.name, st.gains, verdict, st.notes, st.source))
     say(f"{len(baselines)} classical baselines verified")
+    if time.perf_counter() > deadline:
+        return _baseline_result(problem, baselines, say, t_start)
 
     stable_starts = [s for s in (stabilize_start(problem, st) for st in starts) if s is not None]
     if problem.solver.start_rules is None or "convex" in problem.solver.start_rules:
@@ -253,7 +265,17 @@ def synthesize(problem: Problem, *, progress: Progress | None = None) -> Synthes
     solve_time, iterations = 0.0, 0
     rounds = 1
     for st in chosen:
-        sol = nlp.solve(list(st.gains))
+        if time.perf_counter() > deadline:
+            timed_out = True
+            say(f"time limit of {time_limit:g} s reached: no further starts")
+            break
+        try:
+            sol = nlp.solve(list(st.gains))
+        except (RuntimeError, ValueError, ArithmeticError) as exc:
+            # one start's failure (an IPOPT or evaluation error) must not lose the others
+            tried.append(st.name)
+            say(f"start {st.name}: failed ({type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc).strip() else ''})")
+            continue
         tried.append(st.name)
         solve_time += sol.solve_time_s
         iterations += sol.iterations
@@ -262,10 +284,18 @@ def synthesize(problem: Problem, *, progress: Progress | None = None) -> Synthes
         verdict, ev = verify_gains(problem, sol.gains, claimed)
         candidates.append((st, sol, verdict, ev, nlp))
 
+    if not candidates:
+        if timed_out:
+            return _baseline_result(problem, baselines, say, t_start)
+        raise SolverError(f"the solver failed from every start ({', '.join(tried)}); rerun with --debug, "
+                          "or simplify the requirements")
     best = _best(candidates)
     # Frequency constraints hold on the NLP grid; where the dense grid finds a
     # violation between grid points, add those frequencies and solve again.
     while rounds < 4 and not best[2].met and _frequency_failures(best[2]):
+        if time.perf_counter() > deadline:
+            timed_out = True
+            break
         extra = _peak_frequencies(problem, best[3], best[2])
         if problem.robust is not None:
             # the violation may be on any model: add every model's sensitivity peaks
@@ -297,6 +327,8 @@ def synthesize(problem: Problem, *, progress: Progress | None = None) -> Synthes
     }))
     if not verdict.stable:
         status = "solver_failed"
+    elif timed_out:
+        status = "time_limit"
     else:
         status = "met" if verdict.met else "not_met"
     discrepancies = _discrepancies(problem, verdict)
@@ -325,6 +357,21 @@ def _claims(problem: Problem, nlp: SynthesisNLP, theta: np.ndarray) -> Evaluatio
     if problem.robust is None:
         return claimed_evaluation(problem, nlp, theta)
     return tuple(claimed_evaluation(pm, nlp, theta, k) for k, pm in enumerate(nlp.model_problems))
+
+
+def _baseline_result(problem: Problem, baselines: list[Baseline], say: Progress, t_start: float) -> SynthesisResult:
+    """The result when the time limit runs out before any solve: the best stable classical baseline."""
+    stable = [b for b in baselines if b.verdict.stable]
+    if not stable:
+        raise SolverError("the time limit ran out before the solver ran, and no classical baseline gives a "
+                          "stable closed loop; raise --time-limit")
+    b = min(stable, key=lambda b: (not b.verdict.met, b.verdict.total_violation, b.verdict.objective))
+    verdict, ev = verify_gains(problem, list(b.gains))
+    report = SolverReport(status="time_limit", iterations=0, solve_time_s=0.0, build_time_s=0.0,
+                          start_point=b.rule, starts_tried=(), history=())
+    say(f"done in {time.perf_counter() - t_start:.2f} s: time_limit (best classical baseline {b.rule})")
+    return SynthesisResult(problem=problem, status="time_limit", gains=tuple(b.gains), verdict=verdict,
+                           solver=report, baselines=tuple(baselines), discrepancies=(), evaluation=ev)
 
 
 def _rank_starts(nlp: SynthesisNLP, starts: list[StartPoint]) -> list[StartPoint]:
