@@ -118,3 +118,14 @@ def test_cli_bad_input(args, match, capsys, tmp_path):
     assert code == 2
     assert match in capsys.readouterr().err
     assert not (tmp_path / "convex.json").exists()
+
+
+def test_table_flags_a_convex_filter_off_the_ratio():
+    on = ComparisonRow("a", "pid", PIDGains(1.0, 1.0, 0.5, 0.05), 9, 0.4, 1.4, 5.5, True,
+                       PIDGains(1.0, 1.0, 0.5, 0.05), 40, 1.0, 2.0, 1.4, 5.6, True, "amigo")
+    off = ComparisonRow("b", "pid", PIDGains(1.0, 1.0, 0.5, 0.1), 9, 0.4, 1.4, 5.5, True,
+                        PIDGains(1.0, 1.0, 0.5, 0.05), 40, 1.0, 2.0, 1.4, 5.6, True, "amigo")
+    assert on.convex_on_ratio and not off.convex_on_ratio  # N = 10: tf = kd/(10 kp) = 0.05 s
+    lines = format_comparison_table((on, off)).splitlines()
+    assert "not kd/(kp N)" not in lines[2] and "convex tf 0.1 s is not kd/(kp N)" in lines[3]
+    assert json.loads(comparison_json((off,), ms=1.4))["rows"][0]["convex_filter_on_ratio"] is False

@@ -79,6 +79,15 @@ class ComparisonRow:
     nlp_start: str
 
     @property
+    def convex_on_ratio(self) -> bool:
+        """The convex PID's filter is ``kd/(kp N)`` within 1 % (where the design could not move it
+        there, it kept a filter its Ms holds for, and the two designs are not the same structure)."""
+        g = self.convex_gains
+        if not g.kd or not g.kp:
+            return True
+        return abs(g.tf - abs(g.kd / (g.kp * FILTER_RATIO))) <= 0.01 * g.tf
+
+    @property
     def ki_ratio(self) -> float:
         """Convex ki over NLP ki (1: the same optimum)."""
         return self.convex_gains.ki / self.nlp_gains.ki if self.nlp_gains.ki else math.inf
@@ -92,6 +101,7 @@ class ComparisonRow:
 
         return {
             "plant": self.plant, "structure": self.structure, "ki_ratio": num(self.ki_ratio),
+            "convex_filter_on_ratio": self.convex_on_ratio,
             "convex": {"gains": gains(self.convex_gains), "iterations": self.convex_iterations,
                        "time_s": self.convex_time_s, "ms": num(self.convex_ms), "iae": num(self.convex_iae),
                        "met": self.convex_met},
@@ -202,6 +212,8 @@ def format_comparison_table(rows: Sequence[ComparisonRow]) -> str:
     for r in rows:
         verdict = ", ".join(part for part, bad in (("convex NOT MET", not r.convex_met), ("NLP NOT MET", not r.nlp_met))
                             if bad) or "both met"
+        if not r.convex_on_ratio:
+            verdict += f", convex tf {r.convex_gains.tf:.3g} s is not kd/(kp N)"
         lines.append(
             f"{r.plant:<13} {r.structure:<4} {r.convex_gains.ki:9.4g} {r.convex_iterations:6d} {r.convex_time_s:6.2f} "
             f"{r.convex_ms:6.3f} {r.convex_iae:8.4g} {r.nlp_gains.ki:9.4g} {r.nlp_iterations:6d} {r.nlp_solve_s:6.2f} "

@@ -456,8 +456,9 @@ def convex_pid_design(
     if dt is not None and w[-1] >= math.pi / dt:
         raise SpecError(f"omega must stay below the Nyquist frequency {math.pi / dt:.6g} rad/s for dt = {dt:g} s")
     if struct is Structure.PID and tf == 0.0:
-        # filter from the ratio with a nominal td = 0.1/w0 until the first round's gains are known
-        tf = 0.1 / (w0 * filter_ratio)
+        # filter from the ratio with a generous nominal td = 1/w0 until the first round's gains are known:
+        # starting slow, the later rounds mostly shorten the filter, which keeps the gains feasible
+        tf = 1.0 / (w0 * filter_ratio)
 
     F = sign * fresp(w)
     basis = controller_basis(w, struct, tf=tf, dt=dt, method=meth, prewarp=prewarp)
