@@ -87,6 +87,23 @@ def test_heavier_payload_fails_check_while_the_stored_stage_passes(pytester):
     ])
 
 
+def test_the_robust_stage_checks_each_requirement_on_its_worst_model(pytester):
+    # one item per requirement, verified on the three optimization models of the example; a heavier
+    # payload on its heavy model (+60 % instead of +15 %) costs the coupled theta loop phase margin
+    _copy(pytester, "stage_robust.pidsynth.yaml")
+    wider = (EXAMPLES / "stage_robust.pidsynth.yaml").read_text().replace('mass: "+15 %"', 'mass: "+60 %"')
+    assert 'mass: "+60 %"' in wider
+    pytester.path.joinpath("stage_wider.pidsynth.yaml").write_text(wider)
+    result = _run(pytester, "-v", "-rf")
+    items = 28  # as for the single-model stage
+    result.assert_outcomes(passed=2 * items - 1, failed=1)
+    result.stdout.fnmatch_lines([
+        "stage_robust.pidsynth.yaml::theta::phase_margin PASSED (margin * deg)*",
+        "stage_wider.pidsynth.yaml::theta::phase_margin FAILED*",
+        "theta: phase_margin 34.* deg < limit 35 deg on model heavy-soft-weak",
+    ])
+
+
 def test_only_the_glob_is_collected_and_it_is_configurable(pytester):
     _copy(pytester, "textbook_5_4_1_root_locus_p.pidsynth.yaml")
     shutil.copy(EXAMPLES / "textbook_5_4_2_root_locus_pi.pidsynth.yaml", pytester.path / "plain.yaml")
