@@ -144,3 +144,37 @@ def test_frequency_grid_reaches_nyquist():
     w = frequency_grid(problem, 50)
     assert w[-1] < math.pi / problem.dt and w[-1] > 0.99 * math.pi / problem.dt
     assert np.all(np.diff(w) > 0)
+
+
+# ---------------------------------------------------------------------- several plant models (robust synthesis)
+def _fopdt_problem(robust=None) -> Problem:
+    from pidsynth.constraints.requirements import SensitivityPeak
+    from pidsynth.plant.fopdt import FOPDT
+
+    return Problem(plant=FOPDT(1.0, 1.0, 0.3).plant(), loops=(LoopConfig("y", 0, 0, "pi"),),
+                   scenarios=(Scenario("load", "load_step", 1.0, input=0),),
+                   requirements=(SensitivityPeak(1.4),), objective=Objective(), horizon=6.0, dt=0.1, robust=robust)
+
+
+@pytest.mark.parametrize("objective", ["worst", "mean"])
+def test_every_model_has_its_own_closed_loop_on_the_shared_gains(objective):
+    from pidsynth.plant.fopdt import FOPDT
+    from pidsynth.synthesis.problem import ModelSet
+
+    models = (FOPDT(0.5, 1.0, 0.3).plant(), FOPDT(1.5, 1.0, 0.4).plant())
+    problem = _fopdt_problem(ModelSet(models, ("weak", "strong-slow"), objective))
+    gains = [PIDGains(kp=0.5, ki=0.6)]
+    nlp = SynthesisNLP(problem, gains)
+    theta = _theta(nlp, gains)
+    singles = []
+    for k, plant in enumerate(problem.models):
+        ys, us, _ = nlp.outputs_at(theta, k)
+        reference = simulate_scenarios(problem.for_model(plant), gains, oversample=1)["load"]
+        np.testing.assert_allclose(ys["load"], reference.y, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(us["load"], reference.u, rtol=1e-9, atol=1e-12)
+        single = SynthesisNLP(problem.for_model(plant), gains)
+        singles.append(single.objective_at(gains))
+    combined = max(singles) if objective == "worst" else sum(singles) / len(singles)
+    assert nlp.objective_at(gains) == pytest.approx(combined, rel=1e-12)
+    assert len({b.model for b in nlp.blocks}) == 3
+    assert len(nlp.blocks) == 3 * len(SynthesisNLP(problem.for_model(problem.plant), gains).blocks)
