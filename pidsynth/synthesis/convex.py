@@ -50,8 +50,9 @@ is feasible and stable. Open-loop unstable plants need a stabilizing ``start``.
 Grid
 ----
 Log-spaced points; after convergence, ``|S|`` and ``|T|`` are checked on a 16
-times denser grid, and where a peak exceeds its limit between design points
-those points are added and the iteration continues (at most three rounds).
+times denser grid (plus, with dead time L, a linear grid with steps of 0.2/L),
+and where they exceed a limit between design points those points are added
+and the iteration continues (at most three rounds per filter).
 """
 
 from __future__ import annotations
@@ -496,7 +497,7 @@ def convex_pid_design(
             break
         # peaks between the design points: add the dense points around them and go on
         if round_refinements < _REFINEMENTS:
-            extra = _peak_points(fresp, sign, w, x, struct, tf, dt, meth, prewarp, ms, mt)
+            extra = _peak_points(fresp, sign, w, x, struct, tf, dt, meth, prewarp, ms, mt, plant.total_delay(0, 0))
             if extra.size:
                 refinements += 1
                 round_refinements += 1
@@ -573,10 +574,15 @@ def _signed_bounds(bounds: Mapping[str, tuple[float, float]], sign: float) -> di
 
 
 def _peak_points(fresp: Callable, sign: float, w: np.ndarray, x: np.ndarray, struct: Structure, tf: float,
-                 dt: float | None, meth: Method, prewarp: float | None, ms: float, mt: float | None) -> np.ndarray:
+                 dt: float | None, meth: Method, prewarp: float | None, ms: float, mt: float | None,
+                 delay: float = 0.0) -> np.ndarray:
     """Dense-grid frequencies where |S| or |T| exceeds its limit, with their neighbours (empty when none does)."""
     logw = np.log(w)
     dense = np.exp(np.interp(np.arange((w.size - 1) * _DENSE_FACTOR + 1) / _DENSE_FACTOR, np.arange(w.size), logw))
+    if delay > 0:
+        # a dead time turns the phase by delay * dw: resolve it linearly too (at most 200 000 points)
+        step = max(0.2 / delay, (w[-1] - w[0]) / 200_000)
+        dense = np.unique(np.concatenate([dense, np.arange(w[0], w[-1], step)]))
     L = sign * fresp(dense) * (x @ controller_basis(dense, struct, tf=tf, dt=dt, method=meth, prewarp=prewarp))
     with np.errstate(divide="ignore", invalid="ignore"):
         S = 1.0 / (1.0 + L)
