@@ -466,6 +466,30 @@ def _grid_starts(search: _Search, centre: np.ndarray, grid: int) -> list[tuple[s
     return [(f"grid-{k + 1}", centre + mesh[idx]) for k, (_, idx) in enumerate(minima[:3])]
 
 
+def _violations(ev: _Evaluator, search: _Search, gains: PIDGains, dense: np.ndarray) -> list[float]:
+    """Frequencies where |S| (|T|) exceeds its design limit: on the dense grid and at its refined local peaks.
+
+    With dead time, |S| ripples with period ``2π/L`` in ω; the dense log grid can straddle a
+    narrow peak, so each local maximum near the limit is resampled finely between its neighbours.
+    """
+    out: list[float] = []
+    s, t = ev.sensitivities(gains, dense)
+    curves = [(np.abs(s), search.ms_lim, 0)]
+    if search.mt_lim is not None:
+        curves.append((np.abs(t), search.mt_lim, 1))
+    for mag, limit, which in curves:
+        out.extend(dense[mag > limit * (1 + 0.5 * _BACKOFF)])
+        inner = np.flatnonzero((mag[1:-1] >= mag[:-2]) & (mag[1:-1] >= mag[2:]) & (mag[1:-1] > 0.98 * limit)) + 1
+        for k in inner[np.argsort(mag[inner])[::-1][:20]]:
+            fine = np.linspace(dense[k - 1], dense[k + 1], 41)
+            s_f, t_f = ev.sensitivities(gains, fine)
+            m_f = np.abs(s_f) if which == 0 else np.abs(t_f)
+            j = int(np.argmax(m_f))
+            if m_f[j] > limit * (1 + 0.5 * _BACKOFF):
+                out.append(float(fine[j]))
+    return out
+
+
 def tune_load_disturbance(
     plant: Plant | Problem,
     *,
@@ -561,11 +585,7 @@ def tune_load_disturbance(
             dense = _ms_grid(problem, _DENSE_POINTS)
             extra = []
             for loc in best[:3]:
-                s, t = ev.sensitivities(search.gains(loc.x), dense)
-                bad = np.abs(s) > search.ms_lim * (1 + 0.5 * _BACKOFF)
-                if search.mt_lim is not None:
-                    bad |= np.abs(t) > search.mt_lim * (1 + 0.5 * _BACKOFF)
-                extra.extend(dense[bad])
+                extra.extend(_violations(ev, search, search.gains(loc.x), dense))
             if not extra:
                 break
             ev.set_grid(np.unique(np.concatenate([ev.w_grid, np.asarray(extra)])))
