@@ -151,7 +151,9 @@ def write_run_outputs(result: Any, spec: Any, out: Path, say: Callable[[str], No
     try:
         staged = write_outputs(result, stage)
         _pause("write")
-        if spec.outputs.export:
+        if spec.outputs.export and not result.verdict.stable:
+            say("no controller code exported: the design's closed loop is unstable (see result.json)")
+        elif spec.outputs.export:
             from pidsynth.export import write_exports
 
             staged += write_exports(result, stage, tuple(spec.outputs.export), advice=result.problem.dt is not None)

@@ -130,3 +130,36 @@ def test_continuous_time_design_without_sample_time():
     ms = np.max(np.abs(1.0 / (1.0 + np.squeeze(loop(1j * w)))))
     assert ms <= 1.5 * (1 + 1e-6)
     assert np.all(np.real(control.feedback(loop, 1).poles()) < 0)
+
+
+def test_an_unstable_optimum_falls_back_to_the_best_stable_start(monkeypatch):
+    """When every solve ends unstable, the result is the best verified-stable start, never the unstable point."""
+    import dataclasses
+
+    import control
+
+    from pidsynth.synthesis.nlp import SynthesisNLP
+
+    original = SynthesisNLP.solve
+
+    produced = []
+
+    def diverging(self, start, **kwargs):
+        sol = original(self, start, **kwargs)
+        # ten times the gain of a loop with a 1 s dead time is far beyond its ultimate gain
+        gains = [g.__class__(kp=10 * g.kp + 5, ki=10 * g.ki, kd=g.kd, tf=g.tf) for g in sol.gains]
+        produced.append(gains[0])
+        return dataclasses.replace(sol, gains=gains)
+
+    monkeypatch.setattr(SynthesisNLP, "solve", diverging)
+    result = synthesize(_siso((SensitivityPeak(1.4),)))
+    assert produced and result.gains[0] not in produced
+    assert result.verdict.stable
+    assert result.solver.start_point in ("amigo", "chr-setpoint-0")
+    assert result.status in ("met", "not_met")
+    # independently: the returned PI on the ZOH plant with python-control has every pole inside the unit circle
+    dt = result.problem.dt
+    rec = discretize_pid(result.gains[0], dt)
+    g = control.sample_system(control.tf([1.0], [1.0, 1.0]), dt, "zoh") * control.tf([1], [1] + [0] * 20, dt)
+    loop = control.feedback(control.tf(list(rec.by), list(rec.a), dt) * g, 1)
+    assert np.max(np.abs(loop.poles())) < 1

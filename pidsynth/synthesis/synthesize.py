@@ -317,9 +317,19 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
         best = _best(candidates)
 
     st, sol, verdict, ev, used = best
+    gains = tuple(sol.gains)
+    fallback = None
+    if not verdict.stable:
+        # every solve ended unstable (verified): the stabilized starts are stable, so the best of them is a
+        # truthful compromise; an unstable design is never the answer when a stable one is known
+        fallback = _stable_fallback(problem, stable_starts)
+        if fallback is not None:
+            st, verdict, ev = fallback
+            gains = tuple(st.gains)
+            say(f"every solve ended unstable; keeping the best stable start {st.name}")
     # requirements whose slack stayed positive and that the verifier confirms as not met
     failed = {(r.name, r.loop) for r in verdict.failed()}
-    conflicting = tuple(sorted({
+    conflicting = () if fallback is not None else tuple(sorted({
         b.requirement.kind + (f"[{problem.loops[b.instance.loop].name}]" if b.instance.loop is not None else "")
         for k, b in enumerate(used.blocks)
         if sol.slacks.get(k, 0.0) > 1e-6 and b.requirement.hard
@@ -342,14 +352,25 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
     if problem.robust is not None:
         from pidsynth.synthesis.robust import robust_report, verify_models
 
-        robust = robust_report(problem, list(sol.gains), verify_models(problem, list(sol.gains),
-                                                                       _claims(problem, used, sol.theta)))
+        claims = None if fallback is not None else _claims(problem, used, sol.theta)
+        robust = robust_report(problem, list(gains), verify_models(problem, list(gains), claims))
         if robust.monte_carlo is not None:
             mc = robust.monte_carlo
             say(f"Monte Carlo check: {mc.met} of {mc.count} sampled models meet every requirement")
     say(f"done in {time.perf_counter() - t_start:.2f} s: {status}")
-    return SynthesisResult(problem, status, tuple(sol.gains), verdict, report, tuple(baselines), discrepancies, ev,
-                           robust)
+    return SynthesisResult(problem, status, gains, verdict, report, tuple(baselines), discrepancies, ev, robust)
+
+
+def _stable_fallback(problem: Problem, starts: list[StartPoint]) -> tuple[StartPoint, Verdict, Evaluation] | None:
+    """The best verified-stable start (fewest and smallest violations, then objective), or None."""
+    scored = []
+    for start in starts:
+        verdict, ev = verify_gains(problem, list(start.gains))
+        if verdict.stable:
+            scored.append((start, verdict, ev))
+    if not scored:
+        return None
+    return min(scored, key=lambda c: (not c[1].met, c[1].total_violation if not c[1].met else 0.0, c[1].objective))
 
 
 def _claims(problem: Problem, nlp: SynthesisNLP, theta: np.ndarray) -> Evaluation | tuple[Evaluation, ...]:
