@@ -16,6 +16,7 @@ every solver library), or a Dask :class:`distributed.Client` -- on a
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -87,10 +88,30 @@ def _pool(jobs: list[tuple], workers: int) -> Iterator[PointResult]:
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-        futures = [pool.submit(run_job, job) for job in jobs]
-        for future in as_completed(futures):
-            yield future.result()
+    # One BLAS thread per worker: the workers already fill the cores, and each worker's numpy would
+    # otherwise start a thread per core (measured: no speed-up at all with 2 workers on 2 cores). A
+    # spawned worker reads its environment at start-up, which happens during the submits below.
+    saved = {key: os.environ.get(key) for key in _BLAS_THREADS}
+    os.environ.update({key: "1" for key in _BLAS_THREADS})
+    try:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+            futures = [pool.submit(run_job, job) for job in jobs]
+            _restore(saved)
+            for future in as_completed(futures):
+                yield future.result()
+    finally:
+        _restore(saved)
+
+
+_BLAS_THREADS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def _restore(saved: dict[str, str | None]) -> None:
+    for key, value in saved.items():
+        if value is None:
+            os.environ.pop(key, None)
+        else:
+            os.environ[key] = value
 
 
 def _dask(jobs: list[tuple], scheduler: str, workers: int) -> Iterator[PointResult]:
