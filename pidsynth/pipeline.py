@@ -122,9 +122,18 @@ def problem_from_spec(spec: object) -> Problem:
             prewarp=s.controller.prewarp, solver=solver, verification=verification,
             name=s.name or Path(str(s.source)).stem,
             plant_parameters=parameters, allocation=allocation, robust=robust,
+            start_gains=_stored_start(resolved, loops),
         )
     except ValueError as exc:
         raise SpecError(str(exc), file=str(s.source)) from exc
+
+
+def _stored_start(resolved: object, loops: list[LoopConfig]) -> tuple | None:
+    """The loops' stored gains as a start for the optimizer, when every loop has them."""
+    stored = [lp.stored_gains for lp in resolved.loops]  # type: ignore[attr-defined]
+    if not stored or any(g is None for g in stored):
+        return None
+    return tuple(cfg.conform(g) for cfg, g in zip(loops, stored))
 
 
 def _physical_description(spec: object) -> tuple[tuple, tuple | None]:

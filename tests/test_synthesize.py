@@ -163,3 +163,35 @@ def test_an_unstable_optimum_falls_back_to_the_best_stable_start(monkeypatch):
     g = control.sample_system(control.tf([1.0], [1.0, 1.0]), dt, "zoh") * control.tf([1], [1] + [0] * 20, dt)
     loop = control.feedback(control.tf(list(rec.by), list(rec.a), dt) * g, 1)
     assert np.max(np.abs(loop.poles())) < 1
+
+
+def test_given_start_gains_are_always_solved(feasible):
+    import dataclasses
+
+    problem = dataclasses.replace(feasible.problem, start_gains=feasible.gains)
+    result = synthesize(problem)
+    assert "stored" in result.solver.starts_tried
+    assert result.status == "met"
+    # starting at the earlier optimum can only keep or improve it
+    assert result.verdict.objective <= feasible.verdict.objective * (1 + 1e-6)
+
+
+def test_start_gains_need_one_gain_set_per_loop(feasible):
+    import dataclasses
+
+    with pytest.raises(ValueError, match="start gains for each of the 1 loops"):
+        dataclasses.replace(feasible.problem, start_gains=feasible.gains * 2)
+
+
+@pytest.mark.parametrize("gains, expected", [
+    ("{output: 0, structure: pi, gains: {kp: 0.3, ki: 0.2}}", (0.3, 0.2)),
+    ("{output: 0, structure: pi}", None),
+])
+def test_stored_gains_of_a_spec_become_the_start(gains, expected):
+    from pidsynth.pipeline import problem_from_spec
+    from pidsynth.spec import parse_spec
+
+    spec = parse_spec(f"plant: {{fopdt: {{K: 1, T: 1 s, L: 1 s}}}}\nsample_time: 50 ms\n"
+                      f"controller: {{loops: [{gains}]}}\n", source="s.yaml")
+    start = problem_from_spec(spec).start_gains
+    assert (None if start is None else (start[0].kp, start[0].ki)) == expected

@@ -266,6 +266,9 @@ class Problem:
         Controller discretization.
     robust
         Further plant models (robust synthesis); ``None`` for a single model.
+    start_gains
+        A given design to start from, one :class:`PIDGains` per loop (a spec's stored ``gains``, or a
+        neighbouring point of a sweep); solved first, besides the best-ranked classical start.
     """
 
     plant: Plant
@@ -285,9 +288,13 @@ class Problem:
     plant_parameters: tuple[tuple[str, float, str], ...] = ()
     allocation: tuple[tuple[float, ...], ...] | None = None
     robust: ModelSet | None = None
+    start_gains: tuple[PIDGains, ...] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "method", Method(self.method))
+        if self.start_gains is not None and len(self.start_gains) != len(self.loops):
+            raise ValueError(f"expected start gains for each of the {len(self.loops)} loops, "
+                             f"found {len(self.start_gains)}")
         if self.robust is not None:
             shape = (self.plant.noutputs, self.plant.ninputs)
             for label, model in zip(self.robust.labels + self.robust.monte_carlo_labels,

@@ -243,6 +243,12 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
         if convex is not None:
             stable_starts.append(convex)
             say(f"convex start: {convex.notes[0]}")
+    given = None
+    if problem.start_gains is not None:
+        given = stabilize_start(problem, StartPoint("stored", tuple(problem.start_gains),
+                                                    ("the given (stored) gains",)))
+        if given is not None:
+            stable_starts.append(given)
     if not stable_starts:
         raise SolverError(
             "no starting point gives a stable closed loop, even detuned (every classical rule and pole "
@@ -258,6 +264,9 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
 
     ranked = _rank_starts(nlp, stable_starts)
     chosen = ranked[: _DEFAULT_STARTS + max(problem.solver.multistart, 0)]
+    if given is not None and given in ranked and given not in chosen:
+        # the given design is always solved, in place of the last-ranked classical start
+        chosen = [*chosen[:-1], given]
     chosen += _random_starts(problem, nlp, ranked[0], problem.solver.multistart)
 
     candidates: list[tuple[StartPoint, NLPSolution, Verdict, Evaluation, SynthesisNLP]] = []
