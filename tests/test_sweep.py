@@ -398,3 +398,36 @@ def test_dask_local_cluster_gives_the_serial_table(siso, tmp_path):
     dask_rows = read_csv(tmp_path / "dask" / "sweep.csv")
     assert list(serial_rows[0]) == list(dask_rows[0])
     assert _comparable(dask_rows) == _comparable(serial_rows)
+
+
+# ------------------------------------------------------------------------------ warm start
+def test_warm_start_starts_each_point_from_the_previous_design(tmp_path, monkeypatch, siso):
+    import pidsynth.pipeline as pipeline
+
+    starts = []
+    original = pipeline.synthesize
+
+    def recording(problem, **kwargs):
+        starts.append(problem.start_gains)
+        return original(problem, **kwargs)
+
+    monkeypatch.setattr(pipeline, "synthesize", recording)
+    sweep = load_sweep(_write(tmp_path, SISO_SWEEP + "warm_start: true\n"))
+    assert sweep.warm_start
+    result = run_sweep(sweep, tmp_path / "out")
+    assert starts[0] is None and len(starts) == 3
+    for before, start in zip(result.points, starts[1:]):
+        assert (start[0].kp, start[0].ki) == pytest.approx((before.gains[0].kp, before.gains[0].ki), rel=1e-12)
+    # the start is not part of the problem: same hashes as the cold sweep, and each point still meets its limit
+    _cold, cold_result, _out, _lines = siso
+    assert [p.spec_hash for p in result.points] == [p.spec_hash for p in cold_result.points]
+    for point, limit in zip(result.points, (1.3, 1.6, 2.0)):
+        (ms,) = [r for r in point.requirements if r.key == "ms"]
+        assert point.status == "met" and _independent_ms(point.gains[0]) <= limit * (1 + 2e-3)
+
+
+def test_warm_start_is_off_on_workers(tmp_path):
+    sweep = load_sweep(_write(tmp_path, SISO_SWEEP.replace("[1.3, 1.6, 2.0]", "[1.4]") + "warm_start: true\n"))
+    lines = []
+    run_sweep(sweep, tmp_path / "out", workers=2, progress=lines.append)
+    assert any("warm start applies to serial runs only" in line for line in lines)

@@ -6,10 +6,11 @@ requirement, the classical baselines' verified values and the gains. It never
 raises: a point whose spec is invalid or whose solve fails is recorded with
 its error, so a sweep always finishes.
 
-Warm start: the spec format has no way to start the optimizer from given
-gains (``start`` takes rule ids; a loop's stored ``gains`` are for check
-mode), so points are not warm-started from a neighbour; each point ranks the
-classical starts its spec asks for, which for small problems costs little.
+Warm start: a spec whose loops all store ``gains`` is also started from them
+(the start ``stored``); with ``warm_start: true`` a serial sweep stores each
+finished point's gains in the next point's spec (see
+:func:`pidsynth.sweep.run.run_sweep`). Otherwise each point ranks the classical
+starts its spec asks for.
 
 Values are in display units: percentages for overshoot, steady-state error
 and coupling, degrees for phase margins, dB for gain margins, seconds, 1/s

@@ -83,6 +83,42 @@ def _serial(jobs: list[tuple]) -> Iterator[PointResult]:
         yield run_job(job)
 
 
+def _serial_warm(jobs: list[tuple]) -> Iterator[PointResult]:
+    """Run the points in order, each also started from the previous finished point's gains (same base).
+
+    The neighbour's gains go into the point's spec as every loop's stored ``gains``, which the synthesis
+    always solves as the start ``stored``; the point keeps the hash of its own spec (the start is not part
+    of the problem), so a resumed sweep skips it all the same.
+    """
+    previous: dict[str, PointResult] = {}
+    for job in jobs:
+        text, index, base, values, digest = job
+        neighbour = previous.get(base)
+        if neighbour is not None and neighbour.gains:
+            text = _with_start(text, neighbour)
+        result = run_job((text, index, base, values, digest))
+        if result.finished and result.gains:
+            previous[base] = result
+        yield result
+
+
+def _with_start(text: str, neighbour: PointResult) -> str:
+    """The spec text with the neighbour's gains stored in every loop (unchanged when the loops differ)."""
+    data = json.loads(text)
+    loops = data.get("controller", {}).get("loops") or []
+    if len(loops) != len(neighbour.gains):
+        return text
+    for loop, gains in zip(loops, neighbour.gains):
+        structure = str(loop.get("structure", "pid"))
+        stored = {"kp": gains.kp}
+        if "i" in structure:
+            stored["ki"] = gains.ki
+        if "d" in structure:
+            stored.update(kd=gains.kd, tf=gains.tf)
+        loop["gains"] = stored
+    return json.dumps(data)
+
+
 def _pool(jobs: list[tuple], workers: int) -> Iterator[PointResult]:
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -207,7 +243,11 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, *, workers: int = 1, scheduler:
         note = "resumed" if point.finished else "invalid spec"
         say(f"[{k}/{total}] point {point.index}: {point.status} ({note})" + (f": {point.error}" if point.error else ""))
     jobs = [_job(group[0]) for group in jobs_by_hash.values()]
-    for result in _engine(jobs, workers, scheduler):
+    serial = scheduler is None and workers <= 1
+    if sweep.warm_start and not serial:
+        say("warm start applies to serial runs only: the points run independently on the workers")
+    engine = _serial_warm(jobs) if sweep.warm_start and serial else _engine(jobs, workers, scheduler)
+    for result in engine:
         if result.finished:
             _save(out, result)
         for twin in jobs_by_hash[result.spec_hash]:

@@ -8,6 +8,7 @@ Example::
       requirements.ms.limit: [1.3, 1.6, 2.0]                   # a list of values
       plant.fopdt.L: {range: [0.1 s, 0.3 s], samples: 3}      # evenly spaced, ends included
     mode: grid                                                 # grid | zip | {random: {samples: 20, seed: 1}}
+    warm_start: false                                          # true: serial runs start from the previous point
     report:
       pareto: [[objective, ms], [settling_time, peak_control]]
 
@@ -56,6 +57,7 @@ from pydantic import (
 from pidsynth.errors import SpecError
 from pidsynth.spec.fields import (
     SI_UNITS,
+    Boolean,
     Name,
     Section,
     any_quantity,
@@ -282,6 +284,7 @@ class SweepFile(Section):
     specs: Name(nullable=True, what="a folder of spec files") = None
     sweep: Annotated[Any, BeforeValidator(_axes)] = Field(default_factory=dict)  # dict[str, Axis]
     mode: Annotated[Any, BeforeValidator(_mode)] = "grid"  # "grid", "zip" or RandomSampling
+    warm_start: Boolean = False
     report: ReportOptions = ReportOptions()
 
     _document: YamlDocument | None = PrivateAttr(None)
@@ -344,6 +347,8 @@ class Sweep:
         Random mode only.
     pareto
         Metric pairs of the report (empty: the default).
+    warm_start
+        Serial runs also start each point from the gains of the previous finished point of the same base.
     """
 
     source: str
@@ -355,6 +360,7 @@ class Sweep:
     samples: int | None = None
     seed: int | None = None
     pareto: tuple[tuple[str, str], ...] = ()
+    warm_start: bool = False
 
 
 def load_sweep(path: str | Path) -> Sweep:
@@ -404,7 +410,7 @@ def load_sweep(path: str | Path) -> Sweep:
         bases=tuple(bases), axes=tuple(model.sweep.values()), fields=tuple(fields),
         mode="random" if random else str(model.mode),
         samples=random.samples if random else None, seed=random.seed if random else None,
-        pareto=model.report.pareto,
+        pareto=model.report.pareto, warm_start=bool(model.warm_start),
     )
 
 
