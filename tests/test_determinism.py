@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from run_cases import file_snapshot
 
 from pidsynth.cli import main
 
@@ -51,10 +52,6 @@ def _without_timings(data: dict) -> dict:
     return data
 
 
-def _files(directory: Path) -> dict[str, bytes]:
-    return {str(p.relative_to(directory)): p.read_bytes() for p in sorted(directory.rglob("*")) if p.is_file()}
-
-
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("determinism")
@@ -85,14 +82,14 @@ def test_result_json_is_equal_up_to_the_timing_fields(runs):
 
 
 def test_the_same_files_are_written(runs):
-    names = [set(_files(out)) for out in runs]
+    names = [set(file_snapshot(out)) for out in runs]
     assert names[0] == names[1] == names[2]
     assert {"result.json", "summary.txt", "report.html"} <= names[0]
     assert any(name.startswith("export/") and name.endswith(".c") for name in names[0])
 
 
 def test_exports_are_byte_identical(runs):
-    exports = [{k: v for k, v in _files(out).items() if k.startswith("export/")} for out in runs]
+    exports = [{k: v for k, v in file_snapshot(out).items() if k.startswith("export/")} for out in runs]
     assert exports[0] and exports[0] == exports[1] == exports[2]
 
 

@@ -21,6 +21,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from run_cases import file_snapshot
 
 from pidsynth.cli import main
 
@@ -46,10 +47,6 @@ pytestmark = pytest.mark.skipif(not hasattr(os, "mkfifo") or sys.platform == "wi
                                 reason="needs POSIX signals and FIFOs")
 
 
-def _snapshot(directory: Path) -> dict[str, bytes]:
-    return {str(p.relative_to(directory)): p.read_bytes() for p in sorted(directory.rglob("*")) if p.is_file()}
-
-
 @pytest.fixture(scope="module")
 def good_run(tmp_path_factory):
     """A completed run whose outputs the interrupted runs must not touch."""
@@ -58,7 +55,7 @@ def good_run(tmp_path_factory):
     spec.write_text(SPEC, encoding="utf-8")
     out = root / "good"
     assert main(["run", str(spec), "--out", str(out), "--quiet"]) in (0, 1)
-    files = _snapshot(out)
+    files = file_snapshot(out)
     assert {"result.json", "summary.txt", "report.html", "export/controllers.json"} <= set(files)
     return spec, out, files
 
@@ -125,7 +122,7 @@ def test_an_interrupted_run_keeps_the_earlier_outputs(good_run, interrupted, cas
     messages = [line for line in lines if line.startswith("pidsynth: ") and "paused" not in line]
     assert len(messages) == 1 and word in messages[0] and "unchanged" in messages[0], text
     assert lines[-1] == messages[0], text
-    assert _snapshot(out) == files  # byte-identical, and nothing added (no staging dir, no .tmp file)
+    assert file_snapshot(out) == files  # byte-identical, and nothing added (no staging dir, no .tmp file)
     assert not [p for p in out.rglob("*") if p.name.startswith(".")]
 
 
@@ -138,7 +135,7 @@ def test_a_failed_run_keeps_the_earlier_outputs(good_run, tmp_path):
     bad.write_text(SPEC.replace('"1/(s+1)^2"', '"1/(s-1)^2"'), encoding="utf-8")
     code = main(["run", str(bad), "--out", str(out), "--quiet"])
     assert code == 3
-    assert _snapshot(out) == files
+    assert file_snapshot(out) == files
 
 
 def test_the_staged_writer_cleans_up_when_rendering_fails(good_run, tmp_path, monkeypatch):
@@ -155,7 +152,7 @@ def test_the_staged_writer_cleans_up_when_rendering_fails(good_run, tmp_path, mo
     monkeypatch.setattr(reports, "write_report", broken)
     code = main(["run", str(spec), "--out", str(out), "--quiet"])
     assert code == 3
-    assert _snapshot(out) == files
+    assert file_snapshot(out) == files
     assert not [p for p in out.rglob("*") if p.name.startswith(".")]
 
 

@@ -127,7 +127,15 @@ def test_spinning_satellite_input_disk_margin():
     reference = max(_mu_lower_bound(x[j], 3600) for j in range(max(k - 2, 0), min(k + 3, omega.size)))
     assert peak == pytest.approx(reference, rel=2e-3)
     alpha = 1 / peak
-    assert 0.05 < alpha < 0.15  # an order of magnitude below the loop-at-a-time margins
+    # each loop alone, the other closed (K = I): L_1 = G11 - G12 G21 / (1 + G22), and likewise L_2;
+    # its disk margin 1 / max |1/(1 + L_i) - 1/2| is a SISO formula, computed here with numpy
+    g = gl
+    single = []
+    for i, j in ((0, 1), (1, 0)):
+        loop_i = g[i, i] - g[i, j] * g[j, i] / (1 + g[j, j])
+        single.append(1 / np.max(np.abs(1 / (1 + loop_i) - 0.5)))
+    assert min(single) > 1.0  # each loop alone tolerates large simultaneous gain and phase changes
+    assert alpha < 0.2 * min(single)  # together, a small simultaneous perturbation destabilizes the loop
     # every real gain combination inside the disk's gain range keeps the loop stable
     lo, hi = (2 - alpha) / (2 + alpha), (2 + alpha) / (2 - alpha)
     for f1 in (lo * 1.001, 1.0, hi * 0.999):

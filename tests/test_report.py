@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from run_cases import EXTERNAL
 
 from pidsynth.reports import render_html, report_context, write_report
 from pidsynth.reports.html import SECTIONS, format_number
@@ -48,16 +49,6 @@ start:
   rules: [amigo]
 """
 
-# any scheme-qualified or protocol-relative reference, any stylesheet or script pulled from elsewhere
-EXTERNAL = [
-    re.compile(r"https?:", re.IGNORECASE),
-    re.compile(r"ftp:", re.IGNORECASE),
-    re.compile(r"""(?:src|href|action|data)\s*=\s*["']?//""", re.IGNORECASE),
-    re.compile(r"""\bsrc\s*=""", re.IGNORECASE),
-    re.compile(r"@import", re.IGNORECASE),
-    re.compile(r"<link\b", re.IGNORECASE),
-    re.compile(r"""url\(\s*["']?(?!#)""", re.IGNORECASE),
-]
 
 
 @pytest.fixture(scope="module")

@@ -23,27 +23,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from run_cases import fopdt_pi_spec
 
 from pidsynth.reports.html import SECTIONS
 
-SPEC = """
-schema: 1
-name: browser-check
-plant:
-  fopdt: {K: 1, T: 1 s, L: 1 s}
-sample_time: 50 ms
-controller:
-  loops:
-    - {output: 0, structure: pi}
-scenarios:
-  - {name: step, size: 1}
-horizon: 20 s
-requirements:
-  - {type: overshoot, limit: 10 %}
-  - {type: ms, limit: 1.6}
-start:
-  rules: [amigo]
-"""
+SPEC = fopdt_pi_spec("browser-check")
 
 WIDTH = 1280
 MAX_HEIGHT = 16000

@@ -6,28 +6,12 @@ import json
 import re
 
 import pytest
+from run_cases import fopdt_pi_spec
 
 from pidsynth.cli import main
 from pidsynth.reports.html import format_number
 
-SPEC = """
-schema: 1
-name: report-cli
-plant:
-  fopdt: {K: 1, T: 1 s, L: 1 s}
-sample_time: 50 ms
-controller:
-  loops:
-    - {output: 0, structure: pi}
-scenarios:
-  - {name: step, size: 1}
-horizon: 20 s
-requirements:
-  - {type: overshoot, limit: 10 %}
-  - {type: ms, limit: 1.6}
-start:
-  rules: [amigo]
-"""
+SPEC = fopdt_pi_spec("report-cli")
 
 
 @pytest.fixture(scope="module")

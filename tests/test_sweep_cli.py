@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 
 import pytest
+from run_cases import EXTERNAL
 
 from pidsynth.cli import main
 from pidsynth.sweep.table import read_csv
@@ -25,16 +26,6 @@ start:
   rules: [amigo]
 """
 
-# the same patterns as the run report's test: any reference the page would fetch
-EXTERNAL = [
-    re.compile(r"https?:", re.IGNORECASE),
-    re.compile(r"ftp:", re.IGNORECASE),
-    re.compile(r"""(?:src|href|action|data)\s*=\s*["']?//""", re.IGNORECASE),
-    re.compile(r"""\bsrc\s*=""", re.IGNORECASE),
-    re.compile(r"@import", re.IGNORECASE),
-    re.compile(r"<link\b", re.IGNORECASE),
-    re.compile(r"""url\(\s*["']?(?!#)""", re.IGNORECASE),
-]
 
 
 def _sweep_file(folder, sweep: str):

@@ -43,6 +43,7 @@ from pidsynth.constraints.requirements import (
     Instance,
     Measurement,
     Requirement,
+    input_scales,
 )
 from pidsynth.synthesis.problem import Problem
 
@@ -399,16 +400,9 @@ class DiskMargin(Requirement):
 def signal_scales(problem: Problem, at: str) -> np.ndarray:
     """Per-loop scales that make ``S`` dimensionless: outputs by their loop's reference step, inputs by their
     peak-control limit (1 where none is given)."""
-    from pidsynth.constraints.requirements import PeakControl
-
     if at == "output":
         return np.array([problem.reference_size(i) for i in range(len(problem.loops))], dtype=float)
-    scale = np.ones(len(problem.loops))
-    for req in problem.requirements:
-        if isinstance(req, PeakControl):
-            for i in req.loop_indices(problem):
-                scale[i] = req.limit
-    return scale
+    return input_scales(problem)[[lp.input for lp in problem.loops]]
 
 
 def _refined_grid(omega: np.ndarray, k: int) -> np.ndarray:
@@ -420,14 +414,14 @@ def _refined_grid(omega: np.ndarray, k: int) -> np.ndarray:
 REQUIREMENT_TYPES.update({cls.kind: cls for cls in (MimoSensitivityPeak, DiskMargin)})
 
 __all__ = [
-    "MimoSensitivityPeak",
     "DiskMargin",
-    "sensitivity_matrices",
+    "MimoSensitivityPeak",
+    "disk_alpha",
+    "disk_gain",
+    "disk_phase",
     "max_singular_values",
     "optimal_scaling",
-    "structured_peak",
-    "disk_gain",
-    "disk_alpha",
-    "disk_phase",
+    "sensitivity_matrices",
     "signal_scales",
+    "structured_peak",
 ]

@@ -139,6 +139,7 @@ class Requirement(ABC):
     unit: ClassVar[str] = ""
     display_scale: ClassVar[float] = 1.0  # SI -> display unit
     upper: ClassVar[bool] = True  # measured <= limit (True) or measured >= limit
+    needs_mimo: ClassVar[bool] = False  # measured from Evaluation.mimo (the NLP's claim has none)
 
     def __post_init__(self) -> None:
         if not isinstance(self.limit, (int, float)) or math.isnan(self.limit):
@@ -621,6 +622,20 @@ class Stability(Requirement):
         return "stable" if self.limit == 0 else f"decay rate >= {self.limit:.4g} 1/s"
 
 
+def input_scales(problem: Problem) -> np.ndarray:
+    """Per plant input: the peak-control limit of its loop (1 where none is given).
+
+    The one scale of actuator signals, shared by the effort objective (NLP and
+    verifier) and the input-side MIMO sensitivity.
+    """
+    scale = np.ones(problem.plant.ninputs)
+    for req in problem.requirements:
+        if isinstance(req, PeakControl):
+            for i in req.loop_indices(problem):
+                scale[problem.loops[i].input] = req.limit
+    return scale
+
+
 REQUIREMENT_TYPES: dict[str, type[Requirement]] = {
     cls.kind: cls
     for cls in (Overshoot, RiseTime, SettlingTime, SteadyStateError, PeakControl, Coupling,
@@ -665,7 +680,7 @@ def evaluate_requirements(
             if claimed is not None:
                 if isinstance(req, _FrequencyRequirement) and claimed.loop_gain is None and not isinstance(req, (SensitivityPeak, ComplementarySensitivityPeak)):
                     claim = req.claimed_from_grid(claimed, inst.loop)
-                elif isinstance(req, Stability) or (getattr(req, "needs_mimo", False) and claimed.mimo is None):
+                elif isinstance(req, Stability) or (req.needs_mimo and claimed.mimo is None):
                     claim = None
                 else:
                     claim = req.measure(claimed, inst).value

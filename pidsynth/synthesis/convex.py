@@ -702,10 +702,10 @@ def synthesize_convex(problem: object, *, progress: Callable[[str], None] | None
     """
     from pidsynth.synthesis.starts import classical_starts
     from pidsynth.synthesis.synthesize import (
-        Baseline,
         SolverReport,
         SynthesisResult,
         _discrepancies,
+        verify_baselines,
         verify_gains,
     )
 
@@ -715,10 +715,7 @@ def synthesize_convex(problem: object, *, progress: Callable[[str], None] | None
     loop = problem.loops[0]  # type: ignore[attr-defined]
     starts = classical_starts(problem)
     say(f"starting points: {', '.join(s.name for s in starts)}")
-    baselines = []
-    for st in starts:
-        verdict, _ = verify_gains(problem, list(st.gains))
-        baselines.append(Baseline(st.name, st.gains, verdict, st.notes, st.source))
+    baselines = verify_baselines(problem, starts)
     say(f"{len(baselines)} classical baselines verified")
 
     design = convex_pid_design(setup.plant, **setup.options)

@@ -497,7 +497,9 @@ class SynthesisNLP:
         self.model_problems = tuple(problem.for_model(plant) for plant in problem.models)
         self.syms = (self.sym, *(build_symbolic_loop(pm, self.scaling, self.omega, self.sym.theta)
                                  for pm in self.model_problems[1:]))
-        self.u_scale = self._u_scale()
+        from pidsynth.constraints.requirements import input_scales
+
+        self.u_scale = input_scales(problem)
         f = _objective(self.sym, problem, self.scaling, self.u_scale)
         self._f_models = None  # the vector of model objectives (epigraph form of a worst-case objective)
         if len(self.syms) > 1 and problem.objective.kind is not ObjectiveKind.MAX_INTEGRAL_GAIN:
@@ -539,12 +541,14 @@ class SynthesisNLP:
         self._always = np.zeros(offset, dtype=bool)
         penalty = 0.0
         k = 0
-        from pidsynth.constraints.requirements import _FrequencyRequirement
-
         # Margin disks matter only near their crossover: PM rows where |L| is near 1, GM rows where
         # L is near the negative real axis inside the unit circle. Elsewhere the disk is a needless,
         # conservative restriction; those rows are switched on by the exchange when the loop moves.
-        from pidsynth.constraints.requirements import GainMargin, PhaseMargin
+        from pidsynth.constraints.requirements import (
+            GainMargin,
+            PhaseMargin,
+            _FrequencyRequirement,
+        )
 
         self._band = np.zeros(offset, dtype=int)  # 0: none, 1: phase margin, 2: gain margin
         self._band_loop = np.zeros(offset, dtype=int)
@@ -585,16 +589,6 @@ class SynthesisNLP:
         self.build_time_s = time.perf_counter() - t0
         self.solver_build_time_s = 0.0
         self._solvers: dict = {}
-
-    def _u_scale(self) -> np.ndarray:
-        from pidsynth.constraints.requirements import PeakControl
-
-        scale = np.ones(self.problem.plant.ninputs)
-        for req in self.problem.requirements:
-            if isinstance(req, PeakControl):
-                for i in req.loop_indices(self.problem):
-                    scale[self.problem.loops[i].input] = req.limit
-        return scale
 
     def _make_solver(self, f_scale: float, rows: np.ndarray) -> Any:
         import casadi as ca

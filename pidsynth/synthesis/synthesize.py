@@ -26,7 +26,11 @@ from pidsynth.synthesis.nlp import NLPSolution, SynthesisNLP
 from pidsynth.synthesis.pid import PIDGains
 from pidsynth.synthesis.problem import ObjectiveKind, Problem
 from pidsynth.synthesis.starts import StartPoint, classical_starts, stabilize_start
-from pidsynth.synthesis.verify import claimed_evaluation, design_recurrences, evaluate_design
+from pidsynth.synthesis.verify import (
+    claimed_evaluation,
+    design_recurrences,
+    evaluate_design,
+)
 
 if TYPE_CHECKING:
     from pidsynth.synthesis.robust import RobustReport
@@ -132,13 +136,9 @@ def verified_objective(problem: Problem, ev: Evaluation, gains: list[PIDGains]) 
     kind = problem.objective.kind
     if kind is ObjectiveKind.MAX_INTEGRAL_GAIN:
         return -sum(math.log(abs(g.ki)) for g in gains if g.ki)
-    from pidsynth.constraints.requirements import PeakControl
+    from pidsynth.constraints.requirements import input_scales
 
-    u_scale = np.ones(problem.plant.ninputs)
-    for req in problem.requirements:
-        if isinstance(req, PeakControl):
-            for i in req.loop_indices(problem):
-                u_scale[problem.loops[i].input] = req.limit
+    u_scale = input_scales(problem)
     total = 0.0
     for sc in problem.scenarios:
         weight = problem.objective.weights.get(sc.name, 1.0)
@@ -195,6 +195,11 @@ def verify_single_model(problem: Problem, gains: list[PIDGains],
     return Verdict(tuple(results), objective, stable), ev
 
 
+def verify_baselines(problem: Problem, starts: list[StartPoint]) -> list[Baseline]:
+    """Every classical rule's controller, verified like an optimum."""
+    return [Baseline(st.name, st.gains, verify_gains(problem, list(st.gains))[0], st.notes, st.source) for st in starts]
+
+
 # ---------------------------------------------------------------------- main entry
 def synthesize(problem: Problem, *, progress: Progress | None = None,
                time_limit: float | None = None) -> SynthesisResult:
@@ -226,10 +231,7 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
     starts = classical_starts(problem)
     say(f"starting points: {', '.join(s.name for s in starts)}")
 
-    baselines = []
-    for st in starts:
-        verdict, _ = verify_gains(problem, list(st.gains))
-        baselines.append(Baseline(st.name, st.gains, verdict, st.notes, st.source))
+    baselines = verify_baselines(problem, starts)
     say(f"{len(baselines)} classical baselines verified")
     if time.perf_counter() > deadline:
         return _baseline_result(problem, baselines, say, t_start)
@@ -379,7 +381,7 @@ def _stable_fallback(problem: Problem, starts: list[StartPoint]) -> tuple[StartP
             scored.append((start, verdict, ev))
     if not scored:
         return None
-    return min(scored, key=lambda c: (not c[1].met, c[1].total_violation if not c[1].met else 0.0, c[1].objective))
+    return min(scored, key=lambda c: verdict_rank(c[1]))
 
 
 def _claims(problem: Problem, nlp: SynthesisNLP, theta: np.ndarray) -> Evaluation | tuple[Evaluation, ...]:
@@ -395,7 +397,7 @@ def _baseline_result(problem: Problem, baselines: list[Baseline], say: Progress,
     if not stable:
         raise SolverError("the time limit ran out before the solver ran, and no classical baseline gives a "
                           "stable closed loop; raise --time-limit")
-    b = min(stable, key=lambda b: (not b.verdict.met, b.verdict.total_violation, b.verdict.objective))
+    b = min(stable, key=lambda b: verdict_rank(b.verdict))
     verdict, ev = verify_gains(problem, list(b.gains))
     report = SolverReport(status="time_limit", iterations=0, solve_time_s=0.0, build_time_s=0.0,
                           start_point=b.rule, starts_tried=(), history=())
@@ -436,12 +438,13 @@ def _random_starts(problem: Problem, nlp: SynthesisNLP, base: StartPoint, count:
     return out
 
 
-def _best(candidates: list) -> tuple:
-    def key(c):
-        verdict = c[2]
-        return (not verdict.stable, not verdict.met, verdict.total_violation if not verdict.met else 0.0, verdict.objective)
+def verdict_rank(verdict: Verdict) -> tuple:
+    """Sort key of verified designs, best first: stable, all met, smallest violation, lowest objective."""
+    return (not verdict.stable, not verdict.met, verdict.total_violation if not verdict.met else 0.0, verdict.objective)
 
-    return min(candidates, key=key)
+
+def _best(candidates: list) -> tuple:
+    return min(candidates, key=lambda c: verdict_rank(c[2]))
 
 
 def _frequency_failures(verdict: Verdict) -> list[RequirementResult]:
