@@ -37,9 +37,15 @@ from pidsynth.synthesis.problem import ObjectiveKind, Problem
 _ABS_SMOOTHING = 1e-4  # smoothed |e| = sqrt(e^2 + d^2) - d, e normalized by the step size
 _TRUST_REGION = math.log(30.0)  # each gain within a factor 30 of its start
 _SCREEN_MARGIN = 0.05  # pointwise rows further than this (normalized) from their limit start out screened
+_SCREEN_MARGIN_DISK = 0.5  # disk rows (|S| r)^2 - 1: kept where |S| > 0.7 of its limit
+_SCREEN_MARGIN_STABILITY = 10.0  # log ||A^N||^2: kept once ||A^N|| > e^-5 (spectral radius near 1)
 _MAX_EXCHANGE_ROUNDS = 8
 _ELASTIC_PENALTY = 1e4  # exact l1 penalty on the slack of a hard requirement (objective scaled to ~1)
-_EXTRA_IPOPT: dict = {}  # extra IPOPT options for experiments (e.g. {"print_level": 5}); empty in normal use
+_EXTRA_IPOPT: dict = {}
+# Exchange rounds after the first start from the previous round's point and multipliers (the new rows'
+# multipliers at zero) with a small barrier parameter: about half the iterations of a cold restart.
+_WARM_IPOPT: dict = {"warm_start_init_point": "yes", "mu_init": 1e-3, "warm_start_bound_push": 1e-6,
+                     "warm_start_mult_bound_push": 1e-6}
 
 
 class _CasadiOps:
@@ -351,6 +357,19 @@ def _closed_loop_matrix(problem: Problem, coeffs: list, plant_d: Any) -> Any:
     return A
 
 
+def _sx_function(name: str, x: Any, expr: Any) -> Any:
+    """An SX function whose Jacobian, called from an MX graph, is its own symbolic SX Jacobian.
+
+    CasADi's MX differentiation would otherwise assemble it from directional
+    derivatives, about twice as slow for the tall, narrow Jacobians here.
+    """
+    import casadi as ca
+
+    out = ca.SX.sym("out", expr.shape[0], expr.shape[1])
+    jac = ca.Function(f"jac_{name}", [x, out], [ca.jacobian(expr, x)])
+    return ca.Function(name, [x], [expr], {"custom_jacobian": jac, "jac_penalty": 0})
+
+
 def _sparse(matrix: np.ndarray) -> Any:
     import scipy.sparse
 
@@ -539,6 +558,7 @@ class SynthesisNLP:
         # row -> slack index (-1: hard); the penalty of each soft block
         self._row_slack = np.full(offset, -1, dtype=int)
         self._always = np.zeros(offset, dtype=bool)
+        self._margin = np.full(offset, _SCREEN_MARGIN)  # screening distance of each row from its limit
         penalty = 0.0
         k = 0
         # Margin disks matter only near their crossover: PM rows where |L| is near 1, GM rows where
@@ -560,7 +580,13 @@ class SynthesisNLP:
                 self._band_loop[bl.start:bl.stop] = bl.instance.loop
                 self._band_model[bl.start:bl.stop] = bl.model
                 self._band_freq[bl.start:bl.stop] = np.arange(bl.stop - bl.start)
-            elif isinstance(bl.requirement, (_FrequencyRequirement, Stability)) or bl.stop - bl.start <= 2:
+            elif isinstance(bl.requirement, _FrequencyRequirement):
+                self._margin[bl.start:bl.stop] = _SCREEN_MARGIN_DISK
+            elif isinstance(bl.requirement, Stability):
+                # the matrix-power row is costly; it enters when the loop nears instability (the exchange
+                # re-solves from the stable start should a solve end beyond it)
+                self._margin[bl.start:bl.stop] = _SCREEN_MARGIN_STABILITY
+            elif bl.stop - bl.start <= 2:
                 self._always[bl.start:bl.stop] = True
             if is_soft:
                 self._row_slack[bl.start:bl.stop] = k
@@ -568,6 +594,10 @@ class SynthesisNLP:
                 penalty = penalty + (_ELASTIC_PENALTY * slack[k] if (elastic and bl.requirement.hard) else w * slack[k] ** 2 * 1e2 + w * slack[k])
                 k += 1
         self._slack = slack
+        self._stability_row = np.zeros(offset, dtype=bool)
+        for bl in blocks:
+            if isinstance(bl.requirement, Stability):
+                self._stability_row[bl.start:bl.stop] = True
         self._g_all = ca.vertcat(*g_parts) if g_parts else ca.SX(0, 1)
         self._g_all_fun = ca.Function("g_all", [self.sym.theta], [self._g_all])
         worst = self._f_models is not None
@@ -590,15 +620,20 @@ class SynthesisNLP:
         self.solver_build_time_s = 0.0
         self._solvers: dict = {}
 
-    def _make_solver(self, f_scale: float, rows: np.ndarray) -> Any:
+    def _make_solver(self, f_scale: float, rows: np.ndarray, warm: bool = False) -> Any:
         import casadi as ca
 
         opts = self.problem.solver
         f = self._fsym / f_scale if self.problem.objective.kind is not ObjectiveKind.MAX_INTEGRAL_GAIN else self._fsym
-        g = self._g_all[rows.tolist()] if rows.size else ca.SX(0, 1)
-        owners = self._row_slack[rows]
+        # The stability row (a matrix power) is as costly as all other rows together but is one row:
+        # as its own function its gradient is one reverse sweep instead of one forward sweep per variable.
+        stab = self._stability_row[rows]
+        main, stab_rows = rows[~stab], rows[stab]
+        self._order = np.concatenate([main, stab_rows])  # row of each solver constraint (epigraph rows after)
+        g = self._g_all[main.tolist()] if main.size else ca.SX(0, 1)
+        owners = self._row_slack[main]
         if self.nslack and np.any(owners >= 0):
-            select = ca.DM.zeros(rows.size, self.nslack)
+            select = ca.DM.zeros(main.size, self.nslack)
             for r, k in enumerate(owners):
                 if k >= 0:
                     select[r, int(k)] = 1.0
@@ -606,7 +641,13 @@ class SynthesisNLP:
         if self._f_models is not None:
             f = self._epigraph[0]
             g = ca.vertcat(g, self._f_models / f_scale - self._epigraph[0])
-        nlp = {"x": self._x, "f": f + self._penalty, "g": g}
+        x = ca.MX.sym("x", self._x.shape[0])
+        f_mx = _sx_function("objective", self._x, f + self._penalty)(x)
+        g_mx = _sx_function("constraints", self._x, g)(x)
+        if stab_rows.size:
+            stability = _sx_function("stability", self.sym.theta, self._g_all[stab_rows.tolist()])
+            g_mx = ca.vertcat(g_mx, stability(x[: self.scaling.size]))
+        nlp = {"x": x, "f": f_mx, "g": g_mx}
         ipopt = {
             "print_level": opts.print_level,
             "max_iter": opts.max_iterations,
@@ -617,6 +658,7 @@ class SynthesisNLP:
             "hessian_approximation": "limited-memory" if opts.hessian == "limited-memory" else "exact",
             "sb": "yes",
             **_EXTRA_IPOPT,
+            **(_WARM_IPOPT if warm else {}),
         }
         # evaluations that overflow (far outside the stable set) are normal: IPOPT shortens its step
         return ca.nlpsol("pidsynth", "ipopt", nlp, {"ipopt": ipopt, "print_time": False, "error_on_fail": False,
@@ -640,7 +682,7 @@ class SynthesisNLP:
         """Rows that may matter near ``theta``: within ``_SCREEN_MARGIN`` of their limit (or always kept)."""
         values = np.asarray(self._g_all_fun(theta)).ravel()
         applicable = self._applicable(theta)
-        return self._always | (applicable & ((values > -_SCREEN_MARGIN) | (self._band > 0))) | ~np.isfinite(values)
+        return self._always | (applicable & ((values > -self._margin) | (self._band > 0))) | ~np.isfinite(values)
 
     def _applicable(self, theta: np.ndarray) -> np.ndarray:
         """Rows that constrain at ``theta``: all, except margin disks away from their crossover."""
@@ -701,21 +743,34 @@ class SynthesisNLP:
         lbx = np.concatenate([lo, np.full(nepi, -np.inf), np.zeros(self.nslack)])
         ubx = np.concatenate([hi, np.full(nepi, np.inf), np.maximum(10 * slack0, 1.0)])
         x0 = np.concatenate([theta0, t0, slack0]) if self.nslack or nepi else theta0
+        x_start, restarted = x0, False
         elapsed, iterations, history, status, success = 0.0, 0, [], "not run", False
         for _round in range(_MAX_EXCHANGE_ROUNDS):
             rows = np.flatnonzero(keep)
-            key = (f_scale, rows.tobytes())
+            warm = _round > 0 and not restarted
+            key = (f_scale, rows.tobytes(), warm)
             solver = self._solvers.get(key)
             if solver is None:
                 tb = time.perf_counter()
-                solver = self._make_solver(f_scale, rows)
+                solver = self._make_solver(f_scale, rows, warm=warm)
                 self.solver_build_time_s += time.perf_counter() - tb
                 self._solvers = {key: solver}
             t0 = time.perf_counter()
             if iterations >= self.problem.solver.max_iterations:
                 break
-            res = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=0.0)
+            if warm:
+                lam0 = np.zeros(int(solver.size_in("lam_g0")[0]))
+                lam0[: self._order.size] = lam_row[self._order]
+                lam0[self._order.size:] = lam_epigraph
+                res = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=0.0, lam_g0=lam0, lam_x0=lam_x)
+            else:
+                res = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=0.0)
             elapsed += time.perf_counter() - t0
+            lam_g = np.asarray(res["lam_g"]).ravel()
+            lam_row = np.zeros(self.ng)
+            lam_row[self._order] = lam_g[: self._order.size]
+            lam_epigraph = lam_g[self._order.size:]
+            lam_x = np.asarray(res["lam_x"]).ravel()
             stats = solver.stats()
             iterations += int(stats.get("iter_count", 0))
             it = stats.get("iterations", {})
@@ -731,7 +786,10 @@ class SynthesisNLP:
             missing = (~keep) & applicable & ((values - slack_of_row > 1e-9) | ~np.isfinite(values))
             if not np.any(missing):
                 break
-            keep = keep | (applicable & ((values > -_SCREEN_MARGIN) | (self._band > 0))) | ~np.isfinite(values)
+            keep = keep | (applicable & ((values > -self._margin) | (self._band > 0))) | ~np.isfinite(values)
+            restarted = bool(np.any(missing & self._stability_row))
+            if restarted:
+                x0 = x_start  # ended unstable: the hard stability row is feasible from the (stable) start
         theta = x0[: self.scaling.size]
         slacks = {}
         k = 0
