@@ -200,7 +200,13 @@ def test_mimo_sensitivity_constraint_holds_at_the_optimum(coupled_free):
     result = synthesize(_coupled_problem((MimoSensitivityPeak(limit),)))
     assert result.status == "met"
     assert _sigma(result) <= limit * (1 + 1e-6)
-    assert result.verdict.objective >= coupled_free.verdict.objective * (1 - 1e-3)  # a constraint costs performance
+    # a constraint costs performance: no better than the free problem's best local optimum, found from its own
+    # starts and from the constrained design (the two loops' aggressive/gentle roles give two optima)
+    from dataclasses import replace
+
+    relaxed = synthesize(replace(_coupled_problem(()), start_gains=tuple(result.gains)))
+    best_free = min(coupled_free.verdict.objective, relaxed.verdict.objective)
+    assert result.verdict.objective >= best_free * (1 - 1e-3)
 
 
 # ---------------------------------------------------------------------- spec
