@@ -115,10 +115,13 @@ def scaling_study() -> None:
         print(f"  {problem.samples:5d} samples: solve {sol.solve_time_s:7.3f} s, {sol.iterations:4d} iterations, "
               f"build {build:6.2f} s, {'met' if verdict.met else 'not met'}")
 
-    print("\nsolve time vs loops (first-order channels, each coupled 20 % to its neighbour):")
-    for n in (1, 3, 6):
+    print("\nsolve time vs loops (first-order channels, each coupled 20 % to its neighbours within blocks of 3):")
+    for n in (1, 3, 6, 9):
         A = -np.diag(1.0 + 0.2 * np.arange(n))
-        B = np.eye(n) + 0.2 * (np.eye(n, k=1) + np.eye(n, k=-1))
+        neighbour = np.eye(n, k=1)
+        for i in range(2, n - 1, 3):
+            neighbour[i, i + 1] = 0.0  # no coupling across blocks
+        B = np.eye(n) + 0.2 * (neighbour + neighbour.T)
         plant = Plant(A, B, np.eye(n), np.zeros((n, n)), input_delay=(0.1,) * n)
         loops = tuple(LoopConfig(f"l{i}", i, i, "pi") for i in range(n))
         scenarios = tuple(Scenario(f"step-{i}", "reference_step", 1.0, loop=i) for i in range(n))

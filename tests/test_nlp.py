@@ -178,3 +178,51 @@ def test_every_model_has_its_own_closed_loop_on_the_shared_gains(objective):
     assert nlp.objective_at(gains) == pytest.approx(combined, rel=1e-12)
     assert len({b.model for b in nlp.blocks}) == 3
     assert len(nlp.blocks) == 3 * len(SynthesisNLP(problem.for_model(problem.plant), gains).blocks)
+
+
+# ---------------------------------------------------------------------- solver mechanics
+def test_sx_function_jacobian_through_mx_equals_the_sx_jacobian():
+    """The custom Jacobian handed to CasADi's MX differentiation is the SX expression's own."""
+    from pidsynth.synthesis.nlp import _sx_function
+
+    x = ca.SX.sym("x", 3)
+    expr = ca.vertcat(ca.sin(x[0]) * x[1], ca.exp(x[2]) - x[0] ** 2, x[1] * x[2])
+    fun = _sx_function("rows", x, expr)
+    X = ca.MX.sym("X", 3)
+    through_mx = ca.Function("j", [X], [ca.jacobian(fun(X), X)])
+    point = np.array([0.3, -1.2, 0.5])
+    expected = np.array([
+        [math.cos(0.3) * -1.2, math.sin(0.3), 0.0],
+        [-0.6, 0.0, math.exp(0.5)],
+        [0.0, 0.5, -1.2],
+    ])
+    np.testing.assert_allclose(np.asarray(through_mx(point)), expected, rtol=1e-12, atol=1e-14)
+
+
+def test_stability_row_enters_when_the_solution_would_be_unstable():
+    """Maximum integral gain with no other requirement runs into the stability limit.
+
+    The costly stability row starts screened out; the unconstrained maximum is
+    unstable, so the exchange adds the row and solves again from the stable
+    start. The result must be stable (poles checked independently) and close to
+    the limit: ten percent more integral gain is unstable.
+    """
+    plant = Plant.from_control(control.tf([1.0], [1.0, 1.0])).series_input_lag(0.2)
+    loops = (LoopConfig("l", 0, 0, "pi", fixed={"kp": 0.2}),)
+    problem = Problem(plant=plant, loops=loops, scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
+                      requirements=(), objective=Objective("max_integral_gain"), horizon=5.0, dt=0.05)
+
+    def rho(ki):
+        recs = [discretize_pid(PIDGains(kp=0.2, ki=ki), problem.dt)]
+        return np.max(np.abs(discrete_closed_loop(problem.plant.discretize(problem.dt), recs, problem.pairing).poles()))
+
+    lo, hi = 0.01, 100.0  # the integral gain at the stability limit, by bisection on the poles
+    for _ in range(60):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if rho(mid) < 1 else (lo, mid)
+    start = [PIDGains(kp=0.2, ki=lo / 5)]  # the limit lies inside the factor-30 trust region
+    nlp = SynthesisNLP(problem, start)
+    assert not nlp._screen(nlp.scaling.theta(start))[nlp._stability_row].any()  # screened out at the start
+    sol = nlp.solve(start)
+    assert rho(sol.gains[0].ki) < 1
+    assert sol.gains[0].ki > 0.9 * lo

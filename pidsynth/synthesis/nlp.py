@@ -630,23 +630,32 @@ class SynthesisNLP:
         stab = self._stability_row[rows]
         main, stab_rows = rows[~stab], rows[stab]
         self._order = np.concatenate([main, stab_rows])  # row of each solver constraint (epigraph rows after)
-        g = self._g_all[main.tolist()] if main.size else ca.SX(0, 1)
-        owners = self._row_slack[main]
-        if self.nslack and np.any(owners >= 0):
-            select = ca.DM.zeros(main.size, self.nslack)
-            for r, k in enumerate(owners):
-                if k >= 0:
-                    select[r, int(k)] = 1.0
-            g = g - ca.mtimes(select, self._slack)
-        if self._f_models is not None:
-            f = self._epigraph[0]
-            g = ca.vertcat(g, self._f_models / f_scale - self._epigraph[0])
+        import scipy.sparse
+
+        # Functions of the gains only (one forward sweep per gain for the Jacobian); the slacks and the
+        # epigraph variable enter linearly, in MX.
         x = ca.MX.sym("x", self._x.shape[0])
-        f_mx = _sx_function("objective", self._x, f + self._penalty)(x)
-        g_mx = _sx_function("constraints", self._x, g)(x)
+        theta = x[: self.scaling.size]
+        slack = x[self._slack_offset:]
+        parts = []
+        if main.size:
+            parts.append(_sx_function("constraints", self.sym.theta, self._g_all[main.tolist()])(theta))
+            owners = self._row_slack[main]
+            if self.nslack and np.any(owners >= 0):
+                soft = np.flatnonzero(owners >= 0)
+                select = ca.DM(scipy.sparse.csc_matrix((np.ones(soft.size), (soft, owners[soft])),
+                                                       shape=(main.size, self.nslack)))
+                parts[0] = parts[0] - ca.mtimes(select, slack)
         if stab_rows.size:
-            stability = _sx_function("stability", self.sym.theta, self._g_all[stab_rows.tolist()])
-            g_mx = ca.vertcat(g_mx, stability(x[: self.scaling.size]))
+            parts.append(_sx_function("stability", self.sym.theta, self._g_all[stab_rows.tolist()])(theta))
+        penalty = ca.Function("penalty", [self._slack], [self._penalty])(slack) if self.nslack else 0.0
+        if self._f_models is not None:
+            f_mx = x[self.scaling.size]
+            parts.append(_sx_function("objectives", self.sym.theta, self._f_models / f_scale)(theta) - f_mx)
+        else:
+            f_mx = _sx_function("objective", self.sym.theta, f)(theta)
+        f_mx = f_mx + penalty
+        g_mx = ca.vertcat(*parts) if parts else ca.MX(0, 1)
         nlp = {"x": x, "f": f_mx, "g": g_mx}
         ipopt = {
             "print_level": opts.print_level,
@@ -689,24 +698,18 @@ class SynthesisNLP:
         out = np.ones(self._band.size, dtype=bool)
         if not np.any(self._band):
             return out
-        _, _, s = self.outputs_at(theta)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            L = 1.0 / s - 1.0
+        every = []
+        for model in range(len(self.syms)):
+            _, _, s_m = self.outputs_at(theta, model)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                every.append(1.0 / s_m - 1.0)
+        L = np.stack(every)  # model x loop x frequency
+        mag = np.abs(L)
+        pm_points = (mag > CROSSOVER_BAND[0]) & (mag < CROSSOVER_BAND[1])
+        gm_points = (mag < 1.0) & (L.real < 0) & (np.abs(L.imag) < np.abs(L.real))
         rows = np.flatnonzero(self._band)
-        if len(self.syms) > 1:
-            every = []
-            for model in range(len(self.syms)):
-                _, _, s_m = self.outputs_at(theta, model)
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    every.append(1.0 / s_m - 1.0)
-            L = np.stack(every)[self._band_model[rows]]
-            values = L[np.arange(rows.size), self._band_loop[rows], self._band_freq[rows]]
-        else:
-            values = L[self._band_loop[rows], self._band_freq[rows]]
-        mag = np.abs(values)
-        pm_band = (mag > CROSSOVER_BAND[0]) & (mag < CROSSOVER_BAND[1])
-        gm_band = (mag < 1.0) & (values.real < 0) & (np.abs(values.imag) < np.abs(values.real))
-        out[rows] = np.where(self._band[rows] == 1, pm_band, gm_band) | ~np.isfinite(mag)
+        at = (self._band_model[rows], self._band_loop[rows], self._band_freq[rows])
+        out[rows] = np.where(self._band[rows] == 1, pm_points[at], gm_points[at]) | ~np.isfinite(mag[at])
         return out
 
     def solve(self, start: list[PIDGains], *, f_scale: float | None = None) -> NLPSolution:
