@@ -103,6 +103,7 @@ def scaling_study() -> None:
     from pidsynth.plant.lti import Plant
     from pidsynth.synthesis.problem import LoopConfig, Objective, Problem, Scenario, SolverOptions
     from pidsynth.synthesis.starts import classical_starts, stabilize_start
+    from pidsynth.synthesis.synthesize import synthesize
 
     print("\nsolve time vs horizon samples (default stage):")
     base = _stage_problem()
@@ -130,8 +131,10 @@ def scaling_study() -> None:
                           horizon=8.0, dt=0.04, solver=SolverOptions(start_rules=("amigo",)))
         start = stabilize_start(problem, classical_starts(problem)[0])
         sol, verdict, build = run_pidsynth(problem, start)
+        full = synthesize(problem)
         print(f"  {n} loops: solve {sol.solve_time_s:7.3f} s, {sol.iterations:4d} iterations, build {build:6.2f} s, "
-              f"{'met' if verdict.met else 'not met'}")
+              f"{'met' if verdict.met else 'not met'}; whole synthesis: solve {full.solver.solve_time_s:.3f} s "
+              f"({full.solver.iterations} iterations, {full.solver.grid_rounds} grid rounds), {full.status}")
 
 
 def main() -> None:
@@ -142,7 +145,7 @@ def main() -> None:
 
     from pidsynth.synthesis.nlp import SynthesisNLP
     from pidsynth.synthesis.starts import classical_starts, stabilize_start
-    from pidsynth.synthesis.synthesize import _rank_starts
+    from pidsynth.synthesis.synthesize import _rank_starts, synthesize
 
     problem = _stage_problem()
     starts = [s for s in (stabilize_start(problem, st) for st in classical_starts(problem)) if s is not None]
@@ -156,6 +159,14 @@ def main() -> None:
           f"model build {build:.2f} s (reported separately)")
     print(f"  verified objective {verdict.objective:.6g}, {'all met' if verdict.met else 'NOT all met'}")
     print(_table(verdict))
+
+    t0 = time.perf_counter()
+    full = synthesize(problem)
+    wall = time.perf_counter() - t0
+    print(f"\nwhole synthesis as `pidsynth demo` runs it (two starts, dense-grid rounds, baselines verified): "
+          f"{wall:.1f} s wall, IPOPT {full.solver.solve_time_s:.3f} s ({full.solver.iterations} iterations, "
+          f"{full.solver.grid_rounds} grid rounds), winning start '{full.solver.start_point}'")
+    print(f"  verified objective {full.verdict.objective:.6g}, {full.status}")
 
     generations = 10 if args.quick else args.generations
     gains, de_verdict, de_time, evaluations = run_differential_evolution(problem, start, generations=generations)

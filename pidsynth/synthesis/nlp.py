@@ -16,7 +16,12 @@ Formulation (chosen for speed and convergence):
 * smooth objectives (IAE with a smoothed absolute value);
 * IPOPT with exact first derivatives from CasADi; infeasible specs are
   re-solved in elastic mode (one slack per requirement instance), so the best
-  compromise and the conflicting requirements are reported.
+  compromise and the conflicting requirements are reported;
+* pointwise rows far from their limits are screened out and exchanged back
+  when a solution violates them. The closed-loop stability row (a matrix
+  power, as costly as all other rows together) is screened the same way: it
+  enters when a solution nears instability, and the round then restarts from
+  the stable start. Later rounds are warm-started.
 """
 
 from __future__ import annotations
@@ -41,7 +46,7 @@ _SCREEN_MARGIN_DISK = 0.5  # disk rows (|S| r)^2 - 1: kept where |S| > 0.7 of it
 _SCREEN_MARGIN_STABILITY = 10.0  # log ||A^N||^2: kept once ||A^N|| > e^-5 (spectral radius near 1)
 _MAX_EXCHANGE_ROUNDS = 8
 _ELASTIC_PENALTY = 1e4  # exact l1 penalty on the slack of a hard requirement (objective scaled to ~1)
-_EXTRA_IPOPT: dict = {}
+_EXTRA_IPOPT: dict = {}  # extra IPOPT options for experiments (e.g. {"print_level": 5}); empty in normal use
 # Exchange rounds after the first start from the previous round's point and multipliers (the new rows'
 # multipliers at zero) with a small barrier parameter: about half the iterations of a cold restart.
 _WARM_IPOPT: dict = {"warm_start_init_point": "yes", "mu_init": 1e-3, "warm_start_bound_push": 1e-6,
@@ -559,6 +564,7 @@ class SynthesisNLP:
         self._row_slack = np.full(offset, -1, dtype=int)
         self._always = np.zeros(offset, dtype=bool)
         self._margin = np.full(offset, _SCREEN_MARGIN)  # screening distance of each row from its limit
+        self._stability_row = np.zeros(offset, dtype=bool)
         penalty = 0.0
         k = 0
         # Margin disks matter only near their crossover: PM rows where |L| is near 1, GM rows where
@@ -586,6 +592,7 @@ class SynthesisNLP:
                 # the matrix-power row is costly; it enters when the loop nears instability (the exchange
                 # re-solves from the stable start should a solve end beyond it)
                 self._margin[bl.start:bl.stop] = _SCREEN_MARGIN_STABILITY
+                self._stability_row[bl.start:bl.stop] = True
             elif bl.stop - bl.start <= 2:
                 self._always[bl.start:bl.stop] = True
             if is_soft:
@@ -594,10 +601,6 @@ class SynthesisNLP:
                 penalty = penalty + (_ELASTIC_PENALTY * slack[k] if (elastic and bl.requirement.hard) else w * slack[k] ** 2 * 1e2 + w * slack[k])
                 k += 1
         self._slack = slack
-        self._stability_row = np.zeros(offset, dtype=bool)
-        for bl in blocks:
-            if isinstance(bl.requirement, Stability):
-                self._stability_row[bl.start:bl.stop] = True
         self._g_all = ca.vertcat(*g_parts) if g_parts else ca.SX(0, 1)
         self._g_all_fun = ca.Function("g_all", [self.sym.theta], [self._g_all])
         worst = self._f_models is not None
@@ -622,6 +625,7 @@ class SynthesisNLP:
 
     def _make_solver(self, f_scale: float, rows: np.ndarray, warm: bool = False) -> Any:
         import casadi as ca
+        import scipy.sparse
 
         opts = self.problem.solver
         f = self._fsym / f_scale if self.problem.objective.kind is not ObjectiveKind.MAX_INTEGRAL_GAIN else self._fsym
@@ -630,8 +634,6 @@ class SynthesisNLP:
         stab = self._stability_row[rows]
         main, stab_rows = rows[~stab], rows[stab]
         self._order = np.concatenate([main, stab_rows])  # row of each solver constraint (epigraph rows after)
-        import scipy.sparse
-
         # Functions of the gains only (one forward sweep per gain for the Jacobian); the slacks and the
         # epigraph variable enter linearly, in MX.
         x = ca.MX.sym("x", self._x.shape[0])
@@ -688,7 +690,7 @@ class SynthesisNLP:
         return ys, us, s
 
     def _screen(self, theta: np.ndarray) -> np.ndarray:
-        """Rows that may matter near ``theta``: within ``_SCREEN_MARGIN`` of their limit (or always kept)."""
+        """Rows that may matter near ``theta``: within their screening margin of the limit (or always kept)."""
         values = np.asarray(self._g_all_fun(theta)).ravel()
         applicable = self._applicable(theta)
         return self._always | (applicable & ((values > -self._margin) | (self._band > 0))) | ~np.isfinite(values)
@@ -747,6 +749,7 @@ class SynthesisNLP:
         ubx = np.concatenate([hi, np.full(nepi, np.inf), np.maximum(10 * slack0, 1.0)])
         x0 = np.concatenate([theta0, t0, slack0]) if self.nslack or nepi else theta0
         x_start, restarted = x0, False
+        lam_row, lam_epigraph, lam_x = np.zeros(self.ng), np.zeros(0), np.zeros(x0.size)  # of the last round
         elapsed, iterations, history, status, success = 0.0, 0, [], "not run", False
         for _round in range(_MAX_EXCHANGE_ROUNDS):
             rows = np.flatnonzero(keep)
