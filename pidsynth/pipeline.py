@@ -64,6 +64,8 @@ def problem_from_spec(spec: object) -> Problem:
                 name=lp.name, output=lp.output, input=lp.input, structure=ls.structure,
                 filter_ratio=flt.ratio if flt.time_constant is None else None,
                 filter_time_constant=flt.time_constant,
+                filter_optimized=flt.optimize,
+                **({"filter_ratio_range": flt.ratio_range} if flt.ratio_range is not None else {}),
                 b=ls.setpoint_weights.b, c=ls.setpoint_weights.c, bounds=bounds, fixed=fixed,
             ))
         except ValueError as exc:

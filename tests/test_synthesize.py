@@ -195,3 +195,55 @@ def test_stored_gains_of_a_spec_become_the_start(gains, expected):
                       f"controller: {{loops: [{gains}]}}\n", source="s.yaml")
     start = problem_from_spec(spec).start_gains
     assert (None if start is None else (start[0].kp, start[0].ki)) == expected
+
+
+# ---------------------------------------------------------------------- optimized derivative filter
+def _filter_problem(optimized: bool, **loop) -> Problem:
+    import control
+
+    from pidsynth.constraints.requirements import Overshoot, SensitivityPeak
+
+    plant = Plant.from_control(control.tf([1.0], [1.0, 2.0, 1.0])).series_input_lag(0.1)
+    loops = (LoopConfig("l", 0, 0, "pid", filter_ratio=10.0, filter_optimized=optimized, **loop),)
+    return Problem(plant=plant, loops=loops, scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
+                   requirements=(SensitivityPeak(1.6), Overshoot(0.05)), objective=Objective(), horizon=10.0,
+                   dt=0.02)
+
+
+@pytest.mark.parametrize("ratio_range", [(2.0, 50.0), (5.0, 20.0)])
+def test_an_optimized_filter_ratio_is_no_worse_than_the_fixed_one(ratio_range):
+    """The fixed-N optimum is a feasible start of the optimized-N problem; from it the objective can only drop."""
+    from dataclasses import replace
+
+    fixed = synthesize(_filter_problem(False))
+    assert fixed.status == "met"
+    g = fixed.gains[0]
+    assert g.kd / (g.kp * g.tf) == pytest.approx(10.0)
+    free = synthesize(replace(_filter_problem(True, filter_ratio_range=ratio_range), start_gains=tuple(fixed.gains)))
+    assert free.status == "met"
+    assert free.verdict.objective <= fixed.verdict.objective * (1 + 1e-6)
+    g = free.gains[0]
+    ratio = g.kd / (g.kp * g.tf)
+    assert ratio_range[0] * (1 - 1e-6) <= ratio <= ratio_range[1] * (1 + 1e-6)
+    assert abs(ratio - 10.0) > 0.1  # N moved: the filter was a variable
+
+
+@pytest.mark.parametrize(("loop", "message"), [
+    ({"filter_time_constant": 0.01}, r"needs a start ratio N, not a fixed time constant"),
+    ({"filter_ratio_range": (20.0, 2.0)}, r"0 < low < high < inf, found \[20.0, 2.0\]"),
+    ({"filter_ratio_range": (20.0, 50.0)}, r"start filter ratio 10.0 is outside its range \[20.0, 50.0\]"),
+])
+def test_optimized_filter_settings_are_checked(loop, message):
+    with pytest.raises(ValueError, match=message):
+        LoopConfig("l", 0, 0, "pid", filter_ratio=10.0, filter_optimized=True, **loop)
+
+
+def test_spec_optimized_filter_reaches_the_loop():
+    from pidsynth.pipeline import problem_from_spec
+    from pidsynth.spec import parse_spec
+
+    text = ('plant: {expression: "1/(s+1)^2"}\nsample_time: 20 ms\n'
+            "controller: {loops: [{output: 0, derivative_filter: {ratio: 8, optimize: true, ratio_range: [4, 16]}}]}\n")
+    loop = problem_from_spec(parse_spec(text, source="spec.yaml")).loops[0]
+    assert (loop.filter_optimized, loop.filter_ratio, loop.filter_ratio_range) == (True, 8.0, (4.0, 16.0))
+    assert loop.free_gains == ("kp", "ki", "kd", "n")

@@ -45,15 +45,27 @@ class DerivativeFilterSpec(Section):
         N in ``tf = kd / (kp N)`` (the filter pole N times above the derivative zero); default 10.
     time_constant
         A fixed tf in s.
+    optimize
+        Let the optimizer choose N (one more variable per loop), starting at ``ratio``.
+    ratio_range
+        ``[low, high]`` for an optimized N; default [2, 50].
     """
 
     ratio: Number(gt=0.0, nullable=True) = None
     time_constant: Quantity("time", gt=0.0, nullable=True) = None
+    optimize: Boolean = False
+    ratio_range: Annotated[tuple[float, float] | None, BeforeValidator(lambda v: None if v is None else _pair(v))] = None
 
     @classmethod
     def complete(cls, data: dict[str, Any]) -> dict[str, Any]:
         if "ratio" in data and "time_constant" in data:
             raise issue(("time_constant",), "give either 'ratio' or 'time_constant', not both", at_key=True)
+        if data.get("optimize") is True and "time_constant" in data:
+            raise issue(("optimize",), "an optimized filter is set by its ratio N; give 'ratio' (the start) "
+                        "instead of 'time_constant'", at_key=True)
+        if "ratio_range" in data and data.get("optimize") is not True:
+            raise issue(("ratio_range",), "'ratio_range' bounds an optimized filter; add 'optimize: true'",
+                        at_key=True)
         if "time_constant" not in data and "ratio" not in data:
             data["ratio"] = 10.0
         return data

@@ -638,6 +638,9 @@ def convex_setup(problem: object) -> ConvexSetup:
                                  f"{loop.name} is {loop.structure.value.upper()}")
     if loop.fixed:
         raise NotApplicableError(f"loop {loop.name} fixes {', '.join(loop.fixed)}; the convex design frees every gain")
+    if loop.filter_optimized and loop.structure is Structure.PID:
+        raise NotApplicableError(f"loop {loop.name} optimizes its derivative filter; the convex design holds the "
+                                 "filter fixed (use the NLP)")
     ms = [r.limit for r in problem.requirements  # type: ignore[attr-defined]
           if isinstance(r, SensitivityPeak) and r.hard and 0 in r.loop_indices(problem)]
     if not ms:

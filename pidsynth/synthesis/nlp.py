@@ -148,7 +148,12 @@ class GainScaling:
         """Variables of a gain set (gains with the wrong sign or zero are clipped to 1e-6 of the reference)."""
         out = np.empty(self.size)
         for k, (loop, name, sign, ref) in enumerate(self.entries):
-            value = getattr(gains[loop], name) * sign
+            if name == "n":  # an optimized derivative filter ratio, N = kd / (kp tf)
+                g = gains[loop]
+                value = abs(g.kd / (g.kp * g.tf)) if g.tf > 0 and g.kp != 0 else ref
+                value = value if math.isfinite(value) else ref
+            else:
+                value = getattr(gains[loop], name) * sign
             out[k] = math.log(max(value, 1e-6 * ref) / ref)
         return out
 
@@ -172,7 +177,7 @@ class GainScaling:
         lo = np.full(self.size, math.log(1e-4))
         hi = np.full(self.size, math.log(1e4))
         for k, (loop, name, sign, ref) in enumerate(self.entries):
-            b = problem.loops[loop].bounds.get(name)
+            b = problem.loops[loop].filter_ratio_range if name == "n" else problem.loops[loop].bounds.get(name)
             if b is not None:
                 low, high = sorted((b[0] * sign, b[1] * sign))
                 lo[k] = math.log(max(low, 1e-12 * ref) / ref)
@@ -186,6 +191,9 @@ def make_scaling(problem: Problem, reference: list[PIDGains]) -> GainScaling:
     for i, lp in enumerate(problem.loops):
         sign = 1.0 if reference[i].kp >= 0 else -1.0
         for name in lp.free_gains:
+            if name == "n":
+                entries.append((i, name, 1.0, lp.filter_ratio_of(reference[i])))
+                continue
             value = abs(getattr(reference[i], name))
             if value == 0.0 or not math.isfinite(value):
                 # a missing term in the start: scale from kp and the loop's time scale
@@ -236,7 +244,7 @@ def _controller_coefficients(problem: Problem, gains: list[dict[str, Any]]) -> l
         kp = g["kp"]
         ki = g["ki"] if lp.structure.has_integral else 0
         kd = g["kd"] if lp.structure.has_derivative else 0
-        tf = lp.derivative_filter(kp, kd) if lp.structure.has_derivative else 0.0
+        tf = lp.derivative_filter(kp, kd, g.get("n")) if lp.structure.has_derivative else 0.0
         if not isinstance(tf, float):
             tf = ca.fabs(tf)
         out.append(recurrence_coefficients(kp, ki, kd, tf, lp.b, lp.c, problem.step, method,
@@ -405,7 +413,7 @@ def _symbolic_sensitivities(problem, gains, coeffs, plant_d, omega):
             else:
                 g = gains[i]
                 kd = g["kd"] if lp.structure.has_derivative else 0.0
-                tf = lp.derivative_filter(g["kp"], kd) if lp.structure.has_derivative else 0.0
+                tf = lp.derivative_filter(g["kp"], kd, g.get("n")) if lp.structure.has_derivative else 0.0
                 c = _C(g["kp"], 0.0)
                 if lp.structure.has_integral:
                     c = c + _C(0.0, -g["ki"] / wk)

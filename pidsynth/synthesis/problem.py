@@ -37,6 +37,10 @@ class LoopConfig:
         Ignored when ``filter_time_constant`` is given.
     filter_time_constant
         A fixed derivative filter time constant in seconds.
+    filter_optimized
+        The optimizer chooses N (variable ``"n"``), starting at ``filter_ratio``.
+    filter_ratio_range
+        ``(low, high)`` for an optimized N.
     b, c
         Setpoint weights (2-DOF) on P and D.
     bounds
@@ -51,6 +55,8 @@ class LoopConfig:
     structure: Structure = Structure.PID
     filter_ratio: float | None = 10.0
     filter_time_constant: float | None = None
+    filter_optimized: bool = False
+    filter_ratio_range: tuple[float, float] = (2.0, 50.0)
     b: float = 1.0
     c: float = 1.0
     bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
@@ -62,6 +68,17 @@ class LoopConfig:
             raise ValueError(f"loop {self.name}: the derivative filter ratio N must be > 0, found {self.filter_ratio}")
         if self.filter_time_constant is not None and not self.filter_time_constant > 0:
             raise ValueError(f"loop {self.name}: the derivative filter time constant must be > 0 s")
+        if self.filter_optimized:
+            low, high = self.filter_ratio_range
+            if self.filter_time_constant is not None or self.filter_ratio is None:
+                raise ValueError(f"loop {self.name}: an optimized derivative filter needs a start ratio N, "
+                                 "not a fixed time constant")
+            if not (0 < low < high and math.isfinite(high)):
+                raise ValueError(f"loop {self.name}: the filter ratio range must be 0 < low < high < inf, "
+                                 f"found [{low}, {high}]")
+            if not low <= self.filter_ratio <= high:
+                raise ValueError(f"loop {self.name}: the start filter ratio {self.filter_ratio} is outside its "
+                                 f"range [{low}, {high}]")
         for key in (*self.bounds, *self.fixed):
             if key not in GAIN_NAMES:
                 raise ValueError(f"loop {self.name}: unknown gain {key!r}; expected one of {GAIN_NAMES}")
@@ -74,6 +91,8 @@ class LoopConfig:
             names.append("ki")
         if self.structure.has_derivative:
             names.append("kd")
+            if self.filter_optimized:
+                names.append("n")
         return tuple(n for n in names if n not in self.fixed)
 
     @property
@@ -85,19 +104,28 @@ class LoopConfig:
             names.append("kd")
         return tuple(names)
 
-    def derivative_filter(self, kp: float, kd: float) -> float:
-        """The filter time constant tf for given kp, kd (numeric or symbolic)."""
+    def derivative_filter(self, kp: float, kd: float, n: float | None = None) -> float:
+        """The filter time constant tf for given kp, kd (numeric or symbolic) and, if optimized, N."""
         if not self.structure.has_derivative:
             return 0.0
         if self.filter_time_constant is not None:
             return self.filter_time_constant
-        return kd / (kp * (self.filter_ratio or 10.0))
+        return kd / (kp * (n if n is not None and self.filter_optimized else (self.filter_ratio or 10.0)))
 
-    def gains(self, kp: float, ki: float = 0.0, kd: float = 0.0) -> PIDGains:
-        """Numeric :class:`PIDGains` for this loop's structure and filter."""
+    def filter_ratio_of(self, gains: PIDGains) -> float:
+        """N = kd / (kp tf) of a gain set, within the optimized range (the start ratio where undefined)."""
+        start = self.filter_ratio or 10.0
+        if gains.tf > 0 and gains.kp != 0 and gains.kd != 0:
+            ratio = abs(gains.kd / (gains.kp * gains.tf))
+            if math.isfinite(ratio):
+                return min(max(ratio, self.filter_ratio_range[0]), self.filter_ratio_range[1])
+        return start
+
+    def gains(self, kp: float, ki: float = 0.0, kd: float = 0.0, n: float | None = None) -> PIDGains:
+        """Numeric :class:`PIDGains` for this loop's structure and filter (``n``: an optimized N)."""
         values = {"kp": kp, "ki": ki if self.structure.has_integral else 0.0, "kd": kd if self.structure.has_derivative else 0.0}
         values.update(self.fixed)
-        tf = self.derivative_filter(values["kp"], values["kd"]) if values["kd"] else 0.0
+        tf = self.derivative_filter(values["kp"], values["kd"], n) if values["kd"] else 0.0
         return PIDGains(kp=values["kp"], ki=values["ki"], kd=values["kd"], tf=abs(tf), b=self.b, c=self.c)
 
     def conform(self, gains: PIDGains) -> PIDGains:
