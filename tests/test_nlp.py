@@ -197,6 +197,12 @@ def test_sx_function_jacobian_through_mx_equals_the_sx_jacobian():
         [0.0, 0.5, -1.2],
     ])
     np.testing.assert_allclose(np.asarray(through_mx(point)), expected, rtol=1e-12, atol=1e-14)
+    # and CasADi takes the handed Jacobian (the speed-up depends on it): a deliberately doubled one shows
+    out = ca.SX.sym("out", 3, 1)
+    doubled = ca.Function("jac_rows2", [x, out], [2 * ca.jacobian(expr, x)])
+    honoured = ca.Function("rows2", [x], [expr], {"custom_jacobian": doubled, "jac_penalty": 0})
+    np.testing.assert_allclose(np.asarray(ca.Function("j2", [X], [ca.jacobian(honoured(X), X)])(point)), 2 * expected,
+                               rtol=1e-12, atol=1e-14)
 
 
 def test_stability_row_enters_when_the_solution_would_be_unstable():

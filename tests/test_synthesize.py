@@ -247,3 +247,43 @@ def test_spec_optimized_filter_reaches_the_loop():
     loop = problem_from_spec(parse_spec(text, source="spec.yaml")).loops[0]
     assert (loop.filter_optimized, loop.filter_ratio, loop.filter_ratio_range) == (True, 8.0, (4.0, 16.0))
     assert loop.free_gains == ("kp", "ki", "kd", "n")
+
+
+def test_an_optimized_loop_keeps_the_ratio_of_given_gains():
+    """Stored gains, rule gains and detuned starts keep their own N on an optimized loop (clipped to the range)."""
+    from pidsynth.synthesis.pid import PIDGains
+    from pidsynth.synthesis.starts import StartPoint, stabilize_start
+
+    loop = LoopConfig("l", 0, 0, "pid", filter_ratio=8.0, filter_optimized=True, filter_ratio_range=(4.0, 30.0))
+    given = PIDGains(kp=2.0, ki=1.0, kd=0.5, tf=0.5 / (2.0 * 25.0))  # N = 25
+    assert loop.filter_ratio_of(loop.conform(given)) == pytest.approx(25.0)
+    wide = PIDGains(kp=2.0, ki=1.0, kd=0.5, tf=0.5 / (2.0 * 100.0))  # N = 100, beyond the range
+    assert loop.filter_ratio_of(loop.conform(wide)) == pytest.approx(30.0)
+    fixed = LoopConfig("l", 0, 0, "pid", filter_ratio=8.0)
+    assert fixed.filter_ratio_of(fixed.conform(given)) == pytest.approx(8.0)
+
+    # an aggressive start on an integrator with 0.3 s dead time must be detuned; the detuned gains keep N = 25
+    from dataclasses import replace
+
+    from pidsynth.synthesis.verify import closed_loop_poles
+
+    integrator = Plant(np.zeros((1, 1)), np.ones((1, 1)), np.ones((1, 1)), np.zeros((1, 1)), input_delay=(0.3,))
+    problem = replace(_filter_problem(True, filter_ratio_range=(4.0, 30.0)), plant=integrator)
+    loud = PIDGains(kp=10.0, ki=10.0, kd=0.5, tf=0.5 / (10.0 * 25.0))
+    assert np.max(np.abs(closed_loop_poles(problem, [loud])[0])) > 1
+    detuned = stabilize_start(problem, StartPoint("loud", (loud,), ()))
+    assert detuned is not None and detuned.gains[0].kp < loud.kp
+    assert np.max(np.abs(closed_loop_poles(problem, list(detuned.gains))[0])) < 1
+    assert problem.loops[0].filter_ratio_of(detuned.gains[0]) == pytest.approx(25.0)
+
+
+def test_the_load_disturbance_design_refuses_an_optimized_filter():
+    from dataclasses import replace
+
+    from pidsynth.synthesis.load_disturbance import load_disturbance_problem, tune_load_disturbance
+
+    problem = load_disturbance_problem(Plant.from_control(__import__("control").tf([1.0], [1.0, 1.0])).series_input_lag(0.5),
+                                       structure="pid", ms=1.4)
+    optimized = replace(problem, loops=(replace(problem.loops[0], filter_optimized=True),))
+    with pytest.raises(ValueError, match="optimizes its derivative filter; the load-disturbance design holds"):
+        tune_load_disturbance(optimized)

@@ -63,7 +63,7 @@ class DerivativeFilterSpec(Section):
         if data.get("optimize") is True and "time_constant" in data:
             raise issue(("optimize",), "an optimized filter is set by its ratio N; give 'ratio' (the start) "
                         "instead of 'time_constant'", at_key=True)
-        if "ratio_range" in data and data.get("optimize") is not True:
+        if data.get("ratio_range") is not None and data.get("optimize") is not True:
             raise issue(("ratio_range",), "'ratio_range' bounds an optimized filter; add 'optimize: true'",
                         at_key=True)
         if "time_constant" not in data and "ratio" not in data:
@@ -739,6 +739,20 @@ class Spec(Section):
         if dt is not None and self.horizon is not None and self.horizon < 2 * dt:
             raise issue(("horizon",), f"expected a horizon of at least two samples ({2 * dt:g} s), "
                                       f"found {self.horizon:g} s")
+        for index, loop in enumerate(self.controller.loops or ()):
+            flt = loop.derivative_filter
+            if not flt.optimize:
+                continue
+            at = ("controller", "loops", index, "derivative_filter")
+            if "d" not in loop.structure:
+                raise issue((*at, "optimize"), f"a {loop.structure!r} loop has no derivative term to filter; "
+                                               "remove 'optimize' or use structure pd or pid", at_key=True)
+            low, high = flt.ratio_range or (2.0, 50.0)
+            if not (0 < low < high < math.inf):
+                raise issue((*at, "ratio_range"), f"expected 0 < low < high < .inf, found [{low:g}, {high:g}]")
+            if not low <= (flt.ratio or 10.0) <= high:
+                raise issue((*at, "ratio"), f"expected the start ratio within ratio_range [{low:g}, {high:g}], "
+                                            f"found {flt.ratio:g}")
         if dt is not None and self.controller.method == "forward":
             for index, loop in enumerate(self.controller.loops or ()):
                 tf = loop.derivative_filter.time_constant

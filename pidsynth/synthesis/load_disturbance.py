@@ -365,6 +365,9 @@ class _Search:
         self.problem = problem
         self.ev = evaluator
         self.loop = problem.loops[0]
+        if self.loop.filter_optimized:
+            raise ValueError(f"loop {self.loop.name} optimizes its derivative filter; the load-disturbance design "
+                             "holds the filter fixed (give a ratio or time constant without 'optimize')")
         self.names = self.loop.free_gains
         self.sign = sign
         ms_req, mt_req = _limits(problem)

@@ -763,6 +763,8 @@ class SynthesisNLP:
         lam_row, lam_epigraph, lam_x = np.zeros(self.ng), np.zeros(0), np.zeros(x0.size)  # of the last round
         elapsed, iterations, history, status, success = 0.0, 0, [], "not run", False
         for _round in range(_MAX_EXCHANGE_ROUNDS):
+            if iterations >= self.problem.solver.max_iterations:
+                break
             rows = np.flatnonzero(keep)
             warm = _round > 0 and not restarted
             key = (f_scale, rows.tobytes(), warm)
@@ -773,8 +775,6 @@ class SynthesisNLP:
                 self.solver_build_time_s += time.perf_counter() - tb
                 self._solvers = {key: solver}
             t0 = time.perf_counter()
-            if iterations >= self.problem.solver.max_iterations:
-                break
             if warm:
                 lam0 = np.zeros(int(solver.size_in("lam_g0")[0]))
                 lam0[: self._order.size] = lam_row[self._order]
@@ -783,6 +783,7 @@ class SynthesisNLP:
             else:
                 res = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=0.0)
             elapsed += time.perf_counter() - t0
+            restarted = False  # set again below if this round ends unstable
             lam_g = np.asarray(res["lam_g"]).ravel()
             lam_row = np.zeros(self.ng)
             lam_row[self._order] = lam_g[: self._order.size]
@@ -806,7 +807,14 @@ class SynthesisNLP:
             keep = keep | (applicable & ((values > -self._margin) | (self._band > 0))) | ~np.isfinite(values)
             restarted = bool(np.any(missing & self._stability_row))
             if restarted:
-                x0 = x_start  # ended unstable: the hard stability row is feasible from the (stable) start
+                # ended unstable: the hard stability rows (of every model at once) are feasible from the
+                # stable start, so the next round starts there, cold
+                keep = keep | self._stability_row
+                x0 = x_start
+        if restarted:
+            # the round limit or the iteration budget ended the exchange before the stable re-solve ran
+            success = False
+            status = f"{status} (unstable; no iterations left to re-solve with the stability constraint)"
         theta = x0[: self.scaling.size]
         slacks = {}
         k = 0

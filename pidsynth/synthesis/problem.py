@@ -130,7 +130,7 @@ class LoopConfig:
 
     def conform(self, gains: PIDGains) -> PIDGains:
         """Gains from any source (a rule) cut to this loop's structure and filter."""
-        return self.gains(gains.kp, gains.ki, gains.kd)
+        return self.gains(gains.kp, gains.ki, gains.kd, self.filter_ratio_of(gains) if self.filter_optimized else None)
 
 
 class ScenarioKind(StrEnum):

@@ -228,7 +228,9 @@ def stabilize_start(problem: Problem, start: StartPoint, *, max_halvings: int = 
             moves = [(0.5, 0.5, 0.5)] + ([(1.0, 0.25, 1.0)] if g.ki else [])
             for move in moves:
                 trial = list(gains)
-                trial[i] = problem.loops[i].gains(kp=g.kp * move[0], ki=g.ki * move[1], kd=g.kd * move[2])
+                loop = problem.loops[i]
+                trial[i] = loop.gains(kp=g.kp * move[0], ki=g.ki * move[1], kd=g.kd * move[2],
+                                      n=loop.filter_ratio_of(g) if loop.filter_optimized else None)
                 value = _instability(problem, trial)
                 if best is None or value < best[0]:
                     best = (value, i, trial, move)
