@@ -747,7 +747,9 @@ class Spec(Section):
             if "d" not in loop.structure:
                 raise issue((*at, "optimize"), f"a {loop.structure!r} loop has no derivative term to filter; "
                                                "remove 'optimize' or use structure pd or pid", at_key=True)
-            low, high = flt.ratio_range or (2.0, 50.0)
+            from pidsynth.synthesis.problem import DEFAULT_FILTER_RATIO_RANGE
+
+            low, high = flt.ratio_range or DEFAULT_FILTER_RATIO_RANGE
             if not (0 < low < high < math.inf):
                 raise issue((*at, "ratio_range"), f"expected 0 < low < high < .inf, found [{low:g}, {high:g}]")
             if not low <= (flt.ratio or 10.0) <= high:

@@ -148,10 +148,8 @@ class GainScaling:
         """Variables of a gain set (gains with the wrong sign or zero are clipped to 1e-6 of the reference)."""
         out = np.empty(self.size)
         for k, (loop, name, sign, ref) in enumerate(self.entries):
-            if name == "n":  # an optimized derivative filter ratio, N = kd / (kp tf)
-                g = gains[loop]
-                value = abs(g.kd / (g.kp * g.tf)) if g.tf > 0 and g.kp != 0 else ref
-                value = value if math.isfinite(value) else ref
+            if name == "n":  # an optimized derivative filter ratio
+                value = gains[loop].filter_ratio or ref
             else:
                 value = getattr(gains[loop], name) * sign
             out[k] = math.log(max(value, 1e-6 * ref) / ref)

@@ -70,6 +70,14 @@ class PIDGains:
         if self.tf < 0:
             raise ValueError(f"PIDGains.tf is a time constant and must be >= 0, found {self.tf}")
 
+    @property
+    def filter_ratio(self) -> float | None:
+        """N = kd / (kp tf) of the derivative filter (None without a filtered derivative term)."""
+        if self.tf > 0 and self.kp != 0 and self.kd != 0:
+            ratio = abs(self.kd / (self.kp * self.tf))
+            return ratio if math.isfinite(ratio) else None
+        return None
+
     @classmethod
     def from_ideal(
         cls,

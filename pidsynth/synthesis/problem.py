@@ -18,6 +18,8 @@ from pidsynth.synthesis.discretize import Method
 from pidsynth.synthesis.pid import PIDGains, Structure
 
 GAIN_NAMES = ("kp", "ki", "kd")
+#: range of an optimized derivative filter ratio N unless the spec gives one
+DEFAULT_FILTER_RATIO_RANGE = (2.0, 50.0)
 
 
 @dataclass(frozen=True)
@@ -56,7 +58,7 @@ class LoopConfig:
     filter_ratio: float | None = 10.0
     filter_time_constant: float | None = None
     filter_optimized: bool = False
-    filter_ratio_range: tuple[float, float] = (2.0, 50.0)
+    filter_ratio_range: tuple[float, float] = DEFAULT_FILTER_RATIO_RANGE
     b: float = 1.0
     c: float = 1.0
     bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
@@ -114,12 +116,10 @@ class LoopConfig:
 
     def filter_ratio_of(self, gains: PIDGains) -> float:
         """N = kd / (kp tf) of a gain set, within the optimized range (the start ratio where undefined)."""
-        start = self.filter_ratio or 10.0
-        if gains.tf > 0 and gains.kp != 0 and gains.kd != 0:
-            ratio = abs(gains.kd / (gains.kp * gains.tf))
-            if math.isfinite(ratio):
-                return min(max(ratio, self.filter_ratio_range[0]), self.filter_ratio_range[1])
-        return start
+        ratio = gains.filter_ratio
+        if ratio is None:
+            return self.filter_ratio or 10.0
+        return min(max(ratio, self.filter_ratio_range[0]), self.filter_ratio_range[1])
 
     def gains(self, kp: float, ki: float = 0.0, kd: float = 0.0, n: float | None = None) -> PIDGains:
         """Numeric :class:`PIDGains` for this loop's structure and filter (``n``: an optimized N)."""

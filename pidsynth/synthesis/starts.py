@@ -14,7 +14,7 @@ channel (:func:`pole_placement_gains`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -228,9 +228,9 @@ def stabilize_start(problem: Problem, start: StartPoint, *, max_halvings: int = 
             moves = [(0.5, 0.5, 0.5)] + ([(1.0, 0.25, 1.0)] if g.ki else [])
             for move in moves:
                 trial = list(gains)
-                loop = problem.loops[i]
-                trial[i] = loop.gains(kp=g.kp * move[0], ki=g.ki * move[1], kd=g.kd * move[2],
-                                      n=loop.filter_ratio_of(g) if loop.filter_optimized else None)
+                # kp and kd scale together, so tf = kd/(kp N) keeps an optimized loop's N
+                trial[i] = problem.loops[i].conform(replace(g, kp=g.kp * move[0], ki=g.ki * move[1],
+                                                            kd=g.kd * move[2]))
                 value = _instability(problem, trial)
                 if best is None or value < best[0]:
                     best = (value, i, trial, move)
