@@ -232,3 +232,34 @@ def test_stability_row_enters_when_the_solution_would_be_unstable():
     sol = nlp.solve(start)
     assert rho(sol.gains[0].ki) < 1
     assert sol.gains[0].ki > 0.9 * lo
+
+
+def test_margin_rows_that_leave_the_crossover_band_hold_no_slack_open():
+    """The demo stage from its pole-placement start, in elastic mode.
+
+    Phase-margin rows are the phase condition on grid points near the gain
+    crossover; a row kept from an earlier exchange round whose point has since
+    left that band restricts the loop needlessly. Such a row must not hold a
+    requirement's slack open: at the solution, every positive slack of a margin
+    block is the violation of one of its rows inside the band.
+    """
+    from pidsynth.pipeline import problem_from_spec
+    from pidsynth.spec import load_spec, packaged_spec_path
+    from pidsynth.synthesis.starts import classical_starts, stabilize_start
+
+    problem = problem_from_spec(load_spec(packaged_spec_path()))
+    start = stabilize_start(problem, next(s for s in classical_starts(problem) if s.name == "pole-placement"))
+    nlp = SynthesisNLP(problem, list(start.gains), elastic=True)
+    sol = nlp.solve(list(start.gains))
+    values = np.asarray(nlp._g_all_fun(sol.theta)).ravel()
+    applicable = nlp._applicable(sol.theta)
+    checked = 0
+    for index, block in enumerate(nlp.blocks):
+        if not isinstance(block.requirement, (PhaseMargin, GainMargin)):
+            continue
+        rows = slice(block.start, block.stop)
+        in_band = values[rows][applicable[rows]]
+        worst = float(in_band.max()) if in_band.size else -math.inf
+        assert sol.slacks[index] <= max(worst, 0.0) + 1e-6, (block.requirement.kind, block.instance.loop)
+        checked += 1
+    assert checked == 6  # phase and gain margin of x, y and theta

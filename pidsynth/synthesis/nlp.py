@@ -18,7 +18,8 @@ Formulation (chosen for speed and convergence):
   re-solved in elastic mode (one slack per requirement instance), so the best
   compromise and the conflicting requirements are reported;
 * pointwise rows far from their limits are screened out and exchanged back
-  when a solution violates them. The closed-loop stability row (a matrix
+  when a solution violates them; margin rows whose grid point has left the
+  crossover band are dropped again when they bind. The closed-loop stability row (a matrix
   power, as costly as all other rows together) is screened the same way: it
   enters when a solution nears instability, and the round then restarts from
   the stable start. Later rounds are warm-started.
@@ -730,7 +731,10 @@ class SynthesisNLP:
         (constraint screening); after each solve every left-out row is checked
         at the solution and those near or beyond their limit are added for
         another solve from there, until none is violated (an exchange method:
-        the final point satisfies the full set).
+        the final point satisfies the full set). Margin rows whose grid point
+        has left the crossover band (where the phase condition would be
+        stricter than the margin) are dropped when they bind, and kept for good
+        should they come back violated.
         """
         theta0 = self.scaling.theta(start)
         if f_scale is None:
@@ -760,6 +764,8 @@ class SynthesisNLP:
         x_start, restarted = x0, False
         lam_row, lam_epigraph, lam_x = np.zeros(self.ng), np.zeros(0), np.zeros(x0.size)  # of the last round
         elapsed, iterations, history, status, success = 0.0, 0, [], "not run", False
+        dropped = np.zeros(self.ng, dtype=bool)
+        pinned = np.zeros(self.ng, dtype=bool)
         for _round in range(_MAX_EXCHANGE_ROUNDS):
             if iterations >= self.problem.solver.max_iterations:
                 break
@@ -800,9 +806,17 @@ class SynthesisNLP:
             slack_of_row = np.where(self._row_slack >= 0, x0[self._slack_offset + np.maximum(self._row_slack, 0)], 0.0) if self.nslack else 0.0
             applicable = self._applicable(theta)
             missing = (~keep) & applicable & ((values - slack_of_row > 1e-9) | ~np.isfinite(values))
-            if not np.any(missing):
+            # margin rows kept from an earlier round whose frequency has left the crossover band: there they
+            # are a needless restriction, and one that binds distorts the solution (in elastic mode it
+            # holds a slack open at the exact-penalty price), so it is dropped and the round re-solved
+            stale = keep & (self._band > 0) & ~applicable & ~pinned
+            binding = stale & ((np.abs(lam_row) > 1e-8) | (values - slack_of_row > -1e-6))
+            # a dropped row that the next solution violates inside the band again stays for good (no cycling)
+            pinned |= missing & dropped
+            dropped |= binding
+            if not np.any(missing) and not np.any(binding):
                 break
-            keep = keep | (applicable & ((values > -self._margin) | (self._band > 0))) | ~np.isfinite(values)
+            keep = (keep & ~stale) | (applicable & ((values > -self._margin) | (self._band > 0))) | ~np.isfinite(values)
             restarted = bool(np.any(missing & self._stability_row))
             if restarted:
                 # ended unstable: the hard stability rows (of every model at once) are feasible from the
