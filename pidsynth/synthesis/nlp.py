@@ -369,16 +369,17 @@ def _closed_loop_matrix(problem: Problem, coeffs: list, plant_d: Any) -> Any:
     return A
 
 
-def _sx_function(name: str, x: Any, expr: Any) -> Any:
+def _sx_function(name: str, x: Any, expr: Any, jacobian: Any = None) -> Any:
     """An SX function whose Jacobian, called from an MX graph, is its own symbolic SX Jacobian.
 
     CasADi's MX differentiation would otherwise assemble it from directional
     derivatives, about twice as slow for the tall, narrow Jacobians here.
+    ``jacobian`` is that Jacobian's expression if already at hand.
     """
     import casadi as ca
 
     out = ca.SX.sym("out", expr.shape[0], expr.shape[1])
-    jac = ca.Function(f"jac_{name}", [x, out], [ca.jacobian(expr, x)])
+    jac = ca.Function(f"jac_{name}", [x, out], [ca.jacobian(expr, x) if jacobian is None else jacobian])
     return ca.Function(name, [x], [expr], {"custom_jacobian": jac, "jac_penalty": 0})
 
 
@@ -629,6 +630,8 @@ class SynthesisNLP:
         self.build_time_s = time.perf_counter() - t0
         self.solver_build_time_s = 0.0
         self._solvers: dict = {}
+        self._parts: dict = {}
+        self._built_constraints = 0
 
     def _make_solver(self, f_scale: float, rows: np.ndarray, warm: bool = False) -> Any:
         import casadi as ca
@@ -648,7 +651,14 @@ class SynthesisNLP:
         slack = x[self._slack_offset:]
         parts = []
         if main.size:
-            parts.append(_sx_function("constraints", self.sym.theta, self._g_all[main.tolist()])(theta))
+            # the first solver differentiates its rows only; once the exchange needs another row set, the
+            # Jacobian of every row is formed once (about 4x one set's cost) and later sets select from it
+            jac_rows = None
+            if self._built_constraints:
+                jac_all = self._cached(("jacobian",), lambda: ca.jacobian(self._g_all, self.sym.theta))
+                jac_rows = jac_all[main.tolist(), :]
+            self._built_constraints += 1
+            parts.append(_sx_function("constraints", self.sym.theta, self._g_all[main.tolist()], jac_rows)(theta))
             owners = self._row_slack[main]
             if self.nslack and np.any(owners >= 0):
                 soft = np.flatnonzero(owners >= 0)
@@ -656,13 +666,16 @@ class SynthesisNLP:
                                                        shape=(main.size, self.nslack)))
                 parts[0] = parts[0] - ca.mtimes(select, slack)
         if stab_rows.size:
-            parts.append(_sx_function("stability", self.sym.theta, self._g_all[stab_rows.tolist()])(theta))
+            parts.append(self._cached(("stability", stab_rows.tobytes()),
+                                      lambda: _sx_function("stability", self.sym.theta, self._g_all[stab_rows.tolist()]))(theta))
         penalty = ca.Function("penalty", [self._slack], [self._penalty])(slack) if self.nslack else 0.0
+        # the objective does not depend on the rows: its function (and Jacobian) is built once per scale
         if self._f_models is not None:
             f_mx = x[self.scaling.size]
-            parts.append(_sx_function("objectives", self.sym.theta, self._f_models / f_scale)(theta) - f_mx)
+            parts.append(self._cached(("objectives", f_scale),
+                                      lambda: _sx_function("objectives", self.sym.theta, self._f_models / f_scale))(theta) - f_mx)
         else:
-            f_mx = _sx_function("objective", self.sym.theta, f)(theta)
+            f_mx = self._cached(("objective", f_scale), lambda: _sx_function("objective", self.sym.theta, f))(theta)
         f_mx = f_mx + penalty
         g_mx = ca.vertcat(*parts) if parts else ca.MX(0, 1)
         nlp = {"x": x, "f": f_mx, "g": g_mx}
@@ -684,6 +697,12 @@ class SynthesisNLP:
         # evaluations that overflow (far outside the stable set) are normal: IPOPT shortens its step
         return ca.nlpsol("pidsynth", "ipopt", nlp, {"ipopt": ipopt, "print_time": False, "error_on_fail": False,
                                                     "show_eval_warnings": False})
+
+    def _cached(self, key: tuple, make: Any) -> Any:
+        """A row-independent part of the solver, built on first use (exchange rounds rebuild the rest)."""
+        if key not in self._parts:
+            self._parts[key] = make()
+        return self._parts[key]
 
     def objective_at(self, gains: list[PIDGains]) -> float:
         """The (unscaled) objective of a gain set as the NLP sees it."""
@@ -807,10 +826,11 @@ class SynthesisNLP:
             applicable = self._applicable(theta)
             missing = (~keep) & applicable & ((values - slack_of_row > 1e-9) | ~np.isfinite(values))
             # margin rows kept from an earlier round whose frequency has left the crossover band: there they
-            # are a needless restriction, and one that binds distorts the solution (in elastic mode it
-            # holds a slack open at the exact-penalty price), so it is dropped and the round re-solved
+            # are a needless restriction, and one that binds (active, with a multiplier) distorts the
+            # solution (in elastic mode it holds a slack open at the exact-penalty price), so it is dropped
+            # and the round re-solved
             stale = keep & (self._band > 0) & ~applicable & ~pinned
-            binding = stale & ((np.abs(lam_row) > 1e-8) | (values - slack_of_row > -1e-6))
+            binding = stale & (values - slack_of_row > -1e-6) & (np.abs(lam_row) > 1e-6)
             # a dropped row that the next solution violates inside the band again stays for good (no cycling)
             pinned |= missing & dropped
             dropped |= binding
