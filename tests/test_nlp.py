@@ -251,6 +251,7 @@ def test_margin_rows_that_leave_the_crossover_band_hold_no_slack_open():
     start = stabilize_start(problem, next(s for s in classical_starts(problem) if s.name == "pole-placement"))
     nlp = SynthesisNLP(problem, list(start.gains), elastic=True)
     sol = nlp.solve(list(start.gains))
+    assert sol.success, sol.status
     values = np.asarray(nlp._g_all_fun(sol.theta)).ravel()
     applicable = nlp._applicable(sol.theta)
     checked = 0
@@ -260,6 +261,8 @@ def test_margin_rows_that_leave_the_crossover_band_hold_no_slack_open():
         rows = slice(block.start, block.stop)
         in_band = values[rows][applicable[rows]]
         worst = float(in_band.max()) if in_band.size else -math.inf
-        assert sol.slacks[index] <= max(worst, 0.0) + 1e-6, (block.requirement.kind, block.instance.loop)
+        where = (block.requirement.kind, block.instance.loop)
+        assert worst <= sol.slacks[index] + 1e-6, where  # every row in the band holds, up to its slack
+        assert sol.slacks[index] <= max(worst, 0.0) + 1e-6, where  # and nothing else holds the slack open
         checked += 1
     assert checked == 6  # phase and gain margin of x, y and theta

@@ -633,17 +633,18 @@ class SynthesisNLP:
         self._parts: dict = {}
         self._built_constraints = 0
 
-    def _make_solver(self, f_scale: float, rows: np.ndarray, warm: bool = False) -> Any:
+    def _make_solver(self, f_scale: float, rows: np.ndarray, warm: bool = False) -> tuple[Any, np.ndarray]:
+        """IPOPT over the given rows, and the row of each of its constraints (in solver order)."""
         import casadi as ca
         import scipy.sparse
 
         opts = self.problem.solver
-        f = self._fsym / f_scale if self.problem.objective.kind is not ObjectiveKind.MAX_INTEGRAL_GAIN else self._fsym
+        scaled = self.problem.objective.kind is not ObjectiveKind.MAX_INTEGRAL_GAIN
         # The stability row (a matrix power) is as costly as all other rows together but is one row:
         # as its own function its gradient is one reverse sweep instead of one forward sweep per variable.
         stab = self._stability_row[rows]
         main, stab_rows = rows[~stab], rows[stab]
-        self._order = np.concatenate([main, stab_rows])  # row of each solver constraint (epigraph rows after)
+        order = np.concatenate([main, stab_rows])  # row of each solver constraint (epigraph rows after)
         # Functions of the gains only (one forward sweep per gain for the Jacobian); the slacks and the
         # epigraph variable enter linearly, in MX.
         x = ca.MX.sym("x", self._x.shape[0])
@@ -652,11 +653,13 @@ class SynthesisNLP:
         parts = []
         if main.size:
             # the first solver differentiates its rows only; once the exchange needs another row set, the
-            # Jacobian of every row is formed once (about 4x one set's cost) and later sets select from it
+            # Jacobian of every row but the stability rows is formed once (about twice one set's cost) and
+            # later sets select from it
             jac_rows = None
             if self._built_constraints:
-                jac_all = self._cached(("jacobian",), lambda: ca.jacobian(self._g_all, self.sym.theta))
-                jac_rows = jac_all[main.tolist(), :]
+                pointwise = np.flatnonzero(~self._stability_row)
+                jac_all = self._cached(("jacobian",), lambda: ca.jacobian(self._g_all[pointwise.tolist()], self.sym.theta))
+                jac_rows = jac_all[np.searchsorted(pointwise, main).tolist(), :]
             self._built_constraints += 1
             parts.append(_sx_function("constraints", self.sym.theta, self._g_all[main.tolist()], jac_rows)(theta))
             owners = self._row_slack[main]
@@ -669,13 +672,14 @@ class SynthesisNLP:
             parts.append(self._cached(("stability", stab_rows.tobytes()),
                                       lambda: _sx_function("stability", self.sym.theta, self._g_all[stab_rows.tolist()]))(theta))
         penalty = ca.Function("penalty", [self._slack], [self._penalty])(slack) if self.nslack else 0.0
-        # the objective does not depend on the rows: its function (and Jacobian) is built once per scale
+        # the objective does not depend on the rows or the start: its function (and Jacobian) is built once
         if self._f_models is not None:
             f_mx = x[self.scaling.size]
-            parts.append(self._cached(("objectives", f_scale),
-                                      lambda: _sx_function("objectives", self.sym.theta, self._f_models / f_scale))(theta) - f_mx)
+            models = self._cached(("objectives",), lambda: _sx_function("objectives", self.sym.theta, self._f_models))
+            parts.append(models(theta) / f_scale - f_mx)
         else:
-            f_mx = self._cached(("objective", f_scale), lambda: _sx_function("objective", self.sym.theta, f))(theta)
+            f_mx = self._cached(("objective",), lambda: _sx_function("objective", self.sym.theta, self._fsym))(theta)
+            f_mx = f_mx / f_scale if scaled else f_mx
         f_mx = f_mx + penalty
         g_mx = ca.vertcat(*parts) if parts else ca.MX(0, 1)
         nlp = {"x": x, "f": f_mx, "g": g_mx}
@@ -695,8 +699,9 @@ class SynthesisNLP:
             **(_WARM_IPOPT if warm else {}),
         }
         # evaluations that overflow (far outside the stable set) are normal: IPOPT shortens its step
-        return ca.nlpsol("pidsynth", "ipopt", nlp, {"ipopt": ipopt, "print_time": False, "error_on_fail": False,
-                                                    "show_eval_warnings": False})
+        solver = ca.nlpsol("pidsynth", "ipopt", nlp, {"ipopt": ipopt, "print_time": False, "error_on_fail": False,
+                                                      "show_eval_warnings": False})
+        return solver, order
 
     def _cached(self, key: tuple, make: Any) -> Any:
         """A row-independent part of the solver, built on first use (exchange rounds rebuild the rest)."""
@@ -783,34 +788,34 @@ class SynthesisNLP:
         x_start, restarted = x0, False
         lam_row, lam_epigraph, lam_x = np.zeros(self.ng), np.zeros(0), np.zeros(x0.size)  # of the last round
         elapsed, iterations, history, status, success = 0.0, 0, [], "not run", False
-        dropped = np.zeros(self.ng, dtype=bool)
-        pinned = np.zeros(self.ng, dtype=bool)
+        dropped = np.zeros(self.ng, dtype=bool)  # margin rows once removed as stale
+        pinned = np.zeros(self.ng, dtype=bool)  # ... and back in the set since: never removed again
+        complete = None  # (x, status, success) of the last round whose solution left out no violated row
+        finished = False  # the exchange ended with nothing left out and no stale row binding
         for _round in range(_MAX_EXCHANGE_ROUNDS):
             if iterations >= self.problem.solver.max_iterations:
                 break
             rows = np.flatnonzero(keep)
             warm = _round > 0 and not restarted
             key = (f_scale, rows.tobytes(), warm)
-            solver = self._solvers.get(key)
-            if solver is None:
+            if key not in self._solvers:
                 tb = time.perf_counter()
-                solver = self._make_solver(f_scale, rows, warm=warm)
+                self._solvers = {key: self._make_solver(f_scale, rows, warm=warm)}
                 self.solver_build_time_s += time.perf_counter() - tb
-                self._solvers = {key: solver}
+            solver, order = self._solvers[key]
             t0 = time.perf_counter()
             if warm:
                 lam0 = np.zeros(int(solver.size_in("lam_g0")[0]))
-                lam0[: self._order.size] = lam_row[self._order]
-                lam0[self._order.size:] = lam_epigraph
+                lam0[: order.size] = lam_row[order]
+                lam0[order.size:] = lam_epigraph
                 res = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=0.0, lam_g0=lam0, lam_x0=lam_x)
             else:
                 res = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=0.0)
             elapsed += time.perf_counter() - t0
-            restarted = False  # set again below if this round ends unstable
             lam_g = np.asarray(res["lam_g"]).ravel()
             lam_row = np.zeros(self.ng)
-            lam_row[self._order] = lam_g[: self._order.size]
-            lam_epigraph = lam_g[self._order.size:]
+            lam_row[order] = lam_g[: order.size]
+            lam_epigraph = lam_g[order.size:]
             lam_x = np.asarray(res["lam_x"]).ravel()
             stats = solver.stats()
             iterations += int(stats.get("iter_count", 0))
@@ -825,28 +830,46 @@ class SynthesisNLP:
             slack_of_row = np.where(self._row_slack >= 0, x0[self._slack_offset + np.maximum(self._row_slack, 0)], 0.0) if self.nslack else 0.0
             applicable = self._applicable(theta)
             missing = (~keep) & applicable & ((values - slack_of_row > 1e-9) | ~np.isfinite(values))
+            added = applicable & ((values > -self._margin) | (self._band > 0)) | ~np.isfinite(values)
+            restarted = bool(np.any(missing & self._stability_row))
+            if restarted:
+                # ended unstable: the hard stability rows (of every model at once) are feasible from the
+                # stable start, so the next round starts there, cold (the band is not judged at this point)
+                keep = keep | added | self._stability_row
+                x0 = x_start
+                continue
             # margin rows kept from an earlier round whose frequency has left the crossover band: there they
             # are a needless restriction, and one that binds (active, with a multiplier) distorts the
             # solution (in elastic mode it holds a slack open at the exact-penalty price), so it is dropped
             # and the round re-solved
             stale = keep & (self._band > 0) & ~applicable & ~pinned
             binding = stale & (values - slack_of_row > -1e-6) & (np.abs(lam_row) > 1e-6)
-            # a dropped row that the next solution violates inside the band again stays for good (no cycling)
-            pinned |= missing & dropped
-            dropped |= binding
-            if not np.any(missing) and not np.any(binding):
-                break
-            keep = (keep & ~stale) | (applicable & ((values > -self._margin) | (self._band > 0))) | ~np.isfinite(values)
-            restarted = bool(np.any(missing & self._stability_row))
-            if restarted:
-                # ended unstable: the hard stability rows (of every model at once) are feasible from the
-                # stable start, so the next round starts there, cold
-                keep = keep | self._stability_row
-                x0 = x_start
-        if restarted:
-            # the round limit or the iteration budget ended the exchange before the stable re-solve ran
+            if not np.any(missing):
+                complete = (x0, status, success)
+                if not np.any(binding):
+                    finished = True
+                    break
+            keep = (keep & ~stale) | added
+            dropped |= stale
+            pinned |= dropped & keep  # a removed row that came back stays for good: the exchange cannot cycle
+            if self.nslack:
+                # the next round starts consistent: each block's slack covers its kept rows' violation
+                x0 = x0.copy()
+                soft = keep & (self._row_slack >= 0) & np.isfinite(values)
+                need = np.zeros(self.nslack)
+                np.maximum.at(need, self._row_slack[soft], values[soft])
+                current = x0[self._slack_offset:]
+                grow = need > current
+                current[grow] = np.minimum(need[grow] + 1e-3, ubx[self._slack_offset:][grow])
+        if not finished and complete is not None:
+            # the round limit or the iteration budget ended the exchange: the point of the last round that
+            # left no violated row out
+            x0, status, success = complete
+            status = f"{status} (exchange limit: the last complete round)"
+        elif not finished:
             success = False
-            status = f"{status} (unstable; no iterations left to re-solve with the stability constraint)"
+            status = (f"{status} (unstable; no iterations left to re-solve with the stability constraint)" if restarted
+                      else f"{status} (exchange limit: a violated row was left out)")
         theta = x0[: self.scaling.size]
         slacks = {}
         k = 0
