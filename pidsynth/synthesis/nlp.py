@@ -49,7 +49,8 @@ _MAX_EXCHANGE_ROUNDS = 8
 _ELASTIC_PENALTY = 1e4  # exact l1 penalty on the slack of a hard requirement (objective scaled to ~1)
 _EXTRA_IPOPT: dict = {}  # extra IPOPT options for experiments (e.g. {"print_level": 5}); empty in normal use
 # Exchange rounds after the first start from the previous round's point and multipliers (the new rows'
-# multipliers at zero) with a small barrier parameter: about half the iterations of a cold restart.
+# multipliers at zero): about half the iterations of a cold restart. (Under the adaptive barrier strategy
+# mu_init made no difference to the iterations here, from 1e-2 to 1e-5.)
 _WARM_IPOPT: dict = {"warm_start_init_point": "yes", "mu_init": 1e-3, "warm_start_bound_push": 1e-6,
                      "warm_start_mult_bound_push": 1e-6}
 
