@@ -266,3 +266,30 @@ def test_margin_rows_that_leave_the_crossover_band_hold_no_slack_open():
         assert sol.slacks[index] <= max(worst, 0.0) + 1e-6, where  # and nothing else holds the slack open
         checked += 1
     assert checked == 6  # phase and gain margin of x, y and theta
+
+
+def test_an_exchange_cut_short_by_the_iteration_budget_says_so():
+    """The demo stage needs several exchange rounds; 100 iterations end it early.
+
+    The solution of an unfinished exchange may violate a row that was never in
+    the solver, so it must not be reported as a success.
+    """
+    from dataclasses import replace
+
+    from pidsynth.pipeline import problem_from_spec
+    from pidsynth.spec import load_spec, packaged_spec_path
+    from pidsynth.synthesis.starts import classical_starts, stabilize_start
+
+    problem = problem_from_spec(load_spec(packaged_spec_path()))
+    problem = replace(problem, solver=replace(problem.solver, max_iterations=100))
+    start = stabilize_start(problem, next(s for s in classical_starts(problem) if s.name == "pole-placement"))
+    nlp = SynthesisNLP(problem, list(start.gains), elastic=True)
+    sol = nlp.solve(list(start.gains))
+    assert "exchange limit" in sol.status
+    if "last complete round" not in sol.status:
+        assert not sol.success
+    # the returned slacks are the solver's own at the returned point: none exceeds its block's worst row
+    values = np.asarray(nlp._g_all_fun(sol.theta)).ravel()
+    for index, block in enumerate(nlp.blocks):
+        if index in sol.slacks:
+            assert sol.slacks[index] <= max(float(values[block.start:block.stop].max()), 0.0) + 1e-6

@@ -759,7 +759,8 @@ class SynthesisNLP:
         the final point satisfies the full set). Margin rows whose grid point
         has left the crossover band (where the phase condition would be
         stricter than the margin) are dropped when they bind, and kept for good
-        should they come back violated.
+        once they come back. A limit that ends the exchange early returns the
+        last round that left no violated row out (or reports failure).
         """
         theta0 = self.scaling.theta(start)
         if f_scale is None:
@@ -793,6 +794,7 @@ class SynthesisNLP:
         pinned = np.zeros(self.ng, dtype=bool)  # ... and back in the set since: never removed again
         complete = None  # (x, status, success) of the last round whose solution left out no violated row
         finished = False  # the exchange ended with nothing left out and no stale row binding
+        x_solution = None  # the last round's solution
         for _round in range(_MAX_EXCHANGE_ROUNDS):
             if iterations >= self.problem.solver.max_iterations:
                 break
@@ -826,6 +828,7 @@ class SynthesisNLP:
             status = str(stats.get("return_status", "unknown"))
             success = bool(stats.get("success", False)) or status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
             x0 = np.asarray(res["x"]).ravel()
+            x_solution = x0  # the next round's start may differ (raised slacks)
             theta = x0[: self.scaling.size]
             values = np.asarray(self._g_all_fun(theta)).ravel()
             slack_of_row = np.where(self._row_slack >= 0, x0[self._slack_offset + np.maximum(self._row_slack, 0)], 0.0) if self.nslack else 0.0
@@ -837,6 +840,7 @@ class SynthesisNLP:
                 # ended unstable: the hard stability rows (of every model at once) are feasible from the
                 # stable start, so the next round starts there, cold (the band is not judged at this point)
                 keep = keep | added | self._stability_row
+                pinned |= dropped & keep
                 x0 = x_start
                 continue
             # margin rows kept from an earlier round whose frequency has left the crossover band: there they
@@ -860,15 +864,18 @@ class SynthesisNLP:
                 need = np.zeros(self.nslack)
                 np.maximum.at(need, self._row_slack[soft], values[soft])
                 current = x0[self._slack_offset:]
-                grow = need > current
+                grow = need > np.maximum(current, 0.0) + 1e-9  # (slacks at their bound come back at -1e-8)
                 current[grow] = np.minimum(need[grow] + 1e-3, ubx[self._slack_offset:][grow])
         if not finished and complete is not None:
             # the round limit or the iteration budget ended the exchange: the point of the last round that
             # left no violated row out
             x0, status, success = complete
             status = f"{status} (exchange limit: the last complete round)"
+        elif not finished and x_solution is None:
+            status = "not run (the iteration budget is zero)"
         elif not finished:
-            success = False
+            # an unstable last round returns the stable start; otherwise the last solution, as it came
+            x0, success = (x_start if restarted else x_solution), False
             status = (f"{status} (unstable; no iterations left to re-solve with the stability constraint)" if restarted
                       else f"{status} (exchange limit: a violated row was left out)")
         theta = x0[: self.scaling.size]
