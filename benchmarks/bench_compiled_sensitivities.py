@@ -52,7 +52,11 @@ def _sensitivity_step(problem, scaling):
     """The one-sample step of state and sensitivities, and the coefficient map theta -> (p, dp/dtheta)."""
     import casadi as ca
 
-    from pidsynth.synthesis.nlp import _controller_coefficients, _sparse
+    from pidsynth.synthesis.nlp import (
+        _controller_coefficients,
+        _sparse,
+        controller_sample,
+    )
 
     theta = ca.SX.sym("theta", scaling.size)
     symbolic = _controller_coefficients(problem, scaling.gains_symbolic(theta, problem))
@@ -71,18 +75,11 @@ def _sensitivity_step(problem, scaling):
     z, r, d = ca.SX.sym("z", nz), ca.SX.sym("r", nl), ca.SX.sym("d", m)
     x = z[:n]
     y = ca.mtimes(C, x)
-    u = [ca.SX(0)] * m
-    w_next = []
-    offset = n
-    for i, (lp, (br, by, a)) in enumerate(zip(problem.loops, loops)):
-        w = [z[offset + j] for j in range(orders[i])]
-        ui = br[0] * r[i] - by[0] * y[lp.output] + (w[0] if w else 0)
-        for j in range(1, orders[i] + 1):
-            w_next.append(br[j] * r[i] - by[j] * y[lp.output] - a[j] * ui + (w[j] if j < orders[i] else 0))
-        u[lp.input] = ui
-        offset += orders[i]
-    u = ca.vertcat(*u)
-    z_next = ca.vertcat(ca.mtimes(A, x) + ca.mtimes(B, u + d), *w_next)
+    offsets = np.cumsum([n, *orders])
+    w = [[z[offsets[i] + j] for j in range(orders[i])] for i in range(nl)]
+    u, w_next = controller_sample(problem, loops, y, r, w)  # the NLP's own recurrence step
+    u = ca.vertcat(*[ca.SX(ui) if isinstance(ui, float) else ui for ui in u])
+    z_next = ca.vertcat(ca.mtimes(A, x) + ca.mtimes(B, u + d), *[wi for loop_w in w_next for wi in loop_w])
     out = ca.vertcat(y, u)
 
     s = ca.SX.sym("s", nz, scaling.size)

@@ -252,6 +252,26 @@ def _controller_coefficients(problem: Problem, gains: list[dict[str, Any]]) -> l
     return out
 
 
+def controller_sample(problem: Problem, coeffs: list, y: Any, r: Any, w: list[list]) -> tuple[list, list[list]]:
+    """One sample of every loop's recurrence (transposed direct form II).
+
+    ``y`` holds the plant outputs, ``r`` each loop's reference and ``w[i]`` loop
+    ``i``'s delay states. Returns the plant inputs (0.0 where no loop drives one)
+    and the next delay states.
+    """
+    u: list = [0.0] * problem.plant.ninputs
+    w_next = []
+    for i, lp in enumerate(problem.loops):
+        br, by, a = coeffs[i]
+        yi = y[lp.output]
+        ui = br[0] * r[i] - by[0] * yi + (w[i][0] if w[i] else 0.0)
+        order = len(a) - 1
+        w_next.append([br[j] * r[i] - by[j] * yi - a[j] * ui + (w[i][j] if j < order else 0.0)
+                       for j in range(1, order + 1)])
+        u[lp.input] = ui
+    return u, w_next
+
+
 def build_symbolic_loop(problem: Problem, scaling: GainScaling, omega: np.ndarray, theta: Any = None) -> SymbolicLoop:
     """Unroll every scenario and evaluate the loop-at-a-time sensitivities on ``omega``.
 
@@ -273,7 +293,7 @@ def build_symbolic_loop(problem: Problem, scaling: GainScaling, omega: np.ndarra
     A = ca.DM(_sparse(plant_d.A))
     B = ca.DM(_sparse(plant_d.B))
     C = ca.DM(_sparse(plant_d.C))
-    n, m = plant_d.nstates, plant_d.ninputs
+    n = plant_d.nstates
     N = problem.samples
     ys: dict[str, Any] = {}
     us: dict[str, Any] = {}
@@ -287,18 +307,7 @@ def build_symbolic_loop(problem: Problem, scaling: GainScaling, omega: np.ndarra
         y_cols, u_cols = [], []
         for _k in range(N):
             y = ca.mtimes(C, x)
-            u = [0.0] * m
-            for i, lp in enumerate(problem.loops):
-                br, by, a = coeffs[i]
-                yi = y[lp.output]
-                ui = br[0] * r[i] - by[0] * yi + (w[i][0] if w[i] else 0.0)
-                order = len(a) - 1
-                new_w = []
-                for j in range(1, order + 1):
-                    nxt = w[i][j] if j < order else 0.0
-                    new_w.append(br[j] * r[i] - by[j] * yi - a[j] * ui + nxt)
-                w[i] = new_w
-                u[lp.input] = ui
+            u, w = controller_sample(problem, coeffs, y, r, w)
             u_vec = ca.vertcat(*[ui if not isinstance(ui, float) else ca.SX(ui) for ui in u])
             y_cols.append(y)
             u_cols.append(u_vec)
@@ -775,11 +784,7 @@ class SynthesisNLP:
         keep = self._screen(theta0)
         # slacks start at their block's violation (a consistent start) and may grow tenfold at most
         values0 = np.asarray(self._g_all_fun(theta0)).ravel()
-        slack0 = np.zeros(self.nslack)
-        for k_row, k in enumerate(self._row_slack):
-            if k >= 0 and np.isfinite(values0[k_row]):
-                slack0[k] = max(slack0[k], values0[k_row])
-        slack0 = slack0 + 1e-3
+        slack0 = self._block_violations(values0, np.ones(self.ng, dtype=bool)) + 1e-3
         nepi = self._epigraph.shape[0]
         # the epigraph variable starts at the worst model's (scaled) objective
         worst0 = float(self._f_raw(theta0)) / f_scale if nepi else 0.0
@@ -860,9 +865,7 @@ class SynthesisNLP:
             if self.nslack:
                 # the next round starts consistent: each block's slack covers its kept rows' violation
                 x0 = x0.copy()
-                soft = keep & (self._row_slack >= 0) & np.isfinite(values)
-                need = np.zeros(self.nslack)
-                np.maximum.at(need, self._row_slack[soft], values[soft])
+                need = self._block_violations(values, keep)
                 current = x0[self._slack_offset:]
                 grow = need > np.maximum(current, 0.0) + 1e-9  # (slacks at their bound come back at -1e-8)
                 current[grow] = np.minimum(need[grow] + 1e-3, ubx[self._slack_offset:][grow])
@@ -897,6 +900,13 @@ class SynthesisNLP:
             slacks=slacks,
             elastic=self.elastic,
         )
+
+    def _block_violations(self, values: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """Each soft block's largest violation (0 if none) over the selected rows' values."""
+        soft = rows & (self._row_slack >= 0) & np.isfinite(values)
+        need = np.zeros(self.nslack)
+        np.maximum.at(need, self._row_slack[soft], values[soft])
+        return need
 
     def max_violation(self, theta: np.ndarray) -> float:
         """Largest constraint value (> 0 violated) of the hard blocks at ``theta``."""
