@@ -105,7 +105,7 @@ def problem_from_spec(spec: object) -> Problem:
         max_iterations=s.solver.max_iterations, time_limit=float(s.solver.time_limit),
         tolerance=float(s.solver.tolerance), frequency_points=s.solver.frequency_points,
         multistart=s.start.multistart, seed=s.start.seed, start_rules=resolved.start_rules,
-        method=s.solver.method,
+        method=s.solver.method, compile=s.solver.compile,
     )
     verification = VerificationOptions(
         frequency_points=s.verification.frequency_points, oversample=s.verification.oversample,

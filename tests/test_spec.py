@@ -191,7 +191,7 @@ def test_minimal_spec_defaults():
         "iae", None, None, 0.0)
     assert (spec.start.rules, spec.start.multistart, spec.start.seed) == ("all", 0, 0)
     assert (spec.solver.max_iterations, spec.solver.time_limit, spec.solver.tolerance,
-            spec.solver.frequency_points) == (300, 60.0, 1e-8, 120)
+            spec.solver.frequency_points, spec.solver.compile) == (300, 60.0, 1e-8, 120, "auto")
     assert (spec.verification.frequency_points, spec.verification.oversample, spec.verification.tolerance) == (
         4000, 8, 1e-3)
     assert spec.outputs.export == ("json",) and spec.outputs.report is True
@@ -268,6 +268,7 @@ BAD_SPECS = [
     pytest.param(SISO + "controller: {prewarp: 50 Hz}\n", 3, "50 Hz", "controller.prewarp", r"needs a sample_time", id="prewarp-continuous"),
     pytest.param(SISO + "scenarios:\n  - {type: load_step, input: v}\n", 4, "v}", "scenarios[0].input", r"no input named 'v'", id="unknown-input"),
     pytest.param(SISO + "start: {multistart: -1}\n", 3, "-1", "start.multistart", r"expected an integer >= 0, found -1", id="negative-integer"),
+    pytest.param(SISO + "solver: {compile: sometimes}\n", 3, "sometimes", "solver.compile", r"expected one of 'auto', 'never' or 'always', found 'sometimes'", id="compile-mode"),
     pytest.param("plant:\n  xytheta_stage: {parameters: {mas: 1 kg}}\n", 2, "mas", "plant.xytheta_stage.parameters.mas", r"did you mean 'mass'\?", id="unknown-parameter"),
     pytest.param("plant:\n  transfer_function: {num: [1, 2, 3], den: [1, 1]}\n", 2, "[1, 2", "plant.transfer_function.num", r"improper", id="improper-tf"),
     pytest.param("plant:\n  xytheta_stage: {}\n  outputs: [a, b]\n", 3, "[a", "plant.outputs", r"expected 3 entries \(the plant has 3 outputs\), found 2", id="names-count"),

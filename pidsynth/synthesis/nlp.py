@@ -39,6 +39,7 @@ from pidsynth.errors import PlantError, SolverError
 from pidsynth.synthesis.discretize import Method, recurrence_coefficients
 from pidsynth.synthesis.pid import PIDGains
 from pidsynth.synthesis.problem import ObjectiveKind, Problem
+from pidsynth.synthesis.trajectories import Trajectories, build_trajectories
 
 _ABS_SMOOTHING = 1e-4  # smoothed |e| = sqrt(e^2 + d^2) - d, e normalized by the step size
 _TRUST_REGION = math.log(30.0)  # each gain within a factor 30 of its start
@@ -224,6 +225,9 @@ class SymbolicLoop:
     #: G_l[i][j] = G[out_i, in_j] (numeric), for MIMO requirements (:mod:`pidsynth.constraints.mimo`)
     controller: list = field(default_factory=list)
     plant_loop: np.ndarray | None = None
+    #: the SX symbol that ``y`` and ``u`` are slices of, and the function of ``theta`` that gives its value
+    trajectory: Any = None
+    trajectories: Trajectories | None = None
 
 
 def frequency_grid(problem: Problem, points: int) -> np.ndarray:
@@ -272,53 +276,47 @@ def controller_sample(problem: Problem, coeffs: list, y: Any, r: Any, w: list[li
     return u, w_next
 
 
-def build_symbolic_loop(problem: Problem, scaling: GainScaling, omega: np.ndarray, theta: Any = None) -> SymbolicLoop:
-    """Unroll every scenario and evaluate the loop-at-a-time sensitivities on ``omega``.
+def build_symbolic_loop(problem: Problem, scaling: GainScaling, omega: np.ndarray, theta: Any = None,
+                        trajectories: Trajectories | None = None) -> SymbolicLoop:
+    """The closed loop's requirement inputs as CasADi expressions.
 
-    ``theta`` is the vector of variables to build on (new symbols when None);
-    the models of a robust problem share one.
+    The responses ``y`` and ``u`` of every scenario are slices of one SX
+    symbol, :attr:`SymbolicLoop.trajectory`, whose value is
+    ``trajectories.function(theta)`` (built here per ``problem.solver.compile``
+    when None); the sensitivities and the closed-loop matrix are expressions
+    of ``theta`` (new symbols when None; the models of a robust problem share
+    one).
     """
     import casadi as ca
 
     if theta is None:
         theta = ca.SX.sym("theta", scaling.size)
-    gains = scaling.gains_symbolic(theta, problem)
-    coeffs = _controller_coefficients(problem, gains)
     plant_d = problem.plant.discretize(problem.step)
     if np.any(plant_d.D != 0):
         raise PlantError(
             "the plant has direct feedthrough (D != 0), which makes an algebraic loop with the "
             "controller; add a small lag or computation delay to the plant model"
         )
-    A = ca.DM(_sparse(plant_d.A))
-    B = ca.DM(_sparse(plant_d.B))
-    C = ca.DM(_sparse(plant_d.C))
-    n = plant_d.nstates
+    if trajectories is None:
+        trajectories = build_trajectories(problem, scaling, problem.solver.compile)
+    gains = scaling.gains_symbolic(theta, problem)
+    coeffs = _controller_coefficients(problem, gains)
     N = problem.samples
+    trajectory = ca.SX.sym("trajectory", trajectories.size)
     ys: dict[str, Any] = {}
     us: dict[str, Any] = {}
     targets: dict[str, np.ndarray] = {}
     for sc in problem.scenarios:
-        signals = problem.scenario_signals(sc)
-        r, d, target = signals.r, signals.d, signals.target
-        targets[sc.name] = target
-        x = ca.SX.zeros(n, 1)
-        w = [[0.0] * (len(coeffs[i][2]) - 1) for i in range(len(problem.loops))]
-        y_cols, u_cols = [], []
-        for _k in range(N):
-            y = ca.mtimes(C, x)
-            u, w = controller_sample(problem, coeffs, y, r, w)
-            u_vec = ca.vertcat(*[ui if not isinstance(ui, float) else ca.SX(ui) for ui in u])
-            y_cols.append(y)
-            u_cols.append(u_vec)
-            x = ca.mtimes(A, x) + ca.mtimes(B, u_vec + ca.DM(d))
-        ys[sc.name] = ca.horzcat(*y_cols)
-        us[sc.name] = ca.horzcat(*u_cols)
+        targets[sc.name] = problem.scenario_signals(sc).target
+        offset, ny, nu = trajectories.layout[sc.name]
+        block = ca.reshape(trajectory[offset: offset + (ny + nu) * N], ny + nu, N)
+        ys[sc.name] = block[:ny, :]
+        us[sc.name] = block[ny:, :]
 
     s_re, s_im, ctrl, plant_loop = _symbolic_sensitivities(problem, gains, coeffs, plant_d, omega)
     a_cl = _balanced(_closed_loop_matrix(problem, coeffs, plant_d), theta)
     return SymbolicLoop(problem, theta, ys, us, targets, s_re, s_im, omega, problem.step, N, gains, a_cl,
-                        ctrl, plant_loop)
+                        ctrl, plant_loop, trajectory, trajectories)
 
 
 def _balanced(a_cl: Any, theta: Any) -> Any:
@@ -620,13 +618,15 @@ class SynthesisNLP:
                 k += 1
         self._slack = slack
         self._g_all = ca.vertcat(*g_parts) if g_parts else ca.SX(0, 1)
-        self._g_all_fun = ca.Function("g_all", [self.sym.theta], [self._g_all])
+        # the rows and objectives are expressions of v = (theta, every model's trajectories); as functions
+        # of theta, the trajectories come from their own (compiled) functions
+        self._v = ca.vertcat(self.sym.theta, *[sm.trajectory for sm in self.syms])
+        self._g_all_fun = self._of_theta("g_all", [self._g_all])
         worst = self._f_models is not None
-        self._f_raw = ca.Function("f", [self.sym.theta], [ca.mmax(self._f_models) if worst else f])
+        self._f_raw = self._of_theta("f", [ca.mmax(self._f_models) if worst else f])
         self._outputs_of = [
-            ca.Function("outputs", [self.sym.theta],
-                        [*[sm.y[s.name] for s in problem.scenarios], *[sm.u[s.name] for s in problem.scenarios],
-                         *sm.s_re, *sm.s_im])
+            self._of_theta("outputs", [*[sm.y[s.name] for s in problem.scenarios], *[sm.u[s.name] for s in problem.scenarios],
+                                       *sm.s_re, *sm.s_im])
             for sm in self.syms
         ]
         self._outputs = self._outputs_of[0]
@@ -660,6 +660,7 @@ class SynthesisNLP:
         x = ca.MX.sym("x", self._x.shape[0])
         theta = x[: self.scaling.size]
         slack = x[self._slack_offset:]
+        v = self._v_of(theta)
         parts = []
         if main.size:
             # the first solver differentiates its rows only; once the exchange needs another row set, the
@@ -668,10 +669,10 @@ class SynthesisNLP:
             jac_rows = None
             if self._built_constraints:
                 pointwise = np.flatnonzero(~self._stability_row)
-                jac_all = self._cached(("jacobian",), lambda: ca.jacobian(self._g_all[pointwise.tolist()], self.sym.theta))
+                jac_all = self._cached(("jacobian",), lambda: ca.jacobian(self._g_all[pointwise.tolist()], self._v))
                 jac_rows = jac_all[np.searchsorted(pointwise, main).tolist(), :]
             self._built_constraints += 1
-            parts.append(_sx_function("constraints", self.sym.theta, self._g_all[main.tolist()], jac_rows)(theta))
+            parts.append(_sx_function("constraints", self._v, self._g_all[main.tolist()], jac_rows)(v))
             owners = self._row_slack[main]
             if self.nslack and np.any(owners >= 0):
                 soft = np.flatnonzero(owners >= 0)
@@ -685,10 +686,10 @@ class SynthesisNLP:
         # the objective does not depend on the rows or the start: its function (and Jacobian) is built once
         if self._f_models is not None:
             f_mx = x[self.scaling.size]
-            models = self._cached(("objectives",), lambda: _sx_function("objectives", self.sym.theta, self._f_models))
-            parts.append(models(theta) / f_scale - f_mx)
+            models = self._cached(("objectives",), lambda: _sx_function("objectives", self._v, self._f_models))
+            parts.append(models(v) / f_scale - f_mx)
         else:
-            f_mx = self._cached(("objective",), lambda: _sx_function("objective", self.sym.theta, self._fsym))(theta)
+            f_mx = self._cached(("objective",), lambda: _sx_function("objective", self._v, self._fsym))(v)
             f_mx = f_mx / f_scale if scaled else f_mx
         f_mx = f_mx + penalty
         g_mx = ca.vertcat(*parts) if parts else ca.MX(0, 1)
@@ -712,6 +713,28 @@ class SynthesisNLP:
         solver = ca.nlpsol("pidsynth", "ipopt", nlp, {"ipopt": ipopt, "print_time": False, "error_on_fail": False,
                                                       "show_eval_warnings": False})
         return solver, order
+
+    @property
+    def simulation_note(self) -> str:
+        """How the simulation runs: compiled, or why not."""
+        notes = {sm.trajectories.compile_note for sm in self.syms}
+        if all(sm.trajectories.compiled for sm in self.syms):
+            return "simulation compiled"
+        return "simulation not compiled: " + "; ".join(sorted(n for n in notes if n))
+
+    def _v_of(self, theta: Any) -> Any:
+        """``v`` (the rows' variables) from the gain variables, in MX."""
+        import casadi as ca
+
+        return ca.vertcat(theta, *[sm.trajectories.function(theta) for sm in self.syms])
+
+    def _of_theta(self, name: str, outputs: list) -> Any:
+        """A function of the gain variables alone, from expressions of ``v``."""
+        import casadi as ca
+
+        theta = ca.MX.sym("theta", self.scaling.size)
+        values = ca.Function(f"{name}_v", [self._v], outputs).call([self._v_of(theta)])
+        return ca.Function(name, [theta], values)
 
     def _cached(self, key: tuple, make: Any) -> Any:
         """A row-independent part of the solver, built on first use (exchange rounds rebuild the rest)."""

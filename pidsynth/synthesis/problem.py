@@ -204,10 +204,15 @@ class SolverOptions:
     hessian: str = "limited-memory"
     #: "nlp" (CasADi/IPOPT) or "convex" (convex-concave design of a single PI/PID loop)
     method: str = "nlp"
+    #: the NLP's simulation: "auto" (C-compiled when a compiler is found), "never" (CasADi's unrolled
+    #: graph), "always" (compiled, or SolverError)
+    compile: str = "auto"
 
     def __post_init__(self) -> None:
         if self.method not in ("nlp", "convex"):
             raise ValueError(f"the solver method must be 'nlp' or 'convex', found {self.method!r}")
+        if self.compile not in ("auto", "never", "always"):
+            raise ValueError(f"the solver compile mode must be 'auto', 'never' or 'always', found {self.compile!r}")
 
 
 @dataclass(frozen=True)

@@ -262,7 +262,8 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
     # (IPOPT on the hard problem from the same starts often stops in its restoration phase.)
     nlp = SynthesisNLP(problem, list(stable_starts[0].gains), elastic=True)
     build_time = nlp.build_time_s
-    say(f"NLP built: {nlp.scaling.size} variables, {nlp.ng} pointwise constraints ({build_time:.2f} s)")
+    say(f"NLP built: {nlp.scaling.size} variables, {nlp.ng} pointwise constraints ({build_time:.2f} s; "
+        f"{nlp.simulation_note})")
 
     ranked = _rank_starts(nlp, stable_starts)
     chosen = ranked[: _DEFAULT_STARTS + max(problem.solver.multistart, 0)]

@@ -1,0 +1,249 @@
+"""The NLP's simulated responses and their gain sensitivities, from one compact step function.
+
+The closed loop (ZOH plant and every loop's recurrence) is advanced one sample
+by a small CasADi function of the state and the controller coefficients, and
+repeated over the horizon with ``mapaccum``. Its forward sensitivities to the
+gains come from a second step function that carries ``dz/dtheta`` beside the
+state, with the coefficients' own gain derivatives as inputs. Both are
+C-compiled when a C compiler is at hand (about 1 s, once per plant and
+horizon in a process). Without one, the simulation is unrolled into one SX
+graph and differentiated by CasADi (the same numbers, about 2.4x slower for
+the stage; interpreted, the compact step would be slower still).
+
+The NLP builds its requirement rows on symbols of these trajectories and
+gets their Jacobian as ``R_theta + R_Y dY/dtheta``; :class:`Trajectories`
+is that ``Y(theta)`` as one CasADi function whose Jacobian is the
+sensitivity function.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from pidsynth.synthesis.problem import Problem
+
+COMPILE_MODES = ("auto", "never", "always")
+_COMPILE_TIMEOUT_S = 120.0
+# -O1: on the stage it compiles in 0.6 s against 1.0 s at -O2, for a Jacobian about 7 % slower
+_COMPILE_FLAGS = ("-O1",)
+_compiled: dict[str, Any] = {}  # C source digest -> the loaded library's functions (one compile per process)
+
+
+@dataclass(frozen=True)
+class Trajectories:
+    """``Y(theta)``: every scenario's outputs and inputs, stacked sample by sample.
+
+    Attributes
+    ----------
+    function
+        CasADi function ``theta -> Y`` (a column); its Jacobian is the
+        sensitivity function, so a CasADi graph that calls it differentiates
+        through the compact step.
+    layout
+        Per scenario name: ``(offset, outputs, inputs)``; that scenario's block
+        of ``Y`` is ``vec([y; u])`` of shape ``(outputs + inputs, samples)``.
+    samples
+        Horizon samples.
+    compiled
+        True if the step functions run as compiled C.
+    compile_note
+        Why they are not compiled (empty when they are).
+    """
+
+    function: Any
+    layout: dict[str, tuple[int, int, int]]
+    samples: int
+    compiled: bool
+    compile_note: str = ""
+
+    @property
+    def size(self) -> int:
+        return sum(ny_nu * self.samples for _, ny, nu in self.layout.values() for ny_nu in (ny + nu,))
+
+
+def _step_functions(problem: Problem, coefficients: list[tuple[list, list, list]], nth: int) -> tuple[Any, Any, int]:
+    """The one-sample step without and with sensitivities, over symbolic coefficients ``p``."""
+    import casadi as ca
+
+    from pidsynth.synthesis.nlp import _sparse, controller_sample
+
+    flat = [c for loop in coefficients for part in loop for c in part]
+    p = ca.SX.sym("p", len(flat))
+    index = iter(range(len(flat)))
+    loops = [tuple([p[next(index)] for _ in part] for part in loop) for loop in coefficients]
+    plant = problem.plant.discretize(problem.step)
+    A, B, C = (ca.DM(_sparse(np.asarray(M))) for M in (plant.A, plant.B, plant.C))
+    n, m = plant.nstates, plant.ninputs
+    orders = [len(a) - 1 for _, _, a in loops]
+    nz, nl = n + sum(orders), len(problem.loops)
+    z, rd = ca.SX.sym("z", nz), ca.SX.sym("rd", nl + m)
+    r, d = rd[:nl], rd[nl:]
+    x = z[:n]
+    y = ca.mtimes(C, x)
+    offsets = np.cumsum([n, *orders])
+    w = [[z[int(offsets[i]) + j] for j in range(orders[i])] for i in range(nl)]
+    u, w_next = controller_sample(problem, loops, y, r, w)
+    u = ca.vertcat(*[ca.SX(ui) if isinstance(ui, float) else ui for ui in u])
+    z_next = ca.vertcat(ca.mtimes(A, x) + ca.mtimes(B, u + d), *[wi for loop_w in w_next for wi in loop_w])
+    out = ca.vertcat(y, u)
+    primal = ca.Function("trajectory_step", [z, rd, p], [z_next, out])
+    s = ca.SX.sym("s", nz, nth)
+    dp = ca.SX.sym("dp", len(flat), nth)
+    s_next = ca.mtimes(ca.jacobian(z_next, z), s) + ca.mtimes(ca.jacobian(z_next, p), dp)
+    # transposed, so the horizon's blocks side by side are the Jacobian's rows, sample after sample
+    d_out = (ca.mtimes(ca.jacobian(out, z), s) + ca.mtimes(ca.jacobian(out, p), dp)).T
+    sensitivity = ca.Function("sensitivity_step", [ca.horzcat(z, s), rd, ca.horzcat(p, dp)], [ca.horzcat(z_next, s_next), d_out])
+    return primal, sensitivity, nz
+
+
+def _horizon_functions(primal: Any, sensitivity: Any, nz: int, nth: int, np_: int, nrd: int, samples: int) -> tuple[Any, Any]:
+    """One scenario over the horizon: ``(p, rd) -> [y; u]`` and ``(p, dp, rd) -> (dY/dtheta)^T``."""
+    import casadi as ca
+
+    p, dp, rd = ca.MX.sym("p", np_), ca.MX.sym("dp", np_, nth), ca.MX.sym("rd", nrd)
+    _, out = primal.mapaccum("horizon", samples, [0], [0])(ca.DM.zeros(nz, 1), rd, p)
+    responses = ca.Function("responses", [p, rd], [out])
+    _, d_out = sensitivity.mapaccum("horizon_sensitivity", samples, [0], [0])(
+        ca.DM.zeros(nz, 1 + nth), rd, ca.horzcat(p, dp))
+    sensitivities = ca.Function("sensitivities", [p, dp, rd], [d_out])
+    return responses, sensitivities
+
+
+def _compiler() -> str | None:
+    name = os.environ.get("CC", "").strip()
+    for candidate in ([name] if name else []) + ["gcc", "cc", "clang"]:
+        path = shutil.which(candidate)
+        if path:
+            return path
+    return None
+
+
+def _compile(functions: list[Any]) -> tuple[list[Any] | None, str]:
+    """The functions as one compiled C library, or None and the reason."""
+    import casadi as ca
+
+    compiler = _compiler()
+    if compiler is None:
+        return None, "no C compiler found (set CC, or install gcc)"
+    work = tempfile.mkdtemp(prefix="pidsynth-")
+    try:
+        generator = ca.CodeGenerator("pidsynth_trajectories.c", {"with_header": False})
+        for f in functions:
+            generator.add(f)
+        generator.generate(work + os.sep)
+        source = os.path.join(work, "pidsynth_trajectories.c")
+        with open(source, "rb") as fh:
+            digest = hashlib.sha256(fh.read()).hexdigest()
+        if digest in _compiled:
+            return _compiled[digest], ""
+        library = os.path.join(work, "pidsynth_trajectories" + (".dll" if sys.platform == "win32" else ".so"))
+        try:
+            done = subprocess.run([compiler, *_COMPILE_FLAGS, "-shared", "-fPIC", "-o", library, source],
+                                  capture_output=True, text=True, timeout=_COMPILE_TIMEOUT_S, check=False)
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            return None, f"the C compiler {compiler} failed to run ({exc})"
+        if done.returncode != 0:
+            last = (done.stderr.strip().splitlines() or ["no message"])[-1]
+            return None, f"the C compiler {compiler} failed ({last})"
+        loaded = [ca.external(f.name(), library) for f in functions]
+        _compiled[digest] = loaded
+        return loaded, ""
+    finally:
+        # a loaded library stays mapped after its file is gone (where the platform allows removing it)
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def unrolled_trajectories(problem: Problem, scaling: Any) -> Trajectories:
+    """``Y(theta)`` as the simulation unrolled into one SX graph (no compiler needed).
+
+    Its Jacobian is the graph's own SX Jacobian: one forward sweep per gain,
+    about 1.9 ms for the stage against 0.8 ms compiled, and no compile cost.
+    """
+    import casadi as ca
+
+    from pidsynth.synthesis.nlp import _controller_coefficients, _sparse, _sx_function, controller_sample
+
+    theta = ca.SX.sym("theta", scaling.size)
+    coeffs = _controller_coefficients(problem, scaling.gains_symbolic(theta, problem))
+    plant_d = problem.plant.discretize(problem.step)
+    A, B, C = (ca.DM(_sparse(np.asarray(M))) for M in (plant_d.A, plant_d.B, plant_d.C))
+    blocks, layout, offset = [], {}, 0
+    for sc in problem.scenarios:
+        signals = problem.scenario_signals(sc)
+        x = ca.SX.zeros(plant_d.nstates, 1)
+        w = [[0.0] * (len(coeffs[i][2]) - 1) for i in range(len(problem.loops))]
+        for _k in range(problem.samples):
+            y = ca.mtimes(C, x)
+            u, w = controller_sample(problem, coeffs, y, signals.r, w)
+            u_vec = ca.vertcat(*[ui if not isinstance(ui, float) else ca.SX(ui) for ui in u])
+            blocks += [y, u_vec]
+            x = ca.mtimes(A, x) + ca.mtimes(B, u_vec + ca.DM(signals.d))
+        layout[sc.name] = (offset, plant_d.noutputs, plant_d.ninputs)
+        offset += (plant_d.noutputs + plant_d.ninputs) * problem.samples
+    function = _sx_function("trajectories", theta, ca.vertcat(*blocks))
+    return Trajectories(function, layout, problem.samples, compiled=False)
+
+
+def build_trajectories(problem: Problem, scaling: Any, compile_mode: str = "auto") -> Trajectories:
+    """``Y(theta)`` with its sensitivity Jacobian, compiled per ``compile_mode``.
+
+    Parameters
+    ----------
+    problem
+        The synthesis problem (plant, loops, scenarios, horizon).
+    scaling
+        The NLP's :class:`~pidsynth.synthesis.nlp.GainScaling`.
+    compile_mode
+        ``"auto"``: compile when a C compiler is found, else fall back to
+        :func:`unrolled_trajectories`; ``"never"``: the unrolled graph;
+        ``"always"``: compile or raise :class:`~pidsynth.errors.SolverError`.
+    """
+    import casadi as ca
+
+    from pidsynth.errors import SolverError
+    from pidsynth.synthesis.nlp import _controller_coefficients
+
+    if compile_mode not in COMPILE_MODES:
+        raise SolverError(f"the compile mode must be one of {', '.join(COMPILE_MODES)}, found {compile_mode!r}")
+    if compile_mode == "never":
+        return replace(unrolled_trajectories(problem, scaling), compile_note="not compiled (solver.compile: never)")
+    nth = scaling.size
+    theta = ca.SX.sym("theta", nth)
+    symbolic = _controller_coefficients(problem, scaling.gains_symbolic(theta, problem))
+    flat = ca.vertcat(*[ca.SX(c) if isinstance(c, (int, float)) else c for loop in symbolic for part in loop for c in part])
+    coefficients = ca.Function("coefficients", [theta], [flat, ca.jacobian(flat, theta)])
+    primal, sensitivity, nz = _step_functions(problem, symbolic, nth)
+    nl, m, ny = len(problem.loops), problem.plant.ninputs, problem.plant.noutputs
+    responses, sensitivities = _horizon_functions(primal, sensitivity, nz, nth, flat.shape[0], nl + m, problem.samples)
+    th = ca.MX.sym("theta", nth)
+    p, dp = coefficients(th)
+    blocks, jacobians, layout, offset = [], [], {}, 0
+    for sc in problem.scenarios:
+        signals = problem.scenario_signals(sc)
+        rd = ca.DM(np.concatenate([np.asarray(signals.r, float).ravel(), np.asarray(signals.d, float).ravel()]))
+        blocks.append(ca.vec(responses(p, rd)))
+        jacobians.append(sensitivities(p, dp, rd).T)
+        layout[sc.name] = (offset, ny, m)
+        offset += (ny + m) * problem.samples
+    y = ca.vertcat(*blocks)
+    out = ca.MX.sym("out", y.shape[0])
+    # the whole map theta -> Y (and its Jacobian) is compiled, scenarios and coefficient derivatives included
+    loaded, note = _compile([ca.Function("trajectories", [th], [y]),
+                             ca.Function("jac_trajectories", [th, out], [ca.vertcat(*jacobians)])])
+    if loaded is None:
+        if compile_mode == "always":
+            raise SolverError(f"cannot compile the simulation: {note}; set solver.compile to auto or never")
+        # interpreted, the compact step is slower than the unrolled graph (about 5.6 ms against 1.9 ms)
+        return replace(unrolled_trajectories(problem, scaling), compile_note=note)
+    values, jacobian = loaded
+    function = ca.Function("trajectories", [th], [values(th)], {"custom_jacobian": jacobian, "jac_penalty": 0})
+    return Trajectories(function, layout, problem.samples, compiled=True)

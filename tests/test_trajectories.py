@@ -1,0 +1,188 @@
+"""The NLP's trajectories: compiled step against the unrolled graph, derivatives against finite differences."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import pidsynth.synthesis.trajectories as trajectories
+from pidsynth.errors import SolverError
+from pidsynth.pipeline import problem_from_spec
+from pidsynth.spec import load_spec, packaged_spec_path, parse_spec
+from pidsynth.synthesis.nlp import SynthesisNLP, make_scaling
+from pidsynth.synthesis.pid import PIDGains
+from pidsynth.synthesis.problem import SolverOptions
+from pidsynth.synthesis.trajectories import build_trajectories, unrolled_trajectories
+from pidsynth.synthesis.verify import simulate_scenarios
+
+needs_compiler = pytest.mark.skipif(trajectories._compiler() is None, reason="no C compiler (cc, gcc or clang)")
+
+FOPDT_PI = """
+plant:
+  fopdt: {K: 2, T: 1 s, L: 0.3 s}
+sample_time: 50 ms
+controller:
+  loops: [{output: 0, structure: pi}]
+scenarios:
+  - {type: reference_step, size: 1}
+  - {type: load_step, input: 0, size: 0.5}
+"""
+
+CONTINUOUS_PID = """
+plant:
+  expression: 1/(s*(0.1*s + 1))
+controller:
+  loops: [{output: 0, structure: pid, setpoint_weights: {b: 0.5}}]
+scenarios:
+  - {type: reference_step, size: 2}
+"""
+
+
+def _stage():
+    return problem_from_spec(load_spec(packaged_spec_path()))
+
+
+def _fopdt():
+    return problem_from_spec(parse_spec(FOPDT_PI))
+
+
+def _continuous():
+    return problem_from_spec(parse_spec(CONTINUOUS_PID))
+
+
+# problem -> gains to take as the scaling reference (theta = 0); the tests evaluate at theta = 0.1, -0.05, ...
+CASES = [
+    pytest.param(_stage, [PIDGains(kp=0.03, ki=5.0, kd=9e-5, tf=3e-4, b=0.7, c=0.0),
+                          PIDGains(kp=0.03, ki=5.0, kd=9e-5, tf=3e-4, b=0.7, c=0.0),
+                          PIDGains(kp=0.2, ki=70.0, kd=1e-3, tf=5e-4, b=0.7, c=0.0)], id="stage-3-pid"),
+    pytest.param(_fopdt, [PIDGains(kp=0.6, ki=0.5)], id="fopdt-pi-delay"),
+    pytest.param(_continuous, [PIDGains(kp=5.0, ki=2.0, kd=0.5, tf=0.05, b=0.5)], id="continuous-pid"),
+]
+
+
+def _theta(scaling):
+    return np.array([0.1 * (-1) ** k / (1 + k) for k in range(scaling.size)])
+
+
+def _values_and_jacobian(traj, theta0):
+    theta = ca.MX.sym("theta", theta0.size)
+    y = traj.function(theta)
+    value, jac = ca.Function("f", [theta], [y, ca.jacobian(y, theta)])(theta0)
+    return np.asarray(value).ravel(), np.asarray(jac)
+
+
+@needs_compiler
+@pytest.mark.parametrize(("make", "gains"), CASES)
+def test_compiled_trajectories_equal_the_unrolled_graph(make, gains):
+    problem = make()
+    scaling = make_scaling(problem, gains)
+    theta0 = _theta(scaling)
+    compiled = build_trajectories(problem, scaling, "always")
+    unrolled = unrolled_trajectories(problem, scaling)
+    assert compiled.compiled and not unrolled.compiled
+    assert compiled.layout == unrolled.layout and compiled.size == unrolled.size
+    y_c, j_c = _values_and_jacobian(compiled, theta0)
+    y_u, j_u = _values_and_jacobian(unrolled, theta0)
+    assert np.max(np.abs(y_c - y_u)) <= 1e-10 * np.max(np.abs(y_u))
+    assert np.max(np.abs(j_c - j_u)) <= 1e-10 * np.max(np.abs(j_u))
+
+
+@pytest.mark.parametrize(("make", "gains"), CASES)
+@pytest.mark.parametrize("mode", ["never", "auto"])
+def test_trajectory_jacobian_equals_central_differences(make, gains, mode):
+    problem = make()
+    scaling = make_scaling(problem, gains)
+    theta0 = _theta(scaling)
+    traj = build_trajectories(problem, scaling, mode)
+    _, jac = _values_and_jacobian(traj, theta0)
+    h = 1e-6
+    columns = []
+    for k in range(theta0.size):
+        step = np.zeros(theta0.size)
+        step[k] = h
+        up = np.asarray(traj.function(theta0 + step)).ravel()
+        down = np.asarray(traj.function(theta0 - step)).ravel()
+        columns.append((up - down) / (2 * h))
+    assert np.max(np.abs(jac - np.column_stack(columns))) <= 1e-6 * np.max(np.abs(jac))
+
+
+@pytest.mark.parametrize(("make", "gains"), CASES)
+@pytest.mark.parametrize("mode", ["never", "auto"])
+def test_trajectories_equal_the_verifiers_simulation(make, gains, mode):
+    """Y laid out per scenario as the layout says, against the verifier's own loop (one sample per step)."""
+    problem = make()
+    scaling = make_scaling(problem, gains)
+    traj = build_trajectories(problem, scaling, mode)
+    theta0 = _theta(scaling)
+    y = np.asarray(traj.function(theta0)).ravel()
+    # the gains at theta0 as the NLP sees them (a derivative filter set by its ratio N included)
+    reference = simulate_scenarios(problem, scaling.gains_numeric(theta0, problem), oversample=1)
+    for name, (offset, ny, nu) in traj.layout.items():
+        block = y[offset: offset + (ny + nu) * traj.samples].reshape(traj.samples, ny + nu).T
+        want_y, want_u = reference[name].y, reference[name].u
+        assert np.max(np.abs(block[:ny] - want_y[:, : traj.samples])) <= 1e-9 * max(np.max(np.abs(want_y)), 1e-12)
+        assert np.max(np.abs(block[ny:] - want_u[:, : traj.samples])) <= 1e-9 * max(np.max(np.abs(want_u)), 1e-12)
+
+
+def test_without_a_compiler_auto_uses_the_unrolled_graph_and_always_refuses(monkeypatch):
+    monkeypatch.setattr(trajectories, "_compiler", lambda: None)
+    problem = _fopdt()
+    scaling = make_scaling(problem, [PIDGains(kp=0.6, ki=0.5)])
+    traj = build_trajectories(problem, scaling, "auto")
+    assert not traj.compiled and "no C compiler" in traj.compile_note
+    with pytest.raises(SolverError, match=r"cannot compile the simulation: no C compiler .*solver.compile"):
+        build_trajectories(problem, scaling, "always")
+
+
+def test_a_failing_compiler_falls_back_with_its_reason(monkeypatch, tmp_path):
+    broken = tmp_path / "broken-cc"
+    broken.write_text("#!/bin/sh\necho 'fatal: no room' >&2\nexit 1\n")
+    broken.chmod(0o755)
+    monkeypatch.setattr(trajectories, "_compiler", lambda: str(broken))
+    monkeypatch.setattr(trajectories, "_compiled", {})  # nothing from an earlier test
+    problem = _fopdt()
+    scaling = make_scaling(problem, [PIDGains(kp=0.6, ki=0.5)])
+    traj = build_trajectories(problem, scaling, "auto")
+    assert not traj.compiled and "failed (fatal: no room)" in traj.compile_note
+    y_u, _ = _values_and_jacobian(unrolled_trajectories(problem, scaling), np.zeros(scaling.size))
+    y, _ = _values_and_jacobian(traj, np.zeros(scaling.size))
+    assert np.array_equal(y, y_u)
+
+
+@pytest.mark.parametrize(("mode", "error", "match"), [
+    ("sometimes", SolverError, r"compile mode must be one of auto, never, always, found 'sometimes'"),
+    ("", SolverError, r"found ''"),
+])
+def test_bad_compile_mode(mode, error, match):
+    problem = _fopdt()
+    with pytest.raises(error, match=match):
+        build_trajectories(problem, make_scaling(problem, [PIDGains(kp=0.6, ki=0.5)]), mode)
+
+
+def test_solver_options_refuse_a_bad_compile_mode():
+    with pytest.raises(ValueError, match=r"compile mode must be 'auto', 'never' or 'always', found 'yes'"):
+        SolverOptions(compile="yes")
+
+
+@needs_compiler
+def test_the_nlp_solves_alike_compiled_and_unrolled():
+    """The same NLP either way: same rows at the start, and solutions that meet the same limits."""
+    base = problem_from_spec(parse_spec(FOPDT_PI + "requirements:\n  - {type: overshoot, limit: 5 %}\n"
+                                                   "  - {type: ms, limit: 1.6}\n"))
+    start = [PIDGains(kp=0.3, ki=0.2)]
+    solutions, notes = [], []
+    for mode in ("never", "always"):
+        problem = dataclasses.replace(base, solver=dataclasses.replace(base.solver, compile=mode))
+        nlp = SynthesisNLP(problem, start)
+        notes.append(nlp.simulation_note)
+        theta0 = nlp.scaling.theta(start)
+        solutions.append((nlp, np.asarray(nlp._g_all_fun(theta0)).ravel(), nlp.solve(start)))
+    assert notes == ["simulation not compiled: not compiled (solver.compile: never)", "simulation compiled"]
+    (nlp_u, g_u, sol_u), (nlp_c, g_c, sol_c) = solutions
+    assert np.max(np.abs(g_u - g_c)) <= 1e-10 * np.max(np.abs(g_u))
+    for nlp, sol in ((nlp_u, sol_u), (nlp_c, sol_c)):
+        assert sol.success and nlp.max_violation(sol.theta) <= 1e-6
+    assert sol_c.objective == pytest.approx(sol_u.objective, rel=1e-4)
