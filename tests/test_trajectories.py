@@ -53,12 +53,28 @@ def _continuous():
     return problem_from_spec(parse_spec(CONTINUOUS_PID))
 
 
+def _blocks():
+    """Loops 0 and 1 coupled, loop 2 on its own: each step excites some states and gains only."""
+    from pidsynth.plant.lti import Plant
+    from pidsynth.synthesis.problem import LoopConfig, Objective, Problem, Scenario
+
+    B = np.array([[1.0, 0.3, 0.0], [0.2, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    plant = Plant(-np.diag([1.0, 1.5, 2.0]), B, np.eye(3), np.zeros((3, 3)), input_delay=(0.1, 0.05, 0.1))
+    loops = (LoopConfig("a", 0, 0, "pi"), LoopConfig("b", 1, 1, "pid"), LoopConfig("c", 2, 2, "pi"))
+    scenarios = (Scenario("step-a", "reference_step", 1.0, loop=0), Scenario("step-c", "reference_step", 2.0, loop=2),
+                 Scenario("load-b", "load_step", 0.5, input=1))
+    return Problem(plant=plant, loops=loops, scenarios=scenarios, requirements=(), objective=Objective(),
+                   horizon=3.0, dt=0.05)
+
+
 # problem -> gains to take as the scaling reference (theta = 0); the tests evaluate at theta = 0.1, -0.05, ...
 CASES = [
     pytest.param(_stage, [PIDGains(kp=0.03, ki=5.0, kd=9e-5, tf=3e-4, b=0.7, c=0.0),
                           PIDGains(kp=0.03, ki=5.0, kd=9e-5, tf=3e-4, b=0.7, c=0.0),
                           PIDGains(kp=0.2, ki=70.0, kd=1e-3, tf=5e-4, b=0.7, c=0.0)], id="stage-3-pid"),
     pytest.param(_fopdt, [PIDGains(kp=0.6, ki=0.5)], id="fopdt-pi-delay"),
+    pytest.param(_blocks, [PIDGains(kp=0.8, ki=1.0), PIDGains(kp=1.0, ki=1.2, kd=0.05, tf=0.02),
+                           PIDGains(kp=0.7, ki=1.1)], id="block-coupled-sparse"),
     pytest.param(_continuous, [PIDGains(kp=5.0, ki=2.0, kd=0.5, tf=0.05, b=0.5)], id="continuous-pid"),
 ]
 
@@ -186,3 +202,21 @@ def test_the_nlp_solves_alike_compiled_and_unrolled():
     for nlp, sol in ((nlp_u, sol_u), (nlp_c, sol_c)):
         assert sol.success and nlp.max_violation(sol.theta) <= 1e-6
     assert sol_c.objective == pytest.approx(sol_u.objective, rel=1e-4)
+
+
+@pytest.mark.parametrize("mode", ["never", "auto"])
+def test_a_step_on_an_uncoupled_loop_moves_nothing_else(mode):
+    problem = _blocks()
+    scaling = make_scaling(problem, [PIDGains(kp=0.8, ki=1.0), PIDGains(kp=1.0, ki=1.2, kd=0.05, tf=0.02),
+                                     PIDGains(kp=0.7, ki=1.1)])
+    traj = build_trajectories(problem, scaling, mode)
+    y, jac = _values_and_jacobian(traj, _theta(scaling))
+    offset, ny, nu = traj.layout["step-c"]
+    rows = np.arange(offset, offset + (ny + nu) * traj.samples).reshape(traj.samples, ny + nu)
+    others = rows[:, [0, 1, ny + 0, ny + 1]].ravel()  # outputs and inputs of loops a and b
+    own = rows[:, [2, ny + 2]].ravel()
+    gains_ab = [k for k, (loop, *_rest) in enumerate(scaling.entries) if loop in (0, 1)]
+    gains_c = [k for k, (loop, *_rest) in enumerate(scaling.entries) if loop == 2]
+    assert np.all(y[others] == 0.0) and np.all(jac[others] == 0.0)
+    assert np.all(jac[np.ix_(own, gains_ab)] == 0.0)
+    assert np.max(np.abs(y[own])) > 0.1 and np.max(np.abs(jac[np.ix_(own, gains_c)])) > 0.0

@@ -70,8 +70,8 @@ class Trajectories:
         return sum(ny_nu * self.samples for _, ny, nu in self.layout.values() for ny_nu in (ny + nu,))
 
 
-def _step_functions(problem: Problem, coefficients: list[tuple[list, list, list]], nth: int) -> tuple[Any, Any, int]:
-    """The one-sample step without and with sensitivities, over symbolic coefficients ``p``."""
+def _step_function(problem: Problem, coefficients: list[tuple[list, list, list]]) -> tuple[Any, int, int]:
+    """The one-sample step ``(z, rd, p) -> (z_next, [y; u])`` over symbolic coefficients ``p``."""
     import casadi as ca
 
     from pidsynth.synthesis.nlp import _sparse, controller_sample
@@ -95,27 +95,66 @@ def _step_functions(problem: Problem, coefficients: list[tuple[list, list, list]
     u = ca.vertcat(*[ca.SX(ui) if isinstance(ui, float) else ui for ui in u])
     z_next = ca.vertcat(ca.mtimes(A, x) + ca.mtimes(B, u + d), *[wi for loop_w in w_next for wi in loop_w])
     out = ca.vertcat(y, u)
-    primal = ca.Function("trajectory_step", [z, rd, p], [z_next, out])
-    s = ca.SX.sym("s", nz, nth)
-    dp = ca.SX.sym("dp", len(flat), nth)
-    s_next = ca.mtimes(ca.jacobian(z_next, z), s) + ca.mtimes(ca.jacobian(z_next, p), dp)
-    # transposed, so the horizon's blocks side by side are the Jacobian's rows, sample after sample
-    d_out = (ca.mtimes(ca.jacobian(out, z), s) + ca.mtimes(ca.jacobian(out, p), dp)).T
-    sensitivity = ca.Function("sensitivity_step", [ca.horzcat(z, s), rd, ca.horzcat(p, dp)], [ca.horzcat(z_next, s_next), d_out])
-    return primal, sensitivity, nz
+    return ca.Function("trajectory_step", [z, rd, p], [z_next, out]), nz, out.shape[0]
 
 
-def _horizon_functions(primal: Any, sensitivity: Any, nz: int, nth: int, np_: int, nrd: int, samples: int) -> tuple[Any, Any]:
-    """One scenario over the horizon: ``(p, rd) -> [y; u]`` and ``(p, dp, rd) -> (dY/dtheta)^T``."""
+def _nonzero(expr: Any) -> np.ndarray:
+    """Where ``expr`` is not identically zero (structurally, or as an SX zero constant)."""
+    rows, cols = expr.sparsity().get_triplet()
+    mask = np.zeros(expr.shape, dtype=bool)
+    for r, c in zip(rows, cols):
+        mask[r, c] = not expr[r, c].is_zero()
+    return mask
+
+
+def _pattern(mask: np.ndarray) -> Any:
     import casadi as ca
 
-    p, dp, rd = ca.MX.sym("p", np_), ca.MX.sym("dp", np_, nth), ca.MX.sym("rd", nrd)
-    _, out = primal.mapaccum("horizon", samples, [0], [0])(ca.DM.zeros(nz, 1), rd, p)
-    responses = ca.Function("responses", [p, rd], [out])
-    _, d_out = sensitivity.mapaccum("horizon_sensitivity", samples, [0], [0])(
-        ca.DM.zeros(nz, 1 + nth), rd, ca.horzcat(p, dp))
-    sensitivities = ca.Function("sensitivities", [p, dp, rd], [d_out])
-    return responses, sensitivities
+    rows, cols = np.nonzero(mask)
+    return ca.Sparsity.triplet(mask.shape[0], mask.shape[1], rows.tolist(), cols.tolist())
+
+
+def _scenario_functions(step: Any, nz: int, np_: int, dp_sparsity: Any, rd: np.ndarray,
+                        samples: int) -> tuple[Any, Any]:
+    """One scenario over the horizon: ``p -> [y; u]`` and ``(p, dp) -> (dY/dtheta)^T``.
+
+    The state and its sensitivities are carried with the sparsity this
+    scenario gives them: a state the step never excites stays exactly zero,
+    and a gain reaches only the states its loop is coupled to (on a
+    block-coupled plant most of ``dz/dtheta`` is zero).
+    """
+    import casadi as ca
+
+    nth = dp_sparsity.size2()
+    p = ca.SX.sym("p", np_)
+    excited = np.zeros((nz, 1), dtype=bool)
+    while True:  # the states this scenario reaches (a fixed point within nz steps)
+        z = ca.SX.sym("z", _pattern(excited))
+        z_next, out = step(z, ca.DM(rd), p)
+        grown = excited | _nonzero(z_next)
+        if np.array_equal(grown, excited):
+            break
+        excited = grown
+    dp = ca.SX.sym("dp", dp_sparsity)
+    jz, jp = ca.jacobian(z_next, z), ca.jacobian(z_next, p)
+    reached = np.zeros((nz, nth), dtype=bool)
+    while True:  # the states each gain reaches
+        s = ca.SX.sym("s", _pattern(reached))
+        s_next = ca.mtimes(jz, s) + ca.mtimes(jp, dp)
+        grown = reached | _nonzero(s_next)
+        if np.array_equal(grown, reached):
+            break
+        reached = grown
+    # transposed, so the horizon's blocks side by side are the Jacobian's rows, sample after sample
+    d_out = (ca.mtimes(ca.jacobian(out, z), s) + ca.mtimes(ca.jacobian(out, p), dp)).T
+    primal = ca.Function("step", [z, p], [ca.project(z_next, z.sparsity()), ca.densify(out)])
+    sensitivity = ca.Function("sensitivity_step", [z, s, p, dp],
+                              [ca.project(z_next, z.sparsity()), ca.project(s_next, s.sparsity()), d_out])
+    pm, dpm = ca.MX.sym("p", np_), ca.MX.sym("dp", dp_sparsity)
+    _, y = primal.mapaccum("horizon", samples, [0], [0])(ca.DM(z.sparsity(), 0.0), pm)
+    _, _, d_y = sensitivity.mapaccum("horizon_sensitivity", samples, [0, 1], [0, 1])(
+        ca.DM(z.sparsity(), 0.0), ca.DM(s.sparsity(), 0.0), pm, dpm)
+    return ca.Function("responses", [pm], [y]), ca.Function("sensitivities", [pm, dpm], [d_y])
 
 
 def _compiler() -> str | None:
@@ -221,17 +260,17 @@ def build_trajectories(problem: Problem, scaling: Any, compile_mode: str = "auto
     symbolic = _controller_coefficients(problem, scaling.gains_symbolic(theta, problem))
     flat = ca.vertcat(*[ca.SX(c) if isinstance(c, (int, float)) else c for loop in symbolic for part in loop for c in part])
     coefficients = ca.Function("coefficients", [theta], [flat, ca.jacobian(flat, theta)])
-    primal, sensitivity, nz = _step_functions(problem, symbolic, nth)
-    nl, m, ny = len(problem.loops), problem.plant.ninputs, problem.plant.noutputs
-    responses, sensitivities = _horizon_functions(primal, sensitivity, nz, nth, flat.shape[0], nl + m, problem.samples)
+    step, nz, _ = _step_function(problem, symbolic)
+    m, ny = problem.plant.ninputs, problem.plant.noutputs
     th = ca.MX.sym("theta", nth)
     p, dp = coefficients(th)
     blocks, jacobians, layout, offset = [], [], {}, 0
     for sc in problem.scenarios:
         signals = problem.scenario_signals(sc)
-        rd = ca.DM(np.concatenate([np.asarray(signals.r, float).ravel(), np.asarray(signals.d, float).ravel()]))
-        blocks.append(ca.vec(responses(p, rd)))
-        jacobians.append(sensitivities(p, dp, rd).T)
+        rd = np.concatenate([np.asarray(signals.r, float).ravel(), np.asarray(signals.d, float).ravel()])
+        responses, sensitivities = _scenario_functions(step, nz, flat.shape[0], dp.sparsity(), rd, problem.samples)
+        blocks.append(ca.vec(responses(p)))
+        jacobians.append(sensitivities(p, dp).T)
         layout[sc.name] = (offset, ny, m)
         offset += (ny + m) * problem.samples
     y = ca.vertcat(*blocks)
