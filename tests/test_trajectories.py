@@ -122,7 +122,14 @@ def test_trajectory_jacobian_equals_central_differences(make, gains, mode):
         up = np.asarray(traj.function(theta0 + step)).ravel()
         down = np.asarray(traj.function(theta0 - step)).ravel()
         columns.append((up - down) / (2 * h))
-    assert np.max(np.abs(jac - np.column_stack(columns))) <= 1e-6 * np.max(np.abs(jac))
+    differences = np.column_stack(columns)
+    assert np.max(np.abs(jac - differences)) <= 1e-6 * np.max(np.abs(jac))
+    # a scalar of Y (as the objective is) is differentiated by one reverse sweep, not through the Jacobian
+    weights = np.random.default_rng(7).standard_normal(traj.size)
+    theta = ca.MX.sym("theta", theta0.size)
+    gradient = ca.Function("g", [theta], [ca.gradient(ca.dot(ca.DM(weights), traj.function(theta)), theta)])
+    want = jac.T @ weights  # the Jacobian just checked against differences, along another path
+    assert np.max(np.abs(np.asarray(gradient(theta0)).ravel() - want)) <= 1e-9 * np.max(np.abs(want))
 
 
 @pytest.mark.parametrize(("make", "gains"), CASES)

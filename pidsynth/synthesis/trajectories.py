@@ -4,16 +4,17 @@ The closed loop (ZOH plant and every loop's recurrence) is advanced one sample
 by a small CasADi function of the state and the controller coefficients, and
 repeated over the horizon with ``mapaccum``. Its forward sensitivities to the
 gains come from a second step function that carries ``dz/dtheta`` beside the
-state, with the coefficients' own gain derivatives as inputs. Both are
-C-compiled when a C compiler is at hand (about 1 s, once per plant and
-horizon in a process). Without one, the simulation is unrolled into one SX
-graph and differentiated by CasADi (the same numbers, about 2.4x slower for
-the stage; interpreted, the compact step would be slower still).
+state, with the coefficients' own gain derivatives as inputs, each with the
+sparsity its scenario gives it. Both, and the reverse sweep of the first, are
+C-compiled when a C compiler is at hand (about 1.5 s for the stage, once per
+problem in a process). Without one, the simulation is unrolled into one SX
+graph and differentiated by CasADi (the same numbers, about 3x slower for the
+stage; interpreted, the compact step would be slower still).
 
 The NLP builds its requirement rows on symbols of these trajectories and
 gets their Jacobian as ``R_theta + R_Y dY/dtheta``; :class:`Trajectories`
-is that ``Y(theta)`` as one CasADi function whose Jacobian is the
-sensitivity function.
+holds that ``Y(theta)`` as one CasADi function that carries its own
+derivatives.
 """
 
 from __future__ import annotations
@@ -45,9 +46,9 @@ class Trajectories:
     Attributes
     ----------
     function
-        CasADi function ``theta -> Y`` (a column); its Jacobian is the
-        sensitivity function, so a CasADi graph that calls it differentiates
-        through the compact step.
+        CasADi function ``theta -> Y`` (a column). Compiled, its Jacobian is the
+        sensitivity function and its adjoint the compiled reverse sweep, so a
+        CasADi graph that calls it differentiates through the compact step.
     layout
         Per scenario name: ``(offset, outputs, inputs)``; that scenario's block
         of ``Y`` is ``vec([y; u])`` of shape ``(outputs + inputs, samples)``.
@@ -276,13 +277,15 @@ def build_trajectories(problem: Problem, scaling: Any, compile_mode: str = "auto
     y = ca.vertcat(*blocks)
     out = ca.MX.sym("out", y.shape[0])
     # the whole map theta -> Y (and its Jacobian) is compiled, scenarios and coefficient derivatives included
-    loaded, note = _compile([ca.Function("trajectories", [th], [y]),
-                             ca.Function("jac_trajectories", [th, out], [ca.vertcat(*jacobians)])])
+    values = ca.Function("trajectories", [th], [y])
+    # CasADi finds a compiled function's Jacobian and adjoint by these names: the constraint Jacobian uses
+    # the sensitivities, the objective's gradient one reverse sweep (about a fifth of their cost)
+    loaded, note = _compile([values, ca.Function("jac_trajectories", [th, out], [ca.vertcat(*jacobians)]),
+                             values.reverse(1)])
     if loaded is None:
         if compile_mode == "always":
             raise SolverError(f"cannot compile the simulation: {note}; set solver.compile to auto or never")
         # interpreted, the compact step is slower than the unrolled graph (about 5.6 ms against 1.9 ms)
         return replace(unrolled_trajectories(problem, scaling), compile_note=note)
-    values, jacobian = loaded
-    function = ca.Function("trajectories", [th], [values(th)], {"custom_jacobian": jacobian, "jac_penalty": 0})
+    function = loaded[0]
     return Trajectories(function, layout, problem.samples, compiled=True)
