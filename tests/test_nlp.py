@@ -293,3 +293,31 @@ def test_an_exchange_cut_short_by_the_iteration_budget_says_so():
     for index, block in enumerate(nlp.blocks):
         if index in sol.slacks:
             assert sol.slacks[index] <= max(float(values[block.start:block.stop].max()), 0.0) + 1e-6
+
+
+def test_loose_exchange_rounds_end_at_the_optimum_of_tight_ones(monkeypatch):
+    """Rounds before the exchange settles run at a looser IPOPT tolerance; the settled set is re-solved at
+    the full one. The result must be the optimum an all-tight exchange finds (same constraints, same point)."""
+    import pidsynth.synthesis.nlp as nlp_module
+
+    problem = _stage_problem(requirements=(Overshoot(0.02), SensitivityPeak(1.8)))
+    rounds, results = {}, {}
+    for label, tolerance in (("loose", nlp_module._EXCHANGE_TOLERANCE), ("tight", problem.solver.tolerance)):
+        monkeypatch.setattr(nlp_module, "_EXCHANGE_TOLERANCE", tolerance)
+        nlp = SynthesisNLP(problem, STAGE_GAINS)
+        tolerances = []
+        make = nlp._make_solver
+
+        def counting(f_scale, rows, warm=False, tolerance=None, make=make, tolerances=tolerances):
+            tolerances.append(tolerance)
+            return make(f_scale, rows, warm, tolerance)
+
+        nlp._make_solver = counting
+        sol = nlp.solve(STAGE_GAINS)
+        assert sol.success, (label, sol.status)
+        assert nlp.max_violation(sol.theta) <= 1e-6, label
+        rounds[label], results[label] = tolerances, sol
+    assert len(rounds["loose"]) >= 2 and rounds["loose"][-1] is None  # several rounds, the last one tight
+    assert all(t is None for t in rounds["tight"])
+    assert results["loose"].objective == pytest.approx(results["tight"].objective, rel=1e-5)
+    np.testing.assert_allclose(results["loose"].theta, results["tight"].theta, atol=1e-3)

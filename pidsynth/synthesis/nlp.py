@@ -47,6 +47,7 @@ _SCREEN_MARGIN = 0.05  # pointwise rows further than this (normalized) from thei
 _SCREEN_MARGIN_DISK = 0.5  # disk rows (|S| r)^2 - 1: kept where |S| > 0.7 of its limit
 _SCREEN_MARGIN_STABILITY = 10.0  # log ||A^N||^2: kept once ||A^N|| > e^-5 (spectral radius near 1)
 _MAX_EXCHANGE_ROUNDS = 8
+_EXCHANGE_TOLERANCE = 1e-4  # IPOPT's tol in the exchange rounds before the final one
 _ELASTIC_PENALTY = 1e4  # exact l1 penalty on the slack of a hard requirement (objective scaled to ~1)
 _EXTRA_IPOPT: dict = {}  # extra IPOPT options for experiments (e.g. {"print_level": 5}); empty in normal use
 # Exchange rounds after the first start from the previous round's point and multipliers (the new rows'
@@ -643,7 +644,8 @@ class SynthesisNLP:
         self._parts: dict = {}
         self._built_constraints = 0
 
-    def _make_solver(self, f_scale: float, rows: np.ndarray, warm: bool = False) -> tuple[Any, np.ndarray]:
+    def _make_solver(self, f_scale: float, rows: np.ndarray, warm: bool = False,
+                     tolerance: float | None = None) -> tuple[Any, np.ndarray]:
         """IPOPT over the given rows, and the row of each of its constraints (in solver order)."""
         import casadi as ca
         import scipy.sparse
@@ -697,8 +699,8 @@ class SynthesisNLP:
         ipopt = {
             "print_level": opts.print_level,
             "max_iter": opts.max_iterations,
-            "tol": opts.tolerance,
-            "acceptable_tol": max(opts.tolerance * 1e3, 1e-6),
+            "tol": opts.tolerance if tolerance is None else tolerance,
+            "acceptable_tol": max((opts.tolerance if tolerance is None else tolerance) * 1e3, 1e-6),
             "max_wall_time": float(opts.time_limit),
             "mu_strategy": "adaptive",
             # the quasi-Newton update inside the augmented system: one factorization instead of extra
@@ -823,15 +825,19 @@ class SynthesisNLP:
         complete = None  # (x, status, success) of the last round whose solution left out no violated row
         finished = False  # the exchange ended with nothing left out and no stale row binding
         x_solution = None  # the last round's solution
+        # rounds before the exchange settles need no tight solution: they run at a looser tolerance, and the
+        # settled row set is solved once more at the full one
+        polish = self.problem.solver.tolerance >= _EXCHANGE_TOLERANCE
         for _round in range(_MAX_EXCHANGE_ROUNDS):
             if iterations >= self.problem.solver.max_iterations:
                 break
             rows = np.flatnonzero(keep)
             warm = _round > 0 and not restarted
-            key = (f_scale, rows.tobytes(), warm)
+            tolerance = None if polish else max(_EXCHANGE_TOLERANCE, self.problem.solver.tolerance)
+            key = (f_scale, rows.tobytes(), warm, tolerance)
             if key not in self._solvers:
                 tb = time.perf_counter()
-                self._solvers = {key: self._make_solver(f_scale, rows, warm=warm)}
+                self._solvers = {key: self._make_solver(f_scale, rows, warm=warm, tolerance=tolerance)}
                 self.solver_build_time_s += time.perf_counter() - tb
             solver, order = self._solvers[key]
             t0 = time.perf_counter()
@@ -880,8 +886,10 @@ class SynthesisNLP:
             if not np.any(missing):
                 complete = (x0, status, success)
                 if not np.any(binding):
-                    finished = True
-                    break
+                    if polish or not success:  # (a failed round, e.g. at the iteration limit, is not refined)
+                        finished = True
+                        break
+                    polish = True  # the exchange has settled: once more at the full tolerance, warm
             keep = (keep & ~stale) | added
             dropped |= stale
             pinned |= dropped & keep  # a removed row that came back stays for good: the exchange cannot cycle
