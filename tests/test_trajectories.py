@@ -19,6 +19,7 @@ from pidsynth.synthesis.trajectories import build_trajectories, unrolled_traject
 from pidsynth.synthesis.verify import simulate_scenarios
 
 needs_compiler = pytest.mark.skipif(trajectories._compiler() is None, reason="no C compiler (cc, gcc or clang)")
+MODES = ["never", pytest.param("always", marks=needs_compiler)]
 
 FOPDT_PI = """
 plant:
@@ -107,7 +108,7 @@ def test_compiled_trajectories_equal_the_unrolled_graph(make, gains):
 
 
 @pytest.mark.parametrize(("make", "gains"), CASES)
-@pytest.mark.parametrize("mode", ["never", "auto"])
+@pytest.mark.parametrize("mode", MODES)
 def test_trajectory_jacobian_equals_central_differences(make, gains, mode):
     problem = make()
     scaling = make_scaling(problem, gains)
@@ -133,7 +134,7 @@ def test_trajectory_jacobian_equals_central_differences(make, gains, mode):
 
 
 @pytest.mark.parametrize(("make", "gains"), CASES)
-@pytest.mark.parametrize("mode", ["never", "auto"])
+@pytest.mark.parametrize("mode", MODES)
 def test_trajectories_equal_the_verifiers_simulation(make, gains, mode):
     """Y laid out per scenario as the layout says, against the verifier's own loop (one sample per step)."""
     problem = make()
@@ -150,10 +151,22 @@ def test_trajectories_equal_the_verifiers_simulation(make, gains, mode):
         assert np.max(np.abs(block[ny:] - want_u[:, : traj.samples])) <= 1e-9 * max(np.max(np.abs(want_u)), 1e-12)
 
 
+BLOCK_GAINS = [PIDGains(kp=0.8, ki=1.0), PIDGains(kp=1.0, ki=1.2, kd=0.05, tf=0.02), PIDGains(kp=0.7, ki=1.1)]
+
+
+@needs_compiler
+def test_auto_compiles_with_two_loops_or_more_only():
+    one = _fopdt()
+    single = build_trajectories(one, make_scaling(one, [PIDGains(kp=0.6, ki=0.5)]), "auto")
+    assert not single.compiled and "one loop" in single.compile_note
+    three = _blocks()
+    assert build_trajectories(three, make_scaling(three, BLOCK_GAINS), "auto").compiled
+
+
 def test_without_a_compiler_auto_uses_the_unrolled_graph_and_always_refuses(monkeypatch):
     monkeypatch.setattr(trajectories, "_compiler", lambda: None)
-    problem = _fopdt()
-    scaling = make_scaling(problem, [PIDGains(kp=0.6, ki=0.5)])
+    problem = _blocks()
+    scaling = make_scaling(problem, BLOCK_GAINS)
     traj = build_trajectories(problem, scaling, "auto")
     assert not traj.compiled and "no C compiler" in traj.compile_note
     with pytest.raises(SolverError, match=r"cannot compile the simulation: no C compiler .*solver.compile"):
@@ -166,8 +179,8 @@ def test_a_failing_compiler_falls_back_with_its_reason(monkeypatch, tmp_path):
     broken.chmod(0o755)
     monkeypatch.setattr(trajectories, "_compiler", lambda: str(broken))
     monkeypatch.setattr(trajectories, "_compiled", {})  # nothing from an earlier test
-    problem = _fopdt()
-    scaling = make_scaling(problem, [PIDGains(kp=0.6, ki=0.5)])
+    problem = _blocks()
+    scaling = make_scaling(problem, BLOCK_GAINS)
     traj = build_trajectories(problem, scaling, "auto")
     assert not traj.compiled and "failed (fatal: no room)" in traj.compile_note
     y_u, _ = _values_and_jacobian(unrolled_trajectories(problem, scaling), np.zeros(scaling.size))
@@ -211,7 +224,7 @@ def test_the_nlp_solves_alike_compiled_and_unrolled():
     assert sol_c.objective == pytest.approx(sol_u.objective, rel=1e-4)
 
 
-@pytest.mark.parametrize("mode", ["never", "auto"])
+@pytest.mark.parametrize("mode", MODES)
 def test_a_step_on_an_uncoupled_loop_moves_nothing_else(mode):
     problem = _blocks()
     scaling = make_scaling(problem, [PIDGains(kp=0.8, ki=1.0), PIDGains(kp=1.0, ki=1.2, kd=0.05, tf=0.02),

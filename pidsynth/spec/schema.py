@@ -609,9 +609,9 @@ class SolverSpec(Section):
     """Solver settings: ``method`` (``nlp``, the default: the CasADi/IPOPT NLP; ``convex``: the
     convex-concave design of one PI/PID loop under its ms/mt requirements), and IPOPT's
     ``max_iterations`` (300), ``time_limit`` (60 s), ``tolerance`` (1e-8), ``frequency_points``
-    of the NLP's frequency constraints (120), and ``compile``: ``auto`` (the default: the NLP's
-    simulation and its gain sensitivities run as C compiled at build time when a C compiler is
-    found, about 1 s once per plant and horizon), ``never`` (CasADi's unrolled graph, no compiler
+    of the NLP's frequency constraints (120), and ``compile``: ``auto`` (the default: with two loops or more,
+    the NLP's simulation and its gain sensitivities run as C compiled at build time when a C
+    compiler is found, about 1.5 s once per problem for the stage), ``never`` (CasADi's unrolled graph, no compiler
     needed), ``always`` (compile, or fail when no compiler works)."""
 
     method: Choice("nlp", "convex") = "nlp"

@@ -204,7 +204,7 @@ class SolverOptions:
     hessian: str = "limited-memory"
     #: "nlp" (CasADi/IPOPT) or "convex" (convex-concave design of a single PI/PID loop)
     method: str = "nlp"
-    #: the NLP's simulation: "auto" (C-compiled when a compiler is found), "never" (CasADi's unrolled
+    #: the NLP's simulation: "auto" (C-compiled for two loops or more when a compiler is found), "never" (CasADi's unrolled
     #: graph), "always" (compiled, or SolverError)
     compile: str = "auto"
 

@@ -243,8 +243,9 @@ def build_trajectories(problem: Problem, scaling: Any, compile_mode: str = "auto
     scaling
         The NLP's :class:`~pidsynth.synthesis.nlp.GainScaling`.
     compile_mode
-        ``"auto"``: compile when a C compiler is found, else fall back to
-        :func:`unrolled_trajectories`; ``"never"``: the unrolled graph;
+        ``"auto"``: compile when the problem has two loops or more and a C
+        compiler is found, else :func:`unrolled_trajectories`; ``"never"``:
+        the unrolled graph;
         ``"always"``: compile or raise :class:`~pidsynth.errors.SolverError`.
     """
     import casadi as ca
@@ -256,6 +257,10 @@ def build_trajectories(problem: Problem, scaling: Any, compile_mode: str = "auto
         raise SolverError(f"the compile mode must be one of {', '.join(COMPILE_MODES)}, found {compile_mode!r}")
     if compile_mode == "never":
         return replace(unrolled_trajectories(problem, scaling), compile_note="not compiled (solver.compile: never)")
+    if compile_mode == "auto" and len(problem.loops) < 2:
+        # one loop: the unrolled graph is as fast (its delay shifts cost nothing; 0.15 ms against 0.21 ms
+        # for Jacobian and gradient of the delay-process example) and needs no compile (0.2-0.3 s)
+        return replace(unrolled_trajectories(problem, scaling), compile_note="not compiled (one loop: no gain)")
     nth = scaling.size
     theta = ca.SX.sym("theta", nth)
     symbolic = _controller_coefficients(problem, scaling.gains_symbolic(theta, problem))
