@@ -50,7 +50,10 @@ def main(argv: list[str] | None = None) -> int:
     import casadi as ca
 
     from pidsynth.errors import SolverError
-    from pidsynth.synthesis.trajectories import build_trajectories, unrolled_trajectories
+    from pidsynth.synthesis.trajectories import (
+        build_trajectories,
+        unrolled_trajectories,
+    )
 
     problem, scaling, theta0 = _stage()
     t0 = time.perf_counter()

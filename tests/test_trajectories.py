@@ -8,10 +8,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-import pidsynth.synthesis.trajectories as trajectories
 from pidsynth.errors import SolverError
 from pidsynth.pipeline import problem_from_spec
 from pidsynth.spec import load_spec, packaged_spec_path, parse_spec
+from pidsynth.synthesis import trajectories
 from pidsynth.synthesis.nlp import SynthesisNLP, make_scaling
 from pidsynth.synthesis.pid import PIDGains
 from pidsynth.synthesis.problem import SolverOptions

@@ -210,7 +210,12 @@ def unrolled_trajectories(problem: Problem, scaling: Any) -> Trajectories:
     """
     import casadi as ca
 
-    from pidsynth.synthesis.nlp import _controller_coefficients, _sparse, _sx_function, controller_sample
+    from pidsynth.synthesis.nlp import (
+        _controller_coefficients,
+        _sparse,
+        _sx_function,
+        controller_sample,
+    )
 
     theta = ca.SX.sym("theta", scaling.size)
     coeffs = _controller_coefficients(problem, scaling.gains_symbolic(theta, problem))
