@@ -321,3 +321,54 @@ def test_loose_exchange_rounds_end_at_the_optimum_of_tight_ones(monkeypatch):
     assert all(t is None for t in rounds["tight"])
     assert results["loose"].objective == pytest.approx(results["tight"].objective, rel=1e-5)
     np.testing.assert_allclose(results["loose"].theta, results["tight"].theta, atol=1e-3)
+
+
+def _tolerances_of(nlp, solvers=None):
+    """Record the IPOPT tolerance of every solver the exchange builds (None: the spec's own)."""
+    tolerances = []
+    make = nlp._make_solver
+
+    def counting(f_scale, rows, warm=False, tolerance=None):
+        tolerances.append(tolerance)
+        built = make(f_scale, rows, warm, tolerance)
+        if solvers is not None:
+            solvers.append(built[0])
+        return built
+
+    nlp._make_solver = counting
+    return tolerances
+
+
+def test_the_full_tolerance_round_runs_even_at_the_round_limit(monkeypatch):
+    import pidsynth.synthesis.nlp as nlp_module
+
+    monkeypatch.setattr(nlp_module, "_MAX_EXCHANGE_ROUNDS", 1)
+    problem = _stage_problem(requirements=(Overshoot(0.02), SensitivityPeak(1.8)))
+    nlp = SynthesisNLP(problem, STAGE_GAINS)
+    tolerances = _tolerances_of(nlp)
+    sol = nlp.solve(STAGE_GAINS)
+    assert tolerances == [nlp_module._EXCHANGE_TOLERANCE, None]  # one exchange round, then the refinement
+    assert sol.success and "exchange limit" not in sol.status, sol.status
+
+
+def nlp_module_tolerance():
+    import pidsynth.synthesis.nlp as nlp_module
+
+    return nlp_module._EXCHANGE_TOLERANCE
+
+
+def test_an_iteration_budget_spent_before_the_refinement_says_so():
+    from dataclasses import replace
+
+    problem = _stage_problem(requirements=(Overshoot(0.02), SensitivityPeak(1.8)))
+    first = SynthesisNLP(problem, STAGE_GAINS)
+    solvers = []
+    tolerances = _tolerances_of(first, solvers)
+    first.solve(STAGE_GAINS)
+    assert tolerances == [nlp_module_tolerance(), None]
+    loose_iterations = int(solvers[0].stats()["iter_count"])
+    # a budget that the loose round uses up entirely: no iterations remain for the refinement
+    limited = replace(problem, solver=replace(problem.solver, max_iterations=loose_iterations))
+    sol = SynthesisNLP(limited, STAGE_GAINS).solve(STAGE_GAINS)
+    assert sol.iterations == loose_iterations
+    assert sol.status.endswith("(exchange limit: the last complete round, at tolerance 1e-4 only)"), sol.status

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections import OrderedDict
 
 import casadi as ca
 import numpy as np
@@ -177,8 +178,8 @@ def test_a_failing_compiler_falls_back_with_its_reason(monkeypatch, tmp_path):
     broken = tmp_path / "broken-cc"
     broken.write_text("#!/bin/sh\necho 'fatal: no room' >&2\nexit 1\n")
     broken.chmod(0o755)
-    monkeypatch.setattr(trajectories, "_compiler", lambda: str(broken))
-    monkeypatch.setattr(trajectories, "_compiled", {})  # nothing from an earlier test
+    monkeypatch.setattr(trajectories, "_compiler", lambda: [str(broken)])
+    monkeypatch.setattr(trajectories, "_compiled", OrderedDict())  # nothing from an earlier test
     problem = _blocks()
     scaling = make_scaling(problem, BLOCK_GAINS)
     traj = build_trajectories(problem, scaling, "auto")
@@ -186,6 +187,45 @@ def test_a_failing_compiler_falls_back_with_its_reason(monkeypatch, tmp_path):
     y_u, _ = _values_and_jacobian(unrolled_trajectories(problem, scaling), np.zeros(scaling.size))
     y, _ = _values_and_jacobian(traj, np.zeros(scaling.size))
     assert np.array_equal(y, y_u)
+
+
+def test_a_library_that_does_not_load_falls_back_and_always_says_why(monkeypatch, tmp_path):
+    fake = tmp_path / "fake-cc"  # "succeeds" and writes something that is no shared library
+    fake.write_text('#!/bin/sh\nwhile [ "$1" != "-o" ]; do shift; done\necho junk > "$2"\nexit 0\n')
+    fake.chmod(0o755)
+    monkeypatch.setattr(trajectories, "_compiler", lambda: [str(fake)])
+    monkeypatch.setattr(trajectories, "_compiled", OrderedDict())
+    problem = _blocks()
+    scaling = make_scaling(problem, BLOCK_GAINS)
+    traj = build_trajectories(problem, scaling, "auto")
+    assert not traj.compiled and "cannot load the compiled library" in traj.compile_note
+    with pytest.raises(SolverError, match=r"cannot compile the simulation: cannot load the compiled library"):
+        build_trajectories(problem, scaling, "always")
+
+
+@pytest.mark.parametrize(("cc", "expected"), [
+    ("no-such-compiler-xyz", "CC='no-such-compiler-xyz' is not a command on PATH"),
+    ("   ", None),  # blank: as if unset
+])
+def test_cc_is_honoured_or_named(monkeypatch, cc, expected):
+    monkeypatch.setenv("CC", cc)
+    found = trajectories._compiler()
+    if expected is None:
+        assert found is None or isinstance(found, list)
+    else:
+        assert found == expected
+
+
+@needs_compiler
+def test_cc_with_arguments_compiles(monkeypatch):
+    import shutil
+
+    compiler = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
+    monkeypatch.setenv("CC", f"{compiler} -O0")
+    monkeypatch.setattr(trajectories, "_compiled", OrderedDict())
+    assert trajectories._compiler() == [compiler, "-O0"]
+    problem = _blocks()
+    assert build_trajectories(problem, make_scaling(problem, BLOCK_GAINS), "always").compiled
 
 
 @pytest.mark.parametrize(("mode", "error", "match"), [
@@ -216,7 +256,7 @@ def test_the_nlp_solves_alike_compiled_and_unrolled():
         notes.append(nlp.simulation_note)
         theta0 = nlp.scaling.theta(start)
         solutions.append((nlp, np.asarray(nlp._g_all_fun(theta0)).ravel(), nlp.solve(start)))
-    assert notes == ["simulation not compiled: not compiled (solver.compile: never)", "simulation compiled"]
+    assert notes == ["simulation not compiled: solver.compile is never", "simulation compiled"]
     (nlp_u, g_u, sol_u), (nlp_c, g_c, sol_c) = solutions
     assert np.max(np.abs(g_u - g_c)) <= 1e-10 * np.max(np.abs(g_u))
     for nlp, sol in ((nlp_u, sol_u), (nlp_c, sol_c)):
@@ -240,3 +280,22 @@ def test_a_step_on_an_uncoupled_loop_moves_nothing_else(mode):
     assert np.all(y[others] == 0.0) and np.all(jac[others] == 0.0)
     assert np.all(jac[np.ix_(own, gains_ab)] == 0.0)
     assert np.max(np.abs(y[own])) > 0.1 and np.max(np.abs(jac[np.ix_(own, gains_c)])) > 0.0
+
+
+@needs_compiler
+def test_the_compiled_jacobian_is_as_sparse_as_the_coupling():
+    """Loops a, b and c's gains reach only their own block's signals: the Jacobian's structure says so."""
+    problem = _blocks()
+    scaling = make_scaling(problem, BLOCK_GAINS)
+    traj = build_trajectories(problem, scaling, "always")
+    theta = ca.MX.sym("theta", scaling.size)
+    pattern = ca.Function("j", [theta], [ca.jacobian(traj.function(theta), theta)]).sparsity_out(0)
+    structural = np.zeros(pattern.shape, dtype=bool)
+    rows, cols = pattern.get_triplet()
+    structural[rows, cols] = True
+    offset, ny, nu = traj.layout["step-c"]
+    block = slice(offset, offset + (ny + nu) * traj.samples)
+    gains_ab = [k for k, (loop, *_rest) in enumerate(scaling.entries) if loop in (0, 1)]
+    # a dense sensitivity would make every entry structural; the step on loop c leaves a and b's gains out
+    assert not structural[block][:, gains_ab].any()
+    assert structural.sum() < 0.6 * structural.size

@@ -611,7 +611,7 @@ class SolverSpec(Section):
     ``max_iterations`` (300), ``time_limit`` (60 s), ``tolerance`` (1e-8), ``frequency_points``
     of the NLP's frequency constraints (120), and ``compile``: ``auto`` (the default: with two loops or more,
     the NLP's simulation and its gain sensitivities run as C compiled at build time when a C
-    compiler is found, about 1.5 s once per problem for the stage), ``never`` (CasADi's unrolled graph, no compiler
+    compiler is found, about 1.5 s for the stage, once per problem and start in a process), ``never`` (CasADi's unrolled graph, no compiler
     needed), ``always`` (compile, or fail when no compiler works)."""
 
     method: Choice("nlp", "convex") = "nlp"

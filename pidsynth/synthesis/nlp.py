@@ -226,7 +226,7 @@ class SymbolicLoop:
     #: G_l[i][j] = G[out_i, in_j] (numeric), for MIMO requirements (:mod:`pidsynth.constraints.mimo`)
     controller: list = field(default_factory=list)
     plant_loop: np.ndarray | None = None
-    #: the SX symbol that ``y`` and ``u`` are slices of, and the function of ``theta`` that gives its value
+    #: the SX symbol that ``y`` and ``u`` are slices of, and the :class:`Trajectories` that give its value
     trajectory: Any = None
     trajectories: Trajectories | None = None
 
@@ -700,7 +700,7 @@ class SynthesisNLP:
             "print_level": opts.print_level,
             "max_iter": opts.max_iterations,
             "tol": opts.tolerance if tolerance is None else tolerance,
-            "acceptable_tol": max((opts.tolerance if tolerance is None else tolerance) * 1e3, 1e-6),
+            "acceptable_tol": max(opts.tolerance * 1e3, 1e-6) if tolerance is None else 10 * tolerance,
             "max_wall_time": float(opts.time_limit),
             "mu_strategy": "adaptive",
             # the quasi-Newton update inside the augmented system: one factorization instead of extra
@@ -793,8 +793,11 @@ class SynthesisNLP:
         the final point satisfies the full set). Margin rows whose grid point
         has left the crossover band (where the phase condition would be
         stricter than the margin) are dropped when they bind, and kept for good
-        once they come back. A limit that ends the exchange early returns the
-        last round that left no violated row out (or reports failure).
+        once they come back. Rounds run at IPOPT tolerance 1e-4 until the
+        exchange settles; the settled row set is then solved once more, warm, at
+        the spec's tolerance (should that fail, the settled point stands). A
+        limit that ends the exchange early returns the last round that left no
+        violated row out (or reports failure).
         """
         theta0 = self.scaling.theta(start)
         if f_scale is None:
@@ -822,18 +825,20 @@ class SynthesisNLP:
         elapsed, iterations, history, status, success = 0.0, 0, [], "not run", False
         dropped = np.zeros(self.ng, dtype=bool)  # margin rows once removed as stale
         pinned = np.zeros(self.ng, dtype=bool)  # ... and back in the set since: never removed again
-        complete = None  # (x, status, success) of the last round whose solution left out no violated row
+        complete = None  # (x, status, success, loose) of the last round whose solution left out no violated row
+        settled = None  # (x, status, success) where the exchange settled at the looser tolerance
         finished = False  # the exchange ended with nothing left out and no stale row binding
         x_solution = None  # the last round's solution
         # rounds before the exchange settles need no tight solution: they run at a looser tolerance, and the
         # settled row set is solved once more at the full one
         polish = self.problem.solver.tolerance >= _EXCHANGE_TOLERANCE
-        for _round in range(_MAX_EXCHANGE_ROUNDS):
-            if iterations >= self.problem.solver.max_iterations:
+        refine = False  # this round re-solves a settled row set at the full tolerance
+        for _round in range(_MAX_EXCHANGE_ROUNDS + 1):  # (+1: room for that last round)
+            if iterations >= self.problem.solver.max_iterations or (_round == _MAX_EXCHANGE_ROUNDS and not refine):
                 break
             rows = np.flatnonzero(keep)
             warm = _round > 0 and not restarted
-            tolerance = None if polish else max(_EXCHANGE_TOLERANCE, self.problem.solver.tolerance)
+            tolerance = None if polish else _EXCHANGE_TOLERANCE
             key = (f_scale, rows.tobytes(), warm, tolerance)
             if key not in self._solvers:
                 tb = time.perf_counter()
@@ -884,12 +889,18 @@ class SynthesisNLP:
             stale = keep & (self._band > 0) & ~applicable & ~pinned
             binding = stale & (values - slack_of_row > -1e-6) & (np.abs(lam_row) > 1e-6)
             if not np.any(missing):
-                complete = (x0, status, success)
+                complete = (x0, status, success, not polish)
                 if not np.any(binding):
                     if polish or not success:  # (a failed round, e.g. at the iteration limit, is not refined)
                         finished = True
+                        if not success and settled is not None:
+                            # the full-tolerance re-solve failed; the settled point stands
+                            x0, status, success = settled[0], f"{settled[1]} (the full-tolerance re-solve: {status})", settled[2]
                         break
-                    polish = True  # the exchange has settled: once more at the full tolerance, warm
+                    # the exchange has settled: the same rows once more at the full tolerance, warm
+                    settled, polish, refine = (x0, status, success), True, True
+                    continue
+            refine = False
             keep = (keep & ~stale) | added
             dropped |= stale
             pinned |= dropped & keep  # a removed row that came back stays for good: the exchange cannot cycle
@@ -903,8 +914,8 @@ class SynthesisNLP:
         if not finished and complete is not None:
             # the round limit or the iteration budget ended the exchange: the point of the last round that
             # left no violated row out
-            x0, status, success = complete
-            status = f"{status} (exchange limit: the last complete round)"
+            x0, status, success, loose = complete
+            status = f"{status} (exchange limit: the last complete round{', at tolerance 1e-4 only' if loose else ''})"
         elif not finished and x_solution is None:
             status = "not run (the iteration budget is zero)"
         elif not finished:

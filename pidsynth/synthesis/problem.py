@@ -189,6 +189,9 @@ class Objective:
         object.__setattr__(self, "kind", ObjectiveKind(self.kind))
 
 
+COMPILE_MODES = ("auto", "never", "always")  # SolverOptions.compile
+
+
 @dataclass(frozen=True)
 class SolverOptions:
     """IPOPT and start-point settings."""
@@ -211,7 +214,7 @@ class SolverOptions:
     def __post_init__(self) -> None:
         if self.method not in ("nlp", "convex"):
             raise ValueError(f"the solver method must be 'nlp' or 'convex', found {self.method!r}")
-        if self.compile not in ("auto", "never", "always"):
+        if self.compile not in COMPILE_MODES:
             raise ValueError(f"the solver compile mode must be 'auto', 'never' or 'always', found {self.compile!r}")
 
 

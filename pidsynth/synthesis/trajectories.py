@@ -7,7 +7,7 @@ gains come from a second step function that carries ``dz/dtheta`` beside the
 state, with the coefficients' own gain derivatives as inputs, each with the
 sparsity its scenario gives it. Both, and the reverse sweep of the first, are
 C-compiled when a C compiler is at hand (about 1.5 s for the stage, once per
-problem in a process). Without one, the simulation is unrolled into one SX
+problem and reference gains in a process: the gain scaling is compiled in). Without one, the simulation is unrolled into one SX
 graph and differentiated by CasADi (the same numbers, about 3x slower for the
 stage; interpreted, the compact step would be slower still).
 
@@ -21,22 +21,25 @@ from __future__ import annotations
 
 import hashlib
 import os
+import shlex
 import shutil
 import subprocess
 import sys
 import tempfile
+from collections import OrderedDict
 from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
-from pidsynth.synthesis.problem import Problem
+from pidsynth.synthesis.problem import COMPILE_MODES, Problem
 
-COMPILE_MODES = ("auto", "never", "always")
 _COMPILE_TIMEOUT_S = 120.0
 # -O1: on the stage it compiles in 0.6 s against 1.0 s at -O2, for a Jacobian about 7 % slower
 _COMPILE_FLAGS = ("-O1",)
-_compiled: dict[str, Any] = {}  # C source digest -> the loaded library's functions (one compile per process)
+_CACHE_SIZE = 32
+# digest of the C source and compiler -> (the loaded functions, or None and why not), least recently used first
+_compiled: OrderedDict[str, tuple[list[Any] | None, str]] = OrderedDict()
 
 
 @dataclass(frozen=True)
@@ -158,13 +161,25 @@ def _scenario_functions(step: Any, nz: int, np_: int, dp_sparsity: Any, rd: np.n
     return ca.Function("responses", [pm], [y]), ca.Function("sensitivities", [pm, dpm], [d_y])
 
 
-def _compiler() -> str | None:
+def _compiler() -> list[str] | str | None:
+    """The compiler command (``$CC``, split like a shell, else gcc, cc or clang), or why there is none."""
     name = os.environ.get("CC", "").strip()
-    for candidate in ([name] if name else []) + ["gcc", "cc", "clang"]:
+    if name:
+        command = shlex.split(name)
+        path = shutil.which(command[0]) if command else None
+        return [path, *command[1:]] if path else f"CC={name!r} is not a command on PATH"
+    for candidate in ("gcc", "cc", "clang"):
         path = shutil.which(candidate)
         if path:
-            return path
+            return [path]
     return None
+
+
+def _error_line(stderr: str) -> str:
+    """The first line of a compiler's output that names an error (else its last line)."""
+    lines = [line.strip() for line in stderr.strip().splitlines() if line.strip()]
+    errors = [line for line in lines if "error" in line.lower()]
+    return (errors or lines or ["no message"])[0]
 
 
 def _compile(functions: list[Any]) -> tuple[list[Any] | None, str]:
@@ -174,6 +189,8 @@ def _compile(functions: list[Any]) -> tuple[list[Any] | None, str]:
     compiler = _compiler()
     if compiler is None:
         return None, "no C compiler found (set CC, or install gcc)"
+    if isinstance(compiler, str):
+        return None, compiler
     work = tempfile.mkdtemp(prefix="pidsynth-")
     try:
         generator = ca.CodeGenerator("pidsynth_trajectories.c", {"with_header": False})
@@ -182,21 +199,31 @@ def _compile(functions: list[Any]) -> tuple[list[Any] | None, str]:
         generator.generate(work + os.sep)
         source = os.path.join(work, "pidsynth_trajectories.c")
         with open(source, "rb") as fh:
-            digest = hashlib.sha256(fh.read()).hexdigest()
+            digest = hashlib.sha256(fh.read() + " ".join(compiler).encode()).hexdigest()
         if digest in _compiled:
-            return _compiled[digest], ""
+            _compiled.move_to_end(digest)
+            return _compiled[digest]
         library = os.path.join(work, "pidsynth_trajectories" + (".dll" if sys.platform == "win32" else ".so"))
+        command = [*compiler, *_COMPILE_FLAGS, "-shared", "-fPIC", "-o", library, source, "-lm"]
         try:
-            done = subprocess.run([compiler, *_COMPILE_FLAGS, "-shared", "-fPIC", "-o", library, source],
-                                  capture_output=True, text=True, timeout=_COMPILE_TIMEOUT_S, check=False)
+            done = subprocess.run(command, capture_output=True, text=True, timeout=_COMPILE_TIMEOUT_S, check=False)
         except (OSError, subprocess.TimeoutExpired) as exc:
-            return None, f"the C compiler {compiler} failed to run ({exc})"
-        if done.returncode != 0:
-            last = (done.stderr.strip().splitlines() or ["no message"])[-1]
-            return None, f"the C compiler {compiler} failed ({last})"
-        loaded = [ca.external(f.name(), library) for f in functions]
-        _compiled[digest] = loaded
-        return loaded, ""
+            outcome: tuple[list[Any] | None, str] = (None, f"the C compiler {compiler[0]} failed to run ({exc})")
+        else:
+            if done.returncode != 0:
+                outcome = (None, f"the C compiler {compiler[0]} failed ({_error_line(done.stderr)})")
+            else:
+                try:
+                    outcome = ([ca.external(f.name(), library) for f in functions], "")
+                except RuntimeError as exc:  # e.g. a temporary directory mounted noexec
+                    first = (str(exc).strip().splitlines() or ["no message"])[0]
+                    outcome = (None, f"cannot load the compiled library ({first}); point TMPDIR at a directory "
+                                     "that allows executables")
+        # failures too: a broken compiler is not run again for the same code
+        _compiled[digest] = outcome
+        while len(_compiled) > _CACHE_SIZE:
+            _compiled.popitem(last=False)  # (a function still in use keeps its library loaded)
+        return outcome
     finally:
         # a loaded library stays mapped after its file is gone (where the platform allows removing it)
         shutil.rmtree(work, ignore_errors=True)
@@ -261,11 +288,11 @@ def build_trajectories(problem: Problem, scaling: Any, compile_mode: str = "auto
     if compile_mode not in COMPILE_MODES:
         raise SolverError(f"the compile mode must be one of {', '.join(COMPILE_MODES)}, found {compile_mode!r}")
     if compile_mode == "never":
-        return replace(unrolled_trajectories(problem, scaling), compile_note="not compiled (solver.compile: never)")
+        return replace(unrolled_trajectories(problem, scaling), compile_note="solver.compile is never")
     if compile_mode == "auto" and len(problem.loops) < 2:
         # one loop: the unrolled graph is as fast (its delay shifts cost nothing; 0.15 ms against 0.21 ms
         # for Jacobian and gradient of the delay-process example) and needs no compile (0.2-0.3 s)
-        return replace(unrolled_trajectories(problem, scaling), compile_note="not compiled (one loop: no gain)")
+        return replace(unrolled_trajectories(problem, scaling), compile_note="one loop, where the unrolled graph is as fast")
     nth = scaling.size
     theta = ca.SX.sym("theta", nth)
     symbolic = _controller_coefficients(problem, scaling.gains_symbolic(theta, problem))
