@@ -174,14 +174,19 @@ def test_without_a_compiler_auto_uses_the_unrolled_graph_and_always_refuses(monk
         build_trajectories(problem, scaling, "always")
 
 
-def test_a_failing_compiler_falls_back_with_its_reason(monkeypatch, tmp_path):
-    broken = tmp_path / "broken-cc"
-    broken.write_text("#!/bin/sh\necho 'fatal: no room' >&2\nexit 1\n")
-    broken.chmod(0o755)
-    monkeypatch.setattr(trajectories, "_compiler", lambda: [str(broken)])
-    monkeypatch.setattr(trajectories, "_compiled", OrderedDict())  # nothing from an earlier test
+def _fake_compiler(monkeypatch, tmp_path, script: str):
+    """A shell script as the C compiler, with nothing compiled earlier in the cache."""
+    fake = tmp_path / "fake-cc"
+    fake.write_text("#!/bin/sh\n" + script)
+    fake.chmod(0o755)
+    monkeypatch.setattr(trajectories, "_compiler", lambda: [str(fake)])
+    monkeypatch.setattr(trajectories, "_compiled", OrderedDict())
     problem = _blocks()
-    scaling = make_scaling(problem, BLOCK_GAINS)
+    return problem, make_scaling(problem, BLOCK_GAINS)
+
+
+def test_a_failing_compiler_falls_back_with_its_reason(monkeypatch, tmp_path):
+    problem, scaling = _fake_compiler(monkeypatch, tmp_path, "echo 'fatal: no room' >&2\nexit 1\n")
     traj = build_trajectories(problem, scaling, "auto")
     assert not traj.compiled and "failed (fatal: no room)" in traj.compile_note
     y_u, _ = _values_and_jacobian(unrolled_trajectories(problem, scaling), np.zeros(scaling.size))
@@ -190,13 +195,9 @@ def test_a_failing_compiler_falls_back_with_its_reason(monkeypatch, tmp_path):
 
 
 def test_a_library_that_does_not_load_falls_back_and_always_says_why(monkeypatch, tmp_path):
-    fake = tmp_path / "fake-cc"  # "succeeds" and writes something that is no shared library
-    fake.write_text('#!/bin/sh\nwhile [ "$1" != "-o" ]; do shift; done\necho junk > "$2"\nexit 0\n')
-    fake.chmod(0o755)
-    monkeypatch.setattr(trajectories, "_compiler", lambda: [str(fake)])
-    monkeypatch.setattr(trajectories, "_compiled", OrderedDict())
-    problem = _blocks()
-    scaling = make_scaling(problem, BLOCK_GAINS)
+    # "succeeds" and writes something that is no shared library
+    problem, scaling = _fake_compiler(monkeypatch, tmp_path,
+                                      'while [ "$1" != "-o" ]; do shift; done\necho junk > "$2"\nexit 0\n')
     traj = build_trajectories(problem, scaling, "auto")
     assert not traj.compiled and "cannot load the compiled library" in traj.compile_note
     with pytest.raises(SolverError, match=r"cannot compile the simulation: cannot load the compiled library"):

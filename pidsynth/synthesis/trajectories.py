@@ -217,8 +217,8 @@ def _compile(functions: list[Any]) -> tuple[list[Any] | None, str]:
                     outcome = ([ca.external(f.name(), library) for f in functions], "")
                 except RuntimeError as exc:  # e.g. a temporary directory mounted noexec
                     first = (str(exc).strip().splitlines() or ["no message"])[0]
-                    outcome = (None, f"cannot load the compiled library ({first}); point TMPDIR at a directory "
-                                     "that allows executables")
+                    outcome = (None, (f"cannot load the compiled library ({first}); point TMPDIR at a directory "
+                                      "that allows executables"))
         # failures too: a broken compiler is not run again for the same code
         _compiled[digest] = outcome
         while len(_compiled) > _CACHE_SIZE:
