@@ -183,7 +183,7 @@ def test_every_model_has_its_own_closed_loop_on_the_shared_gains(objective):
 # ---------------------------------------------------------------------- solver mechanics
 def test_sx_function_jacobian_through_mx_equals_the_sx_jacobian():
     """The custom Jacobian handed to CasADi's MX differentiation is the SX expression's own."""
-    from pidsynth.synthesis.nlp import _sx_function
+    from pidsynth.synthesis.symbolic_loop import _sx_function
 
     x = ca.SX.sym("x", 3)
     expr = ca.vertcat(ca.sin(x[0]) * x[1], ca.exp(x[2]) - x[0] ** 2, x[1] * x[2])

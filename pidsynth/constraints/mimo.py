@@ -151,7 +151,7 @@ def disk_phase(alpha: float) -> float:
 # ---------------------------------------------------------------------- symbolic helpers
 def _complex_matrix(sym: Any, k: int, at: str) -> list[list[Any]]:
     """``I + G_l K`` (output) or ``I + K G_l`` (input) at grid point k, entries as complex CasADi pairs."""
-    from pidsynth.synthesis.nlp import _C
+    from pidsynth.synthesis.symbolic_loop import _C
 
     ctrl = sym.controller[k]
     g = sym.plant_loop[:, :, k]
@@ -171,7 +171,7 @@ def _complex_matrix(sym: Any, k: int, at: str) -> list[list[Any]]:
 
 def _inverse(m: list[list[Any]]) -> list[list[Any]]:
     """``m^-1 = adj(m) / det(m)`` by cofactors (loops are few)."""
-    from pidsynth.synthesis.nlp import _C, _det
+    from pidsynth.synthesis.symbolic_loop import _C, _det
 
     n = len(m)
     if n == 1:
@@ -189,14 +189,14 @@ def _inverse(m: list[list[Any]]) -> list[list[Any]]:
 
 
 def _conj(z: Any) -> Any:
-    from pidsynth.synthesis.nlp import _C
+    from pidsynth.synthesis.symbolic_loop import _C
 
     return _C(z.re, 0.0 - z.im)
 
 
 def _norm_rows(x: list[list[Any]], bound: float) -> list[Any]:
     """Rows ``<= 0`` iff ``bound^2 I - x^H x`` is positive definite: minus its leading minors, normalized."""
-    from pidsynth.synthesis.nlp import _C, _det
+    from pidsynth.synthesis.symbolic_loop import _C, _det
 
     n = len(x)
     p = [[None] * n for _ in range(n)]
@@ -263,7 +263,7 @@ class MimoSensitivityPeak(Requirement):
 
         if sym.plant_loop is None or not sym.controller:
             return None
-        from pidsynth.synthesis.nlp import _C
+        from pidsynth.synthesis.symbolic_loop import _C
 
         bound = self.limit * (1 - BACKOFF_FREQUENCY)
         w = signal_scales(sym.problem, self.at)
@@ -358,7 +358,7 @@ class DiskMargin(Requirement):
             return ((a - 0.5) ** 2 + b**2) / bound**2 - 1.0
         if sym.plant_loop is None or not sym.controller:
             return None
-        from pidsynth.synthesis.nlp import _C
+        from pidsynth.synthesis.symbolic_loop import _C
 
         n = sym.plant_loop.shape[0]
         scalings = self._reference_scalings(sym)

@@ -78,7 +78,7 @@ def _step_function(problem: Problem, coefficients: list[tuple[list, list, list]]
     """The one-sample step ``(z, rd, p) -> (z_next, [y; u])`` over symbolic coefficients ``p``."""
     import casadi as ca
 
-    from pidsynth.synthesis.nlp import _sparse, controller_sample
+    from pidsynth.synthesis.symbolic_loop import _sparse, controller_sample
 
     flat = [c for loop in coefficients for part in loop for c in part]
     p = ca.SX.sym("p", len(flat))
@@ -237,7 +237,7 @@ def unrolled_trajectories(problem: Problem, scaling: Any) -> Trajectories:
     """
     import casadi as ca
 
-    from pidsynth.synthesis.nlp import (
+    from pidsynth.synthesis.symbolic_loop import (
         _controller_coefficients,
         _sparse,
         _sx_function,
@@ -283,7 +283,7 @@ def build_trajectories(problem: Problem, scaling: Any, compile_mode: str = "auto
     import casadi as ca
 
     from pidsynth.errors import SolverError
-    from pidsynth.synthesis.nlp import _controller_coefficients
+    from pidsynth.synthesis.symbolic_loop import _controller_coefficients
 
     if compile_mode not in COMPILE_MODES:
         raise SolverError(f"the compile mode must be one of {', '.join(COMPILE_MODES)}, found {compile_mode!r}")
