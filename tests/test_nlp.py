@@ -372,3 +372,40 @@ def test_an_iteration_budget_spent_before_the_refinement_says_so():
     sol = SynthesisNLP(limited, STAGE_GAINS).solve(STAGE_GAINS)
     assert sol.iterations == loose_iterations
     assert sol.status.endswith("(exchange limit: the last complete round, at tolerance 1e-4 only)"), sol.status
+
+
+class _FailingSolver:
+    """Stands in for IPOPT's full-tolerance round: returns its start, reporting a failure."""
+
+    def __init__(self, real):
+        self.real = real
+
+    def size_in(self, name):
+        return self.real.size_in(name)
+
+    def __call__(self, **kwargs):
+        x0 = np.asarray(kwargs["x0"], dtype=float)
+        return {"x": x0 + 0.5, "lam_g": np.zeros(int(self.real.size_in("lam_g0")[0])), "lam_x": np.zeros(x0.size)}
+
+    def stats(self):
+        return {"iter_count": 3, "return_status": "Restoration_Failed", "success": False}
+
+
+def test_a_failed_full_tolerance_round_leaves_the_settled_point():
+    problem = _stage_problem(requirements=(Overshoot(0.02), SensitivityPeak(1.8)))
+    reference = SynthesisNLP(problem, STAGE_GAINS)
+    settled = reference.solve(STAGE_GAINS)  # for comparison: the same exchange with a working refinement
+    nlp = SynthesisNLP(problem, STAGE_GAINS)
+    make = nlp._make_solver
+
+    def failing_refinement(f_scale, rows, warm=False, tolerance=None):
+        solver, order = make(f_scale, rows, warm, tolerance)
+        return (_FailingSolver(solver) if tolerance is None else solver), order
+
+    nlp._make_solver = failing_refinement
+    sol = nlp.solve(STAGE_GAINS)
+    assert sol.status.endswith("(the full-tolerance re-solve: Restoration_Failed)"), sol.status
+    assert sol.success
+    # the point returned is the loose round's, not the failed round's (which moved every variable by 0.5)
+    assert nlp.max_violation(sol.theta) <= 1e-6
+    np.testing.assert_allclose(sol.theta, settled.theta, atol=1e-2)
