@@ -294,9 +294,12 @@ def test_the_compiled_jacobian_is_as_sparse_as_the_coupling():
     structural = np.zeros(pattern.shape, dtype=bool)
     rows, cols = pattern.get_triplet()
     structural[rows, cols] = True
-    offset, ny, nu = traj.layout["step-c"]
-    block = slice(offset, offset + (ny + nu) * traj.samples)
     gains_ab = [k for k, (loop, *_rest) in enumerate(scaling.entries) if loop in (0, 1)]
-    # a dense sensitivity would make every entry structural; the step on loop c leaves a and b's gains out
-    assert not structural[block][:, gains_ab].any()
-    assert structural.sum() < 0.6 * structural.size
+    gains_c = [k for k, (loop, *_rest) in enumerate(scaling.entries) if loop == 2]
+    # a dense sensitivity would make every entry structural: here each scenario's rows leave out the gains
+    # of the block its step does not reach (step-c: loops a and b; step-a and load-b: loop c)
+    for name, unreached in (("step-c", gains_ab), ("step-a", gains_c), ("load-b", gains_c)):
+        offset, ny, nu = traj.layout[name]
+        block = structural[offset: offset + (ny + nu) * traj.samples]
+        assert not block[:, unreached].any(), name
+        assert block.any(), name

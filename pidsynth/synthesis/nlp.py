@@ -363,8 +363,8 @@ class SynthesisNLP:
         parts = []
         if main.size:
             # the first solver differentiates its rows only; once the exchange needs another row set, the
-            # Jacobian of every row but the stability rows is formed once (about twice one set's cost) and
-            # later sets select from it
+            # Jacobian of every row but the stability rows is formed once and later sets select from it
+            # (the stage's seven solver builds: 0.3 s, against 0.4 s each differentiating its own rows)
             jac_rows = None
             if self._built_constraints:
                 pointwise = np.flatnonzero(~self._stability_row)
@@ -528,13 +528,14 @@ class SynthesisNLP:
         x_solution = None  # the last round's solution
         # rounds before the exchange settles need no tight solution: they run at a looser tolerance, and the
         # settled row set is solved once more at the full one
-        polish = self.problem.solver.tolerance >= _EXCHANGE_TOLERANCE
+        tight = self.problem.solver.tolerance >= _EXCHANGE_TOLERANCE  # (then every round is at the full one)
         refine = False  # this round re-solves a settled row set at the full tolerance
         for _round in range(_MAX_EXCHANGE_ROUNDS + 1):  # (+1: room for that last round)
             if iterations >= self.problem.solver.max_iterations or (_round == _MAX_EXCHANGE_ROUNDS and not refine):
                 break
             rows = np.flatnonzero(keep)
             warm = _round > 0 and not restarted
+            polish = tight or settled is not None  # this round runs at the full tolerance
             tolerance = None if polish else _EXCHANGE_TOLERANCE
             key = (f_scale, rows.tobytes(), warm, tolerance)
             if key not in self._solvers:
@@ -595,7 +596,7 @@ class SynthesisNLP:
                             x0, status, success = settled[0], f"{settled[1]} (the full-tolerance re-solve: {status})", settled[2]
                         break
                     # the exchange has settled: the same rows once more at the full tolerance, warm
-                    settled, polish, refine = (x0, status, success), True, True
+                    settled, refine = (x0, status, success), True
                     continue
             refine = False
             keep = (keep & ~stale) | added

@@ -7,9 +7,10 @@ gains come from a second step function that carries ``dz/dtheta`` beside the
 state, with the coefficients' own gain derivatives as inputs, each with the
 sparsity its scenario gives it. Both, and the reverse sweep of the first, are
 C-compiled when a C compiler is at hand (about 1.5 s for the stage, once per
-problem and reference gains in a process: the gain scaling is compiled in). Without one, the simulation is unrolled into one SX
-graph and differentiated by CasADi (the same numbers, about 3x slower for the
-stage; interpreted, the compact step would be slower still).
+problem and reference gains in a process: the gain scaling is compiled in).
+Without one, the same step is unrolled into one SX graph and differentiated
+by CasADi (the same numbers, about 3x slower for the stage; interpreted, the
+compact step would be slower still).
 
 The NLP builds its requirement rows on symbols of these trajectories and
 gets their Jacobian as ``R_theta + R_Y dY/dtheta``; :class:`Trajectories`
@@ -71,10 +72,10 @@ class Trajectories:
 
     @property
     def size(self) -> int:
-        return sum(ny_nu * self.samples for _, ny, nu in self.layout.values() for ny_nu in (ny + nu,))
+        return sum((ny + nu) * self.samples for _, ny, nu in self.layout.values())
 
 
-def _step_function(problem: Problem, coefficients: list[tuple[list, list, list]]) -> tuple[Any, int, int]:
+def _step_function(problem: Problem, coefficients: list[tuple[list, list, list]]) -> tuple[Any, int]:
     """The one-sample step ``(z, rd, p) -> (z_next, [y; u])`` over symbolic coefficients ``p``."""
     import casadi as ca
 
@@ -99,7 +100,20 @@ def _step_function(problem: Problem, coefficients: list[tuple[list, list, list]]
     u = ca.vertcat(*[ca.SX(ui) if isinstance(ui, float) else ui for ui in u])
     z_next = ca.vertcat(ca.mtimes(A, x) + ca.mtimes(B, u + d), *[wi for loop_w in w_next for wi in loop_w])
     out = ca.vertcat(y, u)
-    return ca.Function("trajectory_step", [z, rd, p], [z_next, out]), nz, out.shape[0]
+    return ca.Function("trajectory_step", [z, rd, p], [z_next, out]), nz
+
+
+def _flat_coefficients(coefficients: list[tuple[list, list, list]]) -> Any:
+    """Every loop's (br, by, a) coefficients as one SX column, in the order the step reads them."""
+    import casadi as ca
+
+    return ca.vertcat(*[ca.SX(c) if isinstance(c, (int, float)) else c for loop in coefficients for part in loop for c in part])
+
+
+def _step_inputs(problem: Problem, scenario: Any) -> np.ndarray:
+    """A scenario's constant step inputs ``rd``: each loop's reference, then each plant input's load."""
+    signals = problem.scenario_signals(scenario)
+    return np.concatenate([np.asarray(signals.r, float).ravel(), np.asarray(signals.d, float).ravel()])
 
 
 def _nonzero(expr: Any) -> np.ndarray:
@@ -232,35 +246,30 @@ def _compile(functions: list[Any]) -> tuple[list[Any] | None, str]:
 def unrolled_trajectories(problem: Problem, scaling: Any) -> Trajectories:
     """``Y(theta)`` as the simulation unrolled into one SX graph (no compiler needed).
 
-    Its Jacobian is the graph's own SX Jacobian: one forward sweep per gain,
-    about 1.9 ms for the stage against 0.8 ms compiled, and no compile cost.
+    The graph repeats the compiled path's step with the coefficients as
+    expressions of ``theta``, and its Jacobian is the graph's own SX
+    Jacobian: one forward sweep per gain, about 2.3 ms for the stage against
+    0.75 ms compiled (``benchmarks/bench_compiled_sensitivities.py``), and no
+    compile cost.
     """
     import casadi as ca
 
-    from pidsynth.synthesis.symbolic_loop import (
-        _controller_coefficients,
-        _sparse,
-        _sx_function,
-        controller_sample,
-    )
+    from pidsynth.synthesis.symbolic_loop import _controller_coefficients, _sx_function
 
     theta = ca.SX.sym("theta", scaling.size)
     coeffs = _controller_coefficients(problem, scaling.gains_symbolic(theta, problem))
-    plant_d = problem.plant.discretize(problem.step)
-    A, B, C = (ca.DM(_sparse(np.asarray(M))) for M in (plant_d.A, plant_d.B, plant_d.C))
+    step, nz = _step_function(problem, coeffs)
+    p = _flat_coefficients(coeffs)
+    ny, m = problem.plant.noutputs, problem.plant.ninputs
     blocks, layout, offset = [], {}, 0
     for sc in problem.scenarios:
-        signals = problem.scenario_signals(sc)
-        x = ca.SX.zeros(plant_d.nstates, 1)
-        w = [[0.0] * (len(coeffs[i][2]) - 1) for i in range(len(problem.loops))]
+        rd = ca.DM(_step_inputs(problem, sc))
+        z = ca.SX.zeros(nz, 1)
         for _k in range(problem.samples):
-            y = ca.mtimes(C, x)
-            u, w = controller_sample(problem, coeffs, y, signals.r, w)
-            u_vec = ca.vertcat(*[ui if not isinstance(ui, float) else ca.SX(ui) for ui in u])
-            blocks += [y, u_vec]
-            x = ca.mtimes(A, x) + ca.mtimes(B, u_vec + ca.DM(signals.d))
-        layout[sc.name] = (offset, plant_d.noutputs, plant_d.ninputs)
-        offset += (plant_d.noutputs + plant_d.ninputs) * problem.samples
+            z, out = step(z, rd, p)
+            blocks.append(out)
+        layout[sc.name] = (offset, ny, m)
+        offset += (ny + m) * problem.samples
     function = _sx_function("trajectories", theta, ca.vertcat(*blocks))
     return Trajectories(function, layout, problem.samples, compiled=False)
 
@@ -296,17 +305,16 @@ def build_trajectories(problem: Problem, scaling: Any, compile_mode: str = "auto
     nth = scaling.size
     theta = ca.SX.sym("theta", nth)
     symbolic = _controller_coefficients(problem, scaling.gains_symbolic(theta, problem))
-    flat = ca.vertcat(*[ca.SX(c) if isinstance(c, (int, float)) else c for loop in symbolic for part in loop for c in part])
+    flat = _flat_coefficients(symbolic)
     coefficients = ca.Function("coefficients", [theta], [flat, ca.jacobian(flat, theta)])
-    step, nz, _ = _step_function(problem, symbolic)
+    step, nz = _step_function(problem, symbolic)
     m, ny = problem.plant.ninputs, problem.plant.noutputs
     th = ca.MX.sym("theta", nth)
     p, dp = coefficients(th)
     blocks, jacobians, layout, offset = [], [], {}, 0
     for sc in problem.scenarios:
-        signals = problem.scenario_signals(sc)
-        rd = np.concatenate([np.asarray(signals.r, float).ravel(), np.asarray(signals.d, float).ravel()])
-        responses, sensitivities = _scenario_functions(step, nz, flat.shape[0], dp.sparsity(), rd, problem.samples)
+        responses, sensitivities = _scenario_functions(step, nz, flat.shape[0], dp.sparsity(), _step_inputs(problem, sc),
+                                                       problem.samples)
         blocks.append(ca.vec(responses(p)))
         jacobians.append(sensitivities(p, dp).T)
         layout[sc.name] = (offset, ny, m)
@@ -322,7 +330,7 @@ def build_trajectories(problem: Problem, scaling: Any, compile_mode: str = "auto
     if loaded is None:
         if compile_mode == "always":
             raise SolverError(f"cannot compile the simulation: {note}; set solver.compile to auto or never")
-        # interpreted, the compact step is slower than the unrolled graph (about 5.6 ms against 1.9 ms)
+        # interpreted, the compact step was slower than the unrolled graph (5.6 ms against 2.2 ms per stage Jacobian)
         return replace(unrolled_trajectories(problem, scaling), compile_note=note)
     function = loaded[0]
     return Trajectories(function, layout, problem.samples, compiled=True)
