@@ -287,3 +287,26 @@ def test_the_load_disturbance_design_refuses_an_optimized_filter():
     optimized = replace(problem, loops=(replace(problem.loops[0], filter_optimized=True),))
     with pytest.raises(ValueError, match="optimizes its derivative filter; the load-disturbance design holds"):
         tune_load_disturbance(optimized)
+
+
+def test_random_starts_are_stable_closed_loops():
+    """Perturbations of a start near the stability boundary are detuned until stable (or dropped)."""
+    from pidsynth.synthesis.nlp import SynthesisNLP
+    from pidsynth.synthesis.pid import PIDGains
+    from pidsynth.synthesis.starts import StartPoint
+    from pidsynth.synthesis.synthesize import _random_starts
+
+    problem = _siso((Overshoot(0.05),))
+    # G = e^-s/(s+1) has Ku ~ 2.26: a PI at kp = 1.9 is stable with little room
+    base = StartPoint("near-boundary", (PIDGains(kp=1.9, ki=0.3),), ())
+    rec = discretize_pid(base.gains[0], problem.dt)
+    plant = FOPDT.discretize(problem.dt)
+    assert discrete_closed_loop(plant, [rec], problem.pairing).spectral_radius() < 1
+    nlp = SynthesisNLP(problem, list(base.gains))
+    starts = _random_starts(problem, nlp, base, 12)
+    assert starts
+    for st in starts:
+        recs = [discretize_pid(g, problem.dt) for g in st.gains]
+        assert discrete_closed_loop(plant, recs, problem.pairing).spectral_radius() < 1, st
+    # the base is close enough to the boundary that some perturbations needed detuning
+    assert any("detuned" in note for st in starts for note in st.notes)

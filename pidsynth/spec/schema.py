@@ -590,7 +590,9 @@ class StartSpec(Section):
     rules
         ``all`` (default) or a list of classical rule ids (and ``pole-placement``).
     multistart
-        Extra random starts (default 0).
+        Extra random starts (default 0): log-normal perturbations (sigma 0.5) of
+        the best-ranked start, each detuned until its MIMO loop is stable (one
+        that cannot be stabilized is dropped).
     seed
         Seed of the random starts.
     """

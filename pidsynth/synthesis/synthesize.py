@@ -435,7 +435,11 @@ def _random_starts(problem: Problem, nlp: SynthesisNLP, base: StartPoint, count:
     out = []
     for k in range(count):
         pert = theta + rng.normal(scale=0.5, size=theta.size)
-        out.append(StartPoint(f"random-{k + 1}", tuple(nlp.scaling.gains_numeric(pert, problem)), (f"perturbed {base.name}",)))
+        start = StartPoint(f"random-{k + 1}", tuple(nlp.scaling.gains_numeric(pert, problem)), (f"perturbed {base.name}",))
+        # a perturbation of a barely stable start is often unstable, and the NLP needs a stable start
+        stable = stabilize_start(problem, start)
+        if stable is not None:
+            out.append(stable)
     return out
 
 
