@@ -409,3 +409,23 @@ def test_a_failed_full_tolerance_round_leaves_the_settled_point():
     # the point returned is the loose round's, not the failed round's (which moved every variable by 0.5)
     assert nlp.max_violation(sol.theta) <= 1e-6
     np.testing.assert_allclose(sol.theta, settled.theta, atol=1e-2)
+
+
+def test_a_solution_on_the_trust_region_edge_is_solved_again_from_there(monkeypatch):
+    """With the trust region narrowed to a factor 1.5, the optimum (kp about 1.9x the start) lies outside the
+    first region; the re-centred solves reach the optimum of the unrestricted solve."""
+    import pidsynth.synthesis.nlp as nlp_module
+
+    problem = _fopdt_problem()
+    start = [PIDGains(kp=0.5, ki=0.8)]
+    nlp = SynthesisNLP(problem, start, elastic=True)
+    reference = nlp.solve(start)
+    assert reference.success, reference.status
+    theta0 = nlp.scaling.theta(start)
+    assert np.max(np.abs(reference.theta - theta0)) > math.log(1.5) + 0.1  # (else the test shows nothing)
+    monkeypatch.setattr(nlp_module, "_TRUST_REGION", math.log(1.5))
+    sol = nlp.solve(start)
+    assert sol.success, sol.status
+    assert np.max(np.abs(sol.theta - theta0)) > math.log(1.5) + 0.1
+    assert sol.objective == pytest.approx(reference.objective, rel=1e-4)
+    assert nlp.max_violation(sol.theta) <= 1e-6

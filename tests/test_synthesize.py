@@ -310,3 +310,25 @@ def test_random_starts_are_stable_closed_loops():
         assert discrete_closed_loop(plant, recs, problem.pairing).spectral_radius() < 1, st
     # the base is close enough to the boundary that some perturbations needed detuning
     assert any("detuned" in note for st in starts for note in st.notes)
+
+
+def test_grid_refinement_adds_the_crossover_of_a_failed_phase_margin():
+    """A phase margin is measured at the gain crossover, not at the sensitivity peak: the refinement must
+    add that frequency. The crossover comes from python-control's margin() on the exported loop."""
+    import control
+
+    from pidsynth.constraints.requirements import PhaseMargin
+    from pidsynth.synthesis.pid import PIDGains
+    from pidsynth.synthesis.synthesize import _peak_frequencies, verify_gains
+
+    problem = _siso((PhaseMargin(np.radians(70.0)),))
+    gains = [PIDGains(kp=0.9, ki=0.6)]
+    verdict, ev = verify_gains(problem, gains)
+    assert not verdict.met
+    g = control.sample_system(control.tf([1.0], [1.0, 1.0]), problem.dt, "zoh") * control.tf(
+        [1], [1] + [0] * 20, problem.dt)  # 1 s = 20 samples of dead time
+    rec = discretize_pid(gains[0], problem.dt, problem.method)
+    _, pm, _, wc = control.margin(g * control.tf(list(rec.by), list(rec.a), problem.dt))
+    assert pm < 70.0
+    extra = _peak_frequencies(problem, ev, verdict)
+    assert np.min(np.abs(extra - wc)) / wc < 2e-3

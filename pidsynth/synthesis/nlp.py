@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -55,6 +55,7 @@ _SCREEN_MARGIN = 0.05  # pointwise rows further than this (normalized) from thei
 _SCREEN_MARGIN_DISK = 0.5  # disk rows (|S| r)^2 - 1: kept where |S| > 0.7 of its limit
 _SCREEN_MARGIN_STABILITY = 10.0  # log ||A^N||^2: kept once ||A^N|| > e^-5 (spectral radius near 1)
 _MAX_EXCHANGE_ROUNDS = 8
+_RECENTRES = 3  # re-solves of a solution on the trust region's edge
 _EXCHANGE_TOLERANCE = 1e-4  # IPOPT's tol in the exchange rounds before the final one
 _ELASTIC_PENALTY = 1e4  # exact l1 penalty on the slack of a hard requirement (objective scaled to ~1)
 _EXTRA_IPOPT: dict = {}  # extra IPOPT options for experiments (e.g. {"print_level": 5}); empty in normal use
@@ -481,7 +482,51 @@ class SynthesisNLP:
         return out
 
     def solve(self, start: list[PIDGains], *, f_scale: float | None = None) -> NLPSolution:
-        """Run IPOPT from a start gain set.
+        """Run IPOPT from a start gain set, through the exchange of :meth:`_exchange`.
+
+        Each gain stays within a trust region around its start (a factor
+        30). That region is a safeguard, not a requirement: a solution with a
+        gain on its edge is solved again from there, the region re-centred on
+        it (at most ``_RECENTRES`` times), and the new solution is kept if it
+        is better (no larger hard-requirement slacks, a lower objective).
+        """
+        if f_scale is None:
+            value = float(self._f_raw(self.scaling.theta(start)))
+            f_scale = abs(value) if math.isfinite(value) and abs(value) > 1e-12 else 1.0
+        sol = self._exchange(start, f_scale)
+        elapsed, iterations, history = sol.solve_time_s, sol.iterations, list(sol.history)
+        lo, hi = self.scaling.bounds(self.problem)
+        for _ in range(_RECENTRES):
+            if not sol.success or iterations >= self.problem.solver.max_iterations:
+                break
+            centre = np.clip(self.scaling.theta(start), lo, hi)
+            edge = np.abs(np.abs(sol.theta - centre) - _TRUST_REGION) < 1e-6
+            inside = (sol.theta > lo + 1e-6) & (sol.theta < hi - 1e-6)  # (not at the gain's own bound)
+            if not np.any(edge & inside):
+                break
+            start = sol.gains
+            again = self._exchange(start, f_scale)
+            elapsed += again.solve_time_s
+            iterations += again.iterations
+            history += [(len(history) + i, o, v) for i, o, v in again.history]
+            if not (again.success and self._merit(again, f_scale) < self._merit(sol, f_scale)):
+                break
+            sol = again
+        return replace(sol, solve_time_s=elapsed, iterations=iterations, history=tuple(history))
+
+    def _merit(self, sol: NLPSolution, f_scale: float) -> float:
+        """The NLP's own objective at a solution: scaled objective plus the slacks' penalty."""
+        import casadi as ca
+
+        scaled = self.problem.objective.kind is not ObjectiveKind.MAX_INTEGRAL_GAIN
+        value = sol.objective / f_scale if scaled else sol.objective
+        if self.nslack:
+            slack = [sol.slacks[k] for k, soft in enumerate(self._soft) if soft]
+            value += float(ca.Function("penalty", [self._slack], [self._penalty])(slack))
+        return value
+
+    def _exchange(self, start: list[PIDGains], f_scale: float) -> NLPSolution:
+        """Run IPOPT from a start gain set, within the trust region around it.
 
         Pointwise constraints far from their limits at the start are left out
         (constraint screening); after each solve every left-out row is checked
@@ -497,9 +542,6 @@ class SynthesisNLP:
         violated row out (or reports failure).
         """
         theta0 = self.scaling.theta(start)
-        if f_scale is None:
-            value = float(self._f_raw(theta0))
-            f_scale = abs(value) if math.isfinite(value) and abs(value) > 1e-12 else 1.0
         lo, hi = self.scaling.bounds(self.problem)
         theta0 = np.clip(theta0, lo, hi)
         # a trust region around the start: single shooting leaves the stable set

@@ -463,14 +463,32 @@ def _frequency_failures(verdict: Verdict) -> list[RequirementResult]:
     return out
 
 
+_MEASURED_AT = {"phase_margin": "wcp", "gain_margin": "wcg", "ms": "w_ms", "mt": "w_mt"}
+
+
 def _peak_frequencies(problem: Problem, ev: Evaluation, verdict: Verdict) -> np.ndarray:
-    """Frequencies where the verified loop sensitivities peak (to add to the NLP grid)."""
+    """Frequencies to add to the NLP grid.
+
+    Where every loop's verified sensitivity peaks, and where each failed
+    margin is measured: a phase margin at its gain crossover, a gain margin
+    at its phase crossover (neither is near the sensitivity peak in general).
+    """
     extra = []
     for i in range(len(problem.loops)):
         mag = np.abs(ev.sensitivity[i])
         k = int(np.argmax(mag))
         lo, hi = max(k - 3, 0), min(k + 4, mag.size)
         extra.extend(ev.omega[lo:hi])
+    names = [lp.name for lp in problem.loops]
+    top = math.pi / problem.dt if problem.dt is not None else math.inf
+    for r in verdict.failed():
+        attribute = _MEASURED_AT.get(r.name)
+        if attribute is None or not isinstance(r.requirement, _FrequencyRequirement) or r.loop not in names:
+            continue
+        margins = r.requirement._margins(ev, names.index(r.loop))
+        w = getattr(margins, attribute, None) if margins is not None else None
+        if w is not None and math.isfinite(w) and 0 < w:
+            extra.extend(v for v in w * (1 + 1e-3 * np.arange(-3, 4)) if v < top)
     return np.asarray(extra)
 
 
