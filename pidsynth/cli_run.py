@@ -153,6 +153,10 @@ def write_run_outputs(result: Any, spec: Any, out: Path, say: Callable[[str], No
         _pause("write")
         if spec.outputs.export and not result.verdict.stable:
             say("no controller code exported: the design's closed loop is unstable (see result.json)")
+        elif spec.outputs.export and result.problem.dt is None:
+            # (the default export is json, so this is every continuous-time spec: the run must not fail here)
+            say("no controller code exported: a continuous-time design has no recurrence; give the spec a "
+                "sample_time to export one")
         elif spec.outputs.export:
             from pidsynth.export import write_exports
 

@@ -124,3 +124,20 @@ def test_stage_with_impossible_settling_time_is_a_named_compromise(tmp_path):
     assert any(c.startswith("settling_time") for c in result["solver"]["conflicting"])
     stability = next(r for r in result["requirements"] if r["name"] == "stability")
     assert stability["met"]
+
+
+def test_a_continuous_time_design_writes_its_result_without_code(tmp_path, capsys):
+    """No sample time: nothing to export, but the run (default outputs: json export, report) still succeeds."""
+    spec = tmp_path / "continuous.yaml"
+    spec.write_text(SISO_SPEC.replace("sample_time: 50 ms\n", "").replace(
+        "  - {type: overshoot, limit: 1 %}\n  - {type: settling_time, limit: 0.8 s}\n", "  - {type: overshoot, limit: 5 %}\n"))
+    out = tmp_path / "out"
+    code = main(["run", str(spec), "--out", str(out)])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    result = json.loads((out / "result.json").read_text())
+    assert result["status"] == "met"
+    assert result["discrete"]["sample_time"] is None
+    assert (out / "report.html").is_file()
+    assert not (out / "export").exists()
+    assert "a continuous-time design has no recurrence" in captured.out + captured.err
