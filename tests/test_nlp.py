@@ -429,3 +429,39 @@ def test_a_solution_on_the_trust_region_edge_is_solved_again_from_there(monkeypa
     assert np.max(np.abs(sol.theta - theta0)) > math.log(1.5) + 0.1
     assert sol.objective == pytest.approx(reference.objective, rel=1e-4)
     assert nlp.max_violation(sol.theta) <= 1e-6
+
+
+def test_re_solves_share_the_iteration_budget(monkeypatch):
+    """The re-centred solves spend what the first one left of max_iterations: none starts once it is spent,
+    and a re-solve that runs out says so."""
+    from dataclasses import replace
+
+    import pidsynth.synthesis.nlp as nlp_module
+
+    problem = _fopdt_problem()
+    start = [PIDGains(kp=0.5, ki=0.8)]
+    monkeypatch.setattr(nlp_module, "_TRUST_REGION", math.log(1.5))
+    monkeypatch.setattr(nlp_module, "_RECENTRES", 0)
+    first = SynthesisNLP(problem, start, elastic=True).solve(start)
+    assert first.success, first.status
+    monkeypatch.setattr(nlp_module, "_RECENTRES", 3)
+    budget = first.iterations + 1  # room for one more round after the first solve, not for a whole re-solve
+    limited = replace(problem, solver=replace(problem.solver, max_iterations=budget))
+    sol = SynthesisNLP(limited, start, elastic=True).solve(start)
+    assert sol.iterations > first.iterations  # the re-solve ran ...
+    assert sol.iterations < 2 * budget  # ... within the documented overrun of one round
+    assert "exchange limit" in sol.status, sol.status
+
+
+def test_no_re_solve_starts_after_the_deadline(monkeypatch):
+    import pidsynth.synthesis.nlp as nlp_module
+
+    problem = _fopdt_problem()
+    start = [PIDGains(kp=0.5, ki=0.8)]
+    monkeypatch.setattr(nlp_module, "_TRUST_REGION", math.log(1.5))
+    nlp = SynthesisNLP(problem, start, elastic=True)
+    sol = nlp.solve(start, deadline=0.0)  # (perf_counter() is past it)
+    assert sol.success, sol.status
+    # stopped on the first region's edge, where the re-centring would have gone on
+    assert np.max(np.abs(sol.theta - nlp.scaling.theta(start))) == pytest.approx(math.log(1.5), abs=1e-5)
+    assert nlp.solve(start).objective < sol.objective

@@ -481,38 +481,49 @@ class SynthesisNLP:
         out[rows] = np.where(self._band[rows] == 1, pm_points[at], gm_points[at]) | ~np.isfinite(mag[at])
         return out
 
-    def solve(self, start: list[PIDGains], *, f_scale: float | None = None) -> NLPSolution:
+    def solve(self, start: list[PIDGains], *, f_scale: float | None = None,
+              deadline: float | None = None) -> NLPSolution:
         """Run IPOPT from a start gain set, through the exchange of :meth:`_exchange`.
 
         Each gain stays within a trust region around its start (a factor
         30). That region is a safeguard, not a requirement: a solution with a
         gain on its edge is solved again from there, the region re-centred on
         it (at most ``_RECENTRES`` times), and the new solution is kept if it
-        is better (no larger hard-requirement slacks, a lower objective).
+        is better: no larger hard-requirement slacks, and a lower merit
+        (scaled objective plus slack penalty). The re-solves share the
+        spec's iteration budget, and none starts after ``deadline`` (a
+        ``time.perf_counter()`` value). The returned iterations and time
+        count every solve; its history is that of the kept ones.
         """
         if f_scale is None:
             value = float(self._f_raw(self.scaling.theta(start)))
             f_scale = abs(value) if math.isfinite(value) and abs(value) > 1e-12 else 1.0
-        sol = self._exchange(start, f_scale)
+        budget = self.problem.solver.max_iterations
+        sol = self._exchange(start, f_scale, budget)
         elapsed, iterations, history = sol.solve_time_s, sol.iterations, list(sol.history)
         lo, hi = self.scaling.bounds(self.problem)
         for _ in range(_RECENTRES):
-            if not sol.success or iterations >= self.problem.solver.max_iterations:
+            if not sol.success or iterations >= budget or (deadline is not None and time.perf_counter() > deadline):
                 break
             centre = np.clip(self.scaling.theta(start), lo, hi)
-            edge = np.abs(np.abs(sol.theta - centre) - _TRUST_REGION) < 1e-6
-            inside = (sol.theta > lo + 1e-6) & (sol.theta < hi - 1e-6)  # (not at the gain's own bound)
+            edge = np.abs(np.abs(sol.theta - centre) - _TRUST_REGION) < 1e-5
+            inside = (sol.theta > lo + 1e-5) & (sol.theta < hi - 1e-5)  # (not at the gain's own bound)
             if not np.any(edge & inside):
                 break
             start = sol.gains
-            again = self._exchange(start, f_scale)
+            again = self._exchange(start, f_scale, budget - iterations)
             elapsed += again.solve_time_s
             iterations += again.iterations
-            history += [(len(history) + i, o, v) for i, o, v in again.history]
-            if not (again.success and self._merit(again, f_scale) < self._merit(sol, f_scale)):
+            if not (again.success and self._hard_slack(again) <= self._hard_slack(sol) + 1e-9
+                    and self._merit(again, f_scale) < self._merit(sol, f_scale)):
                 break
+            history += [(len(history) + i, o, v) for i, o, v in again.history]
             sol = again
         return replace(sol, solve_time_s=elapsed, iterations=iterations, history=tuple(history))
+
+    def _hard_slack(self, sol: NLPSolution) -> float:
+        """The largest slack of a hard requirement (0: the hard problem is solved)."""
+        return max([max(v, 0.0) for k, v in sol.slacks.items() if self.blocks[k].requirement.hard], default=0.0)
 
     def _merit(self, sol: NLPSolution, f_scale: float) -> float:
         """The NLP's own objective at a solution: scaled objective plus the slacks' penalty."""
@@ -525,7 +536,7 @@ class SynthesisNLP:
             value += float(ca.Function("penalty", [self._slack], [self._penalty])(slack))
         return value
 
-    def _exchange(self, start: list[PIDGains], f_scale: float) -> NLPSolution:
+    def _exchange(self, start: list[PIDGains], f_scale: float, budget: int) -> NLPSolution:
         """Run IPOPT from a start gain set, within the trust region around it.
 
         Pointwise constraints far from their limits at the start are left out
@@ -539,7 +550,9 @@ class SynthesisNLP:
         exchange settles; the settled row set is then solved once more, warm, at
         the spec's tolerance (should that fail, the settled point stands). A
         limit that ends the exchange early returns the last round that left no
-        violated row out (or reports failure).
+        violated row out (or reports failure). No round starts once ``budget``
+        iterations are spent (one round may still run to the spec's
+        ``max_iterations``).
         """
         theta0 = self.scaling.theta(start)
         lo, hi = self.scaling.bounds(self.problem)
@@ -573,7 +586,7 @@ class SynthesisNLP:
         tight = self.problem.solver.tolerance >= _EXCHANGE_TOLERANCE  # (then every round is at the full one)
         refine = False  # this round re-solves a settled row set at the full tolerance
         for _round in range(_MAX_EXCHANGE_ROUNDS + 1):  # (+1: room for that last round)
-            if iterations >= self.problem.solver.max_iterations or (_round == _MAX_EXCHANGE_ROUNDS and not refine):
+            if iterations >= budget or (_round == _MAX_EXCHANGE_ROUNDS and not refine):
                 break
             rows = np.flatnonzero(keep)
             warm = _round > 0 and not restarted

@@ -282,7 +282,7 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
             say(f"time limit of {time_limit:g} s reached: no further starts")
             break
         try:
-            sol = nlp.solve(list(st.gains))
+            sol = nlp.solve(list(st.gains), deadline=deadline)
         except (RuntimeError, ValueError, ArithmeticError) as exc:
             # one start's failure (an IPOPT or evaluation error) must not lose the others
             tried.append(st.name)
@@ -319,7 +319,7 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
         omega = np.unique(np.concatenate([best[4].omega, extra]))
         nlp = SynthesisNLP(problem, list(stable_starts[0].gains), omega=omega, elastic=best[4].elastic)
         build_time += nlp.build_time_s
-        sol = nlp.solve(list(best[1].gains))
+        sol = nlp.solve(list(best[1].gains), deadline=deadline)
         solve_time += sol.solve_time_s
         iterations += sol.iterations
         claimed = _claims(problem, nlp, sol.theta)
