@@ -510,6 +510,10 @@ class SynthesisNLP:
             inside = (sol.theta > lo + 1e-5) & (sol.theta < hi - 1e-5)  # (not at the gain's own bound)
             if not np.any(edge & inside):
                 break
+            from pidsynth.synthesis.starts import _instability
+
+            if not _instability(self.problem, sol.gains) < 0:
+                break  # (the exchange restarts from its start should a round end unstable: it must be stable)
             start = sol.gains
             again = self._exchange(start, f_scale, budget - iterations)
             elapsed += again.solve_time_s
