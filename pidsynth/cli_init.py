@@ -109,7 +109,7 @@ objective:
   type: iae
 
 outputs:
-  export: [json]
+  export: []                # no recurrence without a sample_time; with one: json, c, st, python
   report: false
 """
 

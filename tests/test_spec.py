@@ -269,6 +269,7 @@ BAD_SPECS = [
     pytest.param(SISO + "scenarios:\n  - {type: load_step, input: v}\n", 4, "v}", "scenarios[0].input", r"no input named 'v'", id="unknown-input"),
     pytest.param(SISO + "start: {multistart: -1}\n", 3, "-1", "start.multistart", r"expected an integer >= 0, found -1", id="negative-integer"),
     pytest.param(SISO + "solver: {compile: sometimes}\n", 3, "sometimes", "solver.compile", r"expected one of 'auto', 'never' or 'always', found 'sometimes'", id="compile-mode"),
+    pytest.param(SISO + "outputs:\n  export: [c]\n", 4, "[c]", "outputs.export", r"continuous-time design \(no sample_time\) has no recurrence to export", id="export-without-sample-time"),
     pytest.param("plant:\n  xytheta_stage: {parameters: {mas: 1 kg}}\n", 2, "mas", "plant.xytheta_stage.parameters.mas", r"did you mean 'mass'\?", id="unknown-parameter"),
     pytest.param("plant:\n  transfer_function: {num: [1, 2, 3], den: [1, 1]}\n", 2, "[1, 2", "plant.transfer_function.num", r"improper", id="improper-tf"),
     pytest.param("plant:\n  xytheta_stage: {}\n  outputs: [a, b]\n", 3, "[a", "plant.outputs", r"expected 3 entries \(the plant has 3 outputs\), found 2", id="names-count"),

@@ -742,6 +742,10 @@ class Spec(Section):
             from pidsynth.spec.robust import sample_models
 
             sample_models(self)  # names and ranges against the plant kind; raises at the offending key
+        if dt is None and self.outputs.export and "export" in self.outputs.model_fields_set:
+            # (the default json export is skipped for such a design; an explicit request cannot be met)
+            raise issue(("outputs", "export"), "a continuous-time design (no sample_time) has no recurrence to "
+                                               "export; give the spec a sample_time, or set export: []")
         if dt is not None and self.horizon is not None and self.horizon < 2 * dt:
             raise issue(("horizon",), f"expected a horizon of at least two samples ({2 * dt:g} s), "
                                       f"found {self.horizon:g} s")
