@@ -24,7 +24,7 @@ from pidsynth.synthesis.problem import Problem
 from pidsynth.synthesis.trajectories import Trajectories, build_trajectories
 
 if TYPE_CHECKING:
-    from pidsynth.synthesis.nlp import GainScaling
+    from pidsynth.synthesis.scaling import GainScaling
 
 class _CasadiOps:
     @staticmethod

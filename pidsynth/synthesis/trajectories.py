@@ -282,7 +282,7 @@ def build_trajectories(problem: Problem, scaling: Any, compile_mode: str = "auto
     problem
         The synthesis problem (plant, loops, scenarios, horizon).
     scaling
-        The NLP's :class:`~pidsynth.synthesis.nlp.GainScaling`.
+        The NLP's :class:`~pidsynth.synthesis.scaling.GainScaling`.
     compile_mode
         ``"auto"``: compile when the problem has two loops or more and a C
         compiler is found, else :func:`unrolled_trajectories`; ``"never"``:
