@@ -636,7 +636,11 @@ class VerificationSpec(Section):
 
 class OutputsSpec(Section):
     """What a run writes: ``export`` code formats (``c``, ``st``, ``python``, ``json``;
-    default json) and the HTML ``report`` (default true)."""
+    default json) and the HTML ``report`` (default true).
+
+    A continuous-time design (no ``sample_time``) has no recurrence: the
+    default export is skipped, and an explicit one is a spec error.
+    """
 
     export: Annotated[tuple[str, ...], BeforeValidator(partial(
         list_of, partial(_choice_validator, options=EXPORT_FORMATS), what="formats", unique=True,
