@@ -109,3 +109,37 @@ def test_evaluate_requirements_rows():
     ev = _evaluation()
     rows = evaluate_requirements([Overshoot(0.5), Coupling(0.01)], ev)
     assert [(r.name, r.loop, r.met) for r in rows] == [("overshoot", "a", True), ("coupling", "a", False)]
+
+
+@pytest.mark.parametrize("kind", ["phase_margin", "gain_margin", "ms"])
+def test_measured_frequency_is_where_python_control_finds_the_value(kind):
+    """G = e^-s/(s+1) sampled at 50 ms with a PI: crossovers from python-control's margin(), the Ms peak
+    from a brute grid of the exported loop."""
+    import control
+
+    from pidsynth.constraints.requirements import GainMargin, PhaseMargin, SensitivityPeak
+    from pidsynth.synthesis.discretize import discretize_pid
+    from pidsynth.synthesis.pid import PIDGains
+    from pidsynth.synthesis.synthesize import verify_gains
+
+    requirement = {"phase_margin": PhaseMargin(math.radians(45.0)), "gain_margin": GainMargin(2.0),
+                   "ms": SensitivityPeak(1.6)}[kind]
+    dt = 0.05
+    problem = Problem(plant=Plant.from_tf([1.0], [1.0, 1.0], delay=1.0), loops=(LoopConfig("y", 0, 0, "pi"),),
+                      scenarios=(Scenario("step", "reference_step", 1.0, loop=0),), requirements=(requirement,),
+                      objective=Objective(), horizon=20.0, dt=dt)
+    gains = [PIDGains(kp=0.9, ki=0.6)]
+    _, ev = verify_gains(problem, gains)
+    w = requirement.measured_frequency(ev, 0)
+    rec = discretize_pid(gains[0], dt, problem.method)
+    loop = (control.sample_system(control.tf([1.0], [1.0, 1.0]), dt, "zoh") * control.tf([1], [1] + [0] * 20, dt)
+            * control.tf(list(rec.by), list(rec.a), dt))
+    if kind == "ms":
+        grid = np.linspace(1e-3, math.pi / dt, 200_001)
+        want = grid[np.argmax(np.abs(1.0 / (1.0 + np.squeeze(loop(np.exp(1j * grid * dt))))))]
+        tolerance = grid[1] - grid[0]  # the brute grid's resolution
+    else:
+        _, _, wcg, wcp = control.margin(loop)
+        want = wcp if kind == "phase_margin" else wcg
+        tolerance = 1e-4 * want  # both refine the crossover itself, not a grid point
+    assert w == pytest.approx(want, abs=tolerance)

@@ -331,4 +331,6 @@ def test_grid_refinement_adds_the_crossover_of_a_failed_phase_margin():
     _, pm, _, wc = control.margin(g * control.tf(list(rec.by), list(rec.a), problem.dt))
     assert pm < 70.0
     extra = _peak_frequencies(problem, ev, verdict)
-    assert np.min(np.abs(extra - wc)) / wc < 2e-3
+    # the crossover itself is among the added points (with neighbours 0.1 % apart); the verifier and
+    # margin() agree on it to 1e-4 (tests/test_requirements.py)
+    assert np.min(np.abs(extra - wc)) / wc < 1e-4

@@ -406,6 +406,19 @@ class _FrequencyRequirement(Requirement):
         """Disk radius r around -1 that the Nyquist curve must avoid."""
         raise TypeError
 
+    #: the field of :class:`~pidsynth.constraints.margins.StabilityMargins` with the frequency where the value is measured
+    measured_at: ClassVar[str] = ""
+
+    def measured_frequency(self, ev: Evaluation, loop: int) -> float | None:
+        """The frequency (rad/s) where the verified value of ``loop`` is measured, or None.
+
+        A phase margin is measured at the gain crossover and a gain margin at the
+        phase crossover, neither of them in general near the sensitivity peak.
+        """
+        margins = self._margins(ev, loop) if self.measured_at else None
+        w = getattr(margins, self.measured_at, None) if margins is not None else None
+        return float(w) if w is not None and math.isfinite(w) and w > 0 else None
+
     def constraints(self, sym: Any, inst: Instance) -> Any:
         r = self.radius() * (1 + BACKOFF_FREQUENCY)
         return (sym.s_re[inst.loop] ** 2 + sym.s_im[inst.loop] ** 2) * r**2 - 1.0
@@ -433,6 +446,7 @@ class GainMargin(_FrequencyRequirement):
 
     kind: ClassVar[str] = "gain_margin"
     unit: ClassVar[str] = "dB"
+    measured_at: ClassVar[str] = "wcg"
     upper: ClassVar[bool] = False
 
     def to_display(self, value: float | None) -> float | None:
@@ -464,6 +478,7 @@ class PhaseMargin(_FrequencyRequirement):
 
     kind: ClassVar[str] = "phase_margin"
     unit: ClassVar[str] = "deg"
+    measured_at: ClassVar[str] = "wcp"
     display_scale: ClassVar[float] = 180.0 / math.pi
     upper: ClassVar[bool] = False
 
@@ -518,6 +533,7 @@ class SensitivityPeak(_FrequencyRequirement):
 
     kind: ClassVar[str] = "ms"
     unit: ClassVar[str] = ""
+    measured_at: ClassVar[str] = "w_ms"
 
     def radius(self) -> float:
         return 1.0 / self.limit
@@ -542,6 +558,7 @@ class ComplementarySensitivityPeak(_FrequencyRequirement):
 
     kind: ClassVar[str] = "mt"
     unit: ClassVar[str] = ""
+    measured_at: ClassVar[str] = "w_mt"
 
     def constraints(self, sym: Any, inst: Instance) -> Any:
         return (1.0 - sym.s_re[inst.loop]) ** 2 + sym.s_im[inst.loop] ** 2 - (self.limit * (1 - BACKOFF_FREQUENCY)) ** 2

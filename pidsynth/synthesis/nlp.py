@@ -276,7 +276,6 @@ class SynthesisNLP:
         import scipy.sparse
 
         opts = self.problem.solver
-        scaled = self.problem.objective.kind is not ObjectiveKind.MAX_INTEGRAL_GAIN
         # The stability row (a matrix power) is as costly as all other rows together but is one row:
         # as its own function its gradient is one reverse sweep instead of one forward sweep per variable.
         stab = self._stability_row[rows]
@@ -309,7 +308,7 @@ class SynthesisNLP:
         if stab_rows.size:
             parts.append(self._cached(("stability", stab_rows.tobytes()),
                                       lambda: _sx_function("stability", self.sym.theta, self._g_all[stab_rows.tolist()]))(theta))
-        penalty = ca.Function("penalty", [self._slack], [self._penalty])(slack) if self.nslack else 0.0
+        penalty = self._penalty_function()(slack) if self.nslack else 0.0
         # the objective does not depend on the rows or the start: its function (and Jacobian) is built once
         if self._f_models is not None:
             f_mx = x[self.scaling.size]
@@ -317,7 +316,7 @@ class SynthesisNLP:
             parts.append(models(v) / f_scale - f_mx)
         else:
             f_mx = self._cached(("objective",), lambda: _sx_function("objective", self._v, self._fsym))(v)
-            f_mx = f_mx / f_scale if scaled else f_mx
+            f_mx = f_mx / f_scale if self._scaled_objective else f_mx
         f_mx = f_mx + penalty
         g_mx = ca.vertcat(*parts) if parts else ca.MX(0, 1)
         nlp = {"x": x, "f": f_mx, "g": g_mx}
@@ -362,6 +361,17 @@ class SynthesisNLP:
         theta = ca.MX.sym("theta", self.scaling.size)
         values = ca.Function(f"{name}_v", [self._v], outputs).call([self._v_of(theta)])
         return ca.Function(name, [theta], values)
+
+    @property
+    def _scaled_objective(self) -> bool:
+        """Whether the solver sees the objective divided by its value at the start (all but max_integral_gain)."""
+        return self.problem.objective.kind is not ObjectiveKind.MAX_INTEGRAL_GAIN
+
+    def _penalty_function(self) -> Any:
+        """The slacks' penalty as a function of the slack vector."""
+        import casadi as ca
+
+        return self._cached(("penalty",), lambda: ca.Function("penalty", [self._slack], [self._penalty]))
 
     def _cached(self, key: tuple, make: Any) -> Any:
         """A row-independent part of the solver, built on first use (exchange rounds rebuild the rest)."""
@@ -428,14 +438,14 @@ class SynthesisNLP:
         budget = self.problem.solver.max_iterations
         sol = self._exchange(start, f_scale, budget)
         elapsed, iterations, history = sol.solve_time_s, sol.iterations, list(sol.history)
-        lo, hi = self.scaling.bounds(self.problem)
+        bound_lo, bound_hi = self.scaling.bounds(self.problem)
         for _ in range(_RECENTRES):
             if not sol.success or iterations >= budget or (deadline is not None and time.perf_counter() > deadline):
                 break
-            centre = np.clip(self.scaling.theta(start), lo, hi)
-            edge = np.abs(np.abs(sol.theta - centre) - _TRUST_REGION) < 1e-5
-            inside = (sol.theta > lo + 1e-5) & (sol.theta < hi - 1e-5)  # (not at the gain's own bound)
-            if not np.any(edge & inside):
+            _, lo, hi = self._trust_region(start)
+            # a gain on an edge of the region that is not its own bound
+            at_edge = ((sol.theta < lo + 1e-5) & (lo > bound_lo)) | ((sol.theta > hi - 1e-5) & (hi < bound_hi))
+            if not np.any(at_edge):
                 break
             from pidsynth.synthesis.starts import _instability
 
@@ -452,19 +462,27 @@ class SynthesisNLP:
             sol = again
         return replace(sol, solve_time_s=elapsed, iterations=iterations, history=tuple(history))
 
+    def _trust_region(self, start: list[PIDGains]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The start's variables (within the gains' bounds) and the box the solve from it keeps to.
+
+        Single shooting leaves the stable set far from the start, where a
+        finite horizon can hide a slow divergence: each gain stays within a
+        factor ``exp(_TRUST_REGION)`` of its start, and within its own bounds.
+        """
+        lo, hi = self.scaling.bounds(self.problem)
+        theta0 = np.clip(self.scaling.theta(start), lo, hi)
+        return theta0, np.maximum(lo, theta0 - _TRUST_REGION), np.minimum(hi, theta0 + _TRUST_REGION)
+
     def _hard_slack(self, sol: NLPSolution) -> float:
         """The largest slack of a hard requirement (0: the hard problem is solved)."""
         return max([max(v, 0.0) for k, v in sol.slacks.items() if self.blocks[k].requirement.hard], default=0.0)
 
     def _merit(self, sol: NLPSolution, f_scale: float) -> float:
         """The NLP's own objective at a solution: scaled objective plus the slacks' penalty."""
-        import casadi as ca
-
-        scaled = self.problem.objective.kind is not ObjectiveKind.MAX_INTEGRAL_GAIN
-        value = sol.objective / f_scale if scaled else sol.objective
+        value = sol.objective / f_scale if self._scaled_objective else sol.objective
         if self.nslack:
             slack = [sol.slacks[k] for k, soft in enumerate(self._soft) if soft]
-            value += float(ca.Function("penalty", [self._slack], [self._penalty])(slack))
+            value += float(self._penalty_function()(slack))
         return value
 
     def _exchange(self, start: list[PIDGains], f_scale: float, budget: int) -> NLPSolution:
@@ -485,13 +503,7 @@ class SynthesisNLP:
         iterations are spent (one round may still run to the spec's
         ``max_iterations``).
         """
-        theta0 = self.scaling.theta(start)
-        lo, hi = self.scaling.bounds(self.problem)
-        theta0 = np.clip(theta0, lo, hi)
-        # a trust region around the start: single shooting leaves the stable set
-        # far from it, where a finite horizon can hide a slow divergence
-        lo = np.maximum(lo, theta0 - _TRUST_REGION)
-        hi = np.minimum(hi, theta0 + _TRUST_REGION)
+        theta0, lo, hi = self._trust_region(start)
         keep = self._screen(theta0)
         # slacks start at their block's violation (a consistent start) and may grow tenfold at most
         values0 = np.asarray(self._g_all_fun(theta0)).ravel()

@@ -463,15 +463,12 @@ def _frequency_failures(verdict: Verdict) -> list[RequirementResult]:
     return out
 
 
-_MEASURED_AT = {"phase_margin": "wcp", "gain_margin": "wcg", "ms": "w_ms", "mt": "w_mt"}
-
-
 def _peak_frequencies(problem: Problem, ev: Evaluation, verdict: Verdict) -> np.ndarray:
     """Frequencies to add to the NLP grid.
 
     Where every loop's verified sensitivity peaks, and where each failed
-    margin is measured: a phase margin at its gain crossover, a gain margin
-    at its phase crossover (neither is near the sensitivity peak in general).
+    frequency requirement is measured (a phase margin at its gain crossover, a
+    gain margin at its phase crossover).
     """
     extra = []
     for i in range(len(problem.loops)):
@@ -482,12 +479,10 @@ def _peak_frequencies(problem: Problem, ev: Evaluation, verdict: Verdict) -> np.
     names = [lp.name for lp in problem.loops]
     top = math.pi / problem.dt if problem.dt is not None else math.inf
     for r in verdict.failed():
-        attribute = _MEASURED_AT.get(r.name)
-        if attribute is None or not isinstance(r.requirement, _FrequencyRequirement) or r.loop not in names:
+        if not isinstance(r.requirement, _FrequencyRequirement) or r.loop not in names:
             continue
-        margins = r.requirement._margins(ev, names.index(r.loop))
-        w = getattr(margins, attribute, None) if margins is not None else None
-        if w is not None and math.isfinite(w) and 0 < w:
+        w = r.requirement.measured_frequency(ev, names.index(r.loop))
+        if w is not None:
             extra.extend(v for v in w * (1 + 1e-3 * np.arange(-3, 4)) if v < top)
     return np.asarray(extra)
 
