@@ -447,9 +447,9 @@ class SynthesisNLP:
             at_edge = ((sol.theta < lo + 1e-5) & (lo > bound_lo)) | ((sol.theta > hi - 1e-5) & (hi < bound_hi))
             if not np.any(at_edge):
                 break
-            from pidsynth.synthesis.starts import _instability
+            from pidsynth.synthesis.starts import instability
 
-            if not _instability(self.problem, sol.gains) < 0:
+            if not instability(self.problem, sol.gains) < 0:
                 break  # (the exchange restarts from its start should a round end unstable: it must be stable)
             start = sol.gains
             again = self._exchange(start, f_scale, budget - iterations)

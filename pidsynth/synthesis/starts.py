@@ -183,7 +183,7 @@ def _first_line(exc: Exception) -> str:
     return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
 
 
-def _instability(problem: Problem, gains: list[PIDGains]) -> float:
+def instability(problem: Problem, gains: list[PIDGains]) -> float:
     """Distance from stability (<= 0 stable): log spectral radius, or max Re(s) in continuous time.
 
     On a robust problem, the largest over every optimization model.
@@ -191,7 +191,7 @@ def _instability(problem: Problem, gains: list[PIDGains]) -> float:
     from pidsynth.synthesis.verify import closed_loop_poles
 
     if problem.robust is not None:
-        return max(_instability(problem.for_model(plant), gains) for plant in problem.models)
+        return max(instability(problem.for_model(plant), gains) for plant in problem.models)
     try:
         poles, dt = closed_loop_poles(problem, gains)
     except (ValueError, np.linalg.LinAlgError):
@@ -216,7 +216,7 @@ def stabilize_start(problem: Problem, start: StartPoint, *, max_halvings: int = 
     None when that fails.
     """
     gains = list(start.gains)
-    level = _instability(problem, gains)
+    level = instability(problem, gains)
     if level < 0:
         return start
     factors = [1.0] * len(gains)
@@ -231,7 +231,7 @@ def stabilize_start(problem: Problem, start: StartPoint, *, max_halvings: int = 
                 # kp and kd scale together, so tf = kd/(kp N) keeps an optimized loop's N
                 trial[i] = problem.loops[i].conform(replace(g, kp=g.kp * move[0], ki=g.ki * move[1],
                                                             kd=g.kd * move[2]))
-                value = _instability(problem, trial)
+                value = instability(problem, trial)
                 if best is None or value < best[0]:
                     best = (value, i, trial, move)
         if best is None:
