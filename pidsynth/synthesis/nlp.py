@@ -41,6 +41,7 @@ import numpy as np
 
 from pidsynth.constraints.requirements import CROSSOVER_BAND, Instance, Requirement
 from pidsynth.errors import SolverError
+from pidsynth.synthesis.blas import single_blas_thread
 from pidsynth.synthesis.pid import PIDGains
 from pidsynth.synthesis.problem import ObjectiveKind, Problem
 from pidsynth.synthesis.scaling import GainScaling, make_scaling
@@ -541,14 +542,15 @@ class SynthesisNLP:
                 self._solvers = {key: self._make_solver(f_scale, rows, warm=warm, tolerance=tolerance)}
                 self.solver_build_time_s += time.perf_counter() - tb
             solver, order = self._solvers[key]
-            t0 = time.perf_counter()
+            warm_multipliers = {}
             if warm:
                 lam0 = np.zeros(int(solver.size_in("lam_g0")[0]))
                 lam0[: order.size] = lam_row[order]
                 lam0[order.size:] = lam_epigraph
-                res = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=0.0, lam_g0=lam0, lam_x0=lam_x)
-            else:
-                res = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=0.0)
+                warm_multipliers = {"lam_g0": lam0, "lam_x0": lam_x}
+            t0 = time.perf_counter()
+            with single_blas_thread():
+                res = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=0.0, **warm_multipliers)
             elapsed += time.perf_counter() - t0
             lam_g = np.asarray(res["lam_g"]).ravel()
             lam_row = np.zeros(self.ng)
