@@ -39,7 +39,7 @@ from typing import Annotated, Any, TypeVar
 
 import typer
 
-from pidsynth.errors import ExpressionError, PidsynthError, SpecError
+from pidsynth.errors import ExpressionError, PidsynthError, SolverError, SpecError
 from pidsynth.synthesis.pid import PIDGains
 
 __all__ = [
@@ -83,6 +83,9 @@ def error_line(exc: BaseException) -> tuple[int, str]:
         return EXIT_BAD_INPUT, f"pidsynth: error: {_first_line(exc)}"
     if isinstance(exc, OSError) and exc.filename is not None:
         return EXIT_BAD_INPUT, f"pidsynth: error: {exc.filename}: {exc.strerror or exc}"
+    if isinstance(exc, SolverError):
+        # the solver could not go on (e.g. no stable start within the gain bounds): not a bug of pidsynth
+        return EXIT_INTERNAL, f"pidsynth: solver failure: {_first_line(exc)}"
     kind = "" if isinstance(exc, PidsynthError) else f"{type(exc).__name__}: "
     return EXIT_INTERNAL, (f"pidsynth: internal error: {kind}{_first_line(exc)} "
                            "(rerun with --debug for the traceback)")

@@ -133,6 +133,22 @@ def _signals_held() -> Iterator[None]:
         block(signal.SIG_SETMASK, previous)
 
 
+def export_record(result: Any, spec: Any) -> dict[str, Any]:
+    """The ``exports`` entry of result.json: the formats asked for, those written, and why none were.
+
+    A design with an unstable closed loop, or a continuous-time one (it has no
+    recurrence), exports nothing, and the run goes on: the default outputs ask
+    for the json export, so failing there would fail every continuous-time spec.
+    """
+    requested = [getattr(f, "value", str(f)) for f in spec.outputs.export]
+    skipped = None
+    if requested and not result.verdict.stable:
+        skipped = "the design's closed loop is unstable"
+    elif requested and result.problem.dt is None:
+        skipped = "a continuous-time design has no recurrence; give the spec a sample_time to export one"
+    return {"requested": requested, "written": [] if skipped else requested, "skipped": skipped}
+
+
 def write_run_outputs(result: Any, spec: Any, out: Path, say: Callable[[str], None]) -> list[Path]:
     """Write result.json, summary.txt, the exports and the report of a run into ``out``, all or nothing.
 
@@ -149,14 +165,11 @@ def write_run_outputs(result: Any, spec: Any, out: Path, say: Callable[[str], No
     stage = Path(tempfile.mkdtemp(prefix=_STAGING_PREFIX, dir=out))
     committed = False
     try:
-        staged = write_outputs(result, stage)
+        exports = export_record(result, spec)
+        staged = write_outputs(result, stage, exports=exports)
         _pause("write")
-        if spec.outputs.export and not result.verdict.stable:
-            say("no controller code exported: the design's closed loop is unstable (see result.json)")
-        elif spec.outputs.export and result.problem.dt is None:
-            # (the default export is json, so this is every continuous-time spec: the run must not fail here)
-            say("no controller code exported: a continuous-time design has no recurrence; give the spec a "
-                "sample_time to export one")
+        if exports["skipped"] is not None:
+            say(f"no controller code exported: {exports['skipped']}")
         elif spec.outputs.export:
             from pidsynth.export import write_exports
 
@@ -195,7 +208,7 @@ def _run(spec_path: Path, out: Path, *, quiet: bool, as_json: bool, time_limit: 
     for p in paths:
         say(f"wrote {p}")
     if as_json:
-        typer.echo(json.dumps(result_dict(result), indent=2, allow_nan=False))
+        typer.echo(json.dumps(result_dict(result, exports=export_record(result, spec)), indent=2, allow_nan=False))
     elif not quiet:
         typer.echo(summary_text(result), nl=False)
     return exit_code(result)
@@ -258,4 +271,4 @@ def _time_limit(text: str | None) -> float | None:
     return seconds
 
 
-__all__ = ["run", "demo", "write_run_outputs"]
+__all__ = ["demo", "export_record", "run", "write_run_outputs"]

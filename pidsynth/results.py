@@ -83,8 +83,12 @@ def _robust(result: SynthesisResult) -> dict[str, Any] | None:
     }
 
 
-def result_dict(result: SynthesisResult) -> dict[str, Any]:
-    """The JSON-ready contents of ``result.json`` (DESIGN.md contract, schema 1)."""
+def result_dict(result: SynthesisResult, *, exports: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The JSON-ready contents of ``result.json`` (DESIGN.md contract, schema 1).
+
+    ``exports``, given by ``pidsynth run``, records which code exports were
+    asked for, which were written, and why none were (``skipped``).
+    """
     from pidsynth.loop_analysis import json_value
 
     p = result.problem
@@ -148,6 +152,8 @@ def result_dict(result: SynthesisResult) -> dict[str, Any]:
     robust = _robust(result)
     if robust is not None:
         data["robust"] = robust
+    if exports is not None:
+        data["exports"] = exports
     return json_value(data)
 
 
@@ -246,11 +252,11 @@ def _robust_lines(result: SynthesisResult) -> list[str]:
     return lines
 
 
-def write_outputs(result: SynthesisResult, out_dir: Path) -> list[Path]:
+def write_outputs(result: SynthesisResult, out_dir: Path, *, exports: dict[str, Any] | None = None) -> list[Path]:
     """Write ``result.json`` and ``summary.txt`` into ``out_dir`` (atomically); returns the paths."""
     out_dir = Path(out_dir)
     json_path = out_dir / "result.json"
     text_path = out_dir / "summary.txt"
-    write_atomic(json_path, json.dumps(result_dict(result), indent=2, allow_nan=False) + "\n")
+    write_atomic(json_path, json.dumps(result_dict(result, exports=exports), indent=2, allow_nan=False) + "\n")
     write_atomic(text_path, summary_text(result))
     return [json_path, text_path]

@@ -35,6 +35,13 @@ def test_demo_meets_every_requirement_verified(demo):
     assert (out / "summary.txt").read_text().startswith("pidsynth result:")
 
 
+def test_demo_records_the_exports_it_wrote(demo):
+    _, result, out = demo
+    assert result["exports"] == {"requested": ["json", "c", "st", "python"],
+                                 "written": ["json", "c", "st", "python"], "skipped": None}
+    assert (out / "export").is_dir() and any((out / "export").iterdir())
+
+
 def test_every_classical_baseline_fails_a_requirement(demo):
     _, result, _ = demo
     assert len(result["baselines"]) >= 8
@@ -141,3 +148,33 @@ def test_a_continuous_time_design_writes_its_result_without_code(tmp_path, capsy
     assert (out / "report.html").is_file()
     assert not (out / "export").exists()
     assert "a continuous-time design has no recurrence" in captured.out + captured.err
+    assert result["exports"]["requested"] == ["json"] and result["exports"]["written"] == []
+    assert result["exports"]["skipped"].startswith("a continuous-time design has no recurrence")
+
+
+def test_a_skipped_export_is_in_the_json_printed_under_quiet(tmp_path, capsys):
+    """--quiet --json prints no progress line, so the skip must be in the printed result itself."""
+    spec = tmp_path / "continuous.yaml"
+    spec.write_text(SISO_SPEC.replace("sample_time: 50 ms\n", "").replace(
+        "  - {type: overshoot, limit: 1 %}\n  - {type: settling_time, limit: 0.8 s}\n", "  - {type: overshoot, limit: 5 %}\n"))
+    code = main(["run", str(spec), "--out", str(tmp_path / "out"), "--quiet", "--json"])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    printed = json.loads(captured.out)
+    assert printed["exports"]["skipped"].startswith("a continuous-time design")
+    assert printed["exports"] == json.loads((tmp_path / "out" / "result.json").read_text())["exports"]
+
+
+def test_bounds_with_no_stable_loop_exit_3_with_one_line_and_keep_an_earlier_result(tmp_path, capsys):
+    """ki >= 2 admits no stable PI on this plant (tests/test_starts.py): a solver failure, not a traceback."""
+    spec = tmp_path / "bounded.yaml"
+    spec.write_text(SISO_SPEC.replace("structure: pi}", "structure: pi, bounds: {ki: [2, 5]}}"))
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "result.json").write_text('{"earlier": "good"}')
+    code = main(["run", str(spec), "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 3
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert err.startswith("pidsynth: solver failure: no starting point gives a stable closed loop within the gain bounds")
+    assert json.loads((out / "result.json").read_text()) == {"earlier": "good"}

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -16,7 +18,13 @@ from pidsynth.constraints.requirements import (
 from pidsynth.pipeline import exit_code
 from pidsynth.plant.lti import Plant
 from pidsynth.synthesis.discretize import discretize_pid
-from pidsynth.synthesis.problem import LoopConfig, Objective, Problem, Scenario, SolverOptions
+from pidsynth.synthesis.problem import (
+    LoopConfig,
+    Objective,
+    Problem,
+    Scenario,
+    SolverOptions,
+)
 from pidsynth.synthesis.synthesize import synthesize
 
 FOPDT = Plant.from_tf([1.0], [1.0, 1.0], delay=1.0)  # AMIGO test batch G1 with T = 1
@@ -280,7 +288,10 @@ def test_an_optimized_loop_keeps_the_ratio_of_given_gains():
 def test_the_load_disturbance_design_refuses_an_optimized_filter():
     from dataclasses import replace
 
-    from pidsynth.synthesis.load_disturbance import load_disturbance_problem, tune_load_disturbance
+    from pidsynth.synthesis.load_disturbance import (
+        load_disturbance_problem,
+        tune_load_disturbance,
+    )
 
     problem = load_disturbance_problem(Plant.from_control(__import__("control").tf([1.0], [1.0, 1.0])).series_input_lag(0.5),
                                        structure="pid", ms=1.4)
@@ -334,3 +345,25 @@ def test_grid_refinement_adds_the_crossover_of_a_failed_phase_margin():
     # the crossover itself is among the added points (with neighbours 0.1 % apart); the verifier and
     # margin() agree on it to 1e-4 (tests/test_requirements.py)
     assert np.min(np.abs(extra - wc)) / wc < 1e-4
+
+
+def test_gain_bounds_that_exclude_every_stable_loop_are_a_solver_error():
+    """ki >= 2 admits no stable PI on e^-s/(s+1) (tests/test_starts.py checks that independently).
+
+    Before the starts were clipped into the bounds, the run fell back to a rule's
+    stable start outside the bounds and reported it as met.
+    """
+    from pidsynth.errors import SolverError
+
+    problem = _siso((Overshoot(0.2),), rules=None)
+    problem = dataclasses.replace(problem, loops=(dataclasses.replace(problem.loops[0], bounds={"ki": (2.0, 5.0)}),))
+    with pytest.raises(SolverError, match=r"within the gain bounds of loop y.*widen the bounds"):
+        synthesize(problem)
+
+
+def test_the_design_keeps_to_its_gain_bounds():
+    problem = _siso((Overshoot(0.2),), rules=("zn-step", "zn-ultimate", "amigo"))
+    problem = dataclasses.replace(problem, loops=(dataclasses.replace(problem.loops[0], bounds={"ki": (0.7, 1.0)}),))
+    result = synthesize(problem)
+    assert 0.7 * (1 - 1e-6) <= result.gains[0].ki <= 1.0 * (1 + 1e-6)
+    assert result.verdict.stable

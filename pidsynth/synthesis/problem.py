@@ -132,6 +132,24 @@ class LoopConfig:
         """Gains from any source (a rule) cut to this loop's structure and filter."""
         return self.gains(gains.kp, gains.ki, gains.kd, self.filter_ratio_of(gains) if self.filter_optimized else None)
 
+    def within_bounds(self, gains: PIDGains) -> PIDGains:
+        """:meth:`conform`, with each free gain clipped into its search bounds (a start the NLP can use)."""
+        values = {"kp": gains.kp, "ki": gains.ki, "kd": gains.kd}
+        for name, (low, high) in self.bounds.items():
+            if name in values and name in self.active_gains and name not in self.fixed:
+                values[name] = min(max(values[name], min(low, high)), max(low, high))
+        return self.conform(replace(gains, **values))
+
+    def outside_bounds(self, gains: PIDGains) -> tuple[str, ...]:
+        """The free gains of a gain set outside this loop's search bounds (a fixed gain is replaced, not clipped)."""
+        out = []
+        for name, (low, high) in self.bounds.items():
+            value = getattr(gains, name, None)
+            if (name in self.active_gains and name not in self.fixed and value is not None
+                    and not min(low, high) <= value <= max(low, high)):
+                out.append(name)
+        return tuple(out)
+
 
 class ScenarioKind(StrEnum):
     REFERENCE = "reference_step"

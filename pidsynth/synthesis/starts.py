@@ -214,8 +214,17 @@ def stabilize_start(problem: Problem, start: StartPoint, *, max_halvings: int = 
     Ti, and with Ti below the plant's lag no gain is stable), until the loop
     is stable (the derivative filter follows the loop's own rule). Returns
     None when that fails.
+
+    The gains are first clipped into the loops' search bounds, and every
+    detuning move stays within them: the NLP starts from the clipped gains,
+    so they are the ones that must be stable.
     """
-    gains = list(start.gains)
+    gains = [lp.within_bounds(g) for lp, g in zip(problem.loops, start.gains)]
+    clipped = [f"{lp.name} {', '.join(names)}" for lp, g in zip(problem.loops, start.gains)
+               if (names := lp.outside_bounds(g))]
+    if clipped:
+        start = StartPoint(start.name, tuple(gains), (*start.notes, f"clipped into the gain bounds: {'; '.join(clipped)}"),
+                           start.source, start.variant)
     level = instability(problem, gains)
     if level < 0:
         return start
@@ -229,8 +238,8 @@ def stabilize_start(problem: Problem, start: StartPoint, *, max_halvings: int = 
             for move in moves:
                 trial = list(gains)
                 # kp and kd scale together, so tf = kd/(kp N) keeps an optimized loop's N
-                trial[i] = problem.loops[i].conform(replace(g, kp=g.kp * move[0], ki=g.ki * move[1],
-                                                            kd=g.kd * move[2]))
+                trial[i] = problem.loops[i].within_bounds(replace(g, kp=g.kp * move[0], ki=g.ki * move[1],
+                                                                  kd=g.kd * move[2]))
                 value = instability(problem, trial)
                 if best is None or value < best[0]:
                     best = (value, i, trial, move)

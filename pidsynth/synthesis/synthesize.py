@@ -252,6 +252,13 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
         if given is not None:
             stable_starts.append(given)
     if not stable_starts:
+        bounded = [lp.name for lp in problem.loops if lp.bounds]
+        if bounded:
+            raise SolverError(
+                "no starting point gives a stable closed loop within the gain bounds of loop "
+                f"{', '.join(bounded)}, even detuned (every classical rule and pole placement were clipped into "
+                "them); widen the bounds, or give stable start gains within them in the spec"
+            )
         raise SolverError(
             "no starting point gives a stable closed loop, even detuned (every classical rule and pole "
             "placement were tried); check the plant's signs and units, or bound the gains in the spec"

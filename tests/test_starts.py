@@ -1,0 +1,69 @@
+"""Start points: stabilized within the gain bounds the NLP will clip them into."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+
+from pidsynth.constraints.requirements import Overshoot
+from pidsynth.plant.lti import Plant
+from pidsynth.synthesis.discretize import discretize_pid
+from pidsynth.synthesis.pid import PIDGains
+from pidsynth.synthesis.problem import (
+    LoopConfig,
+    Objective,
+    Problem,
+    Scenario,
+    SolverOptions,
+)
+from pidsynth.synthesis.starts import StartPoint, stabilize_start
+
+FOPDT = Plant.from_tf([1.0], [1.0, 1.0], delay=1.0)
+
+
+def _problem(bounds):
+    return Problem(
+        plant=FOPDT, loops=(LoopConfig("y", 0, 0, "pi", bounds=bounds),),
+        scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
+        requirements=(Overshoot(0.2),), objective=Objective(), horizon=20.0, dt=0.05,
+        solver=SolverOptions(),
+    )
+
+
+def _spectral_radius(gains: PIDGains, dt: float) -> float:
+    """Independently: the PI's Tustin recurrence on the ZOH plant with 20 samples of dead time (python-control)."""
+    rec = discretize_pid(gains, dt)
+    g = control.sample_system(control.tf([1.0], [1.0, 1.0]), dt, "zoh") * control.tf([1], [1] + [0] * 20, dt)
+    loop = control.feedback(control.tf(list(rec.by), list(rec.a), dt) * g, 1)
+    return float(np.max(np.abs(loop.poles())))
+
+
+@pytest.mark.parametrize(("bounds", "kp", "ki"), [
+    ({"kp": (0.05, 0.3)}, 1.9, 0.3),  # above the kp bound (stable at kp 1.9 too, with little room)
+    ({"ki": (0.4, 0.6)}, 0.3, 0.05),  # below the ki bound
+])
+def test_a_start_outside_the_bounds_is_clipped_into_them_and_stable(bounds, kp, ki):
+    problem = _problem(bounds)
+    start = stabilize_start(problem, StartPoint("rule", (PIDGains(kp=kp, ki=ki),), ()))
+    assert start is not None
+    g = start.gains[0]
+    for name, (low, high) in bounds.items():
+        assert low <= getattr(g, name) <= high
+    assert _spectral_radius(g, problem.dt) < 1
+    assert any(note.startswith("clipped into the gain bounds: y") for note in start.notes)
+
+
+def test_no_stable_start_within_bounds_that_exclude_stability():
+    """e^-s/(s+1) has no stable PI with ki >= 2 (python-control: the best spectral radius over kp is above 1)."""
+    dt = 0.05
+    best = min(_spectral_radius(PIDGains(kp=kp, ki=2.0), dt) for kp in np.linspace(0.0, 2.5, 126))
+    assert best > 1
+    problem = _problem({"ki": (2.0, 5.0)})
+    assert stabilize_start(problem, StartPoint("rule", (PIDGains(kp=0.35, ki=0.29),), ())) is None
+
+
+def test_a_start_within_its_bounds_keeps_its_gains():
+    problem = _problem({"ki": (0.1, 1.0)})
+    given = StartPoint("rule", (PIDGains(kp=0.35, ki=0.29),), ("note",))
+    assert stabilize_start(problem, given) is given
