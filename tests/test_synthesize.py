@@ -321,6 +321,7 @@ def test_random_starts_are_stable_closed_loops():
         assert discrete_closed_loop(plant, recs, problem.pairing).spectral_radius() < 1, st
     # the base is close enough to the boundary that some perturbations needed detuning
     assert any("detuned" in note for st in starts for note in st.notes)
+    assert [st.name for st in starts] == [f"random-{k + 1}" for k in range(len(starts))]
 
 
 def test_grid_refinement_adds_the_crossover_of_a_failed_phase_margin():
@@ -367,3 +368,24 @@ def test_the_design_keeps_to_its_gain_bounds():
     result = synthesize(problem)
     assert 0.7 * (1 - 1e-6) <= result.gains[0].ki <= 1.0 * (1 + 1e-6)
     assert result.verdict.stable
+
+
+def test_random_starts_are_numbered_among_the_kept_ones(monkeypatch):
+    """A dropped perturbation (no stable detuning) leaves no gap in the random-k names."""
+    import pidsynth.synthesis.synthesize as synth_module
+    from pidsynth.synthesis.nlp import SynthesisNLP
+    from pidsynth.synthesis.pid import PIDGains
+    from pidsynth.synthesis.starts import StartPoint
+
+    problem = _siso((Overshoot(0.05),))
+    base = StartPoint("base", (PIDGains(kp=0.3, ki=0.3),), ())
+    calls = []
+
+    def every_other(problem, start):
+        calls.append(start)
+        return start if len(calls) % 2 else None
+
+    monkeypatch.setattr(synth_module, "stabilize_start", every_other)
+    starts = synth_module._random_starts(problem, SynthesisNLP(problem, list(base.gains)), base, 6)
+    assert len(calls) == 6
+    assert [st.name for st in starts] == ["random-1", "random-2", "random-3"]

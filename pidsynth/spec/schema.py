@@ -99,7 +99,12 @@ _Pair = Annotated[tuple[float, float] | None, BeforeValidator(lambda v: None if 
 
 
 class GainBoundsSpec(Section):
-    """Search bounds ``[low, high]`` on each gain (null or ``.inf`` for unbounded)."""
+    """Search bounds ``[low, high]`` on each gain (null or ``.inf`` for unbounded).
+
+    Every start (classical rule, stored gains, random) is clipped into the
+    bounds before it is checked for stability; bounds that leave no stable
+    start are a solver failure (exit 3) that names the loop.
+    """
 
     kp: _Pair = None
     ki: _Pair = None

@@ -440,9 +440,11 @@ def _random_starts(problem: Problem, nlp: SynthesisNLP, base: StartPoint, count:
     rng = np.random.default_rng(problem.solver.seed)
     theta = nlp.scaling.theta(list(base.gains))
     out = []
-    for k in range(count):
+    for _ in range(count):
         pert = theta + rng.normal(scale=0.5, size=theta.size)
-        start = StartPoint(f"random-{k + 1}", tuple(nlp.scaling.gains_numeric(pert, problem)), (f"perturbed {base.name}",))
+        # (numbered among the kept ones: random-1 ... random-n, with no gaps where one was dropped)
+        start = StartPoint(f"random-{len(out) + 1}", tuple(nlp.scaling.gains_numeric(pert, problem)),
+                           (f"perturbed {base.name}",))
         # a perturbation of a barely stable start is often unstable, and the NLP needs a stable start
         stable = stabilize_start(problem, start)
         if stable is not None:
