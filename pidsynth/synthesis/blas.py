@@ -4,7 +4,7 @@ IPOPT's MUMPS factors and solves the KKT system of the synthesis NLP: about
 two thousand tiny fronts per factorization, each a handful of BLAS calls on
 blocks of a few rows. CasADi ships its own OpenBLAS for MUMPS, and by default
 it runs one thread per core. On blocks that small the threads only hand work
-to each other: on the stage, the solve took 7 % less wall time with one BLAS
+to each other: on the stage, the solve took 4-7 % less wall time with one BLAS
 thread (2-core machine), on the very same iterations.
 
 The setting is process-wide, so it is changed only while a solve runs and put
