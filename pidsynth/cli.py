@@ -84,8 +84,8 @@ def error_line(exc: BaseException) -> tuple[int, str]:
     if isinstance(exc, OSError) and exc.filename is not None:
         return EXIT_BAD_INPUT, f"pidsynth: error: {exc.filename}: {exc.strerror or exc}"
     if isinstance(exc, SolverError):
-        # the solver could not go on (e.g. no stable start within the gain bounds): not a bug of pidsynth
-        return EXIT_INTERNAL, f"pidsynth: solver failure: {_first_line(exc)}"
+        # the solver could not go on (e.g. no stable start within the gain bounds): said so, not as a bug
+        return EXIT_INTERNAL, f"pidsynth: solver failure: {_first_line(exc)} (rerun with --debug for the traceback)"
     kind = "" if isinstance(exc, PidsynthError) else f"{type(exc).__name__}: "
     return EXIT_INTERNAL, (f"pidsynth: internal error: {kind}{_first_line(exc)} "
                            "(rerun with --debug for the traceback)")

@@ -139,6 +139,12 @@ def export_record(result: Any, spec: Any) -> dict[str, Any]:
     A design with an unstable closed loop, or a continuous-time one (it has no
     recurrence), exports nothing, and the run goes on: the default outputs ask
     for the json export, so failing there would fail every continuous-time spec.
+
+    Returns
+    -------
+    dict
+        ``requested`` and ``written`` (lists of format names) and ``skipped``
+        (the reason nothing was written, or None).
     """
     requested = [getattr(f, "value", str(f)) for f in spec.outputs.export]
     skipped = None

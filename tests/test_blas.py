@@ -49,12 +49,60 @@ def test_restored_when_the_solve_raises():
     assert lib.threads == 3
 
 
-def test_without_a_library_the_context_does_nothing(monkeypatch):
+def test_no_library_is_controlled_without_rtld_noload(monkeypatch):
+    """Without RTLD_NOLOAD (Windows) the loaded copy cannot be told apart: nothing is controlled."""
     from pidsynth.synthesis import blas
 
-    monkeypatch.setattr(blas, "casadi_openblas", lambda: None)
+    monkeypatch.setattr(blas, "_found", [])
+    monkeypatch.delattr(blas.os, "RTLD_NOLOAD", raising=False)
+    assert blas.casadi_openblas() is None
     with single_blas_thread():
-        pass  # no library to control, and no error
+        pass
+
+
+def test_every_ipopt_call_of_a_solve_runs_on_one_thread(monkeypatch):
+    """The NLP wraps each solver call: the count goes to 1 and back once per IPOPT run."""
+    from pidsynth.constraints.requirements import Overshoot
+    from pidsynth.plant.lti import Plant
+    from pidsynth.synthesis import blas
+    from pidsynth.synthesis.nlp import SynthesisNLP
+    from pidsynth.synthesis.pid import PIDGains
+    from pidsynth.synthesis.problem import (
+        LoopConfig,
+        Objective,
+        Problem,
+        Scenario,
+        SolverOptions,
+    )
+
+    fake = FakeOpenBLAS(2)
+    monkeypatch.setattr(blas, "casadi_openblas", lambda: fake)
+    problem = Problem(
+        plant=Plant.from_tf([1.0], [1.0, 1.0], delay=1.0), loops=(LoopConfig("y", 0, 0, "pi"),),
+        scenarios=(Scenario("step", "reference_step", 1.0, loop=0),), requirements=(Overshoot(0.05),),
+        objective=Objective(), horizon=20.0, dt=0.05, solver=SolverOptions(),
+    )
+    start = [PIDGains(kp=0.3, ki=0.3)]
+    nlp = SynthesisNLP(problem, start)
+    calls = []
+    original = nlp._make_solver
+
+    def counting(*args, **kwargs):
+        solver, order = original(*args, **kwargs)
+
+        def run(**inputs):
+            calls.append(fake.threads)  # the count while IPOPT runs
+            return solver(**inputs)
+
+        run.size_in = solver.size_in
+        run.stats = solver.stats
+        return run, order
+
+    monkeypatch.setattr(nlp, "_make_solver", counting)
+    nlp.solve(start)
+    assert calls and all(threads == 1 for threads in calls)
+    assert fake.threads == 2
+    assert fake.calls == [1, 2] * len(calls)
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="RTLD_NOLOAD and sonames: checked on Linux")
@@ -67,8 +115,10 @@ def test_the_controlled_library_is_the_one_mumps_loaded():
     if lib is None:
         pytest.skip("this CasADi build has no bundled OpenBLAS")
     # the copy MUMPS links against, by its soname, among the loaded libraries
-    soname = "libcasadi-tp-openblas.so.0"
-    loaded = ctypes.CDLL(os.path.join(os.path.dirname(ca.__file__), soname), mode=os.RTLD_NOLOAD)
+    soname = os.path.join(os.path.dirname(ca.__file__), "libcasadi-tp-openblas.so.0")
+    if not os.path.exists(soname):
+        pytest.skip("this CasADi build names its OpenBLAS differently")
+    loaded = ctypes.CDLL(soname, mode=os.RTLD_NOLOAD)
     assert lib._handle == loaded._handle
     before = lib.openblas_get_num_threads()
     with single_blas_thread():

@@ -39,3 +39,23 @@ def test_within_bounds_keeps_the_filter_rule():
     clipped = loop.within_bounds(PIDGains(kp=0.5, ki=0.3, kd=0.4, tf=0.1))
     assert clipped.kp == 0.2
     assert clipped.kd / (clipped.kp * clipped.tf) == pytest.approx(8.0, rel=1e-12)
+
+
+def test_within_bounds_keeps_an_optimized_filter_ratio():
+    """N = kd / (kp tf) of an optimized filter is the start's, after kp is clipped."""
+    loop = LoopConfig("l", 0, 0, "pid", filter_ratio=10.0, filter_optimized=True, bounds={"kp": (0.1, 0.2)})
+    given = PIDGains(kp=0.5, ki=0.3, kd=0.4, tf=0.4 / (0.5 * 8.0))  # N = 8
+    clipped = loop.within_bounds(given)
+    assert clipped.kp == 0.2
+    assert clipped.kd / (clipped.kp * clipped.tf) == pytest.approx(8.0, rel=1e-12)
+
+
+@pytest.mark.parametrize(("bounds", "kp"), [
+    ({"kp": (0.0, 5.0)}, -0.5),  # "kp >= 0" on a loop whose start needs a negative kp
+    ({"kp": (0.1, 5.0)}, -0.5),
+    ({"kp": (-1.0, 0.0)}, 0.5),
+    ({"ki": (0.1, 1.0)}, -0.5),  # an integral bound of the other sign
+])
+def test_bounds_that_exclude_the_start_sign_give_none(bounds, kp):
+    loop = LoopConfig("l", 0, 0, "pid", bounds=bounds)
+    assert loop.within_bounds(PIDGains(kp=kp, ki=kp, kd=kp * 0.1, tf=0.01)) is None

@@ -67,3 +67,29 @@ def test_a_start_within_its_bounds_keeps_its_gains():
     problem = _problem({"ki": (0.1, 1.0)})
     given = StartPoint("rule", (PIDGains(kp=0.35, ki=0.29),), ("note",))
     assert stabilize_start(problem, given) is given
+
+
+def test_a_bound_that_excludes_the_needed_sign_drops_the_start():
+    """-e^-s/(s+1) needs kp < 0; 'kp: [0, 5]' leaves no start (it used to divide by a clipped kp of 0)."""
+    plant = Plant.from_tf([-1.0], [1.0, 1.0], delay=1.0)
+    problem = Problem(
+        plant=plant, loops=(LoopConfig("y", 0, 0, "pid", bounds={"kp": (0.0, 5.0)}),),
+        scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
+        requirements=(Overshoot(0.2),), objective=Objective(), horizon=20.0, dt=0.05, solver=SolverOptions(),
+    )
+    given = StartPoint("rule", (PIDGains(kp=-0.4, ki=-0.3, kd=-0.1, tf=0.025),), ())
+    assert stabilize_start(problem, given) is None
+
+
+def test_the_conformed_gains_are_the_ones_returned():
+    """A stable start whose gains the loop's filter rule changes comes back conformed (what was checked)."""
+    problem = Problem(
+        plant=FOPDT, loops=(LoopConfig("y", 0, 0, "pid", filter_ratio=10.0),),
+        scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
+        requirements=(Overshoot(0.2),), objective=Objective(), horizon=20.0, dt=0.05, solver=SolverOptions(),
+    )
+    given = StartPoint("rule", (PIDGains(kp=0.4, ki=0.3, kd=0.1, tf=0.5),), ())  # N = 0.5, not 10
+    start = stabilize_start(problem, given)
+    assert start is not None
+    g = start.gains[0]
+    assert g.kd / (g.kp * g.tf) == pytest.approx(10.0, rel=1e-12)

@@ -389,3 +389,18 @@ def test_random_starts_are_numbered_among_the_kept_ones(monkeypatch):
     starts = synth_module._random_starts(problem, SynthesisNLP(problem, list(base.gains)), base, 6)
     assert len(calls) == 6
     assert [st.name for st in starts] == ["random-1", "random-2", "random-3"]
+
+
+def test_a_time_limit_result_keeps_to_the_gain_bounds():
+    """Out of time before any solve, the result is a baseline, and only one within the bounds may be it."""
+    from pidsynth.errors import SolverError
+    from pidsynth.synthesis.starts import classical_starts
+
+    problem = _siso((Overshoot(0.2),), rules=("zn-step", "zn-ultimate", "amigo"))
+    problem = dataclasses.replace(problem, loops=(dataclasses.replace(problem.loops[0], bounds={"ki": (0.7, 1.0)}),))
+    assert all(st.gains[0].ki < 0.7 for st in classical_starts(problem))  # every baseline is outside
+    with pytest.raises(SolverError, match="within the gain bounds; raise --time-limit"):
+        synthesize(problem, time_limit=1e-9)
+    widened = dataclasses.replace(problem, loops=(dataclasses.replace(problem.loops[0], bounds={"ki": (0.0, 1.0)}),))
+    result = synthesize(widened, time_limit=1e-9)
+    assert result.status == "time_limit" and 0.0 <= result.gains[0].ki <= 1.0

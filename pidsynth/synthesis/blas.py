@@ -9,8 +9,8 @@ thread (2-core machine), on the very same iterations.
 
 The setting is process-wide, so it is changed only while a solve runs and put
 back afterwards (nested and concurrent solves share one count). Where the
-library or its symbols are not found (another CasADi build, another BLAS), the
-context does nothing.
+library or its symbols are not found (another CasADi build, another BLAS, a
+platform without ``RTLD_NOLOAD``), the context does nothing.
 """
 
 from __future__ import annotations
@@ -24,41 +24,51 @@ from contextlib import contextmanager
 from typing import Any
 
 _LOCK = threading.Lock()
-_depth: dict[int, list[int]] = {}  # id(library) -> [solves running, thread count before the first]
-
-
+_depth: dict[int, list[int]] = {}  # library handle -> [solves running, thread count before the first]
 _found: list[Any] = []  # the loaded library, once found
 
 
 def casadi_openblas() -> Any | None:
-    """CasADi's bundled OpenBLAS as loaded in this process (ctypes), or None if there is none to control.
+    """CasADi's bundled OpenBLAS as loaded in this process, if there is one to control.
 
+    Returns
+    -------
+    ctypes.CDLL or None
+        The library MUMPS uses; None where it is not loaded (yet), has no
+        thread-count functions, or cannot be told apart from other copies.
+
+    Notes
+    -----
     A wheel holds several copies of the library (one per file name), and
     only the one MUMPS loaded counts: the files are opened with
-    ``RTLD_NOLOAD`` (where the platform has it), which finds a library only if
-    it is loaded already. CasADi loads it with its IPOPT plugin, so before the
+    ``RTLD_NOLOAD``, which finds a library only if it is loaded already.
+    Where the platform has no ``RTLD_NOLOAD`` (Windows), nothing is
+    controlled. CasADi loads the library with its IPOPT plugin, so before the
     first solver is built there is nothing to find yet.
     """
-    if _found:
-        return _found[0]
-    try:
-        import casadi
-    except ImportError:
+    with _LOCK:
+        if _found:
+            return _found[0]
+        mode = getattr(os, "RTLD_NOLOAD", None)
+        if mode is None:
+            return None
+        try:
+            import casadi
+        except ImportError:
+            return None
+        folder = os.path.dirname(casadi.__file__)
+        for pattern in ("libcasadi-tp-openblas*.so*", "libcasadi-tp-openblas*.dylib"):
+            for path in sorted(glob.glob(os.path.join(folder, pattern))):
+                try:
+                    lib = ctypes.CDLL(path, mode=mode | ctypes.RTLD_LOCAL)
+                except OSError:
+                    continue  # not the loaded copy
+                if hasattr(lib, "openblas_set_num_threads") and hasattr(lib, "openblas_get_num_threads"):
+                    lib.openblas_get_num_threads.restype = ctypes.c_int
+                    lib.openblas_set_num_threads.argtypes = [ctypes.c_int]
+                    _found.append(lib)
+                    return lib
         return None
-    folder = os.path.dirname(casadi.__file__)
-    mode = getattr(os, "RTLD_NOLOAD", 0)
-    for pattern in ("libcasadi-tp-openblas*.so*", "libcasadi-tp-openblas*.dylib", "libcasadi-tp-openblas*.dll"):
-        for path in sorted(glob.glob(os.path.join(folder, pattern))):
-            try:
-                lib = ctypes.CDLL(path, mode=mode | ctypes.RTLD_LOCAL) if mode else ctypes.CDLL(path)
-            except OSError:
-                continue  # not the loaded copy
-            if hasattr(lib, "openblas_set_num_threads") and hasattr(lib, "openblas_get_num_threads"):
-                lib.openblas_get_num_threads.restype = ctypes.c_int
-                lib.openblas_set_num_threads.argtypes = [ctypes.c_int]
-                _found.append(lib)
-                return lib
-    return None
 
 
 @contextmanager
@@ -75,7 +85,7 @@ def single_blas_thread(lib: Any | None = None) -> Iterator[None]:
     if lib is None:
         yield
         return
-    key = id(lib)
+    key = getattr(lib, "_handle", None) or id(lib)  # (two CDLL objects of one library share a handle)
     with _LOCK:
         if key not in _depth:
             _depth[key] = [0, int(lib.openblas_get_num_threads())]

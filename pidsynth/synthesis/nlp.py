@@ -542,7 +542,7 @@ class SynthesisNLP:
                 self._solvers = {key: self._make_solver(f_scale, rows, warm=warm, tolerance=tolerance)}
                 self.solver_build_time_s += time.perf_counter() - tb
             solver, order = self._solvers[key]
-            warm_multipliers = {}
+            warm_multipliers: dict[str, np.ndarray] = {}
             if warm:
                 lam0 = np.zeros(int(solver.size_in("lam_g0")[0]))
                 lam0[: order.size] = lam_row[order]

@@ -132,13 +132,36 @@ class LoopConfig:
         """Gains from any source (a rule) cut to this loop's structure and filter."""
         return self.gains(gains.kp, gains.ki, gains.kd, self.filter_ratio_of(gains) if self.filter_optimized else None)
 
-    def within_bounds(self, gains: PIDGains) -> PIDGains:
-        """:meth:`conform`, with each free gain clipped into its search bounds (a start the NLP can use)."""
+    def within_bounds(self, gains: PIDGains) -> PIDGains | None:
+        """:meth:`conform`, with each free gain clipped into its search bounds (a start the NLP can use).
+
+        Parameters
+        ----------
+        gains
+            A gain set from any source (a rule, stored gains, a detuning step).
+
+        Returns
+        -------
+        PIDGains or None
+            The clipped gains, with an optimized filter's N kept. None when a
+            bound admits no value of the loop's sign (the sign of ``kp``; the
+            NLP's log-scaled gains keep it): such a start cannot be put
+            inside the bounds.
+        """
         values = {"kp": gains.kp, "ki": gains.ki, "kd": gains.kd}
+        sign = -1.0 if gains.kp < 0 else 1.0
         for name, (low, high) in self.bounds.items():
-            if name in values and name in self.active_gains and name not in self.fixed:
-                values[name] = min(max(values[name], min(low, high)), max(low, high))
-        return self.conform(replace(gains, **values))
+            if name not in values or name not in self.active_gains or name in self.fixed:
+                continue
+            low, high = min(low, high), max(low, high)
+            if (high if sign > 0 else -low) <= 0:
+                return None  # the bound lies on the other side of zero, or ends there
+            value = min(max(values[name], low), high)
+            if value * sign <= 0 and name == "kp":
+                return None
+            values[name] = value
+        n = self.filter_ratio_of(gains) if self.filter_optimized else None
+        return self.gains(values["kp"], values["ki"], values["kd"], n)
 
     def outside_bounds(self, gains: PIDGains) -> tuple[str, ...]:
         """The free gains of a gain set outside this loop's search bounds (a fixed gain is replaced, not clipped)."""

@@ -219,12 +219,17 @@ def stabilize_start(problem: Problem, start: StartPoint, *, max_halvings: int = 
     detuning move stays within them: the NLP starts from the clipped gains,
     so they are the ones that must be stable.
     """
-    gains = [lp.within_bounds(g) for lp, g in zip(problem.loops, start.gains)]
+    inside = [lp.within_bounds(g) for lp, g in zip(problem.loops, start.gains)]
+    if any(g is None for g in inside):
+        return None  # a bound excludes the sign of the start's gains
+    gains: list[PIDGains] = [g for g in inside if g is not None]
     clipped = [f"{lp.name} {', '.join(names)}" for lp, g in zip(problem.loops, start.gains)
                if (names := lp.outside_bounds(g))]
     if clipped:
         start = StartPoint(start.name, tuple(gains), (*start.notes, f"clipped into the gain bounds: {'; '.join(clipped)}"),
                            start.source, start.variant)
+    elif gains != list(start.gains):
+        start = replace(start, gains=tuple(gains))  # (the conformed gains are the ones checked, and solved from)
     level = instability(problem, gains)
     if level < 0:
         return start
@@ -238,8 +243,11 @@ def stabilize_start(problem: Problem, start: StartPoint, *, max_halvings: int = 
             for move in moves:
                 trial = list(gains)
                 # kp and kd scale together, so tf = kd/(kp N) keeps an optimized loop's N
-                trial[i] = problem.loops[i].within_bounds(replace(g, kp=g.kp * move[0], ki=g.ki * move[1],
-                                                                  kd=g.kd * move[2]))
+                moved = problem.loops[i].within_bounds(replace(g, kp=g.kp * move[0], ki=g.ki * move[1],
+                                                               kd=g.kd * move[2]))
+                if moved is None:
+                    continue
+                trial[i] = moved
                 value = instability(problem, trial)
                 if best is None or value < best[0]:
                     best = (value, i, trial, move)

@@ -252,12 +252,15 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
         if given is not None:
             stable_starts.append(given)
     if not stable_starts:
-        bounded = [lp.name for lp in problem.loops if lp.bounds]
+        # the loops whose bounds clipped some start (bounds on absent or fixed gains clip nothing)
+        bounded = [lp.name for i, lp in enumerate(problem.loops)
+                   if any(lp.outside_bounds(st.gains[i]) for st in starts if i < len(st.gains))]
         if bounded:
             raise SolverError(
                 "no starting point gives a stable closed loop within the gain bounds of loop "
                 f"{', '.join(bounded)}, even detuned (every classical rule and pole placement were clipped into "
-                "them); widen the bounds, or give stable start gains within them in the spec"
+                "them); widen the bounds, give stable start gains within them in the spec, or check the "
+                "plant's signs and units"
             )
         raise SolverError(
             "no starting point gives a stable closed loop, even detuned (every classical rule and pole "
@@ -400,11 +403,16 @@ def _claims(problem: Problem, nlp: SynthesisNLP, theta: np.ndarray) -> Evaluatio
 
 
 def _baseline_result(problem: Problem, baselines: list[Baseline], say: Progress, t_start: float) -> SynthesisResult:
-    """The result when the time limit runs out before any solve: the best stable classical baseline."""
-    stable = [b for b in baselines if b.verdict.stable]
+    """The result when the time limit runs out before any solve: the best stable classical baseline.
+
+    Only a baseline within every loop's gain bounds can be the result (a
+    baseline is the rule's own gains, unclipped).
+    """
+    stable = [b for b in baselines if b.verdict.stable
+              and not any(lp.outside_bounds(g) for lp, g in zip(problem.loops, b.gains))]
     if not stable:
         raise SolverError("the time limit ran out before the solver ran, and no classical baseline gives a "
-                          "stable closed loop; raise --time-limit")
+                          "stable closed loop within the gain bounds; raise --time-limit")
     b = min(stable, key=lambda b: verdict_rank(b.verdict))
     verdict, ev = verify_gains(problem, list(b.gains))
     report = SolverReport(status="time_limit", iterations=0, solve_time_s=0.0, build_time_s=0.0,
