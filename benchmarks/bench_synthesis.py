@@ -57,10 +57,20 @@ def run_differential_evolution(problem, start, *, generations: int, seed: int = 
     """The baseline: DE over log-gains with penalties, on the same simulator and requirements."""
     from scipy.optimize import differential_evolution
 
-    from pidsynth.constraints.requirements import Evaluation, Stability, evaluate_requirements
+    from pidsynth.constraints.requirements import (
+        Evaluation,
+        Stability,
+        evaluate_requirements,
+    )
     from pidsynth.synthesis.nlp import make_scaling
-    from pidsynth.synthesis.synthesize import verified_objective, verify_gains
-    from pidsynth.synthesis.verify import closed_loop_poles, loop_gains, simulate_scenarios, verification_grid
+    from pidsynth.synthesis.objective import verified_objective
+    from pidsynth.synthesis.synthesize import verify_gains
+    from pidsynth.synthesis.verify import (
+        closed_loop_poles,
+        loop_gains,
+        simulate_scenarios,
+        verification_grid,
+    )
 
     scaling = make_scaling(problem, list(start.gains))
     theta0 = scaling.theta(list(start.gains))
@@ -101,7 +111,13 @@ def scaling_study() -> None:
     """Solve time against horizon samples (stage) and against the number of loops (block-coupled chain)."""
     from pidsynth.constraints.requirements import Overshoot, SensitivityPeak
     from pidsynth.plant.lti import Plant
-    from pidsynth.synthesis.problem import LoopConfig, Objective, Problem, Scenario, SolverOptions
+    from pidsynth.synthesis.problem import (
+        LoopConfig,
+        Objective,
+        Problem,
+        Scenario,
+        SolverOptions,
+    )
     from pidsynth.synthesis.starts import classical_starts, stabilize_start
     from pidsynth.synthesis.synthesize import synthesize
 

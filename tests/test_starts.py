@@ -93,3 +93,15 @@ def test_the_conformed_gains_are_the_ones_returned():
     assert start is not None
     g = start.gains[0]
     assert g.kd / (g.kp * g.tf) == pytest.approx(10.0, rel=1e-12)
+
+
+def test_the_detuning_note_gives_the_factors_the_gains_show():
+    """kp 3 is beyond the ultimate gain; halved to 1.5 it is clipped back to its bound 2 (a factor 2/3, not 1/2)."""
+    problem = _problem({"kp": (2.0, 5.0)})
+    assert _spectral_radius(PIDGains(kp=3.0, ki=0.3), problem.dt) > 1
+    start = stabilize_start(problem, StartPoint("rule", (PIDGains(kp=3.0, ki=0.3),), ()))
+    assert start is not None and _spectral_radius(start.gains[0], problem.dt) < 1
+    g = start.gains[0]
+    f = g.kp / 3.0
+    assert f"y x{f:.3g} (ki x{(g.ki / 0.3) / f:.3g})" in start.notes[-1]
+    assert f == pytest.approx(2.0 / 3.0)

@@ -40,18 +40,16 @@ from typing import Any
 import numpy as np
 
 from pidsynth.constraints.requirements import CROSSOVER_BAND, Instance, Requirement
-from pidsynth.errors import SolverError
 from pidsynth.synthesis.blas import single_blas_thread
+from pidsynth.synthesis.objective import objective_expression
 from pidsynth.synthesis.pid import PIDGains
 from pidsynth.synthesis.problem import ObjectiveKind, Problem
-from pidsynth.synthesis.scaling import GainScaling, make_scaling
+from pidsynth.synthesis.scaling import make_scaling
 from pidsynth.synthesis.symbolic_loop import (
-    SymbolicLoop,
     _sx_function,
     build_symbolic_loop,
 )
 
-_ABS_SMOOTHING = 1e-4  # smoothed |e| = sqrt(e^2 + d^2) - d, e normalized by the step size
 _TRUST_REGION = math.log(30.0)  # each gain within a factor 30 of its start
 _SCREEN_MARGIN = 0.05  # pointwise rows further than this (normalized) from their limit start out screened
 _SCREEN_MARGIN_DISK = 0.5  # disk rows (|S| r)^2 - 1: kept where |S| > 0.7 of its limit
@@ -74,45 +72,6 @@ def frequency_grid(problem: Problem, points: int) -> np.ndarray:
     w_hi = (math.pi / problem.dt) * 0.999 if problem.dt is not None else 20 * math.pi / step / 100
     w_lo = 2 * math.pi / (problem.horizon * 20)
     return np.logspace(math.log10(w_lo), math.log10(w_hi), points)
-
-
-# ---------------------------------------------------------------------- objective
-def _objective(sym: SymbolicLoop, problem: Problem, scaling: GainScaling, u_scale: np.ndarray) -> Any:
-    import casadi as ca
-
-    kind = problem.objective.kind
-    if kind is ObjectiveKind.MAX_INTEGRAL_GAIN:
-        terms = [-sym.theta[k] for k, (_, name, _, _) in enumerate(scaling.entries) if name == "ki"]
-        if not terms:
-            raise SolverError("objective max_integral_gain needs at least one loop with integral action (pi or pid)")
-        return ca.sum1(ca.vertcat(*terms))
-    total = 0.0
-    t = np.arange(sym.samples) * sym.step
-    for sc in problem.scenarios:
-        weight = problem.objective.weights.get(sc.name, 1.0)
-        if weight == 0:
-            continue
-        y = sym.y[sc.name]
-        if kind is not ObjectiveKind.EFFORT:
-            for j, lp in enumerate(problem.loops):
-                scale = problem.reference_size(j)
-                e = (y[lp.output, :].T - sym.target[sc.name][lp.output]) / scale
-                if kind is ObjectiveKind.IAE:
-                    term = ca.sqrt(e**2 + _ABS_SMOOTHING**2) - _ABS_SMOOTHING
-                elif kind is ObjectiveKind.ITAE:
-                    term = ca.DM(t) * (ca.sqrt(e**2 + _ABS_SMOOTHING**2) - _ABS_SMOOTHING)
-                elif kind is ObjectiveKind.ISE:
-                    term = e**2
-                else:
-                    term = ca.DM(t) * e**2
-                total = total + weight * ca.sum1(term) * sym.step
-        effort = problem.objective.effort_weight if kind is not ObjectiveKind.EFFORT else 1.0
-        if effort:
-            u = sym.u[sc.name]
-            for lp in problem.loops:
-                un = u[lp.input, :].T / u_scale[lp.input]
-                total = total + weight * effort * ca.sum1(un**2) * sym.step
-    return total
 
 
 # ---------------------------------------------------------------------- the solver
@@ -167,12 +126,12 @@ class SynthesisNLP:
         from pidsynth.constraints.requirements import input_scales
 
         self.u_scale = input_scales(problem)
-        f = _objective(self.sym, problem, self.scaling, self.u_scale)
+        f = objective_expression(self.sym, problem, self.scaling, self.u_scale)
         self._f_models = None  # the vector of model objectives (epigraph form of a worst-case objective)
         if len(self.syms) > 1 and problem.objective.kind is not ObjectiveKind.MAX_INTEGRAL_GAIN:
             from pidsynth.synthesis.problem import RobustObjective
 
-            values = [f, *(_objective(sm, pm, self.scaling, self.u_scale)
+            values = [f, *(objective_expression(sm, pm, self.scaling, self.u_scale)
                            for sm, pm in zip(self.syms[1:], self.model_problems[1:]))]
             if problem.robust.objective is RobustObjective.MEAN:
                 f = sum(values[1:], values[0]) / len(values)

@@ -233,8 +233,7 @@ def stabilize_start(problem: Problem, start: StartPoint, *, max_halvings: int = 
     level = instability(problem, gains)
     if level < 0:
         return start
-    factors = [1.0] * len(gains)
-    integral = [1.0] * len(gains)
+    initial = list(gains)
     for _ in range(max_halvings):
         best = None
         for i in range(len(gains)):
@@ -254,14 +253,15 @@ def stabilize_start(problem: Problem, start: StartPoint, *, max_halvings: int = 
         if best is None:
             return None
         level, i, gains, move = best
-        if move[0] == 0.5:
-            factors[i] *= 0.5
-        else:
-            integral[i] *= move[1]
         if level < 0:
-            detuned = ", ".join(
-                f"{lp.name} x{f:g}" + (f" (ki x{k:g})" if k != 1.0 else "")
-                for lp, f, k in zip(problem.loops, factors, integral) if f != 1.0 or k != 1.0)
+            detuned = ", ".join(_detuning(lp.name, a, b) for lp, a, b in zip(problem.loops, initial, gains) if a != b)
             return StartPoint(start.name, tuple(gains), (*start.notes, f"detuned for MIMO stability: {detuned}"),
                               start.source, start.variant)
     return None
+
+
+def _detuning(name: str, before: PIDGains, after: PIDGains) -> str:
+    """'x x0.5 (ki x0.25)': the factor on kp, and ki's further factor (from the gains, so a bound's clip shows)."""
+    f = after.kp / before.kp if before.kp else 1.0
+    k = (after.ki / before.ki) / f if before.ki and f else 1.0
+    return f"{name} x{f:.3g}" + (f" (ki x{k:.3g})" if abs(k - 1.0) > 1e-9 else "")

@@ -23,8 +23,9 @@ from pidsynth.constraints.requirements import (
 )
 from pidsynth.errors import SolverError
 from pidsynth.synthesis.nlp import NLPSolution, SynthesisNLP
+from pidsynth.synthesis.objective import verified_objective
 from pidsynth.synthesis.pid import PIDGains
-from pidsynth.synthesis.problem import ObjectiveKind, Problem
+from pidsynth.synthesis.problem import Problem
 from pidsynth.synthesis.starts import StartPoint, classical_starts, stabilize_start
 from pidsynth.synthesis.verify import (
     claimed_evaluation,
@@ -128,37 +129,6 @@ class SynthesisResult:
 
     def recurrences(self) -> tuple:
         return design_recurrences(self.problem, list(self.gains), self.problem.step)
-
-
-# ---------------------------------------------------------------------- objective, measured
-def verified_objective(problem: Problem, ev: Evaluation, gains: list[PIDGains]) -> float:
-    """The objective from the verifier's fine-grid responses (trapezoidal integrals)."""
-    kind = problem.objective.kind
-    if kind is ObjectiveKind.MAX_INTEGRAL_GAIN:
-        return -sum(math.log(abs(g.ki)) for g in gains if g.ki)
-    from pidsynth.constraints.requirements import input_scales
-
-    u_scale = input_scales(problem)
-    total = 0.0
-    for sc in problem.scenarios:
-        weight = problem.objective.weights.get(sc.name, 1.0)
-        resp = ev.responses[sc.name]
-        t = resp.t
-        if kind is not ObjectiveKind.EFFORT:
-            for j, lp in enumerate(problem.loops):
-                e = (resp.y[lp.output] - resp.target[lp.output]) / problem.reference_size(j)
-                integrand = {
-                    ObjectiveKind.IAE: np.abs(e),
-                    ObjectiveKind.ITAE: t * np.abs(e),
-                    ObjectiveKind.ISE: e**2,
-                    ObjectiveKind.ITSE: t * e**2,
-                }[kind]
-                total += weight * float(np.trapezoid(integrand, t))
-        effort = problem.objective.effort_weight if kind is not ObjectiveKind.EFFORT else 1.0
-        if effort:
-            for lp in problem.loops:
-                total += weight * effort * float(np.trapezoid((resp.u[lp.input] / u_scale[lp.input]) ** 2, t))
-    return total
 
 
 def verify_gains(problem: Problem, gains: list[PIDGains],
