@@ -176,7 +176,7 @@ def run_spec(spec: object, *, progress: Progress | None = None, time_limit: floa
         )
     if problem.solver.method == "convex":
         from pidsynth.errors import NotApplicableError
-        from pidsynth.synthesis.convex import synthesize_convex
+        from pidsynth.synthesis.convex_problem import synthesize_convex
 
         try:
             return synthesize_convex(problem, progress=progress)

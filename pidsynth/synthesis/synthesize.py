@@ -208,7 +208,7 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
 
     stable_starts = [s for s in (stabilize_start(problem, st) for st in starts) if s is not None]
     if problem.solver.start_rules is None or "convex" in problem.solver.start_rules:
-        from pidsynth.synthesis.convex import convex_start
+        from pidsynth.synthesis.convex_problem import convex_start
 
         convex = convex_start(problem)  # single PI/PID loop with an ms requirement; None otherwise
         convex = stabilize_start(problem, convex) if convex is not None else None
