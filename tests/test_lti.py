@@ -388,3 +388,22 @@ def test_fractional_output_delay_on_mimo_is_refused() -> None:
 def test_bad_sample_time(dt: float) -> None:
     with pytest.raises(PlantError, match="sample time must be positive and finite"):
         Plant.from_tf([1.0], [1.0, 1.0]).discretize(dt)
+
+
+@pytest.mark.parametrize("points", [1, 255, 256, 257, 700])  # around and across the stacked-solve chunk
+def test_frequency_response_over_many_points_against_python_control(points) -> None:
+    """Continuous and ZOH-discrete MIMO responses on grids longer than one chunk of stacked solves."""
+    plant = mimo_plant()
+    w = np.logspace(-2, 1.4, points)
+    got = plant.frequency_response(w)
+    reference = control.ss(plant.A, plant.B, plant.C, plant.D)
+    delays = np.exp(-1j * w[None, None, :] * (np.array(plant.output_delay)[:, None, None]
+                                              + np.array(plant.input_delay)[None, :, None]))
+    expected = np.stack([np.asarray(reference(1j * wk)) for wk in w], axis=-1) * delays
+    np.testing.assert_allclose(got, expected, rtol=1e-11)
+    free = Plant(plant.A, plant.B, plant.C, plant.D)
+    dt = 0.05
+    discrete = free.discretize(dt)
+    reference_z = control.sample_system(control.ss(plant.A, plant.B, plant.C, plant.D), dt, "zoh")
+    expected_z = np.stack([np.asarray(reference_z(np.exp(1j * wk * dt))) for wk in w], axis=-1)
+    np.testing.assert_allclose(discrete.frequency_response(w), expected_z, rtol=1e-10, atol=1e-13)

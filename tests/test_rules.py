@@ -343,3 +343,44 @@ def test_applicable_rules() -> None:
     assert "simc" in applicable_rules(PLANT, "pi") and "zn-frequency" in applicable_rules(PLANT, "pi")
     assert "zn-ultimate" not in applicable_rules(Plant.from_tf([1.0], [0.3, 0.5, 100.0]), "p")
     assert applicable_rules(LAG, "pd") == ["cohen-coon"]
+
+
+def test_rules_on_one_plant_identify_its_model_once(monkeypatch):
+    """The FOPDT model and the ultimate point are computed once per plant and shared by the rules."""
+    from pidsynth.synthesis import rules as rules_module
+
+    monkeypatch.setattr(rules_module, "_model_cache", type(rules_module._model_cache)())
+    counts = {"fopdt": 0, "ultimate": 0}
+    identify, ultimate = rules_module.identify_plant_fopdt, rules_module.ultimate_point
+
+    def counted_identify(*args, **kwargs):
+        counts["fopdt"] += 1
+        return identify(*args, **kwargs)
+
+    def counted_ultimate(*args, **kwargs):
+        counts["ultimate"] += 1
+        return ultimate(*args, **kwargs)
+
+    monkeypatch.setattr(rules_module, "identify_plant_fopdt", counted_identify)
+    monkeypatch.setattr(rules_module, "ultimate_point", counted_ultimate)
+    lag3 = Plant.from_tf([1.0], np.poly([-1.0, -2.0, -4.0]))
+    first = {rule: tune(lag3, rule, structure="pi") for rule in ("zn-step", "chr-setpoint-0", "amigo", "zn-ultimate", "tyreus-luyben")}
+    assert counts == {"fopdt": 1, "ultimate": 1}
+    # the same numbers in a new plant object share the entry; other numbers or another method do not
+    again = tune(Plant.from_tf([1.0], np.poly([-1.0, -2.0, -4.0])), "zn-step", structure="pi")
+    assert counts == {"fopdt": 1, "ultimate": 1}
+    assert again.gains == first["zn-step"].gains
+    tune(Plant.from_tf([1.0], np.poly([-1.0, -2.0, -5.0])), "zn-step", structure="pi")
+    tune(lag3, "zn-step", structure="pi", identification="two-point")
+    assert counts["fopdt"] == 3
+
+
+def test_shared_models_give_the_gains_of_a_fresh_computation(monkeypatch):
+    from pidsynth.synthesis import rules as rules_module
+
+    lag3 = Plant.from_tf([1.0], np.poly([-1.0, -2.0, -4.0]))
+    warm = tune(lag3, "amigo", structure="pid")  # (the model may come from the cache here)
+    monkeypatch.setattr(rules_module, "_CACHE_SIZE", 0)
+    monkeypatch.setattr(rules_module, "_model_cache", type(rules_module._model_cache)())
+    cold = tune(lag3, "amigo", structure="pid")
+    assert warm.gains == cold.gains

@@ -211,12 +211,7 @@ class Plant:
         elif n == 0:
             out[:] = self.D[:, :, None]
         else:
-            # Hessenberg form keeps the per-frequency solves cheap and accurate.
-            H, Q = scipy.linalg.hessenberg(self.A, calc_q=True)
-            Bh, Ch = Q.T @ self.B, self.C @ Q
-            eye = np.eye(n)
-            for k, wk in enumerate(w):
-                out[:, :, k] = Ch @ np.linalg.solve(1j * wk * eye - H, Bh) + self.D
+            out[:] = _resolvent_response(self.A, self.B, self.C, self.D, 1j * w)
         if self.has_delay:
             li = np.asarray(self.input_delay)[None, :, None]
             lo = np.asarray(self.output_delay)[:, None, None]
@@ -427,11 +422,7 @@ class DiscretePlant:
         if n == 0:
             out[:] = self.D[:, :, None]
             return out
-        H, Q = scipy.linalg.hessenberg(self.A, calc_q=True)
-        Bh, Ch = Q.T @ self.B, self.C @ Q
-        eye = np.eye(n)
-        for k, zk in enumerate(z):
-            out[:, :, k] = Ch @ np.linalg.solve(zk * eye - H, Bh) + self.D
+        out[:] = _resolvent_response(self.A, self.B, self.C, self.D, z)
         return out
 
     def simulate(self, u: object, x0: object = None) -> np.ndarray:
@@ -455,6 +446,28 @@ class DiscretePlant:
 
 
 # ---------------------------------------------------------------------- helpers
+_RESOLVENT_CHUNK = 256  # points per stacked solve: (chunk, n, n) complex matrices at a time
+
+
+def _resolvent_response(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``C (p I - A)^-1 B + D`` at each complex point ``p``, shape ``(outputs, inputs, len(points))``.
+
+    In Hessenberg form (accurate), with the solves stacked: one LAPACK call per
+    chunk of points instead of one numpy call per point (the verifier's
+    margin refinement asks for thousands of single frequencies).
+    """
+    n = A.shape[0]
+    H, Q = scipy.linalg.hessenberg(A, calc_q=True)
+    Bh, Ch = Q.T @ B, C @ Q
+    eye = np.eye(n)
+    out = np.empty((C.shape[0], B.shape[1], points.size), dtype=complex)
+    for start in range(0, points.size, _RESOLVENT_CHUNK):
+        chunk = points[start:start + _RESOLVENT_CHUNK]
+        X = np.linalg.solve(chunk[:, None, None] * eye - H, np.broadcast_to(Bh, (chunk.size, *Bh.shape)))
+        out[:, :, start:start + chunk.size] = np.moveaxis(Ch @ X + D, 0, -1)
+    return out
+
+
 def _tf_to_ss(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, ...]:
     """Controllable canonical form of a proper SISO transfer function (den monic)."""
     n = den.size - 1

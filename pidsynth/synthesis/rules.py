@@ -21,10 +21,14 @@ from __future__ import annotations
 
 import difflib
 import math
-from collections.abc import Mapping
+import threading
+from collections import OrderedDict
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, Literal
+
+import numpy as np
 
 from pidsynth.errors import NotApplicableError, PlantError
 from pidsynth.plant.fopdt import FOPDT
@@ -491,8 +495,36 @@ def _structure(structure: Structure | str) -> Structure:
 _LIGHT_DAMPING = 0.3
 
 
+# Identified FOPDT models and ultimate points, by plant: the classical starts apply some ten rules to each
+# loop's channel, and each rule used to identify the same model again (on the stage, 24 identifications
+# and 6 ultimate points took 2.9 s of the demo's 3.3 s of starting points). The values are frozen, and a
+# key holds every number the computations read.
+_CACHE_SIZE = 64
+_model_cache: OrderedDict[tuple, Any] = OrderedDict()
+_cache_lock = threading.Lock()
+
+
+def _plant_key(plant: Plant) -> tuple:
+    arrays = [plant.A, plant.B, plant.C, plant.D, *(plant.tf_data or ())]
+    return (tuple((a.dtype.str, a.shape, a.tobytes()) for a in map(np.asarray, arrays)),
+            tuple(plant.input_delay), tuple(plant.output_delay), plant.delay_model)
+
+
+def _cached(key: tuple, make: Callable[[], Any]) -> Any:
+    with _cache_lock:
+        if key in _model_cache:
+            _model_cache.move_to_end(key)
+            return _model_cache[key]
+    value = make()  # (outside the lock: it may take a while; a failure is not cached)
+    with _cache_lock:
+        _model_cache[key] = value
+        while len(_model_cache) > _CACHE_SIZE:
+            _model_cache.popitem(last=False)
+    return value
+
+
 class _Models:
-    """The models a rule may need, computed once and on demand."""
+    """The models a rule may need, computed once and on demand (and shared across rules, by plant)."""
 
     def __init__(self, plant: Plant | None, fopdt: FOPDT | None, identification: str) -> None:
         self._plant = plant
@@ -507,12 +539,15 @@ class _Models:
 
     def fopdt(self) -> FOPDT:
         if self._fopdt is None:
-            self._fopdt = identify_plant_fopdt(self._plant, method=self._identification)
+            plant, method = self._plant, self._identification
+            self._fopdt = _cached(("fopdt", _plant_key(plant), method),
+                                  lambda: identify_plant_fopdt(plant, method=method))
         return self._fopdt
 
     def ultimate(self) -> UltimatePoint:
         if self._ultimate is None:
-            self._ultimate = ultimate_point(self.plant())
+            plant = self.plant()
+            self._ultimate = _cached(("ultimate", _plant_key(plant)), lambda: ultimate_point(plant))
         return self._ultimate
 
     def fopdt_caveats(self) -> list[str]:
