@@ -303,3 +303,66 @@ def test_the_compiled_jacobian_is_as_sparse_as_the_coupling():
         block = structural[offset: offset + (ny + nu) * traj.samples]
         assert not block[:, unreached].any(), name
         assert block.any(), name
+
+
+def _cache_case(monkeypatch, folder):
+    monkeypatch.setenv("PIDSYNTH_CACHE_DIR", str(folder))
+    monkeypatch.setattr(trajectories, "_compiled", OrderedDict())  # as in a new process
+    problem = _blocks()
+    return problem, make_scaling(problem, BLOCK_GAINS)
+
+
+@needs_compiler
+def test_a_compiled_library_is_kept_for_a_later_run(monkeypatch, tmp_path):
+    problem, scaling = _cache_case(monkeypatch, tmp_path / "cache")
+    first = build_trajectories(problem, scaling, "always")
+    stored = list((tmp_path / "cache").glob("trajectories-*"))
+    assert first.compiled and len(stored) == 1
+    monkeypatch.setattr(trajectories, "_compiled", OrderedDict())  # a new process...
+
+    def no_compiler(*args, **kwargs):
+        raise AssertionError("the compiler ran")
+
+    monkeypatch.setattr(trajectories.subprocess, "run", no_compiler)
+    again = build_trajectories(problem, scaling, "always")  # ...loads the stored library, with no compiler run
+    assert again.compiled
+    theta0 = _theta(scaling)
+    (y1, j1), (y2, j2) = _values_and_jacobian(first, theta0), _values_and_jacobian(again, theta0)
+    assert np.array_equal(y1, y2) and np.array_equal(j1, j2)
+
+
+@needs_compiler
+def test_an_unloadable_stored_library_is_compiled_again_and_replaced(monkeypatch, tmp_path):
+    problem, scaling = _cache_case(monkeypatch, tmp_path / "cache")
+    build_trajectories(problem, scaling, "always")
+    (stored,) = (tmp_path / "cache").glob("trajectories-*")
+    stored.write_bytes(b"junk")
+    monkeypatch.setattr(trajectories, "_compiled", OrderedDict())
+    traj = build_trajectories(problem, scaling, "always")
+    assert traj.compiled
+    assert stored.stat().st_size > 4  # the library again, not the junk
+    assert not list((tmp_path / "cache").glob(".*partial"))
+
+
+@needs_compiler
+def test_an_empty_cache_setting_keeps_no_library(monkeypatch, tmp_path):
+    monkeypatch.setenv("PIDSYNTH_CACHE_DIR", "")
+    assert trajectories.library_cache_dir() is None
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setattr(trajectories, "_compiled", OrderedDict())
+    problem = _blocks()
+    assert build_trajectories(problem, make_scaling(problem, BLOCK_GAINS), "always").compiled
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_default_cache_folder_follows_the_platform(monkeypatch, tmp_path):
+    monkeypatch.delenv("PIDSYNTH_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setenv("LOCALAPPDATA", str(tmp_path))
+    folder = trajectories.library_cache_dir()
+    if trajectories.sys.platform == "darwin":
+        assert folder is not None and folder.parts[-3:] == ("Library", "Caches", "pidsynth")
+    elif trajectories.sys.platform == "win32":
+        assert folder == tmp_path / "pidsynth" / "Cache"
+    else:
+        assert folder == tmp_path / "pidsynth"

@@ -7,7 +7,8 @@ gains come from a second step function that carries ``dz/dtheta`` beside the
 state, with the coefficients' own gain derivatives as inputs, each with the
 sparsity its scenario gives it. Both, and the reverse sweep of the first, are
 C-compiled when a C compiler is at hand (about 1.5 s for the stage, once per
-problem and reference gains in a process: the gain scaling is compiled in).
+problem and reference gains: the gain scaling is compiled in), and the library
+is kept between runs in a cache folder (:func:`library_cache_dir`).
 Without one, the same step is unrolled into one SX graph and differentiated
 by CasADi (the same numbers, about 3x slower for the stage; interpreted, the
 compact step would be slower still).
@@ -20,8 +21,10 @@ derivatives.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
+import platform
 import shlex
 import shutil
 import subprocess
@@ -29,6 +32,7 @@ import sys
 import tempfile
 from collections import OrderedDict
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -39,6 +43,7 @@ _COMPILE_TIMEOUT_S = 120.0
 # -O1: on the stage it compiles in 0.6 s against 1.0 s at -O2, for a Jacobian about 7 % slower
 _COMPILE_FLAGS = ("-O1",)
 _CACHE_SIZE = 32
+_STORED_LIBRARIES = 32  # compiled libraries kept in the cache folder between runs (newest first)
 # digest of the C source and compiler -> (the loaded functions, or None and why not), least recently used first
 _compiled: OrderedDict[str, tuple[list[Any] | None, str]] = OrderedDict()
 
@@ -196,6 +201,64 @@ def _error_line(stderr: str) -> str:
     return (errors or lines or ["no message"])[0]
 
 
+def _remember(digest: str, outcome: tuple[list[Any] | None, str]) -> None:
+    _compiled[digest] = outcome
+    while len(_compiled) > _CACHE_SIZE:
+        _compiled.popitem(last=False)  # (a function still in use keeps its library loaded)
+
+
+def library_cache_dir() -> Path | None:
+    """Where compiled trajectory libraries are kept between runs; None: not kept.
+
+    ``PIDSYNTH_CACHE_DIR`` chooses the folder (empty: keep none); by default
+    the platform's user cache folder (``$XDG_CACHE_HOME`` or ``~/.cache`` on
+    Linux, ``~/Library/Caches`` on macOS, ``%LOCALAPPDATA%`` on Windows), in
+    ``pidsynth``. A library is found again by the digest of its C source and
+    compiler command, so a run of the same problem from the same reference
+    gains skips the compile (about 1.5 s on the stage).
+    """
+    value = os.environ.get("PIDSYNTH_CACHE_DIR")
+    if value is not None:
+        return Path(value).expanduser() if value.strip() else None
+    if sys.platform == "win32":
+        base = os.environ.get("LOCALAPPDATA")
+        return Path(base) / "pidsynth" / "Cache" if base else None
+    if sys.platform == "darwin":
+        return Path.home() / "Library" / "Caches" / "pidsynth"
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "pidsynth"
+
+
+def _stored_name(digest: str, suffix: str) -> str:
+    # (a cache folder may be shared by machines of other architectures)
+    key = hashlib.sha256(f"{digest} {sys.platform} {platform.machine()}".encode()).hexdigest()
+    return f"trajectories-{key[:40]}{suffix}"
+
+
+def _stored_library(digest: str, suffix: str) -> Path | None:
+    folder = library_cache_dir()
+    path = folder / _stored_name(digest, suffix) if folder is not None else None
+    return path if path is not None and path.is_file() else None
+
+
+def _store_library(library: str, digest: str, suffix: str) -> None:
+    """Keep a compiled library for later runs (best effort: a cache that cannot be written is skipped)."""
+    folder = library_cache_dir()
+    if folder is None:
+        return
+    target = folder / _stored_name(digest, suffix)
+    partial = folder / f".{target.name}.{os.getpid()}.partial"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(library, partial)
+        os.replace(partial, target)  # (never half a library under the final name)
+        kept = sorted(folder.glob(f"trajectories-*{suffix}"), key=lambda p: p.stat().st_mtime, reverse=True)
+        for old in kept[_STORED_LIBRARIES:]:
+            old.unlink(missing_ok=True)
+    except OSError:
+        with contextlib.suppress(OSError):
+            partial.unlink(missing_ok=True)
+
+
 def _compile(functions: list[Any]) -> tuple[list[Any] | None, str]:
     """The functions as one compiled C library, or None and the reason."""
     import casadi as ca
@@ -213,16 +276,26 @@ def _compile(functions: list[Any]) -> tuple[list[Any] | None, str]:
         generator.generate(work + os.sep)
         source = os.path.join(work, "pidsynth_trajectories.c")
         with open(source, "rb") as fh:
-            digest = hashlib.sha256(fh.read() + " ".join(compiler).encode()).hexdigest()
+            digest = hashlib.sha256(fh.read() + " ".join([*compiler, *_COMPILE_FLAGS]).encode()).hexdigest()
         if digest in _compiled:
             _compiled.move_to_end(digest)
             return _compiled[digest]
-        library = os.path.join(work, "pidsynth_trajectories" + (".dll" if sys.platform == "win32" else ".so"))
+        suffix = ".dll" if sys.platform == "win32" else ".so"
+        stored = _stored_library(digest, suffix)
+        if stored is not None:
+            try:
+                outcome: tuple[list[Any] | None, str] = ([ca.external(f.name(), str(stored)) for f in functions], "")
+            except RuntimeError:
+                pass  # unreadable or foreign: compiled again below, and replaced
+            else:
+                _remember(digest, outcome)
+                return outcome
+        library = os.path.join(work, "pidsynth_trajectories" + suffix)
         command = [*compiler, *_COMPILE_FLAGS, "-shared", "-fPIC", "-o", library, source, "-lm"]
         try:
             done = subprocess.run(command, capture_output=True, text=True, timeout=_COMPILE_TIMEOUT_S, check=False)
         except (OSError, subprocess.TimeoutExpired) as exc:
-            outcome: tuple[list[Any] | None, str] = (None, f"the C compiler {compiler[0]} failed to run ({exc})")
+            outcome = (None, f"the C compiler {compiler[0]} failed to run ({exc})")
         else:
             if done.returncode != 0:
                 outcome = (None, f"the C compiler {compiler[0]} failed ({_error_line(done.stderr)})")
@@ -233,10 +306,10 @@ def _compile(functions: list[Any]) -> tuple[list[Any] | None, str]:
                     first = (str(exc).strip().splitlines() or ["no message"])[0]
                     outcome = (None, (f"cannot load the compiled library ({first}); point TMPDIR at a directory "
                                       "that allows executables"))
+                else:
+                    _store_library(library, digest, suffix)
         # failures too: a broken compiler is not run again for the same code
-        _compiled[digest] = outcome
-        while len(_compiled) > _CACHE_SIZE:
-            _compiled.popitem(last=False)  # (a function still in use keeps its library loaded)
+        _remember(digest, outcome)
         return outcome
     finally:
         # a loaded library stays mapped after its file is gone (where the platform allows removing it)
