@@ -14,6 +14,16 @@ input with r = 0, Ms on a dense grid. Timings are wall-clock seconds per plant
 
 from __future__ import annotations
 
+import atexit
+import os
+import shutil
+import tempfile
+
+# builds are timed cold: a fresh folder for the compiled simulation libraries (not the user's cache)
+if "PIDSYNTH_CACHE_DIR" not in os.environ:
+    os.environ["PIDSYNTH_CACHE_DIR"] = tempfile.mkdtemp(prefix="pidsynth-bench-")
+    atexit.register(shutil.rmtree, os.environ["PIDSYNTH_CACHE_DIR"], True)
+
 import argparse
 import sys
 import time

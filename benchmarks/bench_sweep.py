@@ -17,10 +17,18 @@ the number of workers, the workers are competing for the CPUs.
 
 from __future__ import annotations
 
-import argparse
+import atexit
 import os
-import sys
+import shutil
 import tempfile
+
+# builds are timed cold: a fresh folder for the compiled simulation libraries (not the user's cache)
+if "PIDSYNTH_CACHE_DIR" not in os.environ:
+    os.environ["PIDSYNTH_CACHE_DIR"] = tempfile.mkdtemp(prefix="pidsynth-bench-")
+    atexit.register(shutil.rmtree, os.environ["PIDSYNTH_CACHE_DIR"], True)
+
+import argparse
+import sys
 import time
 from pathlib import Path
 

@@ -407,3 +407,21 @@ def test_frequency_response_over_many_points_against_python_control(points) -> N
     reference_z = control.sample_system(control.ss(plant.A, plant.B, plant.C, plant.D), dt, "zoh")
     expected_z = np.stack([np.asarray(reference_z(np.exp(1j * wk * dt))) for wk in w], axis=-1)
     np.testing.assert_allclose(discrete.frequency_response(w), expected_z, rtol=1e-10, atol=1e-13)
+
+
+def test_frequency_response_in_small_chunks_equals_one_point_at_a_time(monkeypatch) -> None:
+    """The chunk size follows the matrix size; every chunking gives the per-point values."""
+    from pidsynth.plant import lti
+
+    rng = np.random.default_rng(3)
+    n = 12
+    A = rng.normal(size=(n, n)) - 4 * np.eye(n)
+    B, C, D = rng.normal(size=(n, 2)), rng.normal(size=(3, n)), rng.normal(size=(3, 2))
+    points = 1j * np.logspace(-1, 2, 41)
+    expected = np.stack([C @ np.linalg.solve(p * np.eye(n) - A, B) + D for p in points], axis=-1)
+    whole = lti._resolvent_response(A, B, C, D, points)
+    monkeypatch.setattr(lti, "_RESOLVENT_ENTRIES", 5 * n * n)  # chunks of 5 points
+    chunked = lti._resolvent_response(A, B, C, D, points)
+    np.testing.assert_allclose(whole, expected, rtol=1e-12)
+    np.testing.assert_array_equal(chunked, whole)
+    assert lti._resolvent_response(A, B, C, D, points[:0]).shape == (3, 2, 0)

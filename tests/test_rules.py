@@ -379,7 +379,9 @@ def test_shared_models_give_the_gains_of_a_fresh_computation(monkeypatch):
     from pidsynth.synthesis import rules as rules_module
 
     lag3 = Plant.from_tf([1.0], np.poly([-1.0, -2.0, -4.0]))
-    warm = tune(lag3, "amigo", structure="pid")  # (the model may come from the cache here)
+    tune(lag3, "amigo", structure="pid")
+    assert ("fopdt", rules_module._plant_key(lag3), "tangent") in rules_module._model_cache
+    warm = tune(lag3, "amigo", structure="pid")  # the shared model
     monkeypatch.setattr(rules_module, "_CACHE_SIZE", 0)
     monkeypatch.setattr(rules_module, "_model_cache", type(rules_module._model_cache)())
     cold = tune(lag3, "amigo", structure="pid")

@@ -366,3 +366,49 @@ def test_the_default_cache_folder_follows_the_platform(monkeypatch, tmp_path):
         assert folder == tmp_path / "pidsynth" / "Cache"
     else:
         assert folder == tmp_path / "pidsynth"
+
+
+@needs_compiler
+def test_a_cache_lookup_that_fails_does_not_stop_the_build(monkeypatch, tmp_path):
+    problem, scaling = _cache_case(monkeypatch, tmp_path / "cache")
+
+    def denied(folder):
+        raise PermissionError(13, "Permission denied", str(folder))
+
+    monkeypatch.setattr(trajectories, "_usable_folder", denied)
+    assert build_trajectories(problem, scaling, "always").compiled
+
+
+def test_no_home_directory_means_no_cache(monkeypatch):
+    def homeless():
+        raise RuntimeError("Could not determine home directory.")
+
+    monkeypatch.delenv("PIDSYNTH_CACHE_DIR", raising=False)
+    monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
+    monkeypatch.setattr(trajectories.Path, "home", staticmethod(homeless))
+    if trajectories.sys.platform != "win32":
+        assert trajectories.library_cache_dir() is None
+    monkeypatch.setenv("PIDSYNTH_CACHE_DIR", "~nosuchuser-pidsynth/cache")
+    assert trajectories.library_cache_dir() is None
+
+
+@needs_compiler
+@pytest.mark.skipif(not hasattr(trajectories.os, "getuid"), reason="POSIX permissions")
+def test_a_folder_others_may_write_to_is_not_used(monkeypatch, tmp_path):
+    """A stored library is code this process would run: a planted file in a shared folder is never loaded."""
+    folder = tmp_path / "shared"
+    folder.mkdir()
+    folder.chmod(0o777)
+    problem, scaling = _cache_case(monkeypatch, folder)
+    build_trajectories(problem, scaling, "always")
+    assert list(folder.iterdir()) == []  # nothing stored there
+    # a file planted under the name the library is stored under is not loaded either
+    folder.chmod(0o700)
+    monkeypatch.setattr(trajectories, "_compiled", OrderedDict())
+    build_trajectories(problem, scaling, "always")
+    (stored,) = folder.glob("trajectories-*")
+    stored.write_bytes(b"planted")
+    folder.chmod(0o777)
+    monkeypatch.setattr(trajectories, "_compiled", OrderedDict())
+    assert build_trajectories(problem, scaling, "always").compiled
+    assert stored.read_bytes() == b"planted"  # neither loaded nor replaced

@@ -446,7 +446,8 @@ class DiscretePlant:
 
 
 # ---------------------------------------------------------------------- helpers
-_RESOLVENT_CHUNK = 256  # points per stacked solve: (chunk, n, n) complex matrices at a time
+_RESOLVENT_CHUNK = 256  # points per stacked solve at most: (chunk, n, n) complex matrices at a time
+_RESOLVENT_ENTRIES = 2**20  # ... and at most this many matrix entries per chunk (16 MB, whatever n)
 
 
 def _resolvent_response(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -461,8 +462,9 @@ def _resolvent_response(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarr
     Bh, Ch = Q.T @ B, C @ Q
     eye = np.eye(n)
     out = np.empty((C.shape[0], B.shape[1], points.size), dtype=complex)
-    for start in range(0, points.size, _RESOLVENT_CHUNK):
-        chunk = points[start:start + _RESOLVENT_CHUNK]
+    size = max(1, min(_RESOLVENT_CHUNK, _RESOLVENT_ENTRIES // max(n * n, 1)))
+    for start in range(0, points.size, size):
+        chunk = points[start:start + size]
         X = np.linalg.solve(chunk[:, None, None] * eye - H, np.broadcast_to(Bh, (chunk.size, *Bh.shape)))
         out[:, :, start:start + chunk.size] = np.moveaxis(Ch @ X + D, 0, -1)
     return out

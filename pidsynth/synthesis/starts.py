@@ -249,10 +249,10 @@ def stabilize_start(problem: Problem, start: StartPoint, *, max_halvings: int = 
                 trial[i] = moved
                 value = instability(problem, trial)
                 if best is None or value < best[0]:
-                    best = (value, i, trial, move)
+                    best = (value, trial)
         if best is None:
             return None
-        level, i, gains, move = best
+        level, gains = best
         if level < 0:
             detuned = ", ".join(_detuning(lp.name, a, b) for lp, a, b in zip(problem.loops, initial, gains) if a != b)
             return StartPoint(start.name, tuple(gains), (*start.notes, f"detuned for MIMO stability: {detuned}"),
@@ -261,7 +261,7 @@ def stabilize_start(problem: Problem, start: StartPoint, *, max_halvings: int = 
 
 
 def _detuning(name: str, before: PIDGains, after: PIDGains) -> str:
-    """'x x0.5 (ki x0.25)': the factor on kp, and ki's further factor (from the gains, so a bound's clip shows)."""
+    """'theta x0.5 (ki x0.25)': the factor on kp, and ki's further factor (from the gains: a bound's clip shows)."""
     f = after.kp / before.kp if before.kp else 1.0
     k = (after.ki / before.ki) / f if before.ki and f else 1.0
     return f"{name} x{f:.3g}" + (f" (ki x{k:.3g})" if abs(k - 1.0) > 1e-9 else "")

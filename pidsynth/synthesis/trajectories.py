@@ -30,6 +30,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from collections import OrderedDict
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -44,6 +45,7 @@ _COMPILE_TIMEOUT_S = 120.0
 _COMPILE_FLAGS = ("-O1",)
 _CACHE_SIZE = 32
 _STORED_LIBRARIES = 32  # compiled libraries kept in the cache folder between runs (newest first)
+_STORE_FORMAT = 1  # part of a stored library's name: raise it when what is stored changes
 # digest of the C source and compiler -> (the loaded functions, or None and why not), least recently used first
 _compiled: OrderedDict[str, tuple[list[Any] | None, str]] = OrderedDict()
 
@@ -210,34 +212,65 @@ def _remember(digest: str, outcome: tuple[list[Any] | None, str]) -> None:
 def library_cache_dir() -> Path | None:
     """Where compiled trajectory libraries are kept between runs; None: not kept.
 
-    ``PIDSYNTH_CACHE_DIR`` chooses the folder (empty: keep none); by default
-    the platform's user cache folder (``$XDG_CACHE_HOME`` or ``~/.cache`` on
-    Linux, ``~/Library/Caches`` on macOS, ``%LOCALAPPDATA%`` on Windows), in
-    ``pidsynth``. A library is found again by the digest of its C source and
-    compiler command, so a run of the same problem from the same reference
-    gains skips the compile (about 1.5 s on the stage).
+    ``PIDSYNTH_CACHE_DIR`` chooses the folder (empty: keep none). By default it
+    is ``$XDG_CACHE_HOME/pidsynth`` (else ``~/.cache/pidsynth``) on Linux,
+    ``~/Library/Caches/pidsynth`` on macOS and ``%LOCALAPPDATA%\\pidsynth\\Cache``
+    on Windows. A library is found again by the digest of its C source,
+    compiler command, platform and C library, so a run of the same problem
+    from the same reference gains skips the compile (about 1.5 s on the
+    stage). The folder is the user's own: one that others may write to is
+    not used (see :func:`_usable_folder`).
     """
     value = os.environ.get("PIDSYNTH_CACHE_DIR")
-    if value is not None:
-        return Path(value).expanduser() if value.strip() else None
-    if sys.platform == "win32":
-        base = os.environ.get("LOCALAPPDATA")
-        return Path(base) / "pidsynth" / "Cache" if base else None
-    if sys.platform == "darwin":
-        return Path.home() / "Library" / "Caches" / "pidsynth"
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "pidsynth"
+    try:
+        if value is not None:
+            return Path(value).expanduser() if value.strip() else None
+        if sys.platform == "win32":
+            base = os.environ.get("LOCALAPPDATA")
+            return Path(base) / "pidsynth" / "Cache" if base else None
+        if sys.platform == "darwin":
+            return Path.home() / "Library" / "Caches" / "pidsynth"
+        return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "pidsynth"
+    except (RuntimeError, OSError):  # no home directory to be found (e.g. a container's unnamed user)
+        return None
+
+
+def _usable_folder(folder: Path) -> bool:
+    """The folder is a directory of this user that nobody else may write to (POSIX; elsewhere: a directory).
+
+    A library loaded from the cache runs as code in this process, so a
+    folder another user could plant a file in is never used.
+    """
+    try:
+        info = folder.stat()
+    except OSError:
+        return False
+    if not folder.is_dir():
+        return False
+    if hasattr(os, "getuid"):
+        return info.st_uid == os.getuid() and not info.st_mode & 0o022
+    return True
 
 
 def _stored_name(digest: str, suffix: str) -> str:
-    # (a cache folder may be shared by machines of other architectures)
-    key = hashlib.sha256(f"{digest} {sys.platform} {platform.machine()}".encode()).hexdigest()
+    # (a cache folder may be shared by machines of other architectures or C libraries)
+    machine = f"{_STORE_FORMAT} {sys.platform} {platform.machine()} {' '.join(platform.libc_ver())}"
+    key = hashlib.sha256(f"{digest} {machine}".encode()).hexdigest()
     return f"trajectories-{key[:40]}{suffix}"
 
 
 def _stored_library(digest: str, suffix: str) -> Path | None:
     folder = library_cache_dir()
-    path = folder / _stored_name(digest, suffix) if folder is not None else None
-    return path if path is not None and path.is_file() else None
+    if folder is None:
+        return None
+    path = folder / _stored_name(digest, suffix)
+    try:
+        if not (_usable_folder(folder) and path.is_file()):
+            return None
+        os.utime(path)  # (the pruning keeps the most recently used)
+    except OSError:
+        return None
+    return path
 
 
 def _store_library(library: str, digest: str, suffix: str) -> None:
@@ -246,17 +279,42 @@ def _store_library(library: str, digest: str, suffix: str) -> None:
     if folder is None:
         return
     target = folder / _stored_name(digest, suffix)
-    partial = folder / f".{target.name}.{os.getpid()}.partial"
+    partial = None
     try:
-        folder.mkdir(parents=True, exist_ok=True)
+        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+        if not _usable_folder(folder):
+            return
+        handle, partial = tempfile.mkstemp(prefix=".partial-", dir=folder)  # (an unpredictable name)
+        os.close(handle)
         shutil.copyfile(library, partial)
         os.replace(partial, target)  # (never half a library under the final name)
-        kept = sorted(folder.glob(f"trajectories-*{suffix}"), key=lambda p: p.stat().st_mtime, reverse=True)
-        for old in kept[_STORED_LIBRARIES:]:
-            old.unlink(missing_ok=True)
+        partial = None
     except OSError:
-        with contextlib.suppress(OSError):
-            partial.unlink(missing_ok=True)
+        return
+    finally:
+        if partial is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(partial)
+    _prune(folder, suffix)
+
+
+def _prune(folder: Path, suffix: str) -> None:
+    """At most ``_STORED_LIBRARIES`` libraries, the most recently used; stray partial copies an hour old go."""
+    def used(path: Path) -> float:
+        try:
+            return path.stat().st_mtime
+        except OSError:
+            return 0.0
+
+    now = time.time()
+    stale = [p for p in folder.glob(".partial-*") if now - used(p) > 3600]
+    for old in [*sorted(folder.glob(f"trajectories-*{suffix}"), key=used, reverse=True)[_STORED_LIBRARIES:], *stale]:
+        with contextlib.suppress(OSError):  # (e.g. a library another process has loaded, on Windows)
+            old.unlink()
+
+
+def _command(compiler: list[str], library: str, source: str) -> list[str]:
+    return [*compiler, *_COMPILE_FLAGS, "-shared", "-fPIC", "-o", library, source, "-lm"]
 
 
 def _compile(functions: list[Any]) -> tuple[list[Any] | None, str]:
@@ -276,7 +334,7 @@ def _compile(functions: list[Any]) -> tuple[list[Any] | None, str]:
         generator.generate(work + os.sep)
         source = os.path.join(work, "pidsynth_trajectories.c")
         with open(source, "rb") as fh:
-            digest = hashlib.sha256(fh.read() + " ".join([*compiler, *_COMPILE_FLAGS]).encode()).hexdigest()
+            digest = hashlib.sha256(fh.read() + " ".join(_command(compiler, "LIBRARY", "SOURCE")).encode()).hexdigest()
         if digest in _compiled:
             _compiled.move_to_end(digest)
             return _compiled[digest]
@@ -291,7 +349,7 @@ def _compile(functions: list[Any]) -> tuple[list[Any] | None, str]:
                 _remember(digest, outcome)
                 return outcome
         library = os.path.join(work, "pidsynth_trajectories" + suffix)
-        command = [*compiler, *_COMPILE_FLAGS, "-shared", "-fPIC", "-o", library, source, "-lm"]
+        command = _command(compiler, library, source)
         try:
             done = subprocess.run(command, capture_output=True, text=True, timeout=_COMPILE_TIMEOUT_S, check=False)
         except (OSError, subprocess.TimeoutExpired) as exc:
