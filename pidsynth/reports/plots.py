@@ -87,11 +87,12 @@ def figure(rows: int = 1, cols: int = 1, *, width: float = 9.0, height: float = 
 
 def _log_x(ax: object) -> None:
     """Log frequency axis with plain decade labels (1e-2 ... 1e3): no mathtext to typeset, much faster."""
-    from matplotlib.ticker import FuncFormatter, NullFormatter
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     ax.set_xscale("log")  # type: ignore[attr-defined]
     ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))  # type: ignore[attr-defined]
     ax.xaxis.set_minor_formatter(NullFormatter())  # type: ignore[attr-defined]
+    ax.xaxis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))  # type: ignore[attr-defined]
 
 
 def to_svg(fig: object, title: str) -> str:
