@@ -216,7 +216,7 @@ def _run(spec_path: Path, out: Path, *, quiet: bool, as_json: bool, time_limit: 
     if as_json:
         typer.echo(json.dumps(result_dict(result, exports=export_record(result, spec)), indent=2, allow_nan=False))
     elif not quiet:
-        typer.echo(summary_text(result), nl=False)
+        typer.echo(summary_text(result, exports=export_record(result, spec)), nl=False)
     return exit_code(result)
 
 

@@ -187,8 +187,8 @@ def _fmt(value: float | None, digits: int = 4) -> str:
     return f"{value:.{digits}g}"
 
 
-def summary_text(result: SynthesisResult) -> str:
-    """A plain-text summary: verdict, gains, requirements, baselines, solver."""
+def summary_text(result: SynthesisResult, *, exports: dict[str, Any] | None = None) -> str:
+    """A plain-text summary: verdict, gains, requirements, baselines, solver (and code exports, if given)."""
     p = result.problem
     lines = [
         f"pidsynth result: {p.name}",
@@ -224,6 +224,9 @@ def summary_text(result: SynthesisResult) -> str:
         f"{result.solver.solve_time_s:.3f} s solve + {result.solver.build_time_s:.3f} s model build, "
         f"start '{result.solver.start_point}'",
     ]
+    if exports is not None and exports.get("requested"):
+        lines.append(f"code exports: {', '.join(exports['written'])}" if exports["skipped"] is None
+                     else f"code exports: none ({exports['skipped']})")
     return "\n".join(lines) + "\n"
 
 
@@ -258,5 +261,5 @@ def write_outputs(result: SynthesisResult, out_dir: Path, *, exports: dict[str, 
     json_path = out_dir / "result.json"
     text_path = out_dir / "summary.txt"
     write_atomic(json_path, json.dumps(result_dict(result, exports=exports), indent=2, allow_nan=False) + "\n")
-    write_atomic(text_path, summary_text(result))
+    write_atomic(text_path, summary_text(result, exports=exports))
     return [json_path, text_path]

@@ -40,6 +40,7 @@ def test_demo_records_the_exports_it_wrote(demo):
     assert result["exports"] == {"requested": ["json", "c", "st", "python"],
                                  "written": ["json", "c", "st", "python"], "skipped": None}
     assert (out / "export").is_dir() and any((out / "export").iterdir())
+    assert "code exports: json, c, st, python" in (out / "summary.txt").read_text()
 
 
 def test_every_classical_baseline_fails_a_requirement(demo):
@@ -150,6 +151,7 @@ def test_a_continuous_time_design_writes_its_result_without_code(tmp_path, capsy
     assert "a continuous-time design has no recurrence" in captured.out + captured.err
     assert result["exports"]["requested"] == ["json"] and result["exports"]["written"] == []
     assert result["exports"]["skipped"].startswith("a continuous-time design has no recurrence")
+    assert "code exports: none (a continuous-time design has no recurrence" in (out / "summary.txt").read_text()
 
 
 def test_a_skipped_export_is_in_the_json_printed_under_quiet(tmp_path, capsys):
