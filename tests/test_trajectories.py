@@ -412,3 +412,21 @@ def test_a_folder_others_may_write_to_is_not_used(monkeypatch, tmp_path):
     monkeypatch.setattr(trajectories, "_compiled", OrderedDict())
     assert build_trajectories(problem, scaling, "always").compiled
     assert stored.read_bytes() == b"planted"  # neither loaded nor replaced
+
+
+@needs_compiler
+def test_a_stored_library_is_used_when_its_time_cannot_be_touched(monkeypatch, tmp_path):
+    """A read-only cache folder is still read (the recency update is best effort)."""
+    problem, scaling = _cache_case(monkeypatch, tmp_path / "cache")
+    build_trajectories(problem, scaling, "always")
+    monkeypatch.setattr(trajectories, "_compiled", OrderedDict())
+
+    def read_only(*args, **kwargs):
+        raise PermissionError(30, "Read-only file system")
+
+    def no_compiler(*args, **kwargs):
+        raise AssertionError("the compiler ran")
+
+    monkeypatch.setattr(trajectories.os, "utime", read_only)
+    monkeypatch.setattr(trajectories.subprocess, "run", no_compiler)
+    assert build_trajectories(problem, scaling, "always").compiled

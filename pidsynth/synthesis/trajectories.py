@@ -267,9 +267,10 @@ def _stored_library(digest: str, suffix: str) -> Path | None:
     try:
         if not (_usable_folder(folder) and path.is_file()):
             return None
-        os.utime(path)  # (the pruning keeps the most recently used)
     except OSError:
         return None
+    with contextlib.suppress(OSError):  # (a read-only cache is still read)
+        os.utime(path)  # the pruning keeps the most recently used
     return path
 
 
