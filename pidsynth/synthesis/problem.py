@@ -150,10 +150,7 @@ class LoopConfig:
         """
         values = {"kp": gains.kp, "ki": gains.ki, "kd": gains.kd}
         sign = -1.0 if gains.kp < 0 else 1.0
-        for name, (low, high) in self.bounds.items():
-            if name not in values or name not in self.active_gains or name in self.fixed:
-                continue
-            low, high = min(low, high), max(low, high)
+        for name, low, high in self._search_bounds():
             if (high if sign > 0 else -low) <= 0:
                 return None  # the bound lies on the other side of zero, or ends there
             value = min(max(values[name], low), high)
@@ -165,13 +162,12 @@ class LoopConfig:
 
     def outside_bounds(self, gains: PIDGains) -> tuple[str, ...]:
         """The free gains of a gain set outside this loop's search bounds (a fixed gain is replaced, not clipped)."""
-        out = []
-        for name, (low, high) in self.bounds.items():
-            value = getattr(gains, name, None)
-            if (name in self.active_gains and name not in self.fixed and value is not None
-                    and not min(low, high) <= value <= max(low, high)):
-                out.append(name)
-        return tuple(out)
+        return tuple(name for name, low, high in self._search_bounds() if not low <= getattr(gains, name) <= high)
+
+    def _search_bounds(self) -> list[tuple[str, float, float]]:
+        """``(gain, low, high)`` of each bounded gain the optimizer changes (the structure has it, not fixed)."""
+        return [(name, min(b), max(b)) for name, b in self.bounds.items()
+                if name in self.active_gains and name not in self.fixed]
 
 
 class ScenarioKind(StrEnum):

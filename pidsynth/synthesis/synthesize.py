@@ -224,7 +224,7 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
     if not stable_starts:
         # the loops whose bounds clipped some start (bounds on absent or fixed gains clip nothing)
         bounded = [lp.name for i, lp in enumerate(problem.loops)
-                   if any(lp.outside_bounds(st.gains[i]) for st in starts if i < len(st.gains))]
+                   if any(lp.outside_bounds(st.gains[i]) for st in starts)]
         if bounded:
             raise SolverError(
                 "no starting point gives a stable closed loop within the gain bounds of loop "
