@@ -50,9 +50,8 @@ class Case:
 
 CASES = [
     Case("open-loop unstable", "1/((s-1)*(0.1*s+1))", "pid", 0.02, 8.0, (SensitivityPeak(2.5),), "met"),
-    Case("integrating", "1/(s*(s+1))", "pi", 0.05, 30.0, (SensitivityPeak(1.8),), "not_met",
-         "only the pole-placement start applies and its gains are aggressive (kp about 22); the NLP stays "
-         "within a factor 30 of its start and ends at Ms about 11: a verified compromise, not a solution"),
+    Case("integrating", "1/(s*(s+1))", "pi", 0.05, 30.0, (SensitivityPeak(1.8),), "met",
+         "only the pole-placement start applies; its bandwidth is lowered until Ms <= 2 on the channel"),
     Case("double integrator", "1/s^2", "pid", 0.05, 20.0, (SensitivityPeak(2.0),), "met"),
     Case("non-minimum phase", "(1-s)/(s+1)^2", "pi", 0.05, 20.0, (SensitivityPeak(1.6), Overshoot(0.2)), "met"),
     Case("lightly damped resonance", "1/((s^2+0.1*s+1)*(0.1*s+1))", "pid", 0.05, 30.0,

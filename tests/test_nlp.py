@@ -237,11 +237,12 @@ def test_stability_row_enters_when_the_solution_would_be_unstable():
 def test_margin_rows_that_leave_the_crossover_band_hold_no_slack_open():
     """The demo stage from its pole-placement start, in elastic mode.
 
-    Phase-margin rows are the phase condition on grid points near the gain
+    Gain-margin rows are the disk condition on grid points near the phase
     crossover; a row kept from an earlier exchange round whose point has since
     left that band restricts the loop needlessly. Such a row must not hold a
     requirement's slack open: at the solution, every positive slack of a margin
-    block is the violation of one of its rows inside the band.
+    block is the violation of one of its rows inside the band. (Phase-margin
+    rows fade out away from the gain crossover by themselves: all of them apply.)
     """
     from pidsynth.pipeline import problem_from_spec
     from pidsynth.spec import load_spec, packaged_spec_path
@@ -269,7 +270,7 @@ def test_margin_rows_that_leave_the_crossover_band_hold_no_slack_open():
 
 
 def test_an_exchange_cut_short_by_the_iteration_budget_says_so():
-    """The demo stage needs several exchange rounds; 100 iterations end it early.
+    """The demo stage needs several exchange rounds (92 iterations from pole placement); 40 end it early.
 
     The solution of an unfinished exchange may violate a row that was never in
     the solver, so it must not be reported as a success.
@@ -281,7 +282,7 @@ def test_an_exchange_cut_short_by_the_iteration_budget_says_so():
     from pidsynth.synthesis.starts import classical_starts, stabilize_start
 
     problem = problem_from_spec(load_spec(packaged_spec_path()))
-    problem = replace(problem, solver=replace(problem.solver, max_iterations=100))
+    problem = replace(problem, solver=replace(problem.solver, max_iterations=40))
     start = stabilize_start(problem, next(s for s in classical_starts(problem) if s.name == "pole-placement"))
     nlp = SynthesisNLP(problem, list(start.gains), elastic=True)
     sol = nlp.solve(list(start.gains))
@@ -465,3 +466,35 @@ def test_no_re_solve_starts_after_the_deadline(monkeypatch):
     # stopped on the first region's edge, where the re-centring would have gone on
     assert np.max(np.abs(sol.theta - nlp.scaling.theta(start))) == pytest.approx(math.log(1.5), abs=1e-5)
     assert nlp.solve(start).objective < sol.objective
+
+
+@pytest.mark.parametrize("factor", [1.0, 0.3, 2.0])
+def test_phase_margin_rows_apply_everywhere_and_gain_margin_rows_near_the_phase_crossover(factor):
+    """Which rows the exchange may use at a point: every phase-margin row (they fade out by themselves, so
+    none switches on or off as the crossover moves), and the gain-margin rows where L is within 45 deg of
+    the negative real axis inside the unit circle, computed here from the NLP's own sensitivities."""
+    from pidsynth.pipeline import problem_from_spec
+    from pidsynth.spec import load_spec, packaged_spec_path
+    from pidsynth.synthesis.starts import classical_starts, stabilize_start
+
+    problem = problem_from_spec(load_spec(packaged_spec_path()))
+    start = stabilize_start(problem, next(s for s in classical_starts(problem) if s.name == "zn-ultimate"))
+    gains = [g.with_(kp=g.kp * factor) for g in start.gains]
+    nlp = SynthesisNLP(problem, list(start.gains), elastic=True)
+    theta = nlp.scaling.theta(gains)
+    applicable = nlp._applicable(theta)
+    _, _, s = nlp.outputs_at(theta)
+    seen = set()
+    for block in nlp.blocks:
+        rows = applicable[block.start:block.stop]
+        if isinstance(block.requirement, PhaseMargin):
+            assert rows.all()
+        elif isinstance(block.requirement, GainMargin):
+            L = 1.0 / s[block.instance.loop] - 1.0
+            near = (np.abs(L) < 1.0) & (L.real < 0) & (np.abs(L.imag) < np.abs(L.real))
+            assert np.array_equal(rows, near)
+            assert 0 < rows.sum() < rows.size
+        else:
+            assert rows.all()
+        seen.add(type(block.requirement).__name__)
+    assert {"PhaseMargin", "GainMargin"} <= seen

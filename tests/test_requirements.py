@@ -143,3 +143,55 @@ def test_measured_frequency_is_where_python_control_finds_the_value(kind):
         want = wcp if kind == "phase_margin" else wcg
         tolerance = 1e-4 * want  # both refine the crossover itself, not a grid point
     assert w == pytest.approx(want, abs=tolerance)
+
+
+def _phase_rows(limit_deg: float, L: np.ndarray) -> np.ndarray:
+    """The NLP's phase-margin row evaluated at loop gains L (through S = 1/(1 + L), as the NLP sees them)."""
+    from types import SimpleNamespace
+
+    import casadi as ca
+
+    re, im = ca.SX.sym("re"), ca.SX.sym("im")
+    row = PhaseMargin(math.radians(limit_deg)).constraints(SimpleNamespace(s_re=[re], s_im=[im]), Instance(0, None))
+    f = ca.Function("row", [re, im], [row])
+    s = 1.0 / (1.0 + L)
+    return np.array([float(f(a, b)) for a, b in zip(s.real, s.imag)])
+
+
+@pytest.mark.parametrize("limit_deg", [30.0, 35.0, 45.0, 60.0])
+def test_phase_rows_hold_the_phase_condition_in_full_on_the_crossover_band(limit_deg):
+    """On the band, a row is satisfied exactly when arg L is the limit (plus the NLP's back-off) away from
+    -180 deg; the distance is computed here with numpy's angle."""
+    from pidsynth.constraints.requirements import BACKOFF_FREQUENCY, CROSSOVER_BAND
+
+    mag = np.linspace(CROSSOVER_BAND[0], CROSSOVER_BAND[1], 41)
+    phase = np.radians(np.linspace(-270.0, -90.0, 721))
+    m, p = np.meshgrid(mag, phase)
+    L = (m * np.exp(1j * p)).ravel()
+    rows = _phase_rows(limit_deg, L)
+    distance = math.pi - np.abs(np.angle(L))
+    limit = math.radians(limit_deg) * (1 + BACKOFF_FREQUENCY)
+    clear = np.abs(distance - limit) > 1e-9
+    assert np.array_equal((rows <= 0)[clear], (distance >= limit)[clear])
+    # and the row is the plain phase condition there: -Re L - cos(limit) |L|
+    assert np.allclose(rows, -L.real - math.cos(limit) * np.abs(L), atol=1e-12)
+
+
+@pytest.mark.parametrize("mag", [0.01, 0.3, 0.69, 0.7, 1.8, 1.81, 3.0, 100.0])
+def test_phase_rows_restrict_nothing_far_from_the_crossover(mag):
+    """At |L| <= 0.7 or >= 1.8 (band 0.9-1.3, fades 0.2 and 0.5) every phase satisfies the row, -180 deg too."""
+    L = mag * np.exp(1j * np.radians(np.linspace(-180.0, 180.0, 361)))
+    assert np.all(_phase_rows(35.0, L) <= 1e-12)
+
+
+def test_phase_rows_fade_continuously_out_of_the_band():
+    """No row switches on or off as |L| moves: along a sweep through the band edges the row changes by
+    no more than its slope allows (|d row / d|L|| <= 1 + (1 - cos) * (1 + 2 |L| f'), bounded here by 12)."""
+    mag = np.linspace(0.5, 2.0, 30_001)
+    for phase_deg in (-180.0, -150.0, -140.0, -100.0):
+        rows = _phase_rows(35.0, mag * np.exp(1j * math.radians(phase_deg)))
+        assert np.max(np.abs(np.diff(rows))) <= 12.0 * (mag[1] - mag[0])
+        # at -180 deg the condition fails on the band and holds beyond the fades
+        if phase_deg == -180.0:
+            assert np.all(rows[(mag >= 0.9) & (mag <= 1.3)] > 0)
+            assert np.all(rows[(mag <= 0.7) | (mag >= 1.8)] <= 1e-12)

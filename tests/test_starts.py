@@ -105,3 +105,41 @@ def test_the_detuning_note_gives_the_factors_the_gains_show():
     f = g.kp / 3.0
     assert f"y x{f:.3g} (ki x{(g.ki / 0.3) / f:.3g})" in start.notes[-1]
     assert f == pytest.approx(2.0 / 3.0)
+
+
+def _channel_ms(problem, loop, gains) -> float:
+    """Independently: Ms of the loop on the diagonal channel, the ZOH as a dt/2 delay (python-control's
+    frequency response of the channel's state space, times the delays and the filtered PID)."""
+    channel = problem.plant.subsystem(loop.output, loop.input)
+    w = np.logspace(0, np.log10(np.pi / problem.dt), 20_000)
+    sys = control.ss(channel.A, channel.B, channel.C, channel.D)
+    g = np.squeeze(sys(1j * w)) * np.exp(-1j * w * (channel.input_delay[0] + channel.output_delay[0] + problem.dt / 2))
+    s = 1j * w
+    c = gains.kp + gains.ki / s + gains.kd * s / (gains.tf * s + 1)
+    return float(np.max(1.0 / np.abs(1.0 + g * c)))
+
+
+def test_pole_placement_on_the_stage_keeps_each_channel_loop_robust():
+    """The second-order model of a stage axis leaves out the amplifier lag, the computation delay and the
+    ZOH: placed at 3 wn, the x loop alone has Ms about 5 and theta's about 680. The bandwidth is lowered
+    until Ms <= 2 on the full channel, or to the floor 10/horizon (noted either way)."""
+    from pidsynth.pipeline import problem_from_spec
+    from pidsynth.spec import load_spec, packaged_spec_path
+    from pidsynth.synthesis.starts import PLACEMENT_MS, pole_placement_gains
+
+    problem = problem_from_spec(load_spec(packaged_spec_path()))
+    for loop in problem.loops:
+        gains, note = pole_placement_gains(problem, loop)
+        assert "lowered from 948.7 rad/s" in note, note
+        w = float(note.split("pole placement at ")[1].split(" rad/s")[0])
+        ms = _channel_ms(problem, loop, gains)
+        if "lowest bandwidth tried" in note:
+            assert w * 0.8 < 10.0 / problem.horizon <= w
+            assert ms < 2.5, loop.name
+        else:
+            assert ms <= PLACEMENT_MS * 1.01, loop.name  # (the start's own grid is coarser than this one)
+            # one step less would not have been enough: at w / 0.8 the loop is past the limit
+            from pidsynth.synthesis.starts import _placed_gains, _second_order_model
+
+            b0, a1, a0 = _second_order_model(problem.plant.subsystem(loop.output, loop.input))
+            assert _channel_ms(problem, loop, _placed_gains(loop, b0, a1, a0, w / 0.8)) > PLACEMENT_MS * 0.99

@@ -36,10 +36,13 @@ BACKOFF = 0.02
 #: Frequency-domain disks are widened by this fraction: the NLP sees its grid,
 #: the verifier a dense grid with refinement between its points.
 BACKOFF_FREQUENCY = 1e-3
-#: Phase-margin rows apply where CROSSOVER_BAND[0] < |L| < CROSSOVER_BAND[1]: at and just below the
-#: gain crossover in frequency (|L| falls with frequency, and the phase condition is exact at |L| = 1;
-#: further below 1 it would be stricter than the phase margin itself).
-CROSSOVER_BAND = (0.97, 1.3)
+#: Phase-margin rows hold the phase condition in full where CROSSOVER_BAND[0] <= |L| <= CROSSOVER_BAND[1],
+#: around the gain crossover (the condition is exact at |L| = 1). The band reaches below 1 so that the
+#: grid point just past the crossover is in it however far |L| falls between two grid points (up to
+#: 10 %); further below 1 the condition would be stricter than the phase margin itself.
+CROSSOVER_BAND = (0.9, 1.3)
+#: ... and fade out over these widths below and above it (no restriction beyond |L| <= 0.7 or >= 1.8).
+CROSSOVER_FADE = (0.2, 0.5)
 
 
 # ---------------------------------------------------------------------- evaluation data
@@ -486,7 +489,7 @@ class PhaseMargin(_FrequencyRequirement):
         return 2.0 * math.sin(self.limit / 2.0)
 
     def crossover_mask(self, s: np.ndarray) -> np.ndarray:
-        """Near the gain crossover (``CROSSOVER_BAND``), where the NLP applies the phase condition."""
+        """Near the gain crossover (``CROSSOVER_BAND``), where the NLP holds the phase condition in full."""
         with np.errstate(divide="ignore", invalid="ignore"):
             mag = np.abs(1.0 / s - 1.0)
         return (mag > CROSSOVER_BAND[0]) & (mag < CROSSOVER_BAND[1])
@@ -494,8 +497,13 @@ class PhaseMargin(_FrequencyRequirement):
     def constraints(self, sym: Any, inst: Instance) -> Any:
         """Near the crossover, the phase of L stays ``limit`` away from -180 deg: ``-Re L <= cos(limit) |L|``.
 
-        Exact at ``|L| = 1``; the NLP applies it on grid points with ``|L|`` within
-        ``CROSSOVER_BAND`` of 1 (chosen by its exchange rounds).
+        The condition is exact at ``|L| = 1`` and held in full on ``CROSSOVER_BAND``.
+        Outside it the row is relaxed by ``(1 - cos(limit)) |L| f(|L|)``, where
+        ``f`` grows as the squared distance from the band over ``CROSSOVER_FADE``;
+        since ``-Re L - cos(limit) |L| <= (1 - cos(limit)) |L|`` always, the row
+        restricts nothing once ``f >= 1``. Every grid point has its row, a
+        continuously differentiable function of the gains: no row switches on
+        or off as the crossover moves.
         """
         import casadi as ca
 
@@ -503,7 +511,10 @@ class PhaseMargin(_FrequencyRequirement):
         d = a**2 + b**2
         l_re, l_im = a / d - 1.0, -b / d
         c = math.cos(min(self.limit * (1 + BACKOFF_FREQUENCY), math.pi))
-        return -l_re - c * ca.sqrt(l_re**2 + l_im**2)
+        mag = ca.sqrt(l_re**2 + l_im**2)
+        below = ca.fmax(0.0, CROSSOVER_BAND[0] - mag) / CROSSOVER_FADE[0]
+        above = ca.fmax(0.0, mag - CROSSOVER_BAND[1]) / CROSSOVER_FADE[1]
+        return -l_re - c * mag - (1.0 - c) * mag * (below**2 + above**2)
 
     def claimed_from_grid(self, ev: Evaluation, loop: int) -> float:
         """The smallest phase distance from -180 deg over the grid points near the crossover."""

@@ -15,14 +15,17 @@ Formulation (chosen for speed and convergence):
   (:mod:`~pidsynth.synthesis.trajectories`);
 * time-domain requirements are pointwise constraints at every sample;
   frequency-domain requirements are disk conditions on a grid, with the loop
-  at a time (other loops closed) from ``S_ii = cof_ii / det(I + K G)``;
+  at a time (other loops closed) from ``S_ii = cof_ii / det(I + K G)``; the
+  phase margin is the phase condition near the gain crossover, faded out
+  smoothly away from it (:class:`~pidsynth.constraints.requirements.PhaseMargin`),
+  so that no row switches on or off as the crossover moves;
 * smooth objectives (IAE with a smoothed absolute value);
 * IPOPT with exact first derivatives from CasADi; infeasible specs are
   re-solved in elastic mode (one slack per requirement instance), so the best
   compromise and the conflicting requirements are reported;
 * pointwise rows far from their limits are screened out and exchanged back
-  when a solution violates them; margin rows whose grid point has left the
-  crossover band are dropped again when they bind. The closed-loop stability row (a matrix
+  when a solution violates them; gain-margin rows whose grid point has left the
+  phase crossover are dropped again when they bind. The closed-loop stability row (a matrix
   power, as costly as all other rows together) is screened the same way: it
   enters when a solution nears instability, and the round then restarts from
   the stable start. Later rounds are warm-started; rounds before the
@@ -39,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from pidsynth.constraints.requirements import CROSSOVER_BAND, Instance, Requirement
+from pidsynth.constraints.requirements import Instance, Requirement
 from pidsynth.synthesis.blas import single_blas_thread
 from pidsynth.synthesis.objective import objective_expression
 from pidsynth.synthesis.pid import PIDGains
@@ -169,26 +172,27 @@ class SynthesisNLP:
         self._stability_row = np.zeros(offset, dtype=bool)
         penalty = 0.0
         k = 0
-        # Margin disks matter only near their crossover: PM rows where |L| is near 1, GM rows where
-        # L is near the negative real axis inside the unit circle. Elsewhere the disk is a needless,
-        # conservative restriction; those rows are switched on by the exchange when the loop moves.
+        # The gain-margin disk matters only where L is near the negative real axis inside the unit
+        # circle. Elsewhere it is a needless, conservative restriction; those rows are switched on by the
+        # exchange when the loop moves. (Phase-margin rows fade out away from the crossover by
+        # themselves, so they are ordinary rows.)
         from pidsynth.constraints.requirements import (
             GainMargin,
             PhaseMargin,
             _FrequencyRequirement,
         )
 
-        self._band = np.zeros(offset, dtype=int)  # 0: none, 1: phase margin, 2: gain margin
+        self._band = np.zeros(offset, dtype=bool)  # gain-margin rows: they apply near the phase crossover only
         self._band_loop = np.zeros(offset, dtype=int)
         self._band_freq = np.zeros(offset, dtype=int)
         self._band_model = np.zeros(offset, dtype=int)
         for bl, is_soft in zip(blocks, soft):
-            if isinstance(bl.requirement, (PhaseMargin, GainMargin)):
-                self._band[bl.start:bl.stop] = 1 if isinstance(bl.requirement, PhaseMargin) else 2
+            if isinstance(bl.requirement, GainMargin):
+                self._band[bl.start:bl.stop] = True
                 self._band_loop[bl.start:bl.stop] = bl.instance.loop
                 self._band_model[bl.start:bl.stop] = bl.model
                 self._band_freq[bl.start:bl.stop] = np.arange(bl.stop - bl.start)
-            elif isinstance(bl.requirement, _FrequencyRequirement):
+            elif isinstance(bl.requirement, _FrequencyRequirement) and not isinstance(bl.requirement, PhaseMargin):
                 self._margin[bl.start:bl.stop] = _SCREEN_MARGIN_DISK
             elif isinstance(bl.requirement, Stability):
                 # the matrix-power row is costly; it enters when the loop nears instability (the exchange
@@ -357,10 +361,10 @@ class SynthesisNLP:
         """Rows that may matter near ``theta``: within their screening margin of the limit (or always kept)."""
         values = np.asarray(self._g_all_fun(theta)).ravel()
         applicable = self._applicable(theta)
-        return self._always | (applicable & ((values > -self._margin) | (self._band > 0))) | ~np.isfinite(values)
+        return self._always | (applicable & ((values > -self._margin) | self._band)) | ~np.isfinite(values)
 
     def _applicable(self, theta: np.ndarray) -> np.ndarray:
-        """Rows that constrain at ``theta``: all, except margin disks away from their crossover."""
+        """Rows that constrain at ``theta``: all, except gain-margin disks away from the phase crossover."""
         out = np.ones(self._band.size, dtype=bool)
         if not np.any(self._band):
             return out
@@ -370,12 +374,10 @@ class SynthesisNLP:
             with np.errstate(divide="ignore", invalid="ignore"):
                 every.append(1.0 / s_m - 1.0)
         L = np.stack(every)  # model x loop x frequency
-        mag = np.abs(L)
-        pm_points = (mag > CROSSOVER_BAND[0]) & (mag < CROSSOVER_BAND[1])
-        gm_points = (mag < 1.0) & (L.real < 0) & (np.abs(L.imag) < np.abs(L.real))
+        gm_points = (np.abs(L) < 1.0) & (L.real < 0) & (np.abs(L.imag) < np.abs(L.real))
         rows = np.flatnonzero(self._band)
         at = (self._band_model[rows], self._band_loop[rows], self._band_freq[rows])
-        out[rows] = np.where(self._band[rows] == 1, pm_points[at], gm_points[at]) | ~np.isfinite(mag[at])
+        out[rows] = gm_points[at] | ~np.isfinite(L[at])
         return out
 
     def solve(self, start: list[PIDGains], *, f_scale: float | None = None,
@@ -452,10 +454,10 @@ class SynthesisNLP:
         (constraint screening); after each solve every left-out row is checked
         at the solution and those near or beyond their limit are added for
         another solve from there, until none is violated (an exchange method:
-        the final point satisfies the full set). Margin rows whose grid point
-        has left the crossover band (where the phase condition would be
-        stricter than the margin) are dropped when they bind, and kept for good
-        once they come back. Rounds run at IPOPT tolerance 1e-4 until the
+        the final point satisfies the full set). Gain-margin rows whose grid
+        point has left the phase crossover (where the disk would be stricter
+        than the margin) are dropped when they bind, and kept for good once
+        they come back. Rounds run at IPOPT tolerance 1e-4 until the
         exchange settles; the settled row set is then solved once more, warm, at
         the spec's tolerance (should that fail, the settled point stands). A
         limit that ends the exchange early returns the last round that left no
@@ -530,7 +532,7 @@ class SynthesisNLP:
             slack_of_row = np.where(self._row_slack >= 0, x0[self._slack_offset + np.maximum(self._row_slack, 0)], 0.0) if self.nslack else 0.0
             applicable = self._applicable(theta)
             missing = (~keep) & applicable & ((values - slack_of_row > 1e-9) | ~np.isfinite(values))
-            added = applicable & ((values > -self._margin) | (self._band > 0)) | ~np.isfinite(values)
+            added = applicable & ((values > -self._margin) | self._band) | ~np.isfinite(values)
             restarted = bool(np.any(missing & self._stability_row))
             if restarted:
                 # ended unstable: the hard stability rows (of every model at once) are feasible from the
@@ -539,11 +541,11 @@ class SynthesisNLP:
                 pinned |= dropped & keep
                 x0 = x_start
                 continue
-            # margin rows kept from an earlier round whose frequency has left the crossover band: there they
+            # gain-margin rows kept from an earlier round whose frequency has left the phase crossover: there they
             # are a needless restriction, and one that binds (active, with a multiplier) distorts the
             # solution (in elastic mode it holds a slack open at the exact-penalty price), so it is dropped
             # and the round re-solved
-            stale = keep & (self._band > 0) & ~applicable & ~pinned
+            stale = keep & self._band & ~applicable & ~pinned
             binding = stale & (values - slack_of_row > -1e-6) & (np.abs(lam_row) > 1e-6)
             if not np.any(missing):
                 complete = (x0, status, success, not polish)

@@ -26,6 +26,8 @@ from pidsynth.synthesis.problem import LoopConfig, Problem
 POLE_PLACEMENT = "pole-placement"
 #: rules that need extra design targets and are not used as automatic starts
 _TARGETED_RULES = ("rootlocus",)
+#: the sensitivity peak a pole-placement start may have on its own channel (see pole_placement_gains)
+PLACEMENT_MS = 2.0
 
 
 @dataclass(frozen=True)
@@ -95,6 +97,12 @@ def pole_placement_gains(problem: Problem, loop: LoopConfig) -> tuple[PIDGains, 
     ``(s + w)(s^2 + 2 zeta w s + w^2)`` with ``zeta = 0.7``. The bandwidth ``w``
     is three times the channel's natural frequency, capped at a twentieth of
     the sampling frequency and at ``0.5/L`` for a dead time ``L``.
+
+    The model leaves out the channel's faster dynamics (lags, delays, the
+    ZOH), so the placed poles can be far from the real ones: ``w`` is then
+    lowered by factors of 0.8 until the loop on the full channel (with the
+    ZOH's ``dt/2``; the other loops open) has a sensitivity peak of at most
+    ``PLACEMENT_MS`` (at most 20 times, down to ``10/horizon``).
     """
     channel = problem.plant.subsystem(loop.output, loop.input)
     b0, a1, a0 = _second_order_model(channel)
@@ -108,7 +116,29 @@ def pole_placement_gains(problem: Problem, loop: LoopConfig) -> tuple[PIDGains, 
         caps.append(0.5 / delay)
     caps.append(200.0 / problem.horizon)  # settle well inside the horizon
     w = min([w, *caps]) if caps else w
-    w = max(w, 10.0 / problem.horizon)
+    floor = 10.0 / problem.horizon
+    w = max(w, floor)
+    placed = w
+    full = loop_channel(problem, loop)
+    top = math.pi / problem.dt if problem.dt is not None else 1e3 * w
+    omega = np.logspace(math.log10(floor / 10), math.log10(top), 600)
+    response = full.frequency_response(omega)[0, 0]
+    for _ in range(20):
+        gains = _placed_gains(loop, b0, a1, a0, w)
+        with np.errstate(all="ignore"):
+            ms = float(np.max(1.0 / np.abs(1.0 + response * gains.frequency_response(omega))))
+        if ms <= PLACEMENT_MS or w * 0.8 < floor:
+            break
+        w *= 0.8
+    note = f"pole placement at {w:.4g} rad/s (zeta 0.7) on a second-order model"
+    if w < placed:
+        note += f", lowered from {placed:.4g} rad/s for Ms <= {PLACEMENT_MS:g} on the full channel"
+        if ms > PLACEMENT_MS:
+            note += f" (reached {ms:.3g} at the lowest bandwidth tried)"
+    return gains, note
+
+
+def _placed_gains(loop: LoopConfig, b0: float, a1: float, a0: float, w: float) -> PIDGains:
     zeta = 0.7
     c2, c1, c0 = (2 * zeta + 1) * w, (2 * zeta + 1) * w**2, w**3
     kd = (c2 - a1) / b0
@@ -119,8 +149,7 @@ def pole_placement_gains(problem: Problem, loop: LoopConfig) -> tuple[PIDGains, 
         kp = sign * abs(c1 / b0)
     if kd * sign <= 0:
         kd = sign * abs(c2 / b0) * 0.1
-    note = f"pole placement at {w:.4g} rad/s (zeta 0.7) on a second-order model"
-    return loop.gains(kp=kp, ki=ki, kd=kd), note
+    return loop.gains(kp=kp, ki=ki, kd=kd)
 
 
 def _rule_gains(problem: Problem, loop: LoopConfig, rule: str) -> tuple[PIDGains, str, str | None]:
