@@ -9,7 +9,10 @@ Both methods see the same plant (exact ZOH), the same simulator (the
 verifier's numpy loop at the controller samples), the same requirements and
 the same box of gains (a factor 30 around the start). The baseline is what a
 user would write by hand: ``scipy.optimize.differential_evolution`` on the
-IAE plus penalties for every violated requirement. Both results are then
+IAE plus penalties for every violated requirement (the phase and gain margins
+at their crossovers, interpolated between grid points; they agree with
+python-control's ``stability_margins`` on the same frequency-response data).
+Both results are then
 verified by pidsynth's independent verifier. Timings are wall-clock seconds in
 this one process; the figure that matters is their ratio.
 """
@@ -63,6 +66,27 @@ def run_pidsynth(problem, start):
     return sol, verdict, build
 
 
+def _grid_margins(L: np.ndarray) -> tuple[float, float]:
+    """Phase margin (rad) and gain margin of a loop gain on a grid, at its crossovers (linear interpolation
+    of the phase in log |L|, and of Re L in Im L, between the grid points on either side)."""
+    with np.errstate(all="ignore"):
+        log_mag = np.log(np.abs(L))
+        phase = np.unwrap(np.angle(L))
+        pm = math.inf
+        for k in np.flatnonzero(np.sign(log_mag[:-1]) * np.sign(log_mag[1:]) < 0):
+            t = log_mag[k] / (log_mag[k] - log_mag[k + 1])
+            at = phase[k] + t * (phase[k + 1] - phase[k])
+            pm = min(pm, math.pi - abs(math.remainder(at, 2 * math.pi)))
+        gm = math.inf
+        im, re = L.imag, L.real
+        for k in np.flatnonzero(np.sign(im[:-1]) * np.sign(im[1:]) < 0):
+            t = im[k] / (im[k] - im[k + 1])
+            x = re[k] + t * (re[k + 1] - re[k])
+            if x < 0:
+                gm = min(gm, 1.0 / -x)
+    return pm, gm
+
+
 def run_differential_evolution(problem, start, *, generations: int, seed: int = 0):
     """The baseline: DE over log-gains with penalties, on the same simulator and requirements."""
     from scipy.optimize import differential_evolution
@@ -78,6 +102,7 @@ def run_differential_evolution(problem, start, *, generations: int, seed: int = 
     from pidsynth.synthesis.verify import (
         closed_loop_poles,
         loop_gains,
+        plant_response,
         simulate_scenarios,
         verification_grid,
     )
@@ -87,6 +112,8 @@ def run_differential_evolution(problem, start, *, generations: int, seed: int = 
     bounds = [(t - math.log(30), t + math.log(30)) for t in theta0]
     omega = verification_grid(problem, problem.solver.frequency_points)
     requirements = [*problem.requirements, Stability(0.0)]
+    plant_fr = plant_response(problem)
+    names = [lp.name for lp in problem.loops]
     evaluations = 0
 
     def cost(theta: np.ndarray) -> float:
@@ -99,12 +126,19 @@ def run_differential_evolution(problem, start, *, generations: int, seed: int = 
             return 1e6 * rho
         responses = simulate_scenarios(problem, gains, oversample=1)
         with np.errstate(all="ignore"):
-            s = 1.0 / (1.0 + loop_gains(problem, gains, omega))
+            s = 1.0 / (1.0 + loop_gains(problem, gains, omega, plant_fr))
         ev = Evaluation(problem=problem, responses=responses, omega=omega, sensitivity=s, loop_gain=None,
                         poles=poles, dt=dt)
         penalty = 0.0
         for r in evaluate_requirements(requirements, ev):
-            if not r.met:
+            value = r.measured
+            if r.name in ("phase_margin", "gain_margin"):
+                # at the crossovers, interpolated between grid points (the way one would by hand)
+                pm, gm = _grid_margins(1.0 / s[names.index(r.loop)] - 1.0)
+                value = pm if r.name == "phase_margin" else gm
+                if value < r.limit:
+                    penalty += min((r.limit - value) / r.limit, 1e3)
+            elif not r.met:
                 penalty += min(-r.margin / max(abs(r.limit), 1e-12), 1e3)
         return verified_objective(problem, ev, gains) + 1e2 * penalty
 
