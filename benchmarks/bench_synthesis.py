@@ -67,23 +67,33 @@ def run_pidsynth(problem, start):
 
 
 def _grid_margins(L: np.ndarray) -> tuple[float, float]:
-    """Phase margin (rad) and gain margin of a loop gain on a grid, at its crossovers (linear interpolation
-    of the phase in log |L|, and of Re L in Im L, between the grid points on either side)."""
+    """Phase margin (rad) and gain margin of a loop gain on a grid, at its crossovers.
+
+    Between the two grid points on either side of a crossover, the phase is interpolated linearly in
+    log |L|, and Re L in Im L. The conventions are python-control's (and the verifier's): each phase margin
+    is ``(arg L mod 2 pi) - pi``, and the one nearest 0 is reported; each gain margin is ``1/|L|`` where L
+    crosses the negative real axis, and the one nearest 1 on a log scale is reported.
+    """
     with np.errstate(all="ignore"):
         log_mag = np.log(np.abs(L))
         phase = np.unwrap(np.angle(L))
-        pm = math.inf
-        for k in np.flatnonzero(np.sign(log_mag[:-1]) * np.sign(log_mag[1:]) < 0):
+        pms = []
+        above = log_mag > 0
+        for k in np.flatnonzero(above[:-1] != above[1:]):
             t = log_mag[k] / (log_mag[k] - log_mag[k + 1])
             at = phase[k] + t * (phase[k + 1] - phase[k])
-            pm = min(pm, math.pi - abs(math.remainder(at, 2 * math.pi)))
-        gm = math.inf
+            if math.isfinite(at):
+                pms.append(float(np.remainder(at, 2 * math.pi)) - math.pi)
+        gms = []
         im, re = L.imag, L.real
-        for k in np.flatnonzero(np.sign(im[:-1]) * np.sign(im[1:]) < 0):
+        upper = im > 0
+        for k in np.flatnonzero(upper[:-1] != upper[1:]):
             t = im[k] / (im[k] - im[k + 1])
             x = re[k] + t * (re[k + 1] - re[k])
-            if x < 0:
-                gm = min(gm, 1.0 / -x)
+            if math.isfinite(x) and x < 0:
+                gms.append(1.0 / -x)
+    pm = min(pms, key=abs) if pms else math.inf
+    gm = min(gms, key=lambda g: abs(math.log(g))) if gms else math.inf
     return pm, gm
 
 
@@ -137,7 +147,7 @@ def run_differential_evolution(problem, start, *, generations: int, seed: int = 
                 pm, gm = _grid_margins(1.0 / s[names.index(r.loop)] - 1.0)
                 value = pm if r.name == "phase_margin" else gm
                 if value < r.limit:
-                    penalty += min((r.limit - value) / r.limit, 1e3)
+                    penalty += min((r.limit - value) / max(abs(r.limit), 1e-12), 1e3)
             elif not r.met:
                 penalty += min(-r.margin / max(abs(r.limit), 1e-12), 1e3)
         return verified_objective(problem, ev, gains) + 1e2 * penalty

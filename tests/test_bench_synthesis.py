@@ -37,3 +37,23 @@ def test_the_baselines_grid_margins_without_crossovers_are_infinite():
     w = np.logspace(0, 2, 100)
     pm, gm = _bench()._grid_margins(0.5 / (1j * w / 1e4 + 1))  # |L| < 1 and Im L never changes sign
     assert pm == math.inf and gm == math.inf
+
+
+def test_the_baselines_grid_margins_follow_python_controls_conventions():
+    """A delay loop with many phase crossovers and a negative phase margin, and a conditionally stable
+    loop with a gain-reduction margin: python-control's sign and choice of margin."""
+    w = np.logspace(-1, 3, 2000)
+    s = 1j * w
+    bench = _bench()
+    for L in (2.0 * np.exp(-1.2 * s) / (s * (s + 1)),  # PM about -47 deg; GM about 0.48, the nearest to 1
+              30.0 * (s + 1) ** 2 / (s**3 * (s / 20 + 1))):  # PM about 38 deg; GM about 0.019 (< 1)
+        pm, gm = bench._grid_margins(L)
+        want_gm, want_pm, *_ = control.stability_margins(control.frd(L, w))
+        assert math.degrees(pm) == pytest.approx(want_pm, abs=0.05)
+        assert gm == pytest.approx(want_gm, rel=1e-2)
+
+
+def test_a_grid_point_exactly_on_the_crossover_counts():
+    L = np.array([2.0, 1.0, 0.5]) * np.exp(-1j * np.radians([120.0, 140.0, 160.0]))
+    pm, _ = _bench()._grid_margins(L)
+    assert math.degrees(pm) == pytest.approx(40.0)

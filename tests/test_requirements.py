@@ -177,11 +177,27 @@ def test_phase_rows_hold_the_phase_condition_in_full_on_the_crossover_band(limit
     assert np.allclose(rows, -L.real - math.cos(limit) * np.abs(L), atol=1e-12)
 
 
-@pytest.mark.parametrize("mag", [0.01, 0.3, 0.69, 0.7, 1.8, 1.81, 3.0, 100.0])
-def test_phase_rows_restrict_nothing_far_from_the_crossover(mag):
-    """At |L| <= 0.7 or >= 1.8 (band 0.9-1.3, fades 0.2 and 0.5) every phase satisfies the row, -180 deg too."""
+@pytest.mark.parametrize("limit_deg", [10.0, 35.0, 89.0, 91.0, 150.0, 179.9, 180.0])
+@pytest.mark.parametrize("mag", [0.0, 1e-9, 0.01, 0.3, 0.69, 0.7, 1.8, 1.81, 3.0, 100.0])
+def test_phase_rows_restrict_nothing_far_from_the_crossover(mag, limit_deg):
+    """At |L| <= 0.7 or >= 1.8 (band 0.9-1.3, fades 0.2 and 0.5) every phase satisfies the row, -180 deg too,
+    whatever the limit (cos(limit) < 0 above 90 deg)."""
     L = mag * np.exp(1j * np.radians(np.linspace(-180.0, 180.0, 361)))
-    assert np.all(_phase_rows(35.0, L) <= 1e-12)
+    assert np.all(_phase_rows(limit_deg, L) <= 1e-12)
+
+
+def test_phase_rows_have_finite_gradients_even_at_zero_loop_gain():
+    """At a frequency where L = 0 (S = 1) the row is slack and its gradient finite: IPOPT gets no NaN."""
+    from types import SimpleNamespace
+
+    import casadi as ca
+
+    re, im = ca.SX.sym("re"), ca.SX.sym("im")
+    row = PhaseMargin(math.radians(35.0)).constraints(SimpleNamespace(s_re=[re], s_im=[im]), Instance(0, None))
+    both = ca.Function("row_and_gradient", [re, im], [row, ca.jacobian(row, ca.vertcat(re, im))])
+    value, gradient = both(1.0, 0.0)
+    assert float(value) <= 0.0
+    assert np.all(np.isfinite(np.asarray(gradient)))
 
 
 def test_phase_rows_fade_continuously_out_of_the_band():

@@ -130,11 +130,11 @@ def test_pole_placement_on_the_stage_keeps_each_channel_loop_robust():
     problem = problem_from_spec(load_spec(packaged_spec_path()))
     for loop in problem.loops:
         gains, note = pole_placement_gains(problem, loop)
-        assert "lowered from 948.7 rad/s" in note, note
+        assert "lowered from" in note or "none reached" in note, note
         w = float(note.split("pole placement at ")[1].split(" rad/s")[0])
         ms = _channel_ms(problem, loop, gains)
-        if "lowest bandwidth tried" in note:
-            assert w * 0.8 < 10.0 / problem.horizon <= w
+        if "none reached" in note:
+            assert w * 0.8 < 10.0 / problem.horizon <= w / 0.8 ** 13  # somewhere on the way down to the floor
             assert ms < 2.5, loop.name
         else:
             assert ms <= PLACEMENT_MS * 1.01, loop.name  # (the start's own grid is coarser than this one)
@@ -143,3 +143,31 @@ def test_pole_placement_on_the_stage_keeps_each_channel_loop_robust():
 
             b0, a1, a0 = _second_order_model(problem.plant.subsystem(loop.output, loop.input))
             assert _channel_ms(problem, loop, _placed_gains(loop, b0, a1, a0, w / 0.8)) > PLACEMENT_MS * 0.99
+
+
+@pytest.mark.parametrize(("expression", "structure", "dt", "horizon"), [
+    ("(1-s)/(s+1)^2", "pi", 0.05, 20.0),  # at the placed 3 rad/s |S| < 1 everywhere, yet the loop is unstable
+    ("1/(s*(s+1))", "pi", 0.05, 30.0),
+    ("1/((s^2+0.1*s+1)*(0.1*s+1))", "pid", 0.05, 30.0),
+])
+def test_pole_placement_on_siso_plants_is_stable_and_within_its_peak(expression, structure, dt, horizon):
+    """Independently with python-control: the exported recurrence on the ZOH plant is stable, and the
+    peak of |S| with the ZOH as a dt/2 delay is at most 2."""
+    from pidsynth.plant.expression import parse_plant
+    from pidsynth.synthesis.starts import PLACEMENT_MS, pole_placement_gains
+
+    plant = parse_plant(expression)
+    problem = Problem(plant=plant, loops=(LoopConfig("y", 0, 0, structure),),
+                      scenarios=(Scenario("step", "reference_step", 1.0, loop=0),), requirements=(),
+                      objective=Objective(), horizon=horizon, dt=dt)
+    gains, note = pole_placement_gains(problem, problem.loops[0])
+    assert "lowered from" in note, note
+    num, den = (np.ravel(v) for v in plant.tf()[:2])
+    rec = discretize_pid(gains, dt)
+    loop = control.sample_system(control.tf(num, den), dt, "zoh") * control.tf(list(rec.by), list(rec.a), dt)
+    assert np.all(np.abs(control.poles(control.feedback(loop, 1))) < 1.0)
+    w = np.logspace(-3, np.log10(np.pi / dt), 20_000)
+    s = 1j * w
+    g = np.squeeze(control.tf(num, den)(s)) * np.exp(-s * dt / 2)
+    c = gains.kp + gains.ki / s + gains.kd * s / (gains.tf * s + 1)
+    assert float(np.max(1.0 / np.abs(1.0 + g * c))) <= PLACEMENT_MS * 1.01

@@ -511,7 +511,7 @@ class PhaseMargin(_FrequencyRequirement):
         d = a**2 + b**2
         l_re, l_im = a / d - 1.0, -b / d
         c = math.cos(min(self.limit * (1 + BACKOFF_FREQUENCY), math.pi))
-        mag = ca.sqrt(l_re**2 + l_im**2)
+        mag = ca.sqrt(l_re**2 + l_im**2 + 1e-30)  # (a finite gradient at L = 0; no change elsewhere)
         below = ca.fmax(0.0, CROSSOVER_BAND[0] - mag) / CROSSOVER_FADE[0]
         above = ca.fmax(0.0, mag - CROSSOVER_BAND[1]) / CROSSOVER_FADE[1]
         return -l_re - c * mag - (1.0 - c) * mag * (below**2 + above**2)

@@ -99,10 +99,13 @@ def pole_placement_gains(problem: Problem, loop: LoopConfig) -> tuple[PIDGains, 
     the sampling frequency and at ``0.5/L`` for a dead time ``L``.
 
     The model leaves out the channel's faster dynamics (lags, delays, the
-    ZOH), so the placed poles can be far from the real ones: ``w`` is then
-    lowered by factors of 0.8 until the loop on the full channel (with the
-    ZOH's ``dt/2``; the other loops open) has a sensitivity peak of at most
-    ``PLACEMENT_MS`` (at most 20 times, down to ``10/horizon``).
+    ZOH), so the placed poles can be far from the real ones. The loop is
+    therefore judged on the full channel, the other loops open: its closed
+    loop (the exported recurrence on the ZOH plant) must be stable, and its
+    sensitivity peak (the ZOH as a ``dt/2`` delay) at most ``PLACEMENT_MS``.
+    Otherwise ``w`` is lowered by factors of 0.8, down to ``10/horizon``; the
+    first ``w`` that passes is used, else the stable one with the lowest
+    peak, else the first. The note says which.
     """
     channel = problem.plant.subsystem(loop.output, loop.input)
     b0, a1, a0 = _second_order_model(channel)
@@ -117,25 +120,51 @@ def pole_placement_gains(problem: Problem, loop: LoopConfig) -> tuple[PIDGains, 
     caps.append(200.0 / problem.horizon)  # settle well inside the horizon
     w = min([w, *caps]) if caps else w
     floor = 10.0 / problem.horizon
-    w = max(w, floor)
-    placed = w
-    full = loop_channel(problem, loop)
-    top = math.pi / problem.dt if problem.dt is not None else 1e3 * w
-    omega = np.logspace(math.log10(floor / 10), math.log10(top), 600)
-    response = full.frequency_response(omega)[0, 0]
-    for _ in range(20):
+    placed = max(w, floor)
+    bandwidths = [placed]
+    while bandwidths[-1] * 0.8 >= floor:
+        bandwidths.append(bandwidths[-1] * 0.8)
+    judge = _ChannelLoop(problem, loop, math.pi / problem.dt if problem.dt is not None else 1e3 * placed)
+    tried = []  # (w, gains, stable, ms)
+    for w in bandwidths:
         gains = _placed_gains(loop, b0, a1, a0, w)
-        with np.errstate(all="ignore"):
-            ms = float(np.max(1.0 / np.abs(1.0 + response * gains.frequency_response(omega))))
-        if ms <= PLACEMENT_MS or w * 0.8 < floor:
+        stable, ms = judge(gains)
+        tried.append((w, gains, stable, ms))
+        if stable and ms <= PLACEMENT_MS:
             break
-        w *= 0.8
+    passed = [t for t in tried if t[2] and t[3] <= PLACEMENT_MS]
+    stable_tries = [t for t in tried if t[2]]
+    w, gains, stable, ms = passed[0] if passed else (min(stable_tries, key=lambda t: t[3]) if stable_tries else tried[0])
     note = f"pole placement at {w:.4g} rad/s (zeta 0.7) on a second-order model"
-    if w < placed:
+    if passed and w < placed:
         note += f", lowered from {placed:.4g} rad/s for Ms <= {PLACEMENT_MS:g} on the full channel"
-        if ms > PLACEMENT_MS:
-            note += f" (reached {ms:.3g} at the lowest bandwidth tried)"
+    elif not passed and stable:
+        note += (f" (from {placed:.4g} rad/s down to {floor:.4g}, none reached Ms <= {PLACEMENT_MS:g} on the full channel; "
+                 f"this one has the lowest, {ms:.3g})")
+    elif not passed:
+        note += f" (the loop on the full channel is unstable at every bandwidth from {placed:.4g} down to {floor:.4g} rad/s)"
     return gains, note
+
+
+class _ChannelLoop:
+    """Stability and sensitivity peak of one loop on its own diagonal channel, the other loops open."""
+
+    def __init__(self, problem: Problem, loop: LoopConfig, top: float) -> None:
+        from pidsynth.synthesis.problem import Objective, Scenario
+
+        channel = problem.plant.subsystem(loop.output, loop.input)
+        self.problem = Problem(plant=channel, loops=(replace(loop, output=0, input=0),),
+                               scenarios=(Scenario("step", "reference_step", 1.0, loop=0),), requirements=(),
+                               objective=Objective(), horizon=problem.horizon, dt=problem.dt, method=problem.method,
+                               prewarp=problem.prewarp)
+        full = loop_channel(problem, loop)
+        self.omega = np.logspace(math.log10(1.0 / problem.horizon), math.log10(top), 800)
+        self.response = full.frequency_response(self.omega)[0, 0]
+
+    def __call__(self, gains: PIDGains) -> tuple[bool, float]:
+        with np.errstate(all="ignore"):
+            ms = float(np.max(1.0 / np.abs(1.0 + self.response * gains.frequency_response(self.omega))))
+        return instability(self.problem, [gains]) < 0, ms if math.isfinite(ms) else math.inf
 
 
 def _placed_gains(loop: LoopConfig, b0: float, a1: float, a0: float, w: float) -> PIDGains:
