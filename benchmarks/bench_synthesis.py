@@ -10,9 +10,9 @@ verifier's numpy loop at the controller samples), the same requirements and
 the same box of gains (a factor 30 around the start). The baseline is what a
 user would write by hand: ``scipy.optimize.differential_evolution`` on the
 IAE plus penalties for every violated requirement (the phase and gain margins
-at their crossovers, interpolated between grid points; they agree with
-python-control's ``stability_margins`` on the same frequency-response data).
-Both results are then
+at their crossovers: pidsynth's ``stability_margins`` without refinement, on
+the loop gain interpolated between grid points; they agree with
+python-control's on the same frequency-response data). Both results are then
 verified by pidsynth's independent verifier. Timings are wall-clock seconds in
 this one process; the figure that matters is their ratio.
 """
@@ -66,35 +66,23 @@ def run_pidsynth(problem, start):
     return sol, verdict, build
 
 
-def _grid_margins(L: np.ndarray) -> tuple[float, float]:
-    """Phase margin (rad) and gain margin of a loop gain on a grid, at its crossovers.
+def _grid_margins(omega: np.ndarray, L: np.ndarray, dt: float | None) -> tuple[float, float]:
+    """Phase margin (rad) and gain margin of a loop gain known on a grid, at its crossovers.
 
-    Between the two grid points on either side of a crossover, the phase is interpolated linearly in
-    log |L|, and Re L in Im L. The conventions are python-control's (and the verifier's): each phase margin
-    is ``(arg L mod 2 pi) - pi``, and the one nearest 0 is reported; each gain margin is ``1/|L|`` where L
-    crosses the negative real axis, and the one nearest 1 on a log scale is reported.
+    pidsynth's own ``stability_margins`` without refinement (python-control's conventions), on L
+    interpolated linearly in log omega between the grid points: no further evaluation of the loop.
     """
-    with np.errstate(all="ignore"):
-        log_mag = np.log(np.abs(L))
-        phase = np.unwrap(np.angle(L))
-        pms = []
-        above = log_mag > 0
-        for k in np.flatnonzero(above[:-1] != above[1:]):
-            t = log_mag[k] / (log_mag[k] - log_mag[k + 1])
-            at = phase[k] + t * (phase[k + 1] - phase[k])
-            if math.isfinite(at):
-                pms.append(float(np.remainder(at, 2 * math.pi)) - math.pi)
-        gms = []
-        im, re = L.imag, L.real
-        upper = im > 0
-        for k in np.flatnonzero(upper[:-1] != upper[1:]):
-            t = im[k] / (im[k] - im[k + 1])
-            x = re[k] + t * (re[k + 1] - re[k])
-            if math.isfinite(x) and x < 0:
-                gms.append(1.0 / -x)
-    pm = min(pms, key=abs) if pms else math.inf
-    gm = min(gms, key=lambda g: abs(math.log(g))) if gms else math.inf
-    return pm, gm
+    from pidsynth.constraints.margins import LoopResponse, stability_margins
+
+    x = np.log(omega)
+
+    def evaluate(w: np.ndarray) -> np.ndarray:
+        xw = np.log(np.asarray(w, dtype=float))
+        return np.interp(xw, x, L.real) + 1j * np.interp(xw, x, L.imag)
+
+    m = stability_margins(LoopResponse(evaluate, dt, (float(omega[0]), float(omega[-1]))), points=omega.size,
+                          refine=False)
+    return math.radians(m.pm), m.gm
 
 
 def run_differential_evolution(problem, start, *, generations: int, seed: int = 0):
@@ -143,8 +131,8 @@ def run_differential_evolution(problem, start, *, generations: int, seed: int = 
         for r in evaluate_requirements(requirements, ev):
             value = r.measured
             if r.name in ("phase_margin", "gain_margin"):
-                # at the crossovers, interpolated between grid points (the way one would by hand)
-                pm, gm = _grid_margins(1.0 / s[names.index(r.loop)] - 1.0)
+                # at the crossovers, interpolated between the grid points
+                pm, gm = _grid_margins(omega, 1.0 / s[names.index(r.loop)] - 1.0, problem.dt)
                 value = pm if r.name == "phase_margin" else gm
                 if value < r.limit:
                     penalty += min((r.limit - value) / max(abs(r.limit), 1e-12), 1e3)

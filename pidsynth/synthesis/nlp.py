@@ -192,7 +192,9 @@ class SynthesisNLP:
                 self._band_loop[bl.start:bl.stop] = bl.instance.loop
                 self._band_model[bl.start:bl.stop] = bl.model
                 self._band_freq[bl.start:bl.stop] = np.arange(bl.stop - bl.start)
-            elif isinstance(bl.requirement, _FrequencyRequirement) and not isinstance(bl.requirement, PhaseMargin):
+            elif isinstance(bl.requirement, PhaseMargin):
+                pass  # ordinary rows at the pointwise screening margin (they fade out by themselves)
+            elif isinstance(bl.requirement, _FrequencyRequirement):
                 self._margin[bl.start:bl.stop] = _SCREEN_MARGIN_DISK
             elif isinstance(bl.requirement, Stability):
                 # the matrix-power row is costly; it enters when the loop nears instability (the exchange
