@@ -8,9 +8,9 @@ The NLP's constraint Jacobian is the trajectories' Jacobian dY/dtheta mapped
 through the (sparse) rows. With a C compiler, pidsynth gets it from one small
 step function that advances the closed-loop state and its forward
 sensitivities by one sample, repeated over the horizon by ``mapaccum`` and
-compiled (:func:`pidsynth.synthesis.trajectories.build_trajectories`).
+compiled (:func:`pidsynth.synthesis.nlp.trajectories.build_trajectories`).
 Without one, from the simulation unrolled into one SX graph
-(:func:`~pidsynth.synthesis.trajectories.unrolled_trajectories`). This script
+(:func:`~pidsynth.synthesis.nlp.trajectories.unrolled_trajectories`). This script
 checks that the two give the same values and Jacobian, then times both.
 """
 
@@ -35,7 +35,7 @@ import numpy as np
 def _stage():
     from pidsynth.pipeline import problem_from_spec
     from pidsynth.spec import load_spec, packaged_spec_path
-    from pidsynth.synthesis.nlp import make_scaling
+    from pidsynth.synthesis.nlp.solver import make_scaling
     from pidsynth.synthesis.starts import classical_starts, stabilize_start
 
     problem = problem_from_spec(load_spec(packaged_spec_path()))
@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     import casadi as ca
 
     from pidsynth.errors import SolverError
-    from pidsynth.synthesis.trajectories import (
+    from pidsynth.synthesis.nlp.trajectories import (
         build_trajectories,
         unrolled_trajectories,
     )

@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
         comparison_json,
         format_comparison_table,
     )
-    from pidsynth.plant.test_batch import amigo_test_batch
+    from pidsynth.plant.batches import amigo_test_batch
     from pidsynth.results import write_atomic
 
     t0 = time.perf_counter()

@@ -54,8 +54,8 @@ def _table(verdict) -> str:
 
 
 def run_pidsynth(problem, start):
-    from pidsynth.synthesis.nlp import SynthesisNLP
-    from pidsynth.synthesis.synthesize import verify_gains
+    from pidsynth.synthesis.nlp.solver import SynthesisNLP
+    from pidsynth.verification.robust import verify_gains
 
     t0 = time.perf_counter()
     nlp = SynthesisNLP(problem, list(start.gains), elastic=True)
@@ -72,7 +72,7 @@ def _grid_margins(omega: np.ndarray, L: np.ndarray, dt: float | None) -> tuple[f
     pidsynth's own ``stability_margins`` without refinement (python-control's conventions), on L
     interpolated linearly in log omega between the grid points: no further evaluation of the loop.
     """
-    from pidsynth.constraints.margins import LoopResponse, stability_margins
+    from pidsynth.analysis.margins import LoopResponse, stability_margins
 
     x = np.log(omega)
 
@@ -89,15 +89,12 @@ def run_differential_evolution(problem, start, *, generations: int, seed: int = 
     """The baseline: DE over log-gains with penalties, on the same simulator and requirements."""
     from scipy.optimize import differential_evolution
 
-    from pidsynth.constraints.requirements import (
-        Evaluation,
-        Stability,
-        evaluate_requirements,
-    )
-    from pidsynth.synthesis.nlp import make_scaling
-    from pidsynth.synthesis.objective import verified_objective
-    from pidsynth.synthesis.synthesize import verify_gains
-    from pidsynth.synthesis.verify import (
+    from pidsynth.constraints.base import Evaluation, evaluate_requirements
+    from pidsynth.constraints.frequency_domain import Stability
+    from pidsynth.synthesis.nlp.solver import make_scaling
+    from pidsynth.verification.objective import verified_objective
+    from pidsynth.verification.robust import verify_gains
+    from pidsynth.verification.simulate import (
         closed_loop_poles,
         loop_gains,
         plant_response,
@@ -151,9 +148,10 @@ def run_differential_evolution(problem, start, *, generations: int, seed: int = 
 
 def scaling_study() -> None:
     """Solve time against horizon samples (stage) and against the number of loops (block-coupled chain)."""
-    from pidsynth.constraints.requirements import Overshoot, SensitivityPeak
+    from pidsynth.constraints.frequency_domain import SensitivityPeak
+    from pidsynth.constraints.time_domain import Overshoot
     from pidsynth.plant.lti import Plant
-    from pidsynth.synthesis.problem import (
+    from pidsynth.problem import (
         LoopConfig,
         Objective,
         Problem,
@@ -201,7 +199,7 @@ def main() -> None:
     parser.add_argument("--generations", type=int, default=60)
     args = parser.parse_args()
 
-    from pidsynth.synthesis.nlp import SynthesisNLP
+    from pidsynth.synthesis.nlp.solver import SynthesisNLP
     from pidsynth.synthesis.starts import classical_starts, stabilize_start
     from pidsynth.synthesis.synthesize import _rank_starts, synthesize
 

@@ -1,4 +1,4 @@
-# Seed 001, example 5.3.1 (see SEED-NOTES.md, corrected values): Ziegler-Nichols
+# The textbook chapter's example 5.3.1 (corrected values): Ziegler-Nichols
 # step-response PID for G(s) = 2 e^{-0.2 s}/(s+1): kp = 1.2 T/(K L) = 3.0,
 # Ti = 2L = 0.4 s, Td = L/2 = 0.1 s, i.e. ki = 7.5 and kd = 0.3 (the text
 # prints kp = 1.2, forgetting its own division by K), derivative filter N = 10.

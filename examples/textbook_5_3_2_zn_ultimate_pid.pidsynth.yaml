@@ -1,4 +1,4 @@
-# Seed 001, example 5.3.2 (see SEED-NOTES.md, corrected values): Ziegler-Nichols
+# The textbook chapter's example 5.3.2 (corrected values): Ziegler-Nichols
 # ultimate-gain PID for G(s) = 1/(s (0.1 s + 1)(0.2 s + 1)). Ku = 15 at
 # wu = sqrt(50) rad/s, Tu = 2 pi/wu = 0.8886 s, so kp = 0.6 Ku = 9,
 # Ti = Tu/2 = 0.4443 s, Td = Tu/8 = 0.1111 s: ki = kp/Ti = 20.26, kd = kp Td = 1.0,

@@ -1,4 +1,4 @@
-# Seed 001, example 5.3.3 (see SEED-NOTES.md): Ziegler-Nichols frequency-domain
+# The textbook chapter's example 5.3.3: Ziegler-Nichols frequency-domain
 # PID for G(s) = 4/((0.1s+1)(0.2s+1)(0.5s+1)). The controller zeros cancel the
 # two slowest poles (Ti = 0.7, Td = 0.1429), so L(s) = K/(s(0.1s+1)). The
 # printed K = 3.8019 gives PM = 70.3 deg, not the 45-50 deg targeted; the

@@ -1,4 +1,4 @@
-# Seed 001, example 5.4.1 (see SEED-NOTES.md): root-locus design of a P
+# The textbook chapter's example 5.4.1: root-locus design of a P
 # controller for G(s) = 5/(s(s+1)) with damping ratio 0.707. The design point
 # s = -0.5 +/- 0.5j needs K = 0.5, i.e. kp = 0.1; the closed loop
 # 0.5/(s^2 + s + 0.5) overshoots exp(-pi) = 4.3 % and settles (2 %) in about

@@ -1,4 +1,4 @@
-# Seed 001, example 5.4.2 (see SEED-NOTES.md): root-locus design of a PI
+# The textbook chapter's example 5.4.2: root-locus design of a PI
 # controller for G(s) = 5/(s+1) aiming at <= 5 % overshoot and a 5 % settling
 # time <= 1 s. The corrected design is kp = 0.946, ki = 3.4056; the textbook
 # itself admits the classic method is approximate: the closed loop overshoots

@@ -7,20 +7,24 @@ The public API, re-exported explicitly::
 
 from __future__ import annotations
 
-from pidsynth.constraints.requirements import (
+from pidsynth.constraints.frequency_domain import (
     ComplementarySensitivityPeak,
-    Coupling,
     GainMargin,
-    Overshoot,
-    PeakControl,
     PhaseMargin,
-    RiseTime,
     SensitivityPeak,
-    SettlingTime,
     Stability,
-    SteadyStateError,
 )
 from pidsynth.constraints.mimo import DiskMargin, MimoSensitivityPeak
+from pidsynth.constraints.time_domain import (
+    Coupling,
+    Overshoot,
+    PeakControl,
+    RiseTime,
+    SettlingTime,
+    SteadyStateError,
+)
+from pidsynth.controller.discretize import Recurrence, discretize_pid
+from pidsynth.controller.gains import PIDGains, Structure
 from pidsynth.errors import (
     ExpressionError,
     NotApplicableError,
@@ -31,19 +35,21 @@ from pidsynth.errors import (
     VerificationError,
 )
 from pidsynth.pipeline import problem_from_spec, run_spec
-from pidsynth.plant import FOPDT, Plant, parse_plant, xytheta_plant, XYThetaParameters
-from pidsynth.plant.test_batch import BatchPlant, amigo_test_batch
+from pidsynth.plant import FOPDT, Plant, XYThetaParameters, parse_plant, xytheta_plant
+from pidsynth.plant.batches import BatchPlant, amigo_test_batch
+from pidsynth.problem import LoopConfig, Objective, Problem, Scenario, SolverOptions
 from pidsynth.spec import load_spec, parse_spec
 from pidsynth.sweep import load_sweep, run_sweep
-from pidsynth.synthesis.convex import ConvexDesign, convex_pid_design
-from pidsynth.synthesis.discretize import Recurrence, discretize_pid
-from pidsynth.synthesis.load_disturbance import LoadDisturbanceDesign, load_disturbance_problem, tune_load_disturbance
-from pidsynth.synthesis.pid import PIDGains, Structure
-from pidsynth.synthesis.problem import LoopConfig, Objective, Problem, Scenario, SolverOptions
-from pidsynth.synthesis.rules import tune
-from pidsynth.synthesis.synthesize import SynthesisResult, synthesize
-
-__version__ = "0.1.0"
+from pidsynth.synthesis.classical.rules import tune
+from pidsynth.synthesis.convex.design import ConvexDesign, convex_pid_design
+from pidsynth.synthesis.load_disturbance import (
+    LoadDisturbanceDesign,
+    load_disturbance_problem,
+    tune_load_disturbance,
+)
+from pidsynth.synthesis.result import SynthesisResult
+from pidsynth.synthesis.synthesize import synthesize
+from pidsynth.version import __version__
 
 __all__ = [
     "BatchPlant", "ComplementarySensitivityPeak", "ConvexDesign", "Coupling", "DiskMargin", "ExpressionError",

@@ -6,6 +6,9 @@ Every exception subclasses a builtin so callers can catch it generically
 
 from __future__ import annotations
 
+import difflib
+from collections.abc import Sequence
+
 
 class PidsynthError(Exception):
     """Base class of every pidsynth exception."""
@@ -84,3 +87,14 @@ class SolverError(PidsynthError, RuntimeError):
 
 class VerificationError(PidsynthError, RuntimeError):
     """Independent verification could not be carried out."""
+
+
+def did_you_mean(word: str, options: Sequence[str]) -> str:
+    """The hint for a misspelt name: ``"; did you mean 'plant'?"``, or an empty string."""
+    # a transposition ('iea' for 'iae') first: difflib's ratio ranks it below other near misses
+    close = [o for o in options if isinstance(word, str) and len(o) > 1 and sorted(o) == sorted(word) and o != word]
+    close = close or difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
+    if not close and isinstance(word, str):
+        lowered = {o.lower(): o for o in options}
+        close = [lowered[word.lower()]] if word.lower() in lowered else []
+    return f"; did you mean {close[0]!r}?" if close else ""

@@ -7,10 +7,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pidsynth.constraints.requirements import REQUIREMENT_TYPES, Requirement
-from pidsynth.errors import SpecError
-from pidsynth.synthesis.discretize import Method
-from pidsynth.synthesis.problem import (
+from pidsynth.constraints.base import Requirement
+from pidsynth.constraints.registry import REQUIREMENT_TYPES
+from pidsynth.controller.discretize import Method
+from pidsynth.errors import NotApplicableError, SpecError
+from pidsynth.plant.xytheta import XYThetaParameters, default_allocation
+from pidsynth.problem import (
     LoopConfig,
     Objective,
     Problem,
@@ -18,7 +20,11 @@ from pidsynth.synthesis.problem import (
     SolverOptions,
     VerificationOptions,
 )
-from pidsynth.synthesis.synthesize import Progress, SynthesisResult, synthesize
+from pidsynth.spec import resolve, spec_error
+from pidsynth.spec.robust import build_model_set
+from pidsynth.synthesis.convex.problem import synthesize_convex
+from pidsynth.synthesis.result import Progress, SynthesisResult
+from pidsynth.synthesis.synthesize import synthesize
 
 
 def _default_horizon(resolved: object) -> float:
@@ -42,8 +48,6 @@ def problem_from_spec(spec: object) -> Problem:
     SpecError
         For a name that does not exist, a limit of the wrong kind, etc. (with the spec's line and column).
     """
-    from pidsynth.spec import resolve, spec_error
-
     resolved = resolve(spec)
     s = resolved.spec
     loops = []
@@ -113,7 +117,6 @@ def problem_from_spec(spec: object) -> Problem:
     )
     weights = dict(resolved.objective_weights)
     parameters, allocation = _physical_description(s)
-    from pidsynth.spec.robust import build_model_set
 
     robust = build_model_set(s)
     try:
@@ -143,7 +146,6 @@ def _physical_description(spec: object) -> tuple[tuple, tuple | None]:
     stage = getattr(spec.plant, "xytheta_stage", None)  # type: ignore[attr-defined]
     if stage is None:
         return (), None
-    from pidsynth.plant.xytheta import XYThetaParameters, default_allocation
 
     params = XYThetaParameters().replace(**stage.parameters) if stage.parameters else XYThetaParameters()
     units = XYThetaParameters.units()
@@ -166,8 +168,6 @@ def run_spec(spec: object, *, progress: Progress | None = None, time_limit: floa
             file=str(getattr(spec, "source", None)),
         )
     if problem.dt is not None and problem.samples < _MIN_SAMPLES:
-        from pidsynth.spec import spec_error
-
         raise spec_error(
             spec, "sample_time",
             f"the sample time {problem.dt:g} s leaves {problem.samples} samples in the {problem.horizon:g} s "
@@ -175,9 +175,6 @@ def run_spec(spec: object, *, progress: Progress | None = None, time_limit: floa
             "or lengthen 'horizon'",
         )
     if problem.solver.method == "convex":
-        from pidsynth.errors import NotApplicableError
-        from pidsynth.synthesis.convex_problem import synthesize_convex
-
         try:
             return synthesize_convex(problem, progress=progress)
         except NotApplicableError as exc:
@@ -187,5 +184,5 @@ def run_spec(spec: object, *, progress: Progress | None = None, time_limit: floa
 
 
 def exit_code(result: SynthesisResult) -> int:
-    """0 met, 1 not met, 3 solver failure (DESIGN.md)."""
+    """The exit code of a run: 0 met, 1 not met, 3 solver failure."""
     return {"met": 0, "not_met": 1}.get(result.status, 3)

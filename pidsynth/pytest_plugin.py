@@ -38,6 +38,19 @@ from typing import Any
 
 import pytest
 
+from pidsynth.constraints.frequency_domain import Stability
+from pidsynth.errors import PidsynthError
+from pidsynth.pipeline import problem_from_spec, run_spec
+from pidsynth.spec import load_spec, resolve
+from pidsynth.testing import (
+    check_design,
+    describe_finding,
+    finding_of,
+    has_stored_design,
+    stored_design,
+    worst_model,
+)
+
 DEFAULT_GLOB = "*.pidsynth.yaml"
 MODES = ("check", "synthesize")
 
@@ -109,16 +122,11 @@ def _cached(config: pytest.Config, path: Path, mode: str) -> Any:
 
 
 def _compute(path: Path, mode: str) -> Any:
-    from pidsynth.spec import load_spec
-
     spec = load_spec(path)
     if mode == "check":
-        from pidsynth.testing import check_design, has_stored_design
-
         if not has_stored_design(spec):
             return _NO_DESIGN
         return check_design(spec)
-    from pidsynth.pipeline import run_spec
 
     return run_spec(spec)
 
@@ -145,8 +153,6 @@ def pidsynth_result(request: pytest.FixtureRequest) -> Callable[..., Any]:
             path = Path(config.rootpath) / path
         outcome = _cached(config, path, chosen)
         if outcome is _NO_DESIGN:
-            from pidsynth.testing import stored_design
-
             stored_design(path)  # raises the SpecError that says what is missing
         return outcome
 
@@ -162,8 +168,6 @@ class SpecFile(pytest.File):
     """A spec file: one :class:`RequirementItem` per requirement instance."""
 
     def collect(self) -> Iterator[pytest.Item]:
-        from pidsynth.errors import PidsynthError
-
         try:
             entries = list(_instances(self.path))
         except (PidsynthError, ValueError, OSError) as exc:
@@ -185,10 +189,6 @@ class SpecFile(pytest.File):
 
 def _instances(path: Path) -> Iterator[tuple[str, int, str]]:
     """(item name, index into the verdict, spec label) in the verifier's order."""
-    from pidsynth.constraints.requirements import Stability
-    from pidsynth.pipeline import problem_from_spec
-    from pidsynth.spec import load_spec, resolve
-
     spec = load_spec(path)
     problem = problem_from_spec(spec)
     labels = [r.spec.label for r in resolve(spec).requirements]
@@ -228,8 +228,6 @@ class RequirementItem(pytest.Item):
         self.mode = mode
 
     def runtest(self) -> None:
-        from pidsynth.testing import _finding, describe_finding, worst_model
-
         outcome = _cached(self.config, self.path, self.mode)
         if outcome is _NO_DESIGN:
             pytest.skip(f"{self.path.name} stores no controller (add loop gains or check.result, "
@@ -238,7 +236,7 @@ class RequirementItem(pytest.Item):
         if len(results) <= self.index:
             raise RequirementFailed(f"the verifier returned {len(results)} results, expected more than "
                                     f"{self.index}; the spec changed during the session?")
-        finding = _finding(results[self.index], self.label, outcome.problem, worst_model(outcome, self.index))
+        finding = finding_of(results[self.index], self.label, outcome.problem, worst_model(outcome, self.index))
         text = describe_finding(finding)
         if not finding.met and finding.hard:
             raise RequirementFailed(text)

@@ -25,9 +25,11 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from pidsynth.constraints.requirements import RequirementResult
-from pidsynth.synthesis.pid import PIDGains
-from pidsynth.synthesis.synthesize import SynthesisResult, Verdict
+from pidsynth.analysis.loops import json_value
+from pidsynth.constraints.base import RequirementResult
+from pidsynth.controller.gains import PIDGains
+from pidsynth.synthesis.result import SynthesisResult
+from pidsynth.verification.verdict import Verdict
 
 SCHEMA = 1
 
@@ -84,13 +86,11 @@ def _robust(result: SynthesisResult) -> dict[str, Any] | None:
 
 
 def result_dict(result: SynthesisResult, *, exports: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The JSON-ready contents of ``result.json`` (DESIGN.md contract, schema 1).
+    """The JSON-ready contents of ``result.json`` (schema 1; extended, never renamed).
 
     ``exports``, given by ``pidsynth run``, records which code exports were
     asked for, which were written, and why none were (``skipped``).
     """
-    from pidsynth.loop_analysis import json_value
-
     p = result.problem
     recs = result.recurrences()
     plant = p.plant

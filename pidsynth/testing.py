@@ -22,8 +22,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pidsynth.constraints.registry import REQUIREMENT_TYPES
+from pidsynth.controller.gains import PIDGains
 from pidsynth.errors import SpecError
-from pidsynth.synthesis.pid import PIDGains
+from pidsynth.pipeline import problem_from_spec
+from pidsynth.spec import Spec, load_spec, resolve, spec_error
+from pidsynth.synthesis.result import SynthesisResult
+from pidsynth.verification.robust import verify_gains, verify_models
+from pidsynth.verification.verdict import Verdict
 
 __all__ = [
     "CheckResult",
@@ -47,7 +53,7 @@ class CheckResult:
     name
         The problem's name (the spec's ``name`` or its file stem).
     problem
-        The resolved :class:`~pidsynth.synthesis.problem.Problem`.
+        The resolved :class:`~pidsynth.problem.Problem`.
     gains
         One :class:`PIDGains` per loop, in the problem's loop order.
     verdict
@@ -110,8 +116,6 @@ class Finding:
 
 # ---------------------------------------------------------------------- the stored design
 def _load(spec: object) -> Any:
-    from pidsynth.spec import Spec, load_spec
-
     if isinstance(spec, Spec):
         return spec
     if isinstance(spec, (str, Path)):
@@ -139,8 +143,6 @@ def _gains_from_rows(rows: Sequence[Mapping[str, Any]], loops: Sequence[Any], wh
             message = (f"{where} has no gains for loop {lp.name!r} (it has {', '.join(sorted(by_name)) or 'none'}); "
                        "rerun 'pidsynth run' for this spec or rename the loop")
             if spec is not None:
-                from pidsynth.spec import spec_error
-
                 raise spec_error(spec, "check.result", message)
             raise SpecError(message)
         try:
@@ -161,8 +163,6 @@ def stored_design(spec: object) -> tuple[tuple[PIDGains, ...], str]:
     SpecError
         When the spec stores no complete design, or ``check.result`` cannot be read.
     """
-    from pidsynth.spec import resolve, spec_error
-
     spec = _load(spec)
     resolved = resolve(spec)
     if spec.check is not None:
@@ -205,15 +205,10 @@ def check_design(spec: object) -> CheckResult:
     Nothing is optimized: the gains are verified on the spec's current plant
     by the same independent verifier that ``pidsynth run`` reports.
     """
-    from pidsynth.pipeline import problem_from_spec
-    from pidsynth.synthesis.synthesize import verify_gains
-
     spec = _load(spec)
     gains, source = stored_design(spec)
     problem = problem_from_spec(spec)
     if problem.robust is not None:
-        from pidsynth.synthesis.robust import verify_models
-
         checked = verify_models(problem, list(gains))
         return CheckResult(problem.name, problem, gains, checked.verdict, source, checked.worst_models)
     verdict, _ = verify_gains(problem, list(gains))
@@ -235,7 +230,7 @@ def check(spec: object) -> Any:
 
 
 # ---------------------------------------------------------------------- findings
-def _finding(r: Any, name: str | None = None, problem: Any | None = None, model: str | None = None) -> Finding:
+def finding_of(r: Any, name: str | None = None, problem: Any | None = None, model: str | None = None) -> Finding:
     req = r.requirement
     measured = req.to_display(r.measured)
     limit = req.to_display(r.limit)
@@ -256,7 +251,6 @@ def _finding_from_row(row: Mapping[str, Any]) -> Finding:
             return math.nan
         return float(value)  # "inf" strings of result.json parse as floats
 
-    from pidsynth.constraints.requirements import REQUIREMENT_TYPES
 
     measured, limit = number(row.get("measured_display")), number(row.get("limit_display"))
     kind = REQUIREMENT_TYPES.get(str(row.get("name")))
@@ -271,18 +265,16 @@ def _finding_from_row(row: Mapping[str, Any]) -> Finding:
 
 def findings(result: object, spec: object | None = None) -> tuple[Finding, ...]:
     """Every requirement instance of a result, verified (see :func:`assert_meets` for the inputs)."""
-    from pidsynth.synthesis.synthesize import SynthesisResult, Verdict
-
     if spec is not None:
         verdict, problem = _reverify(result, spec)
-        return tuple(_finding(r, problem=problem) for r in verdict.requirements)
+        return tuple(finding_of(r, problem=problem) for r in verdict.requirements)
     if isinstance(result, (SynthesisResult, CheckResult)):
-        return tuple(_finding(r, problem=result.problem) for r in result.verdict.requirements)
+        return tuple(finding_of(r, problem=result.problem) for r in result.verdict.requirements)
     if isinstance(result, Verdict):
-        return tuple(_finding(r) for r in result.requirements)
+        return tuple(finding_of(r) for r in result.requirements)
     if isinstance(result, (str, Path)) and Path(result).suffix in (".yaml", ".yml"):
         checked = check_design(result)
-        return tuple(_finding(r, problem=checked.problem) for r in checked.verdict.requirements)
+        return tuple(finding_of(r, problem=checked.problem) for r in checked.verdict.requirements)
     data = _result_data(result)
     rows = data.get("requirements")
     if not isinstance(rows, list):
@@ -309,9 +301,6 @@ def _result_data(result: object) -> Mapping[str, Any]:
 
 def _reverify(result: object, spec: object) -> tuple[Any, Any]:
     """The verdict of ``result``'s gains on ``spec``'s plant and requirements, and the problem."""
-    from pidsynth.pipeline import problem_from_spec
-    from pidsynth.synthesis.synthesize import SynthesisResult, verify_gains
-
     spec = _load(spec)
     problem = problem_from_spec(spec)
     if isinstance(result, (SynthesisResult, CheckResult)):

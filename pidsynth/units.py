@@ -6,6 +6,7 @@ bare number (taken as SI for its dimension) or a string ``"<number> <unit>"``.
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
 
@@ -127,8 +128,6 @@ def parse_quantity(value: object, dimension: str) -> float:
 
 def _did_you_mean(unit: str, dimension: str) -> str:
     """``"; did you mean 'ms'?"`` for a unit that differs only in case or by a typo, else ``""``."""
-    import difflib
-
     options = units_of(dimension)
     by_case = [u for u in options if u.lower() == unit.lower()]
     close = by_case or difflib.get_close_matches(unit, options, n=1, cutoff=0.7)

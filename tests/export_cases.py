@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import math
 
+from pidsynth.controller.discretize import discretize_pid
+from pidsynth.controller.gains import PIDGains
 from pidsynth.export import AntiWindup, ExportLoop
-from pidsynth.synthesis.discretize import discretize_pid
-from pidsynth.synthesis.pid import PIDGains
 
 DT = 0.01
 

@@ -20,8 +20,8 @@ from pidsynth.batches.amigo import (
     run_amigo_batch,
 )
 from pidsynth.cli import main
-from pidsynth.plant.test_batch import batch_plant
-from pidsynth.synthesis.pid import PIDGains
+from pidsynth.controller.gains import PIDGains
+from pidsynth.plant.batches import batch_plant
 
 
 def _amigo_pi_fopdt(K: float, T: float, L: float) -> tuple[float, float]:

@@ -24,8 +24,8 @@ from pidsynth.batches.convex_vs_nlp import (
     format_comparison_table,
 )
 from pidsynth.cli import main
+from pidsynth.controller.gains import PIDGains
 from pidsynth.plant.lti import Plant
-from pidsynth.synthesis.pid import PIDGains
 
 W = np.logspace(-4, 2, 100_001)
 

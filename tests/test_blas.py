@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from pidsynth.synthesis.blas import casadi_openblas, single_blas_thread
+from pidsynth.synthesis.nlp.blas import casadi_openblas, single_blas_thread
 
 
 class FakeOpenBLAS:
@@ -51,7 +51,7 @@ def test_restored_when_the_solve_raises():
 
 def test_no_library_is_controlled_without_rtld_noload(monkeypatch):
     """Without RTLD_NOLOAD (Windows) the loaded copy cannot be told apart: nothing is controlled."""
-    from pidsynth.synthesis import blas
+    from pidsynth.synthesis.nlp import blas
 
     monkeypatch.setattr(blas, "_found", [])
     monkeypatch.delattr(blas.os, "RTLD_NOLOAD", raising=False)
@@ -62,18 +62,18 @@ def test_no_library_is_controlled_without_rtld_noload(monkeypatch):
 
 def test_every_ipopt_call_of_a_solve_runs_on_one_thread(monkeypatch):
     """The NLP wraps each solver call: the count goes to 1 and back once per IPOPT run."""
-    from pidsynth.constraints.requirements import Overshoot
+    from pidsynth.constraints.time_domain import Overshoot
+    from pidsynth.controller.gains import PIDGains
     from pidsynth.plant.lti import Plant
-    from pidsynth.synthesis import blas
-    from pidsynth.synthesis.nlp import SynthesisNLP
-    from pidsynth.synthesis.pid import PIDGains
-    from pidsynth.synthesis.problem import (
+    from pidsynth.problem import (
         LoopConfig,
         Objective,
         Problem,
         Scenario,
         SolverOptions,
     )
+    from pidsynth.synthesis.nlp import blas
+    from pidsynth.synthesis.nlp.solver import SynthesisNLP
 
     fake = FakeOpenBLAS(2)
     monkeypatch.setattr(blas, "casadi_openblas", lambda: fake)

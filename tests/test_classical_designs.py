@@ -1,6 +1,6 @@
-"""Frequency-domain Ziegler–Nichols and root-locus designs (pidsynth.synthesis.classical_designs).
+"""Frequency-domain Ziegler–Nichols and root-locus designs (pidsynth.synthesis.classical.designs).
 
-References (SEED-NOTES, corrected worked examples of seed 001, and closed forms):
+References (the corrected worked examples of the textbook chapter, and closed forms):
 
 * 5.3.3: ``4/((0.1s+1)(0.2s+1)(0.5s+1))``, PID: Ti = 0.7, Td = 0.1429 and the
   compensated loop is ``K/(s(0.1s+1))``. Its phase is ``-90° - atan(0.1 w)``,
@@ -14,7 +14,7 @@ References (SEED-NOTES, corrected worked examples of seed 001, and closed forms)
   zeta = 0.6901, wn = 4.3472, s_d = -3 + 3.146j. The closed loop
   ``s**2 + (1 + K)s + K z`` with K = 5 Kp must equal ``(s + 3)**2 + 3.146**2``,
   so K = 5 and z = wn**2/5 — the angle/magnitude conditions give exactly this.
-  With the seed's rounded ``s_d = -3 + 3j`` the zero is at -3.6 as printed and
+  With the chapter's rounded ``s_d = -3 + 3j`` the zero is at -3.6 as printed and
   K = 5 (the printed K = 4.73 was read off the locus plot; it puts the poles at
   -2.865 ± 2.97j, not at s_d). The simulated overshoot is ≈ 15 %, not 5 %.
 """
@@ -27,15 +27,15 @@ import control
 import numpy as np
 import pytest
 
+from pidsynth.controller.gains import PIDGains, Structure
 from pidsynth.errors import NotApplicableError
 from pidsynth.plant.lti import Plant
-from pidsynth.synthesis.classical_designs import (
+from pidsynth.synthesis.classical.designs import (
     damping_from_overshoot,
     design_p_damping,
     design_pi_root_locus,
     design_zn_frequency,
 )
-from pidsynth.synthesis.pid import PIDGains, Structure
 
 DEN_533 = np.polymul(np.polymul([0.1, 1.0], [0.2, 1.0]), [0.5, 1.0])
 PLANT_533 = Plant.from_tf([4.0], DEN_533)

@@ -1,7 +1,7 @@
 """Tests of the command line (typer's CliRunner, plus one real subprocess).
 
-Reference values: the corrected seed examples (seed notes, examples 5.3.1 and
-5.3.2 of seed 001), margins and poles computed here with python-control, and
+Reference values: the corrected worked examples 5.3.1 and 5.3.2 of the textbook
+chapter, margins and poles computed here with python-control, and
 the closed form ``L(s) = exp(-0.1 s)/s`` (PM = 90 - 0.1*180/pi deg at 1 rad/s,
 GM = 5*pi at 5*pi rad/s).
 """
@@ -148,10 +148,10 @@ def test_plant_human_output(tmp_path):
 
 # ------------------------------------------------------------------------------ tune
 SEED_TUNING = [
-    # seed 001 example 5.3.1 (corrected): Kp = 1.2 T/(k L) = 3.0, Ti = 2L = 0.4, Td = L/2 = 0.1
+    # the textbook chapter's example 5.3.1 (corrected): Kp = 1.2 T/(k L) = 3.0, Ti = 2L = 0.4, Td = L/2 = 0.1
     ("2*exp(-0.2*s)/(s+1)", "zn-step", {"kp": 3.0, "ti": 0.4, "td": 0.1}, {"K": 2.0, "T": 1.0, "L": 0.2}),
     ("fopdt:K=2,T=1,L=0.2", "zn-step", {"kp": 3.0, "ti": 0.4, "td": 0.1}, {"K": 2.0, "T": 1.0, "L": 0.2}),
-    # seed 001 example 5.3.2 (corrected): Ku = 15, Tu = 2 pi/sqrt(50) = 0.8886, Kp = 9, Ti = 0.4443, Td = 0.1111
+    # the textbook chapter's example 5.3.2 (corrected): Ku = 15, Tu = 2 pi/sqrt(50) = 0.8886, Kp = 9, Ti = 0.4443, Td = 0.1111
     ("1/(s*(0.1*s+1)*(0.2*s+1))", "zn-ultimate", {"kp": 9.0, "ti": 0.4443, "td": 0.1111},
      {"ku": 15.0, "tu": 2 * math.pi / math.sqrt(50)}),
 ]
@@ -163,7 +163,7 @@ def test_tune_seed_examples(plant, rule, gains, model):
     assert result.exit_code == 0, result.stderr
     data = json.loads(result.stdout)
     for key, value in gains.items():
-        assert data[key] == pytest.approx(value, abs=5e-5), key  # the seed rounds to 4 decimals
+        assert data[key] == pytest.approx(value, abs=5e-5), key  # the chapter rounds to 4 decimals
     for key, value in model.items():
         assert data["model"][key] == pytest.approx(value, rel=1e-6), key
     assert data["ki"] == pytest.approx(data["kp"] / data["ti"])
@@ -216,12 +216,12 @@ def test_bad_input_is_one_line_exit_2(args, pattern):
 
 
 def test_internal_error_exit_3_and_debug(monkeypatch):
-    import pidsynth.loop_analysis as loop_analysis
+    import pidsynth.cli.inspect as inspect_commands
 
     def broken(*args, **kwargs):
         raise ZeroDivisionError("boom")
 
-    monkeypatch.setattr(loop_analysis, "analyze_loop", broken)
+    monkeypatch.setattr(inspect_commands, "analyze_loop", broken)
     result = invoke("analyze", "1/(s+1)")
     assert result.exit_code == 3
     assert result.stderr.strip() == ("pidsynth: internal error: ZeroDivisionError: boom "
@@ -327,7 +327,7 @@ def test_analyze_closed_loop_step_against_python_control():
     t = np.linspace(0, 40, 40_001)
     reference = control.step_info(control.step_response(closed, t).outputs, t)
     step = data["closed_loop_step"]
-    # seed 001 example 5.4.1: overshoot about 4.3 %, 2 % settling about 8.5 s
+    # the textbook chapter's example 5.4.1: overshoot about 4.3 %, 2 % settling about 8.5 s
     assert step["overshoot"] == pytest.approx(reference["Overshoot"], abs=1e-3)
     assert step["rise_time"] == pytest.approx(reference["RiseTime"], abs=1e-3)
     assert step["settling_time"] == pytest.approx(reference["SettlingTime"], abs=1e-3)
@@ -360,12 +360,12 @@ def test_analyze_delay_closed_form():
 def test_analyze_sampled_loop_uses_the_recurrence():
     import control
 
-    # P(s) = 2/(s+1) sampled by ZOH at 0.1 s is 0.1903/(z - 0.9048) (seed 001, example 4.7.1);
+    # P(s) = 2/(s+1) sampled by ZOH at 0.1 s is 0.1903/(z - 0.9048) (the textbook chapter's, example 4.7.1);
     # with the Tustin PI the closed-loop poles are those of python-control's sampled loop
     data = json.loads(invoke("analyze", "2/(s+1)", "--controller", "pi:kp=1,ki=2", "--sample-time", "0.1",
                              "--json").stdout)
     plant = control.sample_system(control.tf([2], [1, 1]), 0.1, method="zoh")
-    # the seed's Tustin PI: C(z) = ((kp + ki T/2) z + (ki T/2 - kp)) / (z - 1)
+    # the textbook chapter's Tustin PI: C(z) = ((kp + ki T/2) z + (ki T/2 - kp)) / (z - 1)
     controller = control.tf([1 + 2 * 0.1 / 2, 2 * 0.1 / 2 - 1], [1, -1], 0.1)
     expected = control.feedback(controller * plant, 1).poles()
     poles = np.array([complex(*p) for p in data["closed_loop_poles"]])

@@ -13,7 +13,7 @@ import math
 import pytest
 
 from pidsynth.cli import main
-from pidsynth.cli_init import StarterPlant, starter_spec
+from pidsynth.cli.init import StarterPlant, starter_spec
 from pidsynth.pipeline import problem_from_spec
 from pidsynth.spec import load_spec, parse_spec
 from pidsynth.testing import check
@@ -65,7 +65,7 @@ def test_init_unknown_plant_is_a_usage_error(tmp_path, capsys):
 def test_default_output_name_is_collected_by_the_plugin():
     import fnmatch
 
-    from pidsynth.cli_init import DEFAULT_OUT
+    from pidsynth.cli.init import DEFAULT_OUT
     from pidsynth.pytest_plugin import DEFAULT_GLOB
 
     assert fnmatch.fnmatch(DEFAULT_OUT.name, DEFAULT_GLOB)

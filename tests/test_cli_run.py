@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pidsynth.analysis.closedloop import discrete_closed_loop
 from pidsynth.cli import main
-from pidsynth.constraints.closedloop import discrete_closed_loop
+from pidsynth.controller.discretize import Recurrence
 from pidsynth.spec import load_spec, packaged_spec_path
 from pidsynth.spec.plant import build_plant
-from pidsynth.synthesis.discretize import Recurrence
 
 REPO = Path(__file__).resolve().parents[1]
 

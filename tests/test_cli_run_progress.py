@@ -7,7 +7,7 @@ import re
 
 from rich.console import Console
 
-from pidsynth.cli_run import _progress
+from pidsynth.cli.run import progress_printer
 
 MESSAGES = [
     "spec s.yaml loaded",
@@ -21,7 +21,7 @@ MESSAGES = [
 
 
 def test_plain_lines_when_not_a_terminal(capsys):
-    say = _progress(False, console=Console(file=io.StringIO(), force_terminal=False))
+    say = progress_printer(False, console=Console(file=io.StringIO(), force_terminal=False))
     for message in MESSAGES:
         say(message)
     lines = capsys.readouterr().err.splitlines()
@@ -32,7 +32,7 @@ def test_plain_lines_when_not_a_terminal(capsys):
 
 def test_quiet_prints_nothing(capsys):
     buffer = io.StringIO()
-    say = _progress(True, console=Console(file=buffer, force_terminal=True))
+    say = progress_printer(True, console=Console(file=buffer, force_terminal=True))
     for message in MESSAGES:
         say(message)
     assert capsys.readouterr().err == "" and buffer.getvalue() == ""
@@ -41,7 +41,7 @@ def test_quiet_prints_nothing(capsys):
 def test_terminal_keeps_every_message_and_ends_the_spinner():
     buffer = io.StringIO()
     console = Console(file=buffer, force_terminal=True, width=120, color_system=None)
-    say = _progress(False, console=console)
+    say = progress_printer(False, console=console)
     for message in MESSAGES[:3]:
         say(message)
     assert console._live_stack, "a live progress display runs during the synthesis"

@@ -1,4 +1,4 @@
-"""Tests of pidsynth.constraints.closedloop.
+"""Tests of pidsynth.analysis.closedloop.
 
 References: python-control interconnections (``feedback``, series products,
 ``append``), built independently in each test from transfer functions;
@@ -15,7 +15,7 @@ import control
 import numpy as np
 import pytest
 
-from pidsynth.constraints.closedloop import (
+from pidsynth.analysis.closedloop import (
     ClosedLoopResponse,
     continuous_closed_loop,
     discrete_closed_loop,
@@ -27,11 +27,11 @@ from pidsynth.constraints.closedloop import (
     recurrence_realization,
     sampled_closed_loop,
 )
-from pidsynth.constraints.margins import loop_response, stability_margins
+from pidsynth.analysis.margins import loop_response, stability_margins
+from pidsynth.controller.discretize import discretize_pid
+from pidsynth.controller.gains import PIDGains
 from pidsynth.errors import NotApplicableError, PlantError
 from pidsynth.plant.lti import DiscretePlant, Plant
-from pidsynth.synthesis.discretize import discretize_pid
-from pidsynth.synthesis.pid import PIDGains
 
 P_NUM, P_DEN = [2.0], [1.0, 3.0, 1.0]
 GAINS = PIDGains(kp=2.0, ki=1.5, kd=0.3, tf=0.05)
@@ -200,7 +200,7 @@ def test_sampled_loop_with_dead_time():
 
 
 def test_unstable_loop_detected():
-    # seed 001 example 5.3.2: Kp above Ku = 15 destabilises 1/(s(0.1s+1)(0.2s+1))
+    # the textbook chapter's example 5.3.2: Kp above Ku = 15 destabilises 1/(s(0.1s+1)(0.2s+1))
     plant = Plant.from_tf([1.0], [0.02, 0.3, 1.0, 0.0])
     assert continuous_closed_loop(plant, [PIDGains(kp=14.0)], [(0, 0)]).is_stable()
     unstable = continuous_closed_loop(plant, [PIDGains(kp=16.0)], [(0, 0)])

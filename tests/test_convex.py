@@ -12,11 +12,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pidsynth.controller.discretize import discretize_pid
+from pidsynth.controller.gains import PIDGains, Structure
 from pidsynth.errors import NotApplicableError, SolverError, SpecError
 from pidsynth.plant.lti import Plant
-from pidsynth.synthesis.convex import controller_basis, convex_pid_design
-from pidsynth.synthesis.discretize import discretize_pid
-from pidsynth.synthesis.pid import PIDGains, Structure
+from pidsynth.synthesis.convex.design import controller_basis, convex_pid_design
 
 DENSE = np.logspace(-4, 3, 200_001)
 

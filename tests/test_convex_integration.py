@@ -12,13 +12,12 @@ import numpy as np
 import pytest
 
 from pidsynth.cli import main
-from pidsynth.constraints.requirements import SensitivityPeak
+from pidsynth.constraints.frequency_domain import SensitivityPeak
+from pidsynth.controller.discretize import discretize_pid
 from pidsynth.errors import SpecError
 from pidsynth.pipeline import problem_from_spec, run_spec
 from pidsynth.plant.lti import Plant
-from pidsynth.spec.loader import parse_spec
-from pidsynth.synthesis.discretize import discretize_pid
-from pidsynth.synthesis.problem import (
+from pidsynth.problem import (
     LoopConfig,
     Objective,
     Problem,
@@ -26,6 +25,7 @@ from pidsynth.synthesis.problem import (
     SolverOptions,
     VerificationOptions,
 )
+from pidsynth.spec.loader import parse_spec
 from pidsynth.synthesis.synthesize import synthesize
 
 SPEC = """
@@ -67,7 +67,7 @@ def test_spec_method_convex_runs_the_convex_design(tmp_path):
     result = json.loads((tmp_path / "out" / "result.json").read_text())
     assert result["status"] == "met" and result["solver"]["start_point"] == "convex"
     loop = result["loops"][0]
-    from pidsynth.synthesis.pid import PIDGains
+    from pidsynth.controller.gains import PIDGains
 
     assert _independent_ms(PIDGains(loop["kp"], loop["ki"])) <= 1.4 * (1 + 1e-5)
 

@@ -9,16 +9,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pidsynth.constraints.requirements import (
+from pidsynth.constraints.frequency_domain import (
     ComplementarySensitivityPeak,
     SensitivityPeak,
 )
+from pidsynth.controller.discretize import discretize_pid
 from pidsynth.errors import NotApplicableError
 from pidsynth.plant.lti import Plant
-from pidsynth.synthesis.convex import convex_pid_design
-from pidsynth.synthesis.convex_problem import convex_start, synthesize_convex
-from pidsynth.synthesis.discretize import discretize_pid
-from pidsynth.synthesis.problem import (
+from pidsynth.problem import (
     LoopConfig,
     Objective,
     Problem,
@@ -26,6 +24,8 @@ from pidsynth.synthesis.problem import (
     SolverOptions,
     VerificationOptions,
 )
+from pidsynth.synthesis.convex.design import convex_pid_design
+from pidsynth.synthesis.convex.problem import convex_start, synthesize_convex
 
 FOPDT = Plant.from_tf([1.0], [1.0, 1.0], delay=1.0)
 TWO_BY_TWO = Plant(A=-np.eye(2), B=np.eye(2), C=np.eye(2), D=np.zeros((2, 2)))

@@ -8,9 +8,13 @@ import control
 import numpy as np
 import pytest
 
+from pidsynth.controller.discretize import (
+    Method,
+    discretize_pid,
+    recurrence_coefficients,
+)
+from pidsynth.controller.gains import PIDGains
 from pidsynth.plant.lti import Plant
-from pidsynth.synthesis.discretize import Method, discretize_pid, recurrence_coefficients
-from pidsynth.synthesis.pid import PIDGains
 
 T = 0.01
 
@@ -32,7 +36,7 @@ def _continuous_tf(g: PIDGains):
 
 @pytest.mark.parametrize("kp, ki", [(2.0, 10.0), (0.946, 3.4056), (5.0, 0.0)])
 def test_seed_pi_recurrence(kp, ki):
-    """Seed 001 (end of chapter), Tustin PI: u_k = u_{k-1} + a e_k + b e_{k-1},
+    """The textbook chapter (end of chapter), Tustin PI: u_k = u_{k-1} + a e_k + b e_{k-1},
     a = Kp + Ki T/2, b = Ki T/2 - Kp (the text's 'replace s by (z-1)/T' is forward Euler; the
     formula it prints is Tustin's)."""
     rec = discretize_pid(PIDGains(kp=kp, ki=ki), T, "tustin")
@@ -134,7 +138,7 @@ def test_symbolic_coefficients_equal_numeric():
 
 
 def test_seed_example_4_7_1_zoh_and_w_transform():
-    """Seed 001 example 4.7.1: 2/(s+1) with ZOH at T = 0.1 s is 0.1903/(z - 0.9048); in the w-plane
+    """The textbook chapter's example 4.7.1: 2/(s+1) with ZOH at T = 0.1 s is 0.1903/(z - 0.9048); in the w-plane
     1.9989 (1 - 0.05 w)/(1 + w)."""
     plant = Plant.from_tf([2.0], [1.0, 1.0]).discretize(0.1)
     z = np.array([1.3, -0.5 + 0.2j, np.exp(0.7j)])

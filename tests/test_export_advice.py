@@ -6,11 +6,11 @@ import control
 import numpy as np
 import pytest
 
+from pidsynth.controller.discretize import discretize_pid
+from pidsynth.controller.gains import PIDGains
 from pidsynth.export.advice import sample_time_advice
 from pidsynth.plant.lti import Plant
-from pidsynth.synthesis.discretize import discretize_pid
-from pidsynth.synthesis.pid import PIDGains
-from pidsynth.synthesis.problem import LoopConfig, Objective, Problem, Scenario
+from pidsynth.problem import LoopConfig, Objective, Problem, Scenario
 
 pytestmark = pytest.mark.filterwarnings("ignore:stability_margins:UserWarning")
 

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from pidsynth.cli import main
-from pidsynth.synthesis.discretize import discretize_pid
-from pidsynth.synthesis.pid import PIDGains
+from pidsynth.controller.discretize import discretize_pid
+from pidsynth.controller.gains import PIDGains
 
 
 def test_export_from_a_spec_with_stored_gains(tmp_path):

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from pidsynth.cli import main
-from pidsynth.constraints.requirements import Overshoot, SensitivityPeak
+from pidsynth.constraints.frequency_domain import SensitivityPeak
+from pidsynth.constraints.time_domain import Overshoot
 from pidsynth.export import (
     loops_from_json,
     loops_from_result,
@@ -19,16 +20,16 @@ from pidsynth.export import (
     write_exports,
 )
 from pidsynth.plant.lti import Plant
-from pidsynth.results import result_dict
-from pidsynth.synthesis.problem import (
+from pidsynth.problem import (
     LoopConfig,
     Objective,
     Problem,
     Scenario,
     SolverOptions,
 )
+from pidsynth.results import result_dict
 from pidsynth.synthesis.synthesize import synthesize
-from pidsynth.synthesis.verify import simulate_scenarios
+from pidsynth.verification.simulate import simulate_scenarios
 
 
 @pytest.fixture(scope="module")

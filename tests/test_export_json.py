@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 from export_cases import all_loops
 
+from pidsynth.controller.discretize import discretize_pid
+from pidsynth.controller.gains import PIDGains
 from pidsynth.errors import SpecError
 from pidsynth.export import (
     ImplementationOptions,
@@ -20,8 +22,6 @@ from pidsynth.export import (
     standard_excitation,
     write_exports,
 )
-from pidsynth.synthesis.discretize import discretize_pid
-from pidsynth.synthesis.pid import PIDGains
 
 LOOPS = [lp for _, lp in all_loops()]
 

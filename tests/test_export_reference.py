@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from export_cases import DT, GAIN_CASES, make_loop
 
+from pidsynth.controller.discretize import discretize_pid
 from pidsynth.errors import SpecError
 from pidsynth.export import (
     AntiWindup,
@@ -19,7 +20,6 @@ from pidsynth.export import (
     simulate_controller,
     standard_excitation,
 )
-from pidsynth.synthesis.discretize import discretize_pid
 
 EXC = standard_excitation(400, modes=False)
 

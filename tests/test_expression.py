@@ -20,17 +20,17 @@ from pidsynth.plant.fopdt import FOPDT
 
 # expression -> (monic numerator, monic denominator, delay), expanded by hand
 PARSE_TABLE = [
-    # seed 001 example 5.3.1: 2 e^{-0.2 s}/(s+1)
+    # the textbook chapter's example 5.3.1: 2 e^{-0.2 s}/(s+1)
     ("2*exp(-0.2*s)/(s+1)", [2.0], [1.0, 1.0], 0.2),
-    # seed 001 example 5.3.2: 1/(s(0.1s+1)(0.2s+1)) = 1/(0.02 s^3 + 0.3 s^2 + s) = 50/(s^3 + 15 s^2 + 50 s)
+    # the textbook chapter's example 5.3.2: 1/(s(0.1s+1)(0.2s+1)) = 1/(0.02 s^3 + 0.3 s^2 + s) = 50/(s^3 + 15 s^2 + 50 s)
     ("1/(s*(0.1*s+1)*(0.2*s+1))", [50.0], [1.0, 15.0, 50.0, 0.0], 0.0),
-    # seed 001 example 5.3.3: (0.1s+1)(0.2s+1)(0.5s+1) = 0.01 s^3 + 0.17 s^2 + 0.8 s + 1
+    # the textbook chapter's example 5.3.3: (0.1s+1)(0.2s+1)(0.5s+1) = 0.01 s^3 + 0.17 s^2 + 0.8 s + 1
     ("4/((0.1*s+1)*(0.2*s+1)*(0.5*s+1))", [400.0], [1.0, 17.0, 80.0, 100.0], 0.0),
     ("(s+0.1)/(s^2*(s+1))", [1.0, 0.1], [1.0, 1.0, 0.0, 0.0], 0.0),
     ("(s+0.1)/(s**2*(s+1))", [1.0, 0.1], [1.0, 1.0, 0.0, 0.0], 0.0),
     ("exp(-s)/(1+s)^2", [1.0], [1.0, 2.0, 1.0], 1.0),
     ("(1-2*s)/(s+1)^3", [-2.0, 1.0], [1.0, 3.0, 3.0, 1.0], 0.0),
-    # seed 001 example 5.4.1 and 5.4.2 plants
+    # the textbook chapter's example 5.4.1 and 5.4.2 plants
     ("5/(s*(s+1))", [5.0], [1.0, 1.0, 0.0], 0.0),
     ("5/(s+1)", [5.0], [1.0, 1.0], 0.0),
     # delays add under multiplication, any argument spelling

@@ -25,11 +25,19 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from pidsynth.constraints.requirements import Overshoot, SensitivityPeak, SettlingTime
+from pidsynth.constraints.frequency_domain import SensitivityPeak
+from pidsynth.constraints.time_domain import Overshoot, SettlingTime
+from pidsynth.controller.discretize import discretize_pid
 from pidsynth.errors import PidsynthError
 from pidsynth.plant.expression import parse_plant
-from pidsynth.synthesis.discretize import discretize_pid
-from pidsynth.synthesis.problem import LoopConfig, Objective, Problem, Scenario, SolverOptions, VerificationOptions
+from pidsynth.problem import (
+    LoopConfig,
+    Objective,
+    Problem,
+    Scenario,
+    SolverOptions,
+    VerificationOptions,
+)
 from pidsynth.synthesis.synthesize import synthesize
 
 SLOW = os.environ.get("PIDSYNTH_SLOW_TESTS") == "1"

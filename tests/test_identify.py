@@ -31,7 +31,7 @@ def fopdt_step(t: np.ndarray, K: float, T: float, L: float) -> np.ndarray:
 
 
 FOPDT_CASES = [
-    (2.0, 1.0, 0.2),  # seed 001 example 5.3.1
+    (2.0, 1.0, 0.2),  # the textbook chapter's example 5.3.1
     (1.5, 3.0, 0.0),  # no dead time
     (-0.7, 0.5, 2.3),  # negative gain, delay-dominant
     (1.0, 1.0, 0.2345678),  # dead time between samples

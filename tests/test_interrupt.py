@@ -1,7 +1,7 @@
 """Interrupted runs lose nothing: SIGINT/SIGTERM during the solve and during writing.
 
 A real ``python -m pidsynth.cli run`` child is stopped at a known point by the
-``PIDSYNTH_TEST_PAUSE`` hook of :mod:`pidsynth.cli_run` (it blocks opening a
+``PIDSYNTH_TEST_PAUSE`` hook of :mod:`pidsynth.cli.run` (it blocks opening a
 FIFO that nobody writes), the test reads the child's stderr line by line until
 the child says it is paused, and then signals it: no sleeps, no races. The
 earlier good outputs must stay byte-identical, the exit code must be 130
@@ -140,7 +140,7 @@ def test_a_failed_run_keeps_the_earlier_outputs(good_run, tmp_path):
 
 def test_the_staged_writer_cleans_up_when_rendering_fails(good_run, tmp_path, monkeypatch):
     """A failure while rendering the report (after result.json was staged) leaves no trace."""
-    import pidsynth.reports as reports
+    import pidsynth.cli.run as run_command
 
     spec, good, files = good_run
     out = tmp_path / "out"
@@ -149,7 +149,7 @@ def test_the_staged_writer_cleans_up_when_rendering_fails(good_run, tmp_path, mo
     def broken(result, out_dir):
         raise RuntimeError("renderer failed")
 
-    monkeypatch.setattr(reports, "write_report", broken)
+    monkeypatch.setattr(run_command, "write_report", broken)
     code = main(["run", str(spec), "--out", str(out), "--quiet"])
     assert code == 3
     assert file_snapshot(out) == files

@@ -16,15 +16,15 @@ import pytest
 from scipy.linalg import expm
 from scipy.signal import tf2ss
 
+from pidsynth.controller.gains import PIDGains, Structure
+from pidsynth.plant.batches import batch_plant
 from pidsynth.plant.lti import Plant
-from pidsynth.plant.test_batch import batch_plant
 from pidsynth.synthesis.load_disturbance import (
     LOAD_SCENARIO,
     load_disturbance_problem,
     load_response,
     tune_load_disturbance,
 )
-from pidsynth.synthesis.pid import PIDGains, Structure
 
 pytest_plugins = ["pytester"]
 
@@ -230,7 +230,7 @@ def test_the_example_spec_states_this_problem_and_its_stored_gains_verify(pytest
     assert ms == pytest.approx(1.4, abs=2e-3)
     # the same problem through the Python API gives the same IAE for these gains
     problem = load_disturbance_problem(FOPDT(1.0, 1.0, 1.0).plant(), dt=0.1, horizon=40.0)
-    from pidsynth.synthesis.synthesize import verify_gains
+    from pidsynth.verification.robust import verify_gains
 
     same, _ = verify_gains(problem, [PIDGains(0.346, 0.3547)])
     assert same.objective == pytest.approx(verdict.objective, rel=1e-6)

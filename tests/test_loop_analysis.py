@@ -1,4 +1,4 @@
-"""Tests of pidsynth.loop_analysis (the numbers behind ``pidsynth analyze``).
+"""Tests of pidsynth.analysis.loops (the numbers behind ``pidsynth analyze``).
 
 References: closed forms for first-order loops and python-control's
 ``feedback``/``step_info``; the command-line tests cover the JSON shape.
@@ -11,10 +11,10 @@ import math
 import numpy as np
 import pytest
 
+from pidsynth.analysis.loops import analyze_loop, json_value
+from pidsynth.controller.gains import PIDGains
 from pidsynth.errors import NotApplicableError, PlantError
-from pidsynth.loop_analysis import analyze_loop, json_value
 from pidsynth.plant.lti import Plant
-from pidsynth.synthesis.pid import PIDGains
 
 
 def test_json_value_maps_non_finite_numbers():

@@ -4,7 +4,7 @@ Independent references: python-control (``c2d``, ``sample_system``, ``pade``,
 evaluation of ``StateSpace`` at complex points), closed-form step responses
 (first order K(1 - exp(-(t - L)/T)), second order, two-lag), the textbook
 modified z-transform of a ZOH first-order lag with fractional dead time, and
-the seed 001 example 4.7.1 (2/(s+1), T = 0.1 s: G(z) = 0.1903/(z - 0.9048)).
+the the textbook chapter's example 4.7.1 (2/(s+1), T = 0.1 s: G(z) = 0.1903/(z - 0.9048)).
 """
 
 from __future__ import annotations
@@ -270,7 +270,7 @@ def test_to_control_refuses_delays() -> None:
 
 # ---------------------------------------------------------------------- discretisation
 def test_seed_example_4_7_1_zoh() -> None:
-    # seed 001 example 4.7.1: 2/(s+1), ZOH, T = 0.1 s -> 0.1903/(z - 0.9048)
+    # the textbook chapter's example 4.7.1: 2/(s+1), ZOH, T = 0.1 s -> 0.1903/(z - 0.9048)
     discrete = Plant.from_tf([2.0], [1.0, 1.0]).discretize(0.1)
     assert discrete.poles() == pytest.approx([0.9048], abs=5e-5)
     gain = discrete.C @ discrete.B

@@ -1,14 +1,14 @@
-"""Tests of pidsynth.constraints.margins.
+"""Tests of pidsynth.analysis.margins.
 
 References:
 * python-control's ``stability_margins`` (polynomial method) on delay-free
   continuous and discrete loops;
 * closed forms for loops with dead time (``k e^{-Ls}/s`` and FOPDT loops),
   solved independently in the test;
-* seed 001, example 5.3.3 (corrected values in SEED-NOTES): ``K/(s(0.1s+1))``
+* the textbook chapter's, example 5.3.3 (corrected values): ``K/(s(0.1s+1))``
   with ``K = 3.8019`` has PM = 70.3 deg and GM = inf; PM in [45, 50] deg needs
   ``K`` in about [10.95, 14.14];
-* seed 001, example 4.6.2: ``K z/((z-1)(z-0.368))`` reaches -1 at ``K = 2.736``;
+* the textbook chapter's, example 4.6.2: ``K z/((z-1)(z-0.368))`` reaches -1 at ``K = 2.736``;
 * brute-force dense grids for the sensitivity peaks.
 """
 
@@ -21,17 +21,16 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from pidsynth.constraints.margins import (
+from pidsynth.analysis.margins import (
     LoopResponse,
     loop_response,
-    recurrence_frequency_response,
     sensitivity_peaks,
     stability_margins,
 )
+from pidsynth.controller.discretize import discretize_pid
+from pidsynth.controller.gains import PIDGains
 from pidsynth.errors import PlantError
 from pidsynth.plant.lti import DiscretePlant, Plant
-from pidsynth.synthesis.discretize import discretize_pid
-from pidsynth.synthesis.pid import PIDGains
 
 
 def _discrete_plant(sys) -> DiscretePlant:
@@ -94,7 +93,7 @@ def test_seed_533_closed_form(K):
 
 
 def test_seed_533_printed_gain_misses_target_band():
-    # SEED-NOTES: the printed K = 3.8019 gives PM about 70.3 deg, outside [45, 50]
+    # the textbook chapter's erratum: the printed K = 3.8019 gives PM about 70.3 deg, outside [45, 50]
     m = stability_margins(loop_response(Plant.from_tf([3.8019], [0.1, 1, 0])))
     assert m.pm == pytest.approx(70.3, abs=0.05)
     lo = stability_margins(loop_response(Plant.from_tf([10.95], [0.1, 1, 0])))
@@ -230,13 +229,13 @@ def test_recurrence_frequency_response_matches_python_control_c2d():
     Cs = control.tf([g.kd + g.kp * g.tf, g.kp + g.ki * g.tf, g.ki], [g.tf, 1, 0])
     Cz = control.c2d(Cs, dt, "tustin")
     w = np.logspace(-2, math.log10(math.pi / dt) - 0.01, 50)
-    ours = recurrence_frequency_response(rec, w)
+    ours = rec.frequency_response(w)
     ref = Cz(np.exp(1j * w * dt))
     np.testing.assert_allclose(ours, ref, rtol=1e-9)
     # 2-DOF: the setpoint path uses br (b = 0.5, c = 0 changes it, not the feedback path)
     rec2 = discretize_pid(g.with_(b=0.5, c=0.0), dt, "tustin")
-    np.testing.assert_allclose(recurrence_frequency_response(rec2, w), ref, rtol=1e-9)
-    assert not np.allclose(recurrence_frequency_response(rec2, w, path="r"), ref)
+    np.testing.assert_allclose(rec2.frequency_response(w), ref, rtol=1e-9)
+    assert not np.allclose(rec2.frequency_response(w, path="r"), ref)
 
 
 # --------------------------------------------------------------------------- sensitivity peaks
@@ -306,7 +305,7 @@ def test_margins_as_dict():
         (lambda: loop_response(Plant.from_tf([1], [1, 1]), output=1), PlantError, "does not exist"),
         (lambda: loop_response(_discrete_plant(control.tf([1], [1, -0.5], 0.1)), dt=0.2), PlantError,
          "sample time 0.1"),
-        (lambda: recurrence_frequency_response(discretize_pid(PIDGains(kp=1.0), 0.1), [1.0], path="u"),
+        (lambda: discretize_pid(PIDGains(kp=1.0), 0.1).frequency_response([1.0], path="u"),
          ValueError, "path must be"),
     ],
 )

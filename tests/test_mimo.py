@@ -24,12 +24,13 @@ from pidsynth.constraints.mimo import (
     sensitivity_matrices,
     structured_peak,
 )
+from pidsynth.controller.gains import PIDGains
 from pidsynth.errors import SpecError
 from pidsynth.plant.lti import Plant
+from pidsynth.problem import LoopConfig, Objective, Problem, Scenario
 from pidsynth.spec import parse_spec
-from pidsynth.synthesis.pid import PIDGains
-from pidsynth.synthesis.problem import LoopConfig, Objective, Problem, Scenario
-from pidsynth.synthesis.synthesize import synthesize, verify_gains
+from pidsynth.synthesis.synthesize import synthesize
+from pidsynth.verification.robust import verify_gains
 
 
 def _mu_lower_bound(m: np.ndarray, steps: int) -> float:
@@ -174,8 +175,8 @@ def _coupled_problem(requirements) -> Problem:
     plant = Plant.from_control(_tf_matrix(num, den)).series_input_lag(0.05)
     loops = (LoopConfig("a", 0, 0, structure="pi"), LoopConfig("b", 1, 1, structure="pi"))
     scenarios = (Scenario("step-a", "reference_step", 1.0, loop=0), Scenario("step-b", "reference_step", 1.0, loop=1))
-    from pidsynth.constraints.requirements import SensitivityPeak
-    from pidsynth.synthesis.problem import SolverOptions
+    from pidsynth.constraints.frequency_domain import SensitivityPeak
+    from pidsynth.problem import SolverOptions
 
     return Problem(plant=plant, loops=loops, scenarios=scenarios,
                    requirements=(SensitivityPeak(1.6), *requirements), objective=Objective(), horizon=12.0,

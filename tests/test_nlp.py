@@ -9,21 +9,21 @@ import control
 import numpy as np
 import pytest
 
-from pidsynth.constraints.closedloop import discrete_closed_loop, loop_at_a_time
-from pidsynth.constraints.requirements import (
+from pidsynth.analysis.closedloop import discrete_closed_loop, loop_at_a_time
+from pidsynth.constraints.frequency_domain import (
     GainMargin,
-    Overshoot,
     PhaseMargin,
     SensitivityPeak,
     Stability,
 )
+from pidsynth.constraints.time_domain import Overshoot
+from pidsynth.controller.discretize import discretize_pid
+from pidsynth.controller.gains import PIDGains
 from pidsynth.plant.lti import Plant
 from pidsynth.plant.xytheta import XYThetaLags, XYThetaParameters, xytheta_plant
-from pidsynth.synthesis.discretize import discretize_pid
-from pidsynth.synthesis.nlp import SynthesisNLP, frequency_grid
-from pidsynth.synthesis.pid import PIDGains
-from pidsynth.synthesis.problem import LoopConfig, Objective, Problem, Scenario
-from pidsynth.synthesis.verify import simulate_scenarios
+from pidsynth.problem import LoopConfig, Objective, Problem, Scenario
+from pidsynth.synthesis.nlp.solver import SynthesisNLP, frequency_grid
+from pidsynth.verification.simulate import simulate_scenarios
 
 
 def _stage_problem(requirements=(Overshoot(0.05),)) -> Problem:
@@ -148,7 +148,7 @@ def test_frequency_grid_reaches_nyquist():
 
 # ---------------------------------------------------------------------- several plant models (robust synthesis)
 def _fopdt_problem(robust=None) -> Problem:
-    from pidsynth.constraints.requirements import SensitivityPeak
+    from pidsynth.constraints.frequency_domain import SensitivityPeak
     from pidsynth.plant.fopdt import FOPDT
 
     return Problem(plant=FOPDT(1.0, 1.0, 0.3).plant(), loops=(LoopConfig("y", 0, 0, "pi"),),
@@ -159,7 +159,7 @@ def _fopdt_problem(robust=None) -> Problem:
 @pytest.mark.parametrize("objective", ["worst", "mean"])
 def test_every_model_has_its_own_closed_loop_on_the_shared_gains(objective):
     from pidsynth.plant.fopdt import FOPDT
-    from pidsynth.synthesis.problem import ModelSet
+    from pidsynth.problem import ModelSet
 
     models = (FOPDT(0.5, 1.0, 0.3).plant(), FOPDT(1.5, 1.0, 0.4).plant())
     problem = _fopdt_problem(ModelSet(models, ("weak", "strong-slow"), objective))
@@ -183,11 +183,11 @@ def test_every_model_has_its_own_closed_loop_on_the_shared_gains(objective):
 # ---------------------------------------------------------------------- solver mechanics
 def test_sx_function_jacobian_through_mx_equals_the_sx_jacobian():
     """The custom Jacobian handed to CasADi's MX differentiation is the SX expression's own."""
-    from pidsynth.synthesis.symbolic_loop import _sx_function
+    from pidsynth.synthesis.nlp.symbols import sx_function
 
     x = ca.SX.sym("x", 3)
     expr = ca.vertcat(ca.sin(x[0]) * x[1], ca.exp(x[2]) - x[0] ** 2, x[1] * x[2])
-    fun = _sx_function("rows", x, expr)
+    fun = sx_function("rows", x, expr)
     X = ca.MX.sym("X", 3)
     through_mx = ca.Function("j", [X], [ca.jacobian(fun(X), X)])
     point = np.array([0.3, -1.2, 0.5])
@@ -299,7 +299,7 @@ def test_an_exchange_cut_short_by_the_iteration_budget_says_so():
 def test_loose_exchange_rounds_end_at_the_optimum_of_tight_ones(monkeypatch):
     """Rounds before the exchange settles run at a looser IPOPT tolerance; the settled set is re-solved at
     the full one. The result must be the optimum an all-tight exchange finds (same constraints, same point)."""
-    import pidsynth.synthesis.nlp as nlp_module
+    import pidsynth.synthesis.nlp.solver as nlp_module
 
     problem = _stage_problem(requirements=(Overshoot(0.02), SensitivityPeak(1.8)))
     rounds, results = {}, {}
@@ -341,7 +341,7 @@ def _tolerances_of(nlp, solvers=None):
 
 
 def test_the_full_tolerance_round_runs_even_at_the_round_limit(monkeypatch):
-    import pidsynth.synthesis.nlp as nlp_module
+    import pidsynth.synthesis.nlp.solver as nlp_module
 
     monkeypatch.setattr(nlp_module, "_MAX_EXCHANGE_ROUNDS", 1)
     problem = _stage_problem(requirements=(Overshoot(0.02), SensitivityPeak(1.8)))
@@ -353,7 +353,7 @@ def test_the_full_tolerance_round_runs_even_at_the_round_limit(monkeypatch):
 
 
 def nlp_module_tolerance():
-    import pidsynth.synthesis.nlp as nlp_module
+    import pidsynth.synthesis.nlp.solver as nlp_module
 
     return nlp_module._EXCHANGE_TOLERANCE
 
@@ -415,7 +415,7 @@ def test_a_failed_full_tolerance_round_leaves_the_settled_point():
 def test_a_solution_on_the_trust_region_edge_is_solved_again_from_there(monkeypatch):
     """With the trust region narrowed to a factor 1.5, the optimum (kp about 1.9x the start) lies outside the
     first region; the re-centred solves reach the optimum of the unrestricted solve."""
-    import pidsynth.synthesis.nlp as nlp_module
+    import pidsynth.synthesis.nlp.solver as nlp_module
 
     problem = _fopdt_problem()
     start = [PIDGains(kp=0.5, ki=0.8)]
@@ -437,7 +437,7 @@ def test_re_solves_share_the_iteration_budget(monkeypatch):
     and a re-solve that runs out says so."""
     from dataclasses import replace
 
-    import pidsynth.synthesis.nlp as nlp_module
+    import pidsynth.synthesis.nlp.solver as nlp_module
 
     problem = _fopdt_problem()
     start = [PIDGains(kp=0.5, ki=0.8)]
@@ -455,7 +455,7 @@ def test_re_solves_share_the_iteration_budget(monkeypatch):
 
 
 def test_no_re_solve_starts_after_the_deadline(monkeypatch):
-    import pidsynth.synthesis.nlp as nlp_module
+    import pidsynth.synthesis.nlp.solver as nlp_module
 
     problem = _fopdt_problem()
     start = [PIDGains(kp=0.5, ki=0.8)]

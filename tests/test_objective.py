@@ -8,13 +8,13 @@ import control
 import numpy as np
 import pytest
 
-from pidsynth.constraints.requirements import PeakControl
+from pidsynth.constraints.time_domain import PeakControl
+from pidsynth.controller.discretize import discretize_pid
+from pidsynth.controller.gains import PIDGains
 from pidsynth.plant.lti import Plant
-from pidsynth.synthesis.discretize import discretize_pid
-from pidsynth.synthesis.nlp import SynthesisNLP
-from pidsynth.synthesis.objective import ABS_SMOOTHING
-from pidsynth.synthesis.pid import PIDGains
-from pidsynth.synthesis.problem import LoopConfig, Objective, Problem, Scenario
+from pidsynth.problem import LoopConfig, Objective, Problem, Scenario
+from pidsynth.synthesis.nlp.objective import ABS_SMOOTHING
+from pidsynth.synthesis.nlp.solver import SynthesisNLP
 
 DT, HORIZON, SIZE = 0.05, 20.0, 2.0
 GAINS = [PIDGains(kp=0.4, ki=0.3)]

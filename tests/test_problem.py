@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from pidsynth.synthesis.pid import PIDGains
-from pidsynth.synthesis.problem import LoopConfig
+from pidsynth.controller.gains import PIDGains
+from pidsynth.problem import LoopConfig
 
 
 @pytest.mark.parametrize(("structure", "bounds", "fixed", "given", "expected", "outside"), [

@@ -1,7 +1,7 @@
 """The pytest plugin, run on the examples with pytester: items, outcomes, messages, options, markers.
 
 The expected passes and failures of the examples are the verdicts that
-tests/test_testing.py cross-checks against python-control (e.g. the seed's
+tests/test_testing.py cross-checks against python-control (e.g. the textbook chapter's
 example 5.4.2 overshoots about 14.8 %, more than the 5 % it aimed at).
 """
 
@@ -161,7 +161,7 @@ def test_a_broken_spec_is_a_collection_error_with_its_position(pytester):
 
 
 def test_synthesize_mode_runs_the_synthesis_once_per_spec(pytester, monkeypatch):
-    import pidsynth.pipeline
+    import pidsynth.pytest_plugin
     from pidsynth.testing import check_design
 
     calls = []
@@ -171,7 +171,7 @@ def test_synthesize_mode_runs_the_synthesis_once_per_spec(pytester, monkeypatch)
         calls.append(str(spec.source))
         return check_design(spec)
 
-    monkeypatch.setattr(pidsynth.pipeline, "run_spec", fake_run_spec)
+    monkeypatch.setattr(pidsynth.pytest_plugin, "run_spec", fake_run_spec)
     _copy(pytester, "textbook_5_4_1_root_locus_p.pidsynth.yaml")
     result = _run(pytester, "--pidsynth-mode", "synthesize", "-m", "pidsynth_synthesize", "--strict-markers")
     result.assert_outcomes(passed=3)

@@ -7,23 +7,27 @@ import math
 import numpy as np
 import pytest
 
-from pidsynth.constraints.requirements import (
-    Coupling,
+from pidsynth.constraints.base import (
     Evaluation,
-    GainMargin,
     Instance,
-    Overshoot,
-    PeakControl,
-    PhaseMargin,
     Response,
-    SensitivityPeak,
-    SettlingTime,
-    Stability,
-    SteadyStateError,
     evaluate_requirements,
 )
+from pidsynth.constraints.frequency_domain import (
+    GainMargin,
+    PhaseMargin,
+    SensitivityPeak,
+    Stability,
+)
+from pidsynth.constraints.time_domain import (
+    Coupling,
+    Overshoot,
+    PeakControl,
+    SettlingTime,
+    SteadyStateError,
+)
 from pidsynth.plant.lti import Plant
-from pidsynth.synthesis.problem import LoopConfig, Objective, Problem, Scenario
+from pidsynth.problem import LoopConfig, Objective, Problem, Scenario
 
 ZETA, WN = 0.3, 2.0
 
@@ -117,10 +121,14 @@ def test_measured_frequency_is_where_python_control_finds_the_value(kind):
     from a brute grid of the exported loop."""
     import control
 
-    from pidsynth.constraints.requirements import GainMargin, PhaseMargin, SensitivityPeak
-    from pidsynth.synthesis.discretize import discretize_pid
-    from pidsynth.synthesis.pid import PIDGains
-    from pidsynth.synthesis.synthesize import verify_gains
+    from pidsynth.constraints.frequency_domain import (
+        GainMargin,
+        PhaseMargin,
+        SensitivityPeak,
+    )
+    from pidsynth.controller.discretize import discretize_pid
+    from pidsynth.controller.gains import PIDGains
+    from pidsynth.verification.robust import verify_gains
 
     requirement = {"phase_margin": PhaseMargin(math.radians(45.0)), "gain_margin": GainMargin(2.0),
                    "ms": SensitivityPeak(1.6)}[kind]
@@ -162,7 +170,7 @@ def _phase_rows(limit_deg: float, L: np.ndarray) -> np.ndarray:
 def test_phase_rows_hold_the_phase_condition_in_full_on_the_crossover_band(limit_deg):
     """On the band, a row is satisfied exactly when arg L is the limit (plus the NLP's back-off) away from
     -180 deg; the distance is computed here with numpy's angle."""
-    from pidsynth.constraints.requirements import BACKOFF_FREQUENCY, CROSSOVER_BAND
+    from pidsynth.constraints.base import BACKOFF_FREQUENCY, CROSSOVER_BAND
 
     mag = np.linspace(CROSSOVER_BAND[0], CROSSOVER_BAND[1], 41)
     phase = np.radians(np.linspace(-270.0, -90.0, 721))

@@ -220,7 +220,7 @@ def test_worst_and_mean_objectives_differ_in_the_expected_direction(designs):
 
 @pytest.mark.slow
 def test_monte_carlo_fraction_matches_an_independent_reevaluation(designs):
-    from pidsynth.synthesis.robust import monte_carlo_check
+    from pidsynth.verification.robust import monte_carlo_check
 
     # the nominal design (Ms = 1.4 at K = 1), checked on K within +-50 %: the stronger plants fail
     problem = problem_from_spec(_spec("robust: {variations: {K: 50 %}, monte_carlo: {count: 8, seed: 7}}"))
@@ -265,8 +265,8 @@ def test_result_json_summary_and_report_show_every_model(designs):
 
 
 def test_combined_verdict_keeps_each_requirements_worst_model():
-    from pidsynth.synthesis.pid import PIDGains
-    from pidsynth.synthesis.robust import verify_models
+    from pidsynth.controller.gains import PIDGains
+    from pidsynth.verification.robust import verify_models
 
     problem = problem_from_spec(_spec("robust: {variations: {K: 50 %}}"))
     gains = [PIDGains(kp=0.5, ki=0.6)]

@@ -1,7 +1,7 @@
-"""Tests of pidsynth.constraints.rootlocus.
+"""Tests of pidsynth.analysis.rootlocus.
 
-References: seed 001 examples 4.6.1 and 4.6.2 with the corrections of
-SEED-NOTES (breakaway points z = 1 and z = -3, not -1; critical gain
+References: the textbook chapter's examples 4.6.1 and 4.6.2 with the corrections of
+the chapter's errata (breakaway points z = 1 and z = -3, not -1; critical gain
 2.736 = (1+1)(1+0.368)/1 at z = -1, k = K/0.316 = 8.65); the textbook locus
 of ``1/(s(s+1)(s+2))`` (asymptotes 60, 180, 300 deg through -1, breakaway
 ``-1 + 1/sqrt(3)``, imaginary-axis crossing at K = 6, w = sqrt(2) from the
@@ -18,7 +18,7 @@ import control
 import numpy as np
 import pytest
 
-from pidsynth.constraints.rootlocus import (
+from pidsynth.analysis.rootlocus import (
     arrival_angles,
     asymptotes,
     breakaway_points,
@@ -53,7 +53,7 @@ def test_461_no_gain_stabilises_the_double_integrator():
 def test_461_asymptote():
     a = asymptotes(NUM_461, DEN_461)
     assert a.angles_deg == (180.0,)
-    assert a.centroid == pytest.approx((1 + 1 - (-1)) / 1)  # 3, as printed in the seed
+    assert a.centroid == pytest.approx((1 + 1 - (-1)) / 1)  # 3, as printed in the textbook chapter
 
 
 # --------------------------------------------------------------------------- seed 4.6.2
@@ -102,7 +102,7 @@ def test_third_order_textbook_locus():
 
 
 def test_seed_532_ultimate_gain_by_locus():
-    # seed 001 example 5.3.2: 1/(s(0.1s+1)(0.2s+1)) has Ku = 15 at wu = sqrt(50)
+    # the textbook chapter's example 5.3.2: 1/(s(0.1s+1)(0.2s+1)) has Ku = 15 at wu = sqrt(50)
     (c,) = crossing_gains([1], np.polymul([0.1, 1], np.polymul([0.2, 1], [1, 0])))
     assert c.gain == pytest.approx(15.0, rel=1e-12) and c.omega == pytest.approx(math.sqrt(50), rel=1e-12)
 

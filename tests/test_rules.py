@@ -1,15 +1,15 @@
-"""The classical tuning-rule table (pidsynth.synthesis.rules).
+"""The classical tuning-rule table (pidsynth.synthesis.classical.rules).
 
 Expected settings are written here independently, as the literature states them:
 
 * Ziegler & Nichols (1942), step response: P Kp = T/(KL); PI 0.9T/(KL), Ti = L/0.3;
   PID 1.2T/(KL), Ti = 2L, Td = L/2. Ultimate gain: P 0.5Ku; PI 0.45Ku, Ti = Tu/1.2;
-  PID 0.6Ku, Ti = Tu/2, Td = Tu/8. Seed variants per SEED-NOTES "Tuning tables".
-* Chien, Hrones & Reswick (1952): the corrected table of SEED-NOTES.
-* Cohen & Coon (1953): seed 000 Table 4-5 as reproduced in SEED-NOTES.
+  PID 0.6Ku, Ti = Tu/2, Td = Tu/8. The thesis and textbook chapters' variants, corrected.
+* Chien, Hrones & Reswick (1952): the corrected table.
+* Cohen & Coon (1953): the thesis chapter's Table 4-5, corrected.
 * Åström & Hägglund (2004) AMIGO; Skogestad (2003) SIMC; IMC (Rivera et al. 1986,
   settings of Chien & Fruehauf 1990); Tyreus & Luyben (1992).
-* Seed 001 worked examples 5.3.1 (Kp = 3.0, Ti = 0.4, Td = 0.1, not the misprinted
+* The textbook chapter worked examples 5.3.1 (Kp = 3.0, Ti = 0.4, Td = 0.1, not the misprinted
   1.2) and 5.3.2 (Kp = 9, Ti = 0.4443, Td = 0.1111).
 * Ultimate points of FOPDT models from ``atan(wT) + wL = pi`` (brentq, here).
 """
@@ -24,11 +24,11 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from pidsynth.controller.gains import Structure
 from pidsynth.errors import NotApplicableError, PlantError
 from pidsynth.plant.fopdt import FOPDT
 from pidsynth.plant.lti import Plant
-from pidsynth.synthesis.pid import Structure
-from pidsynth.synthesis.rules import (
+from pidsynth.synthesis.classical.rules import (
     RULES,
     applicable_rules,
     get_rule,
@@ -152,7 +152,7 @@ def test_every_rule_and_structure_is_covered_by_the_tables() -> None:
     assert table == covered
 
 
-def test_seed_531_zn_step_pid() -> None:
+def test_textbook_531_zn_step_pid() -> None:
     result = tune(Plant.from_tf([2.0], [1.0, 1.0], 0.2), "zn-step")
     assert (result.kp, result.ti, result.td) == pytest.approx((3.0, 0.4, 0.1), rel=1e-12)
     assert result.gains.tf == pytest.approx(0.01, rel=1e-12)  # Td/N with N = 10
@@ -161,7 +161,7 @@ def test_seed_531_zn_step_pid() -> None:
     assert result.warnings == ()
 
 
-def test_seed_532_zn_ultimate_pid() -> None:
+def test_textbook_532_zn_ultimate_pid() -> None:
     plant = Plant.from_tf([1.0], np.polymul([0.1, 1.0], [0.2, 1.0, 0.0]))
     result = tune(plant, "zn-ultimate")
     assert result.kp == pytest.approx(9.0, rel=1e-12)
@@ -173,15 +173,15 @@ def test_seed_532_zn_ultimate_pid() -> None:
 @pytest.mark.parametrize(
     ("rule", "variant", "structure", "expected"),
     [
-        ("zn-step", "seed000", "pi", lambda m, u: (0.9 / m.a, 3.0 * m.L, None)),
-        ("zn-step", "seed001", "pi", lambda m, u: (0.9 / m.a, 3.3 * m.L, None)),
-        ("zn-ultimate", "seed001", "pi", lambda m, u: (0.45 * u[0], 0.83 * u[1], None)),
-        ("zn-ultimate", "seed000", "pi", lambda m, u: (0.4 * u[0], 0.8 * u[1], None)),
-        ("zn-ultimate", "seed000", "pid", lambda m, u: (0.6 * u[0], 0.5 * u[1], 0.12 * u[1])),
-        ("chr-setpoint-0", "seed000-printed", "pid", lambda m, u: (0.6 / m.a, m.T, 0.42 * m.L)),
-        ("chr-setpoint-20", "seed000-printed", "pid", lambda m, u: (0.95 / m.a, 1.4 * m.T, 0.47 * m.T)),
-        ("chr-load-0", "seed000-printed", "pi", lambda m, u: (0.6 / m.a, 4 * m.T, None)),
-        ("chr-load-20", "seed000-printed", "pid", lambda m, u: (1.2 / m.a, 2 * m.T, 0.42 * m.T)),
+        ("zn-step", "thesis", "pi", lambda m, u: (0.9 / m.a, 3.0 * m.L, None)),
+        ("zn-step", "textbook", "pi", lambda m, u: (0.9 / m.a, 3.3 * m.L, None)),
+        ("zn-ultimate", "textbook", "pi", lambda m, u: (0.45 * u[0], 0.83 * u[1], None)),
+        ("zn-ultimate", "thesis", "pi", lambda m, u: (0.4 * u[0], 0.8 * u[1], None)),
+        ("zn-ultimate", "thesis", "pid", lambda m, u: (0.6 * u[0], 0.5 * u[1], 0.12 * u[1])),
+        ("chr-setpoint-0", "thesis-printed", "pid", lambda m, u: (0.6 / m.a, m.T, 0.42 * m.L)),
+        ("chr-setpoint-20", "thesis-printed", "pid", lambda m, u: (0.95 / m.a, 1.4 * m.T, 0.47 * m.T)),
+        ("chr-load-0", "thesis-printed", "pi", lambda m, u: (0.6 / m.a, 4 * m.T, None)),
+        ("chr-load-20", "thesis-printed", "pid", lambda m, u: (1.2 / m.a, 2 * m.T, 0.42 * m.T)),
     ],
 )
 def test_variants(rule: str, variant: str, structure: str, expected) -> None:
@@ -196,7 +196,7 @@ def test_variants_agree_where_the_tables_agree() -> None:
     for rule in ("zn-step", "zn-ultimate"):
         for variant in (r.variant for r in RULES[rule]):
             assert tune_fopdt(LAG, rule, structure="p", variant=variant).kp == tune_fopdt(LAG, rule, structure="p").kp
-    assert tune_fopdt(LAG, "zn-ultimate", variant="seed001").gains == tune_fopdt(LAG, "zn-ultimate").gains
+    assert tune_fopdt(LAG, "zn-ultimate", variant="textbook").gains == tune_fopdt(LAG, "zn-ultimate").gains
 
 
 @pytest.mark.parametrize(
@@ -290,7 +290,7 @@ PLANT = Plant.from_tf([2.0], [1.0, 1.0], 0.2)
         (lambda: tune(PLANT, "zn-stp"), NotApplicableError, "unknown tuning rule 'zn-stp'. Did you mean 'zn-step'"),
         (lambda: tune(PLANT, "amigo", structure="pd"), NotApplicableError, "structures it supports are pi, pid"),
         (lambda: tune(PLANT, "simc", structure="pi", tauc=1.0), NotApplicableError, "no option 'tauc'. Did you mean 'tau_c'"),
-        (lambda: tune(PLANT, "zn-step", variant="zn1934"), NotApplicableError, "variants are zn1942, seed001, seed000"),
+        (lambda: tune(PLANT, "zn-step", variant="zn1934"), NotApplicableError, "variants are zn1942, textbook, thesis"),
         (lambda: tune(PLANT, "zn-step", structure="pidd"), NotApplicableError, "unknown controller structure"),
         (lambda: tune(Plant.from_tf([1.0], [1.0, 1.0, 0.0]), "zn-step"), NotApplicableError, "integrates"),
         (lambda: tune(Plant.from_tf([1.0], [0.3, 0.5, 100.0]), "zn-ultimate"), NotApplicableError, "ultimate gain is infinite"),
@@ -326,7 +326,7 @@ def test_rule_table_contents() -> None:
             assert rule.id == rule_id
             assert rule.source and rule.name
             assert rule.structures == frozenset(rule.formulas)
-    printed = get_rule("chr-setpoint-20", "seed000-printed")
+    printed = get_rule("chr-setpoint-20", "thesis-printed")
     assert "AS PRINTED" in printed.source and "MISPRINTED" in printed.notes
     assert "1942" in get_rule("zn-step").source and "1952" in get_rule("chr-load-0").source
 
@@ -347,7 +347,7 @@ def test_applicable_rules() -> None:
 
 def test_rules_on_one_plant_identify_its_model_once(monkeypatch):
     """The FOPDT model and the ultimate point are computed once per plant and shared by the rules."""
-    from pidsynth.synthesis import rules as rules_module
+    from pidsynth.synthesis.classical import rules as rules_module
 
     monkeypatch.setattr(rules_module, "_model_cache", type(rules_module._model_cache)())
     counts = {"fopdt": 0, "ultimate": 0}
@@ -376,7 +376,7 @@ def test_rules_on_one_plant_identify_its_model_once(monkeypatch):
 
 
 def test_shared_models_give_the_gains_of_a_fresh_computation(monkeypatch):
-    from pidsynth.synthesis import rules as rules_module
+    from pidsynth.synthesis.classical import rules as rules_module
 
     lag3 = Plant.from_tf([1.0], np.poly([-1.0, -2.0, -4.0]))
     tune(lag3, "amigo", structure="pid")
@@ -386,3 +386,11 @@ def test_shared_models_give_the_gains_of_a_fresh_computation(monkeypatch):
     monkeypatch.setattr(rules_module, "_model_cache", type(rules_module._model_cache)())
     cold = tune(lag3, "amigo", structure="pid")
     assert warm.gains == cold.gains
+
+
+@pytest.mark.parametrize(("old", "new"), [("seed000", "thesis"), ("seed001", "textbook")])
+def test_deprecated_variant_names_still_work_with_a_warning(old: str, new: str) -> None:
+    with pytest.warns(DeprecationWarning, match=f"variant '{old}' is deprecated.*use '{new}'"):
+        deprecated = tune_fopdt(LAG, "zn-ultimate", variant=old)
+    assert deprecated.gains == tune_fopdt(LAG, "zn-ultimate", variant=new).gains
+    assert deprecated.variant == new

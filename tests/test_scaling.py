@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
+from pidsynth.controller.gains import PIDGains
 from pidsynth.plant.lti import Plant
-from pidsynth.synthesis.pid import PIDGains
-from pidsynth.synthesis.problem import LoopConfig, Objective, Problem, Scenario
-from pidsynth.synthesis.scaling import make_scaling
+from pidsynth.problem import LoopConfig, Objective, Problem, Scenario
+from pidsynth.synthesis.nlp.scaling import make_scaling
 
 
 def _problem(*loops: LoopConfig) -> Problem:

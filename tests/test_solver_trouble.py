@@ -22,14 +22,21 @@ import numpy as np
 import pytest
 
 from pidsynth.cli import main
-from pidsynth.constraints.requirements import SensitivityPeak
+from pidsynth.constraints.frequency_domain import SensitivityPeak
 from pidsynth.errors import SolverError
 from pidsynth.pipeline import exit_code
 from pidsynth.plant.lti import Plant
+from pidsynth.problem import (
+    LoopConfig,
+    Objective,
+    Problem,
+    Scenario,
+    SolverOptions,
+    VerificationOptions,
+)
 from pidsynth.synthesis import synthesize as synthesis
-from pidsynth.synthesis.nlp import SynthesisNLP
-from pidsynth.synthesis.problem import LoopConfig, Objective, Problem, Scenario, SolverOptions, VerificationOptions
-from pidsynth.synthesis.verify import closed_loop_poles
+from pidsynth.synthesis.nlp.solver import SynthesisNLP
+from pidsynth.verification.simulate import closed_loop_poles
 
 HAS_TIME_LIMIT = "time_limit" in inspect.signature(synthesis.synthesize).parameters
 needs_time_limit = pytest.mark.skipif(not HAS_TIME_LIMIT, reason="synthesize() has no time_limit yet "

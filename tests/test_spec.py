@@ -19,7 +19,14 @@ from ruamel.yaml import YAML
 from pidsynth.errors import SpecError
 from pidsynth.plant.xytheta import xytheta_plant
 from pidsynth.spec import (
-    Spec, build_plant, load_spec, packaged_spec_path, packaged_specs, parse_spec, resolve, spec_error,
+    Spec,
+    build_plant,
+    load_spec,
+    packaged_spec_path,
+    packaged_specs,
+    parse_spec,
+    resolve,
+    spec_error,
 )
 
 FULL_SPEC = textwrap.dedent(

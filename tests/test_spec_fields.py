@@ -12,7 +12,8 @@ import re
 import pytest
 from pydantic_core import PydanticCustomError
 
-from pidsynth.spec.fields import any_quantity, article, did_you_mean, matrix, to_number, to_quantity
+from pidsynth.errors import did_you_mean
+from pidsynth.spec.fields import any_quantity, article, matrix, to_number, to_quantity
 
 
 @pytest.mark.parametrize(("value", "expected"), [(3, 3.0), (2.5, 2.5), ("1e-3", 1e-3), (" -4 ", -4.0)])

@@ -14,7 +14,14 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from pidsynth.errors import SpecError
-from pidsynth.spec.reader import Position, describe, format_path, parse_path, read_yaml, read_yaml_file
+from pidsynth.spec.reader import (
+    Position,
+    describe,
+    format_path,
+    parse_path,
+    read_yaml,
+    read_yaml_file,
+)
 
 
 def column(text: str, line: int, marker: str) -> int:

@@ -1,9 +1,9 @@
-"""Tests of pidsynth.constraints.stability.
+"""Tests of pidsynth.analysis.stability.
 
-References: seed 001 problem 5 (the printed polynomials; their roots are
-checked with numpy.roots in the test), seed 001 example 5.3.2 (Routh array of
+References: the textbook chapter's problem 5 (the printed polynomials; their roots are
+checked with numpy.roots in the test), the textbook chapter's example 5.3.2 (Routh array of
 ``s^3 + 15 s^2 + 50 s + 50 Kp``, critical gain Kp = 15 at ``s = +-j sqrt(50)``),
-seed 000's axis polynomials ``s^2 + a3 s + a2``, and textbook examples
+the thesis chapter's axis polynomials ``s^2 + a3 s + a2``, and textbook examples
 (Ogata, Modern Control Engineering, 5th ed., section 5-6) whose root counts
 are checked against numpy.roots.
 """
@@ -17,14 +17,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pidsynth.constraints.stability import is_hurwitz, is_schur, jury_table, routh_table
+from pidsynth.analysis.stability import is_hurwitz, is_schur, jury_table, routh_table
 
 
 def _rhp(poly) -> int:
     return int(np.sum(np.roots(poly).real > 0))
 
 
-# --------------------------------------------------------------------------- Jury: seed 001 problem 5
+# --------------------------------------------------------------------------- Jury: the textbook chapter's problem 5
 PROBLEM_5 = [
     pytest.param([1, 0.8, 0.17, 0.01], True, id="a-roots-0.1-0.2-0.5"),
     pytest.param([1, 1.4, 0.65, 0.112, 0.006], True, id="b-roots-0.1-0.2-0.5-0.6"),
@@ -43,7 +43,7 @@ def test_seed_problem_5(poly, stable):
 
 
 def test_seed_problem_5_root_facts():
-    # the facts SEED-NOTES states about the printed polynomials, checked independently
+    # the facts the chapters' errata state about the printed polynomials, checked independently
     np.testing.assert_allclose(np.sort(np.roots([1, 0.8, 0.17, 0.01]).real), [-0.5, -0.2, -0.1], atol=1e-9)
     np.testing.assert_allclose(np.sort(np.roots([1, 1.4, 0.65, 0.112, 0.006]).real), [-0.6, -0.5, -0.2, -0.1],
                                atol=1e-7)
@@ -122,7 +122,7 @@ def test_routh_rows_of_a_cubic():
 
 @pytest.mark.parametrize(("a3", "a2"), [(0.5, 4000.0), (2.0, 1e5), (1e-3, 10.0)])
 def test_seed_000_axis_polynomials(a3, a2):
-    # s^2 + a3 s + a2 with a2 = 2kx/M > 0 and a3 = 2bx/M > 0: stable (seed 000, section 4)
+    # s^2 + a3 s + a2 with a2 = 2kx/M > 0 and a3 = 2bx/M > 0: stable (the thesis chapter's, section 4)
     table = routh_table([1, a3, a2])
     np.testing.assert_allclose(table.first_column, [1, a3, a2])
     assert table.is_stable

@@ -6,11 +6,11 @@ import control
 import numpy as np
 import pytest
 
-from pidsynth.constraints.requirements import Overshoot
+from pidsynth.constraints.time_domain import Overshoot
+from pidsynth.controller.discretize import discretize_pid
+from pidsynth.controller.gains import PIDGains
 from pidsynth.plant.lti import Plant
-from pidsynth.synthesis.discretize import discretize_pid
-from pidsynth.synthesis.pid import PIDGains
-from pidsynth.synthesis.problem import (
+from pidsynth.problem import (
     LoopConfig,
     Objective,
     Problem,

@@ -1,4 +1,4 @@
-"""Tests of pidsynth.constraints.step.
+"""Tests of pidsynth.analysis.step.
 
 Reference values come from
 * MATLAB's ``stepinfo`` documentation example (also pinned in python-control's
@@ -22,7 +22,7 @@ import pytest
 import scipy.linalg
 from scipy.optimize import brentq
 
-from pidsynth.constraints.step import StepInfo, step_info
+from pidsynth.analysis.step import StepInfo, step_info
 
 
 def _response(num, den, t):

@@ -276,8 +276,8 @@ def _independent_ms(gains_row, dt=0.1):
     """Ms of the Tustin PI recurrence with the ZOH FOPDT (L = 10 samples), python-control and a dense grid."""
     import control
 
-    from pidsynth.synthesis.discretize import discretize_pid
-    from pidsynth.synthesis.pid import PIDGains
+    from pidsynth.controller.discretize import discretize_pid
+    from pidsynth.controller.gains import PIDGains
 
     g = control.sample_system(control.tf([1.0], [1.0, 1.0]), dt, "zoh") * control.tf([1], [1] + [0] * 10, dt)
     rec = discretize_pid(PIDGains(kp=gains_row.kp, ki=gains_row.ki, kd=gains_row.kd, tf=gains_row.tf), dt, "tustin")

@@ -7,18 +7,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from pidsynth.constraints.closedloop import discrete_closed_loop
-from pidsynth.constraints.margins import LoopResponse, stability_margins
-from pidsynth.constraints.requirements import (
-    Coupling,
-    Overshoot,
-    SensitivityPeak,
-    SettlingTime,
-)
+from pidsynth.analysis.closedloop import discrete_closed_loop
+from pidsynth.analysis.margins import LoopResponse, stability_margins
+from pidsynth.constraints.frequency_domain import SensitivityPeak
+from pidsynth.constraints.time_domain import Coupling, Overshoot, SettlingTime
+from pidsynth.controller.discretize import discretize_pid
 from pidsynth.pipeline import exit_code
 from pidsynth.plant.lti import Plant
-from pidsynth.synthesis.discretize import discretize_pid
-from pidsynth.synthesis.problem import (
+from pidsynth.problem import (
     LoopConfig,
     Objective,
     Problem,
@@ -114,7 +110,7 @@ def test_coupled_two_by_two_meets_a_coupling_limit():
         assert np.max(np.abs(y[j])) <= 0.25 * (1 + 1e-6)
     # loop-at-a-time Ms of each loop with the other closed, through the margins module
     for k in range(2):
-        from pidsynth.synthesis.verify import loop_gains
+        from pidsynth.verification.simulate import loop_gains
 
         m = stability_margins(LoopResponse(evaluate=lambda w, k=k: loop_gains(problem, list(result.gains), w)[k],
                                            dt=problem.dt, omega_range=(1e-3, np.pi / problem.dt)))
@@ -146,7 +142,7 @@ def test_an_unstable_optimum_falls_back_to_the_best_stable_start(monkeypatch):
 
     import control
 
-    from pidsynth.synthesis.nlp import SynthesisNLP
+    from pidsynth.synthesis.nlp.solver import SynthesisNLP
 
     original = SynthesisNLP.solve
 
@@ -209,7 +205,8 @@ def test_stored_gains_of_a_spec_become_the_start(gains, expected):
 def _filter_problem(optimized: bool, **loop) -> Problem:
     import control
 
-    from pidsynth.constraints.requirements import Overshoot, SensitivityPeak
+    from pidsynth.constraints.frequency_domain import SensitivityPeak
+    from pidsynth.constraints.time_domain import Overshoot
 
     plant = Plant.from_control(control.tf([1.0], [1.0, 2.0, 1.0])).series_input_lag(0.1)
     loops = (LoopConfig("l", 0, 0, "pid", filter_ratio=10.0, filter_optimized=optimized, **loop),)
@@ -259,7 +256,7 @@ def test_spec_optimized_filter_reaches_the_loop():
 
 def test_an_optimized_loop_keeps_the_ratio_of_given_gains():
     """Stored gains, rule gains and detuned starts keep their own N on an optimized loop (clipped to the range)."""
-    from pidsynth.synthesis.pid import PIDGains
+    from pidsynth.controller.gains import PIDGains
     from pidsynth.synthesis.starts import StartPoint, stabilize_start
 
     loop = LoopConfig("l", 0, 0, "pid", filter_ratio=8.0, filter_optimized=True, filter_ratio_range=(4.0, 30.0))
@@ -273,7 +270,7 @@ def test_an_optimized_loop_keeps_the_ratio_of_given_gains():
     # an aggressive start on an integrator with 0.3 s dead time must be detuned; the detuned gains keep N = 25
     from dataclasses import replace
 
-    from pidsynth.synthesis.verify import closed_loop_poles
+    from pidsynth.verification.simulate import closed_loop_poles
 
     integrator = Plant(np.zeros((1, 1)), np.ones((1, 1)), np.ones((1, 1)), np.zeros((1, 1)), input_delay=(0.3,))
     problem = replace(_filter_problem(True, filter_ratio_range=(4.0, 30.0)), plant=integrator)
@@ -302,8 +299,8 @@ def test_the_load_disturbance_design_refuses_an_optimized_filter():
 
 def test_random_starts_are_stable_closed_loops():
     """Perturbations of a start near the stability boundary are detuned until stable (or dropped)."""
-    from pidsynth.synthesis.nlp import SynthesisNLP
-    from pidsynth.synthesis.pid import PIDGains
+    from pidsynth.controller.gains import PIDGains
+    from pidsynth.synthesis.nlp.solver import SynthesisNLP
     from pidsynth.synthesis.starts import StartPoint
     from pidsynth.synthesis.synthesize import _random_starts
 
@@ -329,9 +326,10 @@ def test_grid_refinement_adds_the_crossover_of_a_failed_phase_margin():
     add that frequency. The crossover comes from python-control's margin() on the exported loop."""
     import control
 
-    from pidsynth.constraints.requirements import PhaseMargin
-    from pidsynth.synthesis.pid import PIDGains
-    from pidsynth.synthesis.synthesize import _peak_frequencies, verify_gains
+    from pidsynth.constraints.frequency_domain import PhaseMargin
+    from pidsynth.controller.gains import PIDGains
+    from pidsynth.synthesis.synthesize import _peak_frequencies
+    from pidsynth.verification.robust import verify_gains
 
     problem = _siso((PhaseMargin(np.radians(70.0)),))
     gains = [PIDGains(kp=0.9, ki=0.6)]
@@ -373,8 +371,8 @@ def test_the_design_keeps_to_its_gain_bounds():
 def test_random_starts_are_numbered_among_the_kept_ones(monkeypatch):
     """A dropped perturbation (no stable detuning) leaves no gap in the random-k names."""
     import pidsynth.synthesis.synthesize as synth_module
-    from pidsynth.synthesis.nlp import SynthesisNLP
-    from pidsynth.synthesis.pid import PIDGains
+    from pidsynth.controller.gains import PIDGains
+    from pidsynth.synthesis.nlp.solver import SynthesisNLP
     from pidsynth.synthesis.starts import StartPoint
 
     problem = _siso((Overshoot(0.05),))

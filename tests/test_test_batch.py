@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pidsynth.errors import PlantError
-from pidsynth.plant.test_batch import FAMILIES, amigo_test_batch, batch_plant
+from pidsynth.plant.batches import FAMILIES, amigo_test_batch, batch_plant
 
 OMEGA = np.array([0.03, 0.3, 1.0, 3.0, 20.0])
 

@@ -109,7 +109,7 @@ def test_check_measures_what_python_control_measures(spec, name, reference, tol)
 
 @pytest.mark.parametrize(("spec", "met", "failing"), [
     ("textbook_5_4_1_root_locus_p.pidsynth.yaml", True, set()),
-    # the seed admits ~14.8 % overshoot; python-control gives a 5 % settling time of 1.07 s > 1 s
+    # the textbook chapter admits ~14.8 % overshoot; python-control gives a 5 % settling time of 1.07 s > 1 s
     ("textbook_5_4_2_root_locus_pi.pidsynth.yaml", False, {"overshoot", "settling_time"}),
     ("textbook_5_3_2_zn_ultimate_pid.pidsynth.yaml", True, set()),
     ("textbook_5_3_3_frequency_pid.pidsynth.yaml", True, set()),
@@ -169,7 +169,7 @@ def test_soft_failures_do_not_fail_but_are_mentioned():
 
 
 def test_assert_meets_with_a_spec_reverifies_instead_of_trusting_the_file(tmp_path):
-    # a result.json whose stored verdict says "met" but whose gains are the seed's 5.4.2 PI
+    # a result.json whose stored verdict says "met" but whose gains are the textbook chapter's 5.4.2 PI
     path = tmp_path / "result.json"
     path.write_text(json.dumps({
         "loops": [{"name": "y", "kp": 0.946, "ki": 3.4056, "kd": 0.0, "tf": 0.0, "b": 1.0, "c": 1.0}],

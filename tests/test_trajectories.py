@@ -9,15 +9,18 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from pidsynth.controller.gains import PIDGains
 from pidsynth.errors import SolverError
 from pidsynth.pipeline import problem_from_spec
+from pidsynth.problem import SolverOptions
 from pidsynth.spec import load_spec, packaged_spec_path, parse_spec
-from pidsynth.synthesis import trajectories
-from pidsynth.synthesis.nlp import SynthesisNLP, make_scaling
-from pidsynth.synthesis.pid import PIDGains
-from pidsynth.synthesis.problem import SolverOptions
-from pidsynth.synthesis.trajectories import build_trajectories, unrolled_trajectories
-from pidsynth.synthesis.verify import simulate_scenarios
+from pidsynth.synthesis.nlp import trajectories
+from pidsynth.synthesis.nlp.solver import SynthesisNLP, make_scaling
+from pidsynth.synthesis.nlp.trajectories import (
+    build_trajectories,
+    unrolled_trajectories,
+)
+from pidsynth.verification.simulate import simulate_scenarios
 
 needs_compiler = pytest.mark.skipif(trajectories._compiler() is None, reason="no C compiler (cc, gcc or clang)")
 MODES = ["never", pytest.param("always", marks=needs_compiler)]
@@ -58,7 +61,7 @@ def _continuous():
 def _blocks():
     """Loops 0 and 1 coupled, loop 2 on its own: each step excites some states and gains only."""
     from pidsynth.plant.lti import Plant
-    from pidsynth.synthesis.problem import LoopConfig, Objective, Problem, Scenario
+    from pidsynth.problem import LoopConfig, Objective, Problem, Scenario
 
     B = np.array([[1.0, 0.3, 0.0], [0.2, 1.0, 0.0], [0.0, 0.0, 1.0]])
     plant = Plant(-np.diag([1.0, 1.5, 2.0]), B, np.eye(3), np.zeros((3, 3)), input_delay=(0.1, 0.05, 0.1))

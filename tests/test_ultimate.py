@@ -1,11 +1,11 @@
-"""Ultimate gain and period (pidsynth.synthesis.ultimate).
+"""Ultimate gain and period (pidsynth.synthesis.classical.ultimate).
 
 References:
 
-* seed 001 example 5.3.2 (SEED-NOTES, corrected): ``1/(s(0.1s+1)(0.2s+1))`` has
+* the textbook chapter's example 5.3.2 (corrected): ``1/(s(0.1s+1)(0.2s+1))`` has
   Ku = 15, wu = sqrt(50) = 7.0711 rad/s, Tu = 2*pi/wu = 0.8886 s (Routh table).
 * ``1/(s+1)**3``: Ku = 8, wu = sqrt(3) (Routh: s^3 + 3s^2 + 3s + 1 + K).
-* seed 001 example 4.6.2: ``K z/((z-1)(z-0.368))`` is stable for K < 2.736 and
+* the textbook chapter's example 4.6.2: ``K z/((z-1)(z-0.368))`` is stable for K < 2.736 and
   crosses the unit circle at z = -1.
 * FOPDT ``K exp(-Ls)/(Ts+1)``: ``atan(wT) + wL = pi`` solved with brentq here,
   ``Ku = sqrt(1 + (wT)**2)/K``.
@@ -27,7 +27,7 @@ from scipy.optimize import brentq
 
 from pidsynth.errors import NotApplicableError
 from pidsynth.plant.lti import DiscretePlant, Plant
-from pidsynth.synthesis.ultimate import relay_experiment, ultimate_point
+from pidsynth.synthesis.classical.ultimate import relay_experiment, ultimate_point
 
 SEED_532 = Plant.from_tf([1.0], np.polymul([0.1, 1.0], [0.2, 1.0, 0.0]))
 THIRD_ORDER = Plant.from_tf([1.0], [1.0, 3.0, 3.0, 1.0])

@@ -1,6 +1,6 @@
-"""Tests of the X–Y–θ stage model (seed 000, eqs. 4-1..4-29 as corrected in the seed notes).
+"""Tests of the X–Y–θ stage model (the thesis chapter's eqs. 4-1..4-29, corrected).
 
-References are built here from the seed's formulas (eqs. 4-4..4-6, 4-17..4-19,
+References are built here from the chapter's formulas (eqs. 4-4..4-6, 4-17..4-19,
 4-21..4-29 with a_2 = 2 k_x / M and c_2 = k_uθ d_θ / I), from closed-form
 second-order facts (|λ| = ω_n, Re λ = -ζ ω_n) and from finite differences;
 none of them calls the module's own assembly.
@@ -38,7 +38,7 @@ def random_parameters(seed: int) -> XYThetaParameters:
 
 
 def seed_response(p: XYThetaParameters, s: np.ndarray, scale=(1e6, 1e6, 1e3)) -> np.ndarray:
-    """G(s) from the seed's transfer functions 4-21..4-29 with the signs of eqs. 4-4..4-6, shape (3, 3, N)."""
+    """G(s) from the chapter's transfer functions 4-21..4-29 with the signs of eqs. 4-4..4-6, shape (3, 3, N)."""
     M, inertia = p.mass, p.inertia
     kux, kuy, kut = p.force_constant_x, p.force_constant_y, p.force_constant_theta
     a3, a2, a1, a0 = 2 * p.damping_x / M, 2 * p.stiffness_x / M, kux / M, math.sqrt(2) * kut / (2 * M)
@@ -99,7 +99,7 @@ def test_default_static_gains_by_hand() -> None:
     assert gain[1, 0] == pytest.approx(0.0, abs=1e-12)
 
 
-# ---------------------------------------------------------------------- against the seed
+# ---------------------------------------------------------------------- against the thesis chapter
 @pytest.mark.parametrize("seed", [None, 1, 2, 3])
 def test_frequency_response_matches_seed_transfer_functions(seed: int | None) -> None:
     p = XYThetaParameters() if seed is None else random_parameters(seed)

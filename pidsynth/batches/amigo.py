@@ -1,6 +1,6 @@
 """The AMIGO batch: the minimum-IAE load-disturbance design against the AMIGO rule on the test batch.
 
-For every plant of :func:`pidsynth.plant.test_batch.amigo_test_batch` it runs
+For every plant of :func:`pidsynth.plant.batches.amigo_test_batch` it runs
 :func:`pidsynth.synthesis.load_disturbance.tune_load_disturbance` (minimize the
 IAE of a unit load step at the plant input subject to Ms ≤ M) and evaluates the
 AMIGO rule's controller with the same verifier on the same problem (same
@@ -12,6 +12,8 @@ and the table says so.
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import math
 import time
@@ -20,10 +22,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pidsynth.controller.gains import PIDGains, Structure
+from pidsynth.plant.batches import BatchPlant, amigo_test_batch
 from pidsynth.plant.lti import Plant
-from pidsynth.plant.test_batch import BatchPlant, amigo_test_batch
-from pidsynth.synthesis.pid import PIDGains, Structure
-from pidsynth.synthesis.problem import Problem
+from pidsynth.problem import Problem
+from pidsynth.synthesis.classical.rules import tune
+from pidsynth.synthesis.load_disturbance import (
+    amigo_integrating,
+    load_disturbance_problem,
+    tune_load_disturbance,
+)
+from pidsynth.verification.robust import verify_gains
 
 __all__ = ["AmigoRow", "amigo_gains", "format_amigo_table", "rows_csv", "rows_json", "run_amigo_batch"]
 
@@ -98,15 +107,12 @@ def amigo_gains(plant: Plant, structure: str | Structure, *, filter_ratio: float
                 filter_time_constant: float | None = None) -> tuple[PIDGains, str]:
     """The AMIGO controller of a batch plant and the model it used.
 
-    Stable plants: the rule ``amigo`` of :mod:`pidsynth.synthesis.rules` on the FOPDT model it
+    Stable plants: the rule ``amigo`` of :mod:`pidsynth.synthesis.classical.rules` on the FOPDT model it
     identifies. Integrating plants (no FOPDT model): the integrating form of the AMIGO rules,
     PI ``kp = 0.35/(Kv L)``, ``Ti = 13.4 L``; PID ``kp = 0.45/(Kv L)``, ``Ti = 8 L``, ``Td = 0.5 L``
     (Åström and Hägglund 2004, J. Process Control 14, 635–650; these are the limits of the FOPDT
     formulas for ``T → ∞`` with ``K/T = Kv``), with ``Kv`` and ``L`` from the ramp asymptote.
     """
-    from pidsynth.synthesis.load_disturbance import amigo_integrating
-    from pidsynth.synthesis.rules import tune
-
     structure = Structure(structure)
     ratio = filter_ratio if filter_ratio is not None else 10.0
     poles = plant.poles()
@@ -127,8 +133,6 @@ def amigo_gains(plant: Plant, structure: str | Structure, *, filter_ratio: float
 
 
 def _evaluate_amigo(problem: Problem, gains: PIDGains) -> tuple[float, float]:
-    from pidsynth.synthesis.synthesize import verify_gains
-
     verdict, _ = verify_gains(problem, [gains])
     ms = next((r.measured for r in verdict.requirements if r.name == "ms"), math.nan)
     return verdict.objective, ms
@@ -160,11 +164,6 @@ def run_amigo_batch(
     progress
         Optional callable receiving one line per plant.
     """
-    from pidsynth.synthesis.load_disturbance import (
-        load_disturbance_problem,
-        tune_load_disturbance,
-    )
-
     say = progress or (lambda _msg: None)
     members = tuple(plants) if plants is not None else amigo_test_batch(subset=subset)
     rows = []
@@ -222,9 +221,6 @@ def format_amigo_table(rows: Sequence[AmigoRow]) -> str:
 
 def rows_csv(rows: Sequence[AmigoRow]) -> str:
     """The rows as CSV text (a header line, then one line per plant)."""
-    import csv
-    import io
-
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(["plant", "family", "structure", "kp", "ki", "kd", "tf", "iae", "ms", "met",

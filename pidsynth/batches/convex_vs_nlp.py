@@ -4,7 +4,7 @@ For each plant, the problem "maximize the integral gain subject to Ms ≤ M" (on
 PI or PID loop, continuous time, a unit load step at the plant input as its
 scenario) is solved twice:
 
-* by :func:`pidsynth.synthesis.convex.convex_pid_design` (one LP per iteration), and
+* by :func:`pidsynth.synthesis.convex.design.convex_pid_design` (one LP per iteration), and
 * by :func:`pidsynth.synthesis.synthesize.synthesize` (the CasADi/IPOPT NLP from
   the classical starts, objective ``max_integral_gain``).
 
@@ -15,6 +15,8 @@ PID loops use the derivative filter ratio N = 10 in both.
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import math
 import time
@@ -23,8 +25,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pidsynth.constraints.frequency_domain import SensitivityPeak
+from pidsynth.controller.gains import PIDGains, Structure
+from pidsynth.errors import NotApplicableError, PlantError
 from pidsynth.plant.lti import Plant
-from pidsynth.synthesis.pid import PIDGains, Structure
+from pidsynth.problem import (
+    LoopConfig,
+    Objective,
+    Problem,
+    Scenario,
+    SolverOptions,
+    VerificationOptions,
+)
+from pidsynth.synthesis.classical.ultimate import ultimate_point
+from pidsynth.synthesis.convex.design import convex_pid_design
+from pidsynth.synthesis.synthesize import synthesize
+from pidsynth.verification.robust import verify_gains
 
 __all__ = [
     "ComparisonRow",
@@ -112,16 +128,11 @@ class ComparisonRow:
 
 
 def _verification() -> object:
-    from pidsynth.synthesis.problem import VerificationOptions
-
     return VerificationOptions(frequency_points=VERIFICATION_POINTS, oversample=VERIFICATION_OVERSAMPLE)
 
 
 def _horizon(plant: Plant) -> float:
     """Twenty-five ultimate periods (or 25 times the lags and dead time without a phase crossover)."""
-    from pidsynth.errors import NotApplicableError, PlantError
-    from pidsynth.synthesis.ultimate import ultimate_point
-
     try:
         return 25.0 * ultimate_point(plant).tu
     except (NotApplicableError, PlantError, ValueError):
@@ -132,15 +143,6 @@ def _horizon(plant: Plant) -> float:
 def comparison_problem(plant: Plant, *, structure: str | Structure = "pi", ms: float = 1.4,
                        name: str = "convex-vs-nlp") -> object:
     """The shared problem: one loop, max ki, ``SensitivityPeak(ms)``, a unit load step at the input."""
-    from pidsynth.constraints.requirements import SensitivityPeak
-    from pidsynth.synthesis.problem import (
-        LoopConfig,
-        Objective,
-        Problem,
-        Scenario,
-        SolverOptions,
-    )
-
     loop = LoopConfig("loop", 0, 0, Structure(structure), filter_ratio=FILTER_RATIO)
     return Problem(
         plant=plant, loops=(loop,), scenarios=(Scenario(LOAD, "load_step", 1.0, input=0),),
@@ -152,8 +154,6 @@ def comparison_problem(plant: Plant, *, structure: str | Structure = "pi", ms: f
 
 def _measured(problem: object, gains: PIDGains) -> tuple[float, float, bool]:
     """Verified Ms, IAE of the load step and the met flag of one controller."""
-    from pidsynth.synthesis.synthesize import verify_gains
-
     verdict, ev = verify_gains(problem, [gains])
     ms = next((r.measured for r in verdict.requirements if r.name == "ms"), math.nan)
     resp = ev.responses[LOAD]
@@ -168,7 +168,7 @@ def compare_convex_nlp(plants: Sequence[object], *, structure: str | Structure =
     Parameters
     ----------
     plants
-        :class:`~pidsynth.plant.test_batch.BatchPlant` members (their ``label`` names the row) or plain
+        :class:`~pidsynth.plant.batches.BatchPlant` members (their ``label`` names the row) or plain
         SISO :class:`~pidsynth.plant.lti.Plant` objects (their ``name``).
     structure
         ``"pi"`` or ``"pid"`` (filter ratio N = 10).
@@ -177,9 +177,6 @@ def compare_convex_nlp(plants: Sequence[object], *, structure: str | Structure =
     progress
         Optional callable receiving one line per plant.
     """
-    from pidsynth.synthesis.convex import convex_pid_design
-    from pidsynth.synthesis.synthesize import synthesize
-
     struct = Structure(structure)
     say = progress or (lambda _msg: None)
     rows = []
@@ -231,9 +228,6 @@ def format_comparison_table(rows: Sequence[ComparisonRow]) -> str:
 
 def comparison_csv(rows: Sequence[ComparisonRow]) -> str:
     """The rows as CSV text (a header line, then one line per plant)."""
-    import csv
-    import io
-
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(["plant", "structure", "convex_kp", "convex_ki", "convex_kd", "convex_tf", "convex_iterations",

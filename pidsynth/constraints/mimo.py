@@ -35,17 +35,18 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
+from scipy.optimize import minimize
 
-from pidsynth.constraints.requirements import (
+from pidsynth.constraints.base import (
     BACKOFF_FREQUENCY,
-    REQUIREMENT_TYPES,
     Evaluation,
     Instance,
     Measurement,
     Requirement,
-    input_scales,
 )
-from pidsynth.synthesis.problem import Problem
+from pidsynth.constraints.symbolic import ComplexPair, determinant
+from pidsynth.constraints.time_domain import input_scales
+from pidsynth.problem import Problem
 
 _SIDES = ("input", "output")
 _REFINE_POINTS = 41
@@ -90,8 +91,6 @@ def optimal_scaling(x: np.ndarray) -> tuple[float, np.ndarray]:
     norm's logarithm is convex along each line), so a local minimum is global;
     ``L_0 = 0`` is fixed since a common factor does not change the value.
     """
-    from scipy.optimize import minimize
-
     n = x.shape[0]
     if n == 1 or not np.all(np.isfinite(x)):
         return float(np.abs(x[0, 0])) if n == 1 else math.inf, np.zeros(n)
@@ -151,7 +150,6 @@ def disk_phase(alpha: float) -> float:
 # ---------------------------------------------------------------------- symbolic helpers
 def _complex_matrix(sym: Any, k: int, at: str) -> list[list[Any]]:
     """``I + G_l K`` (output) or ``I + K G_l`` (input) at grid point k, entries as complex CasADi pairs."""
-    from pidsynth.synthesis.symbolic_loop import _C
 
     ctrl = sym.controller[k]
     g = sym.plant_loop[:, :, k]
@@ -161,9 +159,9 @@ def _complex_matrix(sym: Any, k: int, at: str) -> list[list[Any]]:
         row = []
         for j in range(n):
             gij = complex(g[i, j])
-            entry = (_C(gij.real, gij.imag) * (ctrl[j] if at == "output" else ctrl[i])) if gij != 0 else _C(0.0, 0.0)
+            entry = (ComplexPair(gij.real, gij.imag) * (ctrl[j] if at == "output" else ctrl[i])) if gij != 0 else ComplexPair(0.0, 0.0)
             if i == j:
-                entry = entry + _C(1.0, 0.0)
+                entry = entry + ComplexPair(1.0, 0.0)
             row.append(entry)
         m.append(row)
     return m
@@ -171,44 +169,41 @@ def _complex_matrix(sym: Any, k: int, at: str) -> list[list[Any]]:
 
 def _inverse(m: list[list[Any]]) -> list[list[Any]]:
     """``m^-1 = adj(m) / det(m)`` by cofactors (loops are few)."""
-    from pidsynth.synthesis.symbolic_loop import _C, _det
 
     n = len(m)
     if n == 1:
-        return [[_C(1.0, 0.0) / m[0][0]]]
-    det = _det(m)
+        return [[ComplexPair(1.0, 0.0) / m[0][0]]]
+    det = determinant(m)
     inv = [[None] * n for _ in range(n)]
     for i in range(n):
         for j in range(n):
             minor = [[m[r][c] for c in range(n) if c != j] for r in range(n) if r != i]
-            cof = _det(minor)
+            cof = determinant(minor)
             if (i + j) % 2:
-                cof = _C(0.0, 0.0) - cof
+                cof = ComplexPair(0.0, 0.0) - cof
             inv[j][i] = cof / det
     return inv
 
 
 def _conj(z: Any) -> Any:
-    from pidsynth.synthesis.symbolic_loop import _C
 
-    return _C(z.re, 0.0 - z.im)
+    return ComplexPair(z.re, 0.0 - z.im)
 
 
 def _norm_rows(x: list[list[Any]], bound: float) -> list[Any]:
     """Rows ``<= 0`` iff ``bound^2 I - x^H x`` is positive definite: minus its leading minors, normalized."""
-    from pidsynth.synthesis.symbolic_loop import _C, _det
 
     n = len(x)
     p = [[None] * n for _ in range(n)]
     for i in range(n):
         for j in range(n):
-            acc = _C(bound**2 if i == j else 0.0, 0.0)
+            acc = ComplexPair(bound**2 if i == j else 0.0, 0.0)
             for r in range(n):
                 acc = acc - _conj(x[r][i]) * x[r][j]
             p[i][j] = acc
     rows = []
     for k in range(1, n + 1):
-        minor = _det([row[:k] for row in p[:k]])
+        minor = determinant([row[:k] for row in p[:k]])
         rows.append(-minor.re / bound ** (2 * k))
     return rows
 
@@ -263,7 +258,6 @@ class MimoSensitivityPeak(Requirement):
 
         if sym.plant_loop is None or not sym.controller:
             return None
-        from pidsynth.synthesis.symbolic_loop import _C
 
         bound = self.limit * (1 - BACKOFF_FREQUENCY)
         w = signal_scales(sym.problem, self.at)
@@ -271,7 +265,7 @@ class MimoSensitivityPeak(Requirement):
         rows = []
         for k in range(len(sym.omega)):
             s = _inverse(_complex_matrix(sym, k, self.at))
-            x = [[s[i][j] * _C(float(w[j] / w[i]), 0.0) for j in range(n)] for i in range(n)]
+            x = [[s[i][j] * ComplexPair(float(w[j] / w[i]), 0.0) for j in range(n)] for i in range(n)]
             rows += _norm_rows(x, bound)
         return ca.vertcat(*rows)
 
@@ -358,7 +352,6 @@ class DiskMargin(Requirement):
             return ((a - 0.5) ** 2 + b**2) / bound**2 - 1.0
         if sym.plant_loop is None or not sym.controller:
             return None
-        from pidsynth.synthesis.symbolic_loop import _C
 
         n = sym.plant_loop.shape[0]
         scalings = self._reference_scalings(sym)
@@ -366,7 +359,7 @@ class DiskMargin(Requirement):
         for k in range(len(sym.omega)):
             s = _inverse(_complex_matrix(sym, k, self.at))
             d = np.exp(scalings[k])
-            x = [[(s[i][j] - _C(0.5 if i == j else 0.0, 0.0)) * _C(float(d[i] / d[j]), 0.0) for j in range(n)]
+            x = [[(s[i][j] - ComplexPair(0.5 if i == j else 0.0, 0.0)) * ComplexPair(float(d[i] / d[j]), 0.0) for j in range(n)]
                  for i in range(n)]
             rows += _norm_rows(x, bound)
         return ca.vertcat(*rows)
@@ -411,7 +404,6 @@ def _refined_grid(omega: np.ndarray, k: int) -> np.ndarray:
     return np.geomspace(lo, hi, _REFINE_POINTS) if hi > lo else np.array([omega[k]])
 
 
-REQUIREMENT_TYPES.update({cls.kind: cls for cls in (MimoSensitivityPeak, DiskMargin)})
 
 __all__ = [
     "DiskMargin",

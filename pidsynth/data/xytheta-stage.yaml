@@ -1,4 +1,4 @@
-# The X–Y–θ flexure stage of the thesis chapter (seed 000) with its documented
+# The X–Y–θ flexure stage of the thesis chapter with its documented
 # default parameters (see pidsynth.plant.xytheta.XYThetaParameters): three
 # lightly damped axes near 50, 53 and 60 Hz, coupled through the coil
 # allocation of eqs. 4-4 to 4-6. `pidsynth demo` runs this spec.

@@ -17,7 +17,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pidsynth.errors import SpecError
+from pidsynth.export.advice import sample_time_advice
+from pidsynth.export.c import render_c
 from pidsynth.export.excitation import Excitation, standard_excitation
+from pidsynth.export.fixed_point import render_fixed_c
 from pidsynth.export.json_export import loops_from_json, render_json
 from pidsynth.export.loops import (
     ImplementationOptions,
@@ -34,6 +38,8 @@ from pidsynth.export.reference import (
     step_controller,
     with_limits,
 )
+from pidsynth.export.st import render_st
+from pidsynth.results import write_atomic
 
 TARGETS = ("c", "st", "python", "json")
 
@@ -80,8 +86,6 @@ def render_targets(
 
     ``fixed_point`` (a Q format such as ``Q15``) adds a fixed-point C pair to the ``c`` target.
     """
-    from pidsynth.errors import SpecError
-
     unknown = [t for t in targets if t not in TARGETS]
     if unknown:
         raise SpecError(f"unknown export target(s) {', '.join(map(repr, unknown))}; choose from {', '.join(TARGETS)}")
@@ -95,29 +99,21 @@ def render_targets(
         elif target == "python":
             files["pidsynth_controllers.py"] = render_python(loops)
         elif target == "c":
-            from pidsynth.export.c import render_c
-
             sources = render_c(loops, precision=precision)
             files[sources.header_name] = sources.header
             files[sources.source_name] = sources.source
             if fixed_point is not None:
-                from pidsynth.export.fixed_point import render_fixed_c
-
                 fixed = render_fixed_c(loops, fixed_point)
                 files[fixed.header_name] = fixed.header
                 files[fixed.source_name] = fixed.source
                 reports = fixed.reports
         elif target == "st":
-            from pidsynth.export.st import render_st
-
             files["pidsynth_controllers.st"] = render_st(loops)
     return ExportFiles(files, reports)
 
 
 def write_files(directory: Path | str, files: dict[str, str]) -> list[Path]:
     """Write every file into ``directory`` atomically; returns the paths."""
-    from pidsynth.results import write_atomic
-
     written = []
     for name, text in files.items():
         path = Path(directory) / name
@@ -166,7 +162,5 @@ def write_exports(
     if rendered.fixed_point_reports:
         files["fixed_point_bounds.txt"] = "".join(r.describe() + "\n" for r in rendered.fixed_point_reports)
     if advice and not isinstance(result, dict):
-        from pidsynth.export.advice import sample_time_advice
-
         files["sample_time_advice.txt"] = sample_time_advice(result.problem, list(result.gains)).describe() + "\n"
     return write_files(Path(out_dir) / "export", files)

@@ -17,8 +17,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from pidsynth.synthesis.pid import PIDGains
-from pidsynth.synthesis.problem import Problem
+from pidsynth.analysis.margins import LoopResponse, stability_margins
+from pidsynth.controller.gains import PIDGains
+from pidsynth.problem import Problem
+from pidsynth.verification.simulate import loop_gains, plant_response
 
 TOO_SLOW = 0.5
 RECOMMENDED = 0.2
@@ -83,9 +85,6 @@ class SampleTimeAdvice:
 
 
 def _margins(problem: Problem, gains: list[PIDGains], index: int):
-    from pidsynth.constraints.margins import LoopResponse, stability_margins
-    from pidsynth.synthesis.verify import loop_gains, plant_response
-
     w_lo = 2 * math.pi / (problem.horizon * 100)
     if problem.dt is None:
         w_hi = 100 * math.pi / problem.step

@@ -7,26 +7,14 @@ infinity), as everywhere in pidsynth's JSON.
 from __future__ import annotations
 
 import json
-import math
 from typing import Any
 
 from pidsynth.errors import SpecError
 from pidsynth.export.reference import ExportLoop
+from pidsynth.json_numbers import decode_float, encode_float
 
 FORMAT = "pidsynth-controllers"
 SCHEMA = 1
-
-
-def _out(value: float) -> float | str:
-    if math.isinf(value):
-        return "inf" if value > 0 else "-inf"
-    return value
-
-
-def _in(value: Any) -> float:
-    if value in ("inf", "-inf"):
-        return math.inf if value == "inf" else -math.inf
-    return float(value)
 
 
 def loop_record(loop: ExportLoop) -> dict[str, Any]:
@@ -40,9 +28,9 @@ def loop_record(loop: ExportLoop) -> dict[str, Any]:
         "a": list(loop.a),
         "integral": loop.integral,
         "velocity_g": list(loop.g) if loop.integral else None,
-        "u_min": _out(loop.u_min),
-        "u_max": _out(loop.u_max),
-        "rate_limit": _out(loop.rate_limit),
+        "u_min": encode_float(loop.u_min),
+        "u_max": encode_float(loop.u_max),
+        "rate_limit": encode_float(loop.rate_limit),
         "anti_windup": loop.anti_windup.value,
         "tracking_time": loop.tracking_time,
         "input": {"name": loop.input_name, "unit": loop.input_unit},
@@ -74,8 +62,8 @@ def loops_from_json(text: str) -> tuple[ExportLoop, ...]:
         return tuple(
             ExportLoop(
                 name=row["name"], br=row["br"], by=row["by"], a=row["a"], dt=float(row["sample_time"]),
-                method=row["method"], u_min=_in(row["u_min"]), u_max=_in(row["u_max"]),
-                rate_limit=_in(row["rate_limit"]), anti_windup=row["anti_windup"],
+                method=row["method"], u_min=decode_float(row["u_min"]), u_max=decode_float(row["u_max"]),
+                rate_limit=decode_float(row["rate_limit"]), anti_windup=row["anti_windup"],
                 tracking_time=row["tracking_time"],
                 input_name=row["input"]["name"], input_unit=row["input"]["unit"],
                 output_name=row["output"]["name"], output_unit=row["output"]["unit"],

@@ -6,8 +6,11 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from pidsynth.controller.discretize import discretize_pid
 from pidsynth.errors import SpecError
 from pidsynth.export.reference import AntiWindup, ExportLoop
+from pidsynth.json_numbers import decode_float
+from pidsynth.results import result_dict
 
 
 @dataclass(frozen=True)
@@ -31,15 +34,6 @@ class ImplementationOptions:
     rate_limit: float = math.inf
     anti_windup: AntiWindup = AntiWindup.CLAMPING
     tracking_time: float | None = None
-
-
-def _number(value: Any) -> float:
-    # result.json writes infinities as strings
-    if value == "inf":
-        return math.inf
-    if value == "-inf":
-        return -math.inf
-    return float(value)
 
 
 def loops_from_result(result: Any, options: ImplementationOptions | None = None) -> tuple[ExportLoop, ...]:
@@ -71,7 +65,7 @@ def loops_from_result(result: Any, options: ImplementationOptions | None = None)
             in_unit = plant.get("input_units", [""] * len(inputs))[inputs.index(in_name)] if in_name in inputs else ""
             out_unit = plant.get("output_units", [""] * len(outputs))[outputs.index(out_name)] if out_name in outputs else ""
             loops.append(ExportLoop(
-                name=row["name"], br=row["br"], by=row["by"], a=row["a"], dt=_number(dt), method=str(method),
+                name=row["name"], br=row["br"], by=row["by"], a=row["a"], dt=decode_float(dt), method=str(method),
                 u_min=options.u_min, u_max=options.u_max, rate_limit=options.rate_limit,
                 anti_windup=options.anti_windup, tracking_time=options.tracking_time,
                 input_name=in_name, output_name=out_name, input_unit=in_unit, output_unit=out_unit,
@@ -83,8 +77,6 @@ def loops_from_result(result: Any, options: ImplementationOptions | None = None)
 
 
 def _result_dict(result: Any) -> dict[str, Any]:
-    from pidsynth.results import result_dict
-
     return result_dict(result)
 
 
@@ -97,12 +89,10 @@ def loop_from_gains(
     prewarp: float | None = None,
     options: ImplementationOptions | None = None,
 ) -> ExportLoop:
-    """A loop to export straight from continuous gains (:class:`~pidsynth.synthesis.pid.PIDGains`).
+    """A loop to export straight from continuous gains (:class:`~pidsynth.controller.gains.PIDGains`).
 
-    The recurrence is :func:`~pidsynth.synthesis.discretize.discretize_pid`'s at ``dt`` by ``method``.
+    The recurrence is :func:`~pidsynth.controller.discretize.discretize_pid`'s at ``dt`` by ``method``.
     """
-    from pidsynth.synthesis.discretize import discretize_pid
-
     options = options or ImplementationOptions()
     try:
         rec = discretize_pid(gains, dt, method, prewarp=prewarp)

@@ -36,6 +36,7 @@ import math
 from typing import Literal
 
 import numpy as np
+from scipy.optimize import least_squares
 
 from pidsynth.errors import NotApplicableError, PlantError
 from pidsynth.plant.fopdt import FOPDT
@@ -357,8 +358,6 @@ def _two_point(t: np.ndarray, z: np.ndarray, t0: float) -> tuple[float, float]:
 def _least_squares(
     t: np.ndarray, y: np.ndarray, y0: float, step: float, t0: float, gain: float, start: tuple[float, float]
 ) -> tuple[float, float, float]:
-    from scipy.optimize import least_squares
-
     lag0, dead0 = start
     span = float(t[-1] - t0)
     scale = np.array([abs(gain), lag0, max(lag0, dead0)])

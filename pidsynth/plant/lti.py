@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import TypeVar
 
 import numpy as np
 import scipy.linalg
@@ -413,6 +414,15 @@ class DiscretePlant:
     def noutputs(self) -> int:
         return self.D.shape[0]
 
+    def subsystem(self, output: int, input: int) -> DiscretePlant:
+        """The SISO channel ``output <- input`` (all states kept)."""
+        return DiscretePlant(
+            self.A, self.B[:, [input]], self.C[[output], :], self.D[[output], [input]].reshape(1, 1),
+            self.dt, (self.input_names[input],), (self.output_names[output],),
+            (self.input_units[input],), (self.output_units[output],),
+            f"{self.name}[{self.output_names[output]}<-{self.input_names[input]}]", self.delay_method,
+        )
+
     def frequency_response(self, omega: object) -> np.ndarray:
         """``G(exp(j*omega*dt))``, shape ``(p, m, len(omega))``."""
         w = np.atleast_1d(np.asarray(omega, dtype=float))
@@ -675,3 +685,26 @@ def _add_output_shifts(A, B, C, D, shifts):
         C2[i, pos + s - 1] = 1.0
         pos += s
     return A2, B2, C2, D2
+
+
+PlantT = TypeVar("PlantT", "Plant", "DiscretePlant")
+
+
+def siso_channel(plant: PlantT, output: int, input: int) -> PlantT:
+    """The channel ``output <- input`` of a continuous or sampled plant (the plant itself when SISO).
+
+    Raises
+    ------
+    PlantError
+        When ``plant`` is not a plant or the channel does not exist.
+    """
+    if not isinstance(plant, (Plant, DiscretePlant)):
+        raise PlantError(f"expected a Plant or DiscretePlant, found {type(plant).__name__}")
+    if not (0 <= output < plant.noutputs and 0 <= input < plant.ninputs):
+        raise PlantError(
+            f"channel output={output}, input={input} does not exist: the plant has "
+            f"{plant.noutputs} output(s) and {plant.ninputs} input(s)"
+        )
+    if plant.noutputs == 1 and plant.ninputs == 1:
+        return plant
+    return plant.subsystem(output, input)

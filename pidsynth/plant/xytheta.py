@@ -1,4 +1,4 @@
-"""The X–Y–θ flexure positioning stage of seed 000, numeric and CasADi-symbolic.
+"""The X–Y–θ flexure positioning stage of the thesis chapter, numeric and CasADi-symbolic.
 
 Physics
 -------
@@ -22,7 +22,7 @@ density B. The default allocation is eqs. 4-4..4-6::
      [0,           k_uy,        +(√2/2) k_uθ],
      [k_ux d_x,   -k_uy d_y,     k_uθ d_θ   ]]
 
-Sign conventions in the seed
+Sign conventions in the thesis chapter
 ----------------------------
 The seed is not self-consistent, which is why the allocation is explicit and
 can be overridden (``allocation=`` of :func:`xytheta_plant`):
@@ -144,7 +144,7 @@ DEFAULT_COIL = CoilWinding(turns=150, wire_length=0.02, flux_density=0.5)
 class XYThetaParameters:
     """Physical parameters of the X–Y–θ stage, SI units.
 
-    The defaults are a plausible stage (the seed gives no numbers), chosen so that
+    The defaults are a plausible stage (the chapter gives no numbers), chosen so that
 
     * x: sqrt(2 k_x / M) = sqrt(2·2.0e4 / 0.4) = 316.2 rad/s (50.3 Hz), ζ_x = b_x / sqrt(2 k_x M) = 0.0198;
     * y: sqrt(2 k_y / M) = 331.7 rad/s (52.8 Hz), ζ_y = 0.0188 (slightly stiffer, so axes are distinguishable);
@@ -235,7 +235,7 @@ class XYThetaParameters:
 
     @classmethod
     def symbols(cls) -> dict[str, str]:
-        """The seed's symbol of every physical parameter, e.g. ``{"mass": "M", ...}``."""
+        """The thesis chapter's symbol of every physical parameter, e.g. ``{"mass": "M", ...}``."""
         return {f.name: f.metadata["symbol"] for f in fields(cls) if "symbol" in f.metadata}
 
     def as_dict(self) -> dict[str, float]:
@@ -637,12 +637,12 @@ def xytheta_symbolic(
 
 
 def xytheta_transfer_functions(parameters: XYThetaParameters | None = None) -> dict[str, float]:
-    """The seed's coefficients of eqs. 4-17..4-19 (corrected), SI units.
+    """The thesis chapter's coefficients of eqs. 4-17..4-19 (corrected), SI units.
 
     ``x'' + a3 x' + a2 x = a1 u_x ∓ a0 u_θ``, ``y'' + b3 y' + b2 y = b1 u_y ± b0 u_θ``,
-    ``θ'' + c4 θ' + c3 θ = c2 u_θ + c1 u_x ∓ c0 u_y``, with ``a2 = 2 k_x/M`` (the seed
-    prints 2 k_k/M) and ``c2 = k_uθ d_θ/I`` (the seed drops d_θ). The coefficients
-    are magnitudes as in the seed; with the default allocation the channels are
+    ``θ'' + c4 θ' + c3 θ = c2 u_θ + c1 u_x ∓ c0 u_y``, with ``a2 = 2 k_x/M`` (the chapter
+    prints 2 k_k/M) and ``c2 = k_uθ d_θ/I`` (the chapter drops d_θ). The coefficients
+    are magnitudes as in the chapter; with the default allocation the channels are
     ``G_xθ = -a0/Δx``, ``G_yθ = +b0/Δy``, ``G_θx = +c1/Δθ``, ``G_θy = -c0/Δθ``.
     """
     p = parameters if parameters is not None else XYThetaParameters()

@@ -1,7 +1,7 @@
 """The self-contained HTML report of a synthesis result.
 
 :func:`render_report` re-evaluates every classical baseline with the
-independent verifier (:func:`pidsynth.synthesis.verify.evaluate_design`), so
+independent verifier (:func:`pidsynth.verification.simulate.evaluate_design`), so
 the optimum and the rules are drawn from the same kind of numbers, builds the
 figures (:mod:`pidsynth.reports.plots`) and fills the jinja2 template
 ``templates/report.html.j2``. The page holds everything inline (CSS, SVG) and
@@ -17,20 +17,31 @@ from typing import Any
 
 import numpy as np
 
-from pidsynth.constraints.requirements import (
+from pidsynth.analysis.closedloop import output_sensitivity
+from pidsynth.constraints.base import Evaluation, RequirementResult
+from pidsynth.constraints.frequency_domain import (
     ComplementarySensitivityPeak,
-    Evaluation,
-    Overshoot,
-    PeakControl,
-    RequirementResult,
     SensitivityPeak,
-    SettlingTime,
 )
+from pidsynth.constraints.time_domain import Overshoot, PeakControl, SettlingTime
+from pidsynth.controller.gains import PIDGains
+from pidsynth.export.c import render_c
+from pidsynth.export.loops import loops_from_result
+from pidsynth.export.python import render_python
+from pidsynth.problem import Problem, ScenarioKind
 from pidsynth.reports import plots
 from pidsynth.reports.plots import Band, LoopCurves, SensitivityCurves, Series, Trace
-from pidsynth.synthesis.pid import PIDGains
-from pidsynth.synthesis.problem import Problem, ScenarioKind
-from pidsynth.synthesis.synthesize import SynthesisResult
+from pidsynth.results import write_atomic
+from pidsynth.synthesis.result import SynthesisResult
+from pidsynth.verification.simulate import (
+    closed_loop_poles,
+    controller_responses,
+    evaluate_design,
+    loop_gains,
+    plant_response,
+    simulate_scenarios,
+)
+from pidsynth.version import __version__
 
 SECTIONS = (
     ("verdict", "1. Verdict"),
@@ -111,12 +122,6 @@ def _designs(result: SynthesisResult) -> list[Design]:
     are computed on the plot grid), so the verifier's dense frequency sweep is
     skipped for it.
     """
-    from pidsynth.synthesis.verify import (
-        closed_loop_poles,
-        evaluate_design,
-        simulate_scenarios,
-    )
-
     problem = result.problem
     opts = problem.verification
     out = [Design(Trace("optimum", plots.OPTIMUM_COLOUR, optimum=True), tuple(result.gains),
@@ -232,25 +237,7 @@ def _label(name: str, unit: str) -> str:
 
 
 # ---------------------------------------------------------------------- frequency domain
-def _controller_response(problem: Problem, gains: tuple[PIDGains, ...], omega: np.ndarray) -> np.ndarray:
-    """Each loop's feedback path ``C_y`` at ``omega``: the recurrence at z = e^{jωT}, or C(jω)."""
-    from pidsynth.synthesis.verify import design_recurrences
-
-    if problem.dt is None:
-        return np.array([g.frequency_response(omega) for g in gains])
-    zinv = np.exp(-1j * omega * problem.dt)
-    rows = []
-    for rec in design_recurrences(problem, list(gains)):
-        num = np.polyval(np.asarray(rec.by)[::-1], zinv)
-        den = np.polyval(np.asarray(rec.a)[::-1], zinv)
-        rows.append(num / den)
-    return np.array(rows)
-
-
 def _frequency(problem: Problem, designs: list[Design], omega: np.ndarray) -> dict[str, Any]:
-    from pidsynth.constraints.closedloop import output_sensitivity
-    from pidsynth.synthesis.verify import loop_gains, plant_response
-
     idx = np.unique(np.linspace(0, omega.size - 1, min(_FREQUENCY_PLOT_POINTS, omega.size)).astype(int))
     w = omega[idx]
     plant_fr = plant_response(problem)
@@ -262,7 +249,7 @@ def _frequency(problem: Problem, designs: list[Design], omega: np.ndarray) -> di
     sigma = None
     if len(problem.loops) > 1:
         with np.errstate(all="ignore"):
-            so = output_sensitivity(G, _controller_response(problem, designs[0].gains, w), problem.pairing)
+            so = output_sensitivity(G, controller_responses(problem, list(designs[0].gains), w), problem.pairing)
         sigma = (w, so.sigma_max)
     loops = []
     for i, lp in enumerate(problem.loops):
@@ -289,8 +276,6 @@ def _frequency(problem: Problem, designs: list[Design], omega: np.ndarray) -> di
 
 # ---------------------------------------------------------------------- poles
 def _poles(problem: Problem, designs: list[Design]) -> dict[str, Any]:
-    from pidsynth.synthesis.verify import closed_loop_poles
-
     opt = designs[0].evaluation
     discrete = opt is not None and opt.dt is not None
     sets = [(d.trace, np.asarray(d.evaluation.poles)) for d in designs
@@ -400,10 +385,6 @@ def _controllers(result: SynthesisResult) -> dict[str, Any]:
         })
     code = []
     try:
-        from pidsynth.export.c import render_c
-        from pidsynth.export.loops import loops_from_result
-        from pidsynth.export.python import render_python
-
         exported = loops_from_result(result)
         sources = render_c(exported)
         code = [
@@ -461,8 +442,6 @@ def _robust(result: SynthesisResult) -> dict[str, Any] | None:
 # ---------------------------------------------------------------------- entry points
 def report_context(result: SynthesisResult) -> dict[str, Any]:
     """Everything the template shows, as plain strings, numbers, lists and inline SVG."""
-    from pidsynth import __version__
-
     problem = result.problem
     designs = _designs(result)
     omega = np.asarray(designs[0].evaluation.omega)
@@ -523,8 +502,6 @@ def render_report(result: SynthesisResult) -> str:
 
 def write_report(result: SynthesisResult, out_dir: str | Path) -> Path:
     """Write ``out_dir/report.html`` atomically and return its path."""
-    from pidsynth.results import write_atomic
-
     path = Path(out_dir) / "report.html"
     write_atomic(path, render_report(result))
     return path

@@ -29,18 +29,57 @@ Example::
 
 from __future__ import annotations
 
-from pidsynth.spec.fields import did_you_mean
-from pidsynth.spec.loader import load_spec, packaged_spec_path, packaged_specs, parse_spec
+from pidsynth.errors import did_you_mean
+from pidsynth.spec.loader import (
+    load_spec,
+    packaged_spec_path,
+    packaged_specs,
+    parse_spec,
+)
 from pidsynth.spec.plant import (
-    PLANT_KINDS, FopdtSpec, PlantSpec, StateSpaceSpec, TransferFunctionSpec, XYThetaLagsSpec, XYThetaStageSpec,
+    PLANT_KINDS,
+    FopdtSpec,
+    PlantSpec,
+    StateSpaceSpec,
+    TransferFunctionSpec,
+    XYThetaLagsSpec,
+    XYThetaStageSpec,
     build_plant,
 )
-from pidsynth.spec.reader import Position, YamlDocument, format_path, parse_path, spec_error
-from pidsynth.spec.resolution import ResolvedLoop, ResolvedRequirement, ResolvedScenario, ResolvedSpec, resolve
+from pidsynth.spec.reader import (
+    Position,
+    YamlDocument,
+    format_path,
+    parse_path,
+    spec_error,
+)
+from pidsynth.spec.resolution import (
+    ResolvedLoop,
+    ResolvedRequirement,
+    ResolvedScenario,
+    ResolvedSpec,
+    resolve,
+)
 from pidsynth.spec.schema import (
-    EXPORT_FORMATS, FREQUENCY_DOMAIN_REQUIREMENTS, REQUIREMENT_TYPES, TIME_DOMAIN_REQUIREMENTS, ControllerSpec,
-    DerivativeFilterSpec, FixedGainsSpec, GainBoundsSpec, LoopSpec, ObjectiveSpec, OutputsSpec, RequirementSpec,
-    ScenarioSpec, SetpointWeightsSpec, SolverSpec, Spec, StartSpec, StoredGainsSpec, VerificationSpec,
+    EXPORT_FORMATS,
+    FREQUENCY_DOMAIN_REQUIREMENTS,
+    REQUIREMENT_TYPES,
+    TIME_DOMAIN_REQUIREMENTS,
+    ControllerSpec,
+    DerivativeFilterSpec,
+    FixedGainsSpec,
+    GainBoundsSpec,
+    LoopSpec,
+    ObjectiveSpec,
+    OutputsSpec,
+    RequirementSpec,
+    ScenarioSpec,
+    SetpointWeightsSpec,
+    SolverSpec,
+    Spec,
+    StartSpec,
+    StoredGainsSpec,
+    VerificationSpec,
 )
 
 __all__ = [

@@ -15,7 +15,6 @@ refused with a did-you-mean, required keys reported with their meaning.
 
 from __future__ import annotations
 
-import difflib
 import math
 from collections.abc import Callable, Sequence
 from functools import partial
@@ -24,6 +23,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, BeforeValidator, ConfigDict, model_validator
 from pydantic_core import PydanticCustomError
 
+from pidsynth.errors import did_you_mean
 from pidsynth.spec.reader import describe
 from pidsynth.units import parse_quantity
 
@@ -44,17 +44,6 @@ def issue(subpath: tuple[str | int, ...], message: str, *, at_key: bool = False)
     return PydanticCustomError(
         "spec", "{message}", {"message": message, "subpath": tuple(subpath), "at_key": at_key}
     )
-
-
-def did_you_mean(word: str, options: Sequence[str]) -> str:
-    """``"; did you mean 'plant'?"`` or an empty string."""
-    # a transposition ('iea' for 'iae') first: difflib's ratio ranks it below other near misses
-    close = [o for o in options if isinstance(word, str) and len(o) > 1 and sorted(o) == sorted(word) and o != word]
-    close = close or difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
-    if not close and isinstance(word, str):
-        lowered = {o.lower(): o for o in options}
-        close = [lowered[word.lower()]] if word.lower() in lowered else []
-    return f"; did you mean {close[0]!r}?" if close else ""
 
 
 def _one_of(options: Sequence[str]) -> str:
@@ -266,7 +255,7 @@ def _boolean_validator(value: Any) -> bool:
 Boolean = Annotated[bool, BeforeValidator(_boolean_validator)]
 
 
-def _name_validator(value: Any, *, nullable=False, what="a name"):
+def name_validator(value: Any, *, nullable=False, what="a name"):
     if value is None and nullable:
         return None
     if not isinstance(value, str) or not value.strip():
@@ -278,10 +267,10 @@ def _name_validator(value: Any, *, nullable=False, what="a name"):
 def Name(*, nullable=False, what="a name") -> Any:
     """A non-empty string field."""
     kind = str | None if nullable else str
-    return Annotated[kind, BeforeValidator(partial(_name_validator, nullable=nullable, what=what))]
+    return Annotated[kind, BeforeValidator(partial(name_validator, nullable=nullable, what=what))]
 
 
-def _choice_validator(value: Any, *, options: tuple[str, ...], nullable=False):
+def choice_validator(value: Any, *, options: tuple[str, ...], nullable=False):
     if value is None and nullable:
         return None
     if not isinstance(value, str):
@@ -295,10 +284,10 @@ def _choice_validator(value: Any, *, options: tuple[str, ...], nullable=False):
 def Choice(*options: str, nullable=False) -> Any:
     """One of fixed lowercase words (case-insensitive in the file)."""
     kind = Literal[options] | None if nullable else Literal[options]  # type: ignore[valid-type]
-    return Annotated[kind, BeforeValidator(partial(_choice_validator, options=options, nullable=nullable))]
+    return Annotated[kind, BeforeValidator(partial(choice_validator, options=options, nullable=nullable))]
 
 
-def _reference_validator(value: Any, *, what: str, nullable=False):
+def reference_validator(value: Any, *, what: str, nullable=False):
     if value is None and nullable:
         return None
     if isinstance(value, bool) or not isinstance(value, (str, int)):
@@ -313,7 +302,7 @@ def _reference_validator(value: Any, *, what: str, nullable=False):
 def Reference(what: str, *, nullable=False) -> Any:
     """A signal given by name or 0-based index (``what``: "an output", "an input", "a loop")."""
     kind = str | int | None if nullable else str | int
-    return Annotated[kind, BeforeValidator(partial(_reference_validator, what=what, nullable=nullable))]
+    return Annotated[kind, BeforeValidator(partial(reference_validator, what=what, nullable=nullable))]
 
 
 def list_of(item: Callable[[Any], Any], value: Any, *, what: str, min_length: int = 0,

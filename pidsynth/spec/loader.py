@@ -7,13 +7,20 @@ located at the offending value (or at the enclosing key for a missing one).
 
 from __future__ import annotations
 
+from importlib.resources import files
 from pathlib import Path
 from typing import Any
 
 from pydantic import ValidationError
 
 from pidsynth.errors import SpecError
-from pidsynth.spec.reader import FieldPath, YamlDocument, describe, read_yaml, read_yaml_file
+from pidsynth.spec.reader import (
+    FieldPath,
+    YamlDocument,
+    describe,
+    read_yaml,
+    read_yaml_file,
+)
 from pidsynth.spec.schema import Spec
 
 
@@ -48,12 +55,12 @@ def _validate(document: YamlDocument) -> Spec:
     try:
         spec = Spec.model_validate(document.data)
     except ValidationError as exc:
-        raise _first_error(exc, document) from None
+        raise first_error(exc, document) from None
     spec._document = document
     return spec
 
 
-def _first_error(exc: ValidationError, document: YamlDocument) -> SpecError:
+def first_error(exc: ValidationError, document: YamlDocument) -> SpecError:
     """The error that comes first in the file, as a positioned SpecError."""
     located = []
     for error in exc.errors(include_url=False):
@@ -103,8 +110,6 @@ def _data_path(data: Any, loc: tuple[Any, ...], *, missing: bool) -> FieldPath:
 
 def packaged_specs() -> tuple[str, ...]:
     """Names of the specs shipped with pidsynth (``"xytheta-stage"``, ...)."""
-    from importlib.resources import files
-
     folder = files("pidsynth") / "data"
     return tuple(sorted(entry.name[:-5] for entry in folder.iterdir() if entry.name.endswith(".yaml")))
 
@@ -117,8 +122,6 @@ def packaged_spec_path(name: str = "xytheta-stage") -> Path:
     SpecError
         If there is no packaged spec of that name.
     """
-    from importlib.resources import files
-
     resource = files("pidsynth") / "data" / f"{name}.yaml"
     if not resource.is_file():
         available = ", ".join(packaged_specs()) or "none"

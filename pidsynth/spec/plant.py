@@ -18,11 +18,30 @@ from typing import TYPE_CHECKING, Annotated, Any
 import numpy as np
 from pydantic import BeforeValidator, Field, field_validator, model_validator
 
-from pidsynth.errors import ExpressionError, PlantError, SpecError
+from pidsynth.errors import ExpressionError, PlantError, SpecError, did_you_mean
+from pidsynth.plant.expression import parse_plant
+from pidsynth.plant.fopdt import FOPDT
 from pidsynth.plant.lti import Plant
+from pidsynth.plant.xytheta import (
+    CoilWinding,
+    XYThetaLags,
+    XYThetaParameters,
+    xytheta_plant,
+)
 from pidsynth.spec.fields import (
-    Integer, Name, Number, Quantity, Section, _name_validator, any_quantity, article, did_you_mean, issue,
-    list_of, matrix, to_number, to_quantity,
+    Integer,
+    Name,
+    Number,
+    Quantity,
+    Section,
+    any_quantity,
+    article,
+    issue,
+    list_of,
+    matrix,
+    name_validator,
+    to_number,
+    to_quantity,
 )
 from pidsynth.spec.reader import FieldPath, describe, format_path, spec_error
 
@@ -31,9 +50,9 @@ if TYPE_CHECKING:
 
 PLANT_KINDS = ("expression", "transfer_function", "fopdt", "state_space", "xytheta_stage")
 
-_Names = Annotated[tuple[str, ...], BeforeValidator(partial(list_of, _name_validator, what="names", unique=True))]
+_Names = Annotated[tuple[str, ...], BeforeValidator(partial(list_of, name_validator, what="names", unique=True))]
 _Units = Annotated[tuple[str, ...], BeforeValidator(partial(
-    list_of, partial(_name_validator, what="a unit label"), what="unit labels"))]
+    list_of, partial(name_validator, what="a unit label"), what="unit labels"))]
 _Matrix = Annotated[tuple[tuple[float, ...], ...], BeforeValidator(partial(matrix, name="the matrix"))]
 
 
@@ -194,8 +213,6 @@ _COIL_KEYS = {"turns": "ratio", "wire_length": "length", "flux_density": "ratio"
 
 def _parameters(value: Any) -> dict[str, Any]:
     """Stage parameter overrides in SI; ``coil_*`` entries become windings."""
-    from pidsynth.plant.xytheta import CoilWinding, XYThetaParameters
-
     if not isinstance(value, dict):
         raise issue((), f"expected a mapping of parameter names to values, found {describe(value)}")
     dimensions = XYThetaParameters.dimensions()
@@ -335,8 +352,6 @@ def build_plant(spec: Spec) -> Plant:
             tf = section.transfer_function
             plant = Plant.from_tf(list(tf.num), list(tf.den), tf.delay)
         elif kind == "fopdt":
-            from pidsynth.plant.fopdt import FOPDT
-
             plant = FOPDT(section.fopdt.K, section.fopdt.T, section.fopdt.L).plant()
         elif kind == "state_space":
             plant = _state_space_plant(spec)
@@ -351,8 +366,6 @@ def build_plant(spec: Spec) -> Plant:
 
 
 def _expression_plant(spec: Spec) -> Plant:
-    from pidsynth.plant.expression import parse_plant
-
     text = spec.plant.expression
     try:
         return parse_plant(text)
@@ -376,7 +389,6 @@ def _state_space_plant(spec: Spec) -> Plant:
 
 
 def _xytheta_plant(spec: Spec) -> Plant:
-    from pidsynth.plant.xytheta import XYThetaLags, XYThetaParameters, xytheta_plant
     stage = spec.plant.xytheta_stage
     parameters = XYThetaParameters().replace(**stage.parameters) if stage.parameters else None
     lags = XYThetaLags(

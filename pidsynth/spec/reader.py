@@ -27,6 +27,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
 
+import ruamel.yaml
+from ruamel.yaml.error import MarkedYAMLError, YAMLError
+from ruamel.yaml.events import CollectionEndEvent, CollectionStartEvent
+from ruamel.yaml.nodes import MappingNode, ScalarNode, SequenceNode
+
 from pidsynth.errors import SpecError
 
 PathElement = str | int
@@ -234,9 +239,6 @@ def read_yaml(text: str, *, source: str = "<string>") -> YamlDocument:
         an unsupported tag or alias, an empty document or a top level that is
         not a mapping.
     """
-    import ruamel.yaml
-    from ruamel.yaml.error import MarkedYAMLError, YAMLError
-
     if len(text) > _MAX_CHARACTERS:
         raise SpecError(f"the spec has {len(text)} characters, more than {_MAX_CHARACTERS}; "
                         "is this the right file?", file=source, line=1, column=1)
@@ -269,8 +271,6 @@ def read_yaml(text: str, *, source: str = "<string>") -> YamlDocument:
 
 
 def _check_depth(events: Iterable[Any], source: str) -> None:
-    from ruamel.yaml.events import CollectionEndEvent, CollectionStartEvent
-
     depth = 0
     for event in events:
         if isinstance(event, CollectionStartEvent):
@@ -328,8 +328,6 @@ class _Builder:
         )
 
     def convert(self, node: Any, path: FieldPath, key_node: Any = None) -> Any:
-        from ruamel.yaml.nodes import MappingNode, ScalarNode, SequenceNode
-
         self._count += 1
         if self._count > _MAX_NODES:
             raise self.fail(node, f"the document expands to more than {_MAX_NODES} values (alias loop?)")
@@ -360,8 +358,6 @@ class _Builder:
         raise self.fail(node, f"unsupported YAML node {type(node).__name__}")
 
     def _mapping(self, node: Any, path: FieldPath) -> dict[str, Any]:
-        from ruamel.yaml.nodes import ScalarNode
-
         result: dict[str, Any] = {}
         first_line: dict[str, int] = {}
         for key_node, value_node in node.value:

@@ -11,17 +11,16 @@ and step sizes in the plant's own units. Each mistake is a
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
+from pidsynth.controller.gains import PIDGains
+from pidsynth.errors import did_you_mean
 from pidsynth.plant.lti import Plant
-from pidsynth.spec.fields import SI_UNITS, any_quantity, article, did_you_mean
+from pidsynth.spec.fields import SI_UNITS, any_quantity, article
 from pidsynth.spec.plant import build_plant
 from pidsynth.spec.reader import FieldPath, format_path, spec_error
-from pidsynth.spec.schema import LoopSpec
-from pidsynth.synthesis.pid import PIDGains
-
-if TYPE_CHECKING:
-    from pidsynth.spec.schema import RequirementSpec, Spec
+from pidsynth.spec.schema import LoopSpec, RequirementSpec, Spec
+from pidsynth.synthesis.classical.rules import rule_ids
 
 
 @dataclass(frozen=True)
@@ -385,7 +384,6 @@ def _resolve_rules(spec: Spec) -> tuple[str, ...] | None:
     rules = spec.start.rules
     if rules == "all":
         return None
-    from pidsynth.synthesis.rules import rule_ids
 
     known = tuple(rule_ids()) + ("pole-placement",)
     raw = _raw(spec, ("start", "rules"))

@@ -38,14 +38,19 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
 from pydantic import BeforeValidator, Field
+from pydantic_core import PydanticCustomError
 
-from pidsynth.spec.fields import Boolean, Choice, Integer, Section, did_you_mean, issue, to_quantity
-from pidsynth.spec.reader import describe
+from pidsynth.errors import SpecError, did_you_mean
+from pidsynth.plant.xytheta import XYThetaParameters
+from pidsynth.problem import ModelSet
+from pidsynth.spec.fields import Boolean, Choice, Integer, Section, issue, to_quantity
+from pidsynth.spec.plant import build_plant
+from pidsynth.spec.reader import describe, spec_error
 
 if TYPE_CHECKING:
     from pidsynth.plant.lti import Plant
+    from pidsynth.problem import ModelSet
     from pidsynth.spec.schema import Spec
-    from pidsynth.synthesis.problem import ModelSet
 
 MAX_MODELS = 64  # optimization models, nominal included: each one is a full closed loop in the NLP
 
@@ -204,8 +209,6 @@ def _catalog(spec: Spec) -> dict[str, _Parameter]:
         return {name: _Parameter((name,), dim, "s" if dim == "time" else "", (float(getattr(f, name)),))
                 for name, dim in _FOPDT.items()}
     if kind == "xytheta_stage":
-        from pidsynth.plant.xytheta import XYThetaParameters
-
         stage = spec.plant.xytheta_stage
         params = XYThetaParameters().replace(**stage.parameters) if stage.parameters else XYThetaParameters()
         values = params.as_dict()
@@ -390,7 +393,7 @@ def model_spec(spec: Spec, sample: ModelSample) -> Spec:
 
 
 def build_model_set(spec: Spec) -> ModelSet | None:
-    """The robust models of ``spec`` as a :class:`~pidsynth.synthesis.problem.ModelSet` (None without ``robust``).
+    """The robust models of ``spec`` as a :class:`~pidsynth.problem.ModelSet` (None without ``robust``).
 
     Raises
     ------
@@ -398,12 +401,6 @@ def build_model_set(spec: Spec) -> ModelSet | None:
         At the offending key of the ``robust`` section, or at the plant when a
         sampled parameter set is not a valid plant.
     """
-    from pydantic_core import PydanticCustomError
-
-    from pidsynth.errors import SpecError
-    from pidsynth.spec.plant import build_plant
-    from pidsynth.spec.reader import spec_error
-    from pidsynth.synthesis.problem import ModelSet
 
     if spec.robust is None:
         return None

@@ -13,16 +13,37 @@ from collections.abc import Iterable
 from functools import partial
 from typing import Annotated, Any, Literal
 
-from pydantic import BeforeValidator, Field, PrivateAttr, field_validator, model_validator
+from pydantic import (
+    BeforeValidator,
+    Field,
+    PrivateAttr,
+    field_validator,
+    model_validator,
+)
 
+from pidsynth.problem import DEFAULT_FILTER_RATIO_RANGE
 from pidsynth.spec.fields import (
-    SI_UNITS, Boolean, Choice, Integer, Name, Number, Quantity, Reference, Section, _choice_validator,
-    _name_validator,
-    _reference_validator, any_quantity, issue, list_of, to_number, to_quantity,
+    SI_UNITS,
+    Boolean,
+    Choice,
+    Integer,
+    Name,
+    Number,
+    Quantity,
+    Reference,
+    Section,
+    any_quantity,
+    choice_validator,
+    issue,
+    list_of,
+    name_validator,
+    reference_validator,
+    to_number,
+    to_quantity,
 )
 from pidsynth.spec.plant import PlantSpec
-from pidsynth.spec.robust import RobustSpec
 from pidsynth.spec.reader import Position, YamlDocument, describe, parse_path
+from pidsynth.spec.robust import RobustSpec, sample_models
 
 TIME_DOMAIN_REQUIREMENTS = (
     "overshoot", "rise_time", "settling_time", "steady_state_error", "peak_control", "coupling",
@@ -465,7 +486,7 @@ class RequirementSpec(Section):
     @field_validator("loops", mode="before")
     @classmethod
     def _loops(cls, value: Any) -> Any:
-        return _all_or_list(value, what="loop names", item=_name_validator)
+        return _all_or_list(value, what="loop names", item=name_validator)
 
     @field_validator("inputs", mode="before")
     @classmethod
@@ -473,7 +494,7 @@ class RequirementSpec(Section):
         if value is not None and info.data.get("type") not in (None, "peak_control"):
             raise ValueError("'inputs' applies to peak_control only; other requirements use 'loops'")
         return None if value is None else _all_or_list(
-            value, what="inputs", item=partial(_reference_validator, what="an input"))
+            value, what="inputs", item=partial(reference_validator, what="an input"))
 
     @field_validator("scenarios", mode="before")
     @classmethod
@@ -483,7 +504,7 @@ class RequirementSpec(Section):
         if info.data.get("type") not in (None, *TIME_DOMAIN_REQUIREMENTS):
             raise ValueError(f"'scenarios' applies to time-domain requirements only "
                              f"({', '.join(TIME_DOMAIN_REQUIREMENTS)})")
-        return list_of(_name_validator, value, what="scenario names", min_length=1, unique=True, scalar_ok=True)
+        return list_of(name_validator, value, what="scenario names", min_length=1, unique=True, scalar_ok=True)
 
     @field_validator("band", mode="before")
     @classmethod
@@ -556,7 +577,7 @@ def _objective_scenarios(value: Any) -> dict[str, float] | None:
                 raise issue((key,), f"expected a weight >= 0, found {weight}")
             result[str(key)] = number
         return result
-    names = list_of(_name_validator, value, what="scenario names", min_length=1, unique=True)
+    names = list_of(name_validator, value, what="scenario names", min_length=1, unique=True)
     return {name: 1.0 for name in names}
 
 
@@ -582,7 +603,7 @@ class ObjectiveSpec(Section):
     type: Choice("iae", "itae", "ise", "itse", "effort", "max_integral_gain") = "iae"
     scenarios: Annotated[dict[str, float] | None, BeforeValidator(_objective_scenarios)] = None
     loops: Annotated[tuple[str, ...] | None, BeforeValidator(
-        lambda v: None if v is None else list_of(_name_validator, v, what="loop names", min_length=1,
+        lambda v: None if v is None else list_of(name_validator, v, what="loop names", min_length=1,
                                                  unique=True, scalar_ok=True))] = None
     effort_weight: Number(ge=0.0) = 0.0
 
@@ -609,7 +630,7 @@ class StartSpec(Section):
     @field_validator("rules", mode="before")
     @classmethod
     def _rules(cls, value: Any) -> Any:
-        return _all_or_list(value, what="rule ids", item=partial(_name_validator, what="a rule id"))
+        return _all_or_list(value, what="rule ids", item=partial(name_validator, what="a rule id"))
 
 
 class SolverSpec(Section):
@@ -648,7 +669,7 @@ class OutputsSpec(Section):
     """
 
     export: Annotated[tuple[str, ...], BeforeValidator(partial(
-        list_of, partial(_choice_validator, options=EXPORT_FORMATS), what="formats", unique=True,
+        list_of, partial(choice_validator, options=EXPORT_FORMATS), what="formats", unique=True,
         scalar_ok=True))] = ("json",)
     report: Boolean = True
 
@@ -748,8 +769,6 @@ class Spec(Section):
                 raise issue(("controller", "prewarp"), f"pre-warping applies to method 'tustin' only, "
                                                        f"not {self.controller.method!r}")
         if self.robust is not None:
-            from pidsynth.spec.robust import sample_models
-
             sample_models(self)  # names and ranges against the plant kind; raises at the offending key
         if dt is None and self.outputs.export and "export" in self.outputs.model_fields_set:
             # (the default json export is skipped for such a design; an explicit request cannot be met)
@@ -766,7 +785,6 @@ class Spec(Section):
             if "d" not in loop.structure:
                 raise issue((*at, "optimize"), f"a {loop.structure!r} loop has no derivative term to filter; "
                                                "remove 'optimize' or use structure pd or pid", at_key=True)
-            from pidsynth.synthesis.problem import DEFAULT_FILTER_RATIO_RANGE
 
             low, high = flt.ratio_range or DEFAULT_FILTER_RATIO_RANGE
             if not (0 < low < high < math.inf):

@@ -18,9 +18,11 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from pidsynth.errors import SpecError
-from pidsynth.spec.reader import FieldPath
-from pidsynth.sweep.schema import Axis, Sweep
+from pidsynth.spec import parse_spec
+from pidsynth.sweep.schema import Axis, Sweep, set_field, spec_text
 
 __all__ = ["SweepPoint", "expand_sweep", "set_field", "spec_hash", "spec_text", "swept_combinations"]
 
@@ -53,19 +55,6 @@ class SweepPoint:
     error: str | None = None
 
 
-def set_field(data: Any, path: FieldPath, value: Any) -> None:
-    """Set ``value`` at a concrete path (from :func:`~pidsynth.sweep.schema.locate_field`) in place."""
-    node = data
-    for element in path[:-1]:
-        node = node[element]
-    node[path[-1]] = value
-
-
-def spec_text(data: Any) -> str:
-    """Spec data as JSON text (JSON is YAML, so :func:`~pidsynth.spec.parse_spec` reads it)."""
-    return json.dumps(data, indent=1, allow_nan=False)
-
-
 def spec_hash(spec: Any) -> str:
     """SHA-256 (hex) of the canonical data of a validated spec."""
     canonical = json.dumps(spec.to_data(), sort_keys=True, separators=(",", ":"), allow_nan=False)
@@ -81,7 +70,6 @@ def swept_combinations(sweep: Sweep) -> list[tuple[Any, ...]]:
         return list(itertools.product(*(axis.grid_values() for axis in axes)))
     if sweep.mode == "zip":
         return list(zip(*(axis.grid_values() for axis in axes)))
-    import numpy as np
 
     rng = np.random.default_rng(sweep.seed)
     return [tuple(_draw(axis, rng) for axis in axes) for _ in range(sweep.samples or 0)]
@@ -103,8 +91,6 @@ def expand_sweep(sweep: Sweep) -> tuple[SweepPoint, ...]:
     Invalid values do not raise: the point carries the spec error and the
     sweep records it as failed without stopping.
     """
-    from pidsynth.spec import parse_spec
-
     combinations = swept_combinations(sweep)
     points = []
     for (label, base), fields in zip(sweep.bases, sweep.fields):

@@ -20,9 +20,17 @@ for the stability decay rate, the signal's unit for peak control.
 from __future__ import annotations
 
 import math
+import os
+import platform
 import time
 from dataclasses import dataclass, field
 from typing import Any
+
+from pidsynth.errors import SpecError
+from pidsynth.json_numbers import decode_float, encode_float
+from pidsynth.pipeline import run_spec
+from pidsynth.spec import parse_spec
+from pidsynth.sweep.expand import spec_hash as hash_of
 
 __all__ = [
     "LOWER_LIMIT_TYPES",
@@ -191,11 +199,6 @@ def run_point(spec: Any, *, index: int = 0, base: str = "", values: dict[str, An
     PointResult
         ``status`` ``failed`` with the error message if anything went wrong.
     """
-    import os
-    import platform
-
-    from pidsynth.pipeline import run_spec
-    from pidsynth.sweep.expand import spec_hash as hash_of
 
     started = time.perf_counter()
     worker = f"{platform.node()}:{os.getpid()}"
@@ -224,8 +227,6 @@ def run_point(spec: Any, *, index: int = 0, base: str = "", values: dict[str, An
 
 
 def _error_text(exc: BaseException) -> str:
-    from pidsynth.errors import SpecError
-
     if isinstance(exc, SpecError):
         return f"{exc.field}: {exc.message}" if exc.field else exc.message
     text = str(exc).strip()
@@ -235,8 +236,6 @@ def _error_text(exc: BaseException) -> str:
 
 def run_job(job: tuple[str, int, str, dict[str, Any], str]) -> PointResult:
     """Run a point given as ``(spec text, index, base, values, hash)`` (a picklable job for workers)."""
-    from pidsynth.spec import parse_spec
-
     text, index, base, values, digest = job
     try:
         spec = parse_spec(text, source=f"{base} (point {index})")
@@ -247,23 +246,13 @@ def run_job(job: tuple[str, int, str, dict[str, Any], str]) -> PointResult:
 
 
 # ------------------------------------------------------------------------------ JSON records
-def _encode(value: Any) -> Any:
-    if isinstance(value, float) and math.isinf(value):
-        return "inf" if value > 0 else "-inf"
-    if isinstance(value, float) and math.isnan(value):
-        return None
-    return value
-
-
 def _decode(value: Any) -> float | None:
-    if value in ("inf", "-inf"):
-        return math.inf if value == "inf" else -math.inf
-    return None if value is None else float(value)
+    return None if value is None else decode_float(value)
 
 
 def _requirement_dict(r: RequirementValue) -> dict[str, Any]:
     return {"key": r.key, "name": r.name, "type": r.type, "loop": r.loop, "scenario": r.scenario, "unit": r.unit,
-            "limit": _encode(r.limit), "measured": _encode(r.measured), "met": r.met}
+            "limit": encode_float(r.limit), "measured": encode_float(r.measured), "met": r.met}
 
 
 def _requirement_from(d: dict[str, Any]) -> RequirementValue:
@@ -276,9 +265,9 @@ def point_to_dict(point: PointResult) -> dict[str, Any]:
     """A JSON-ready record of a point (infinities as ``"inf"``)."""
     return {
         "index": point.index, "base": point.base, "values": point.values, "spec_hash": point.spec_hash,
-        "status": point.status, "objective": _encode(point.objective), "objective_type": point.objective_type,
+        "status": point.status, "objective": encode_float(point.objective), "objective_type": point.objective_type,
         "requirements": [_requirement_dict(r) for r in point.requirements],
-        "baselines": [{"rule": b.rule, "objective": _encode(b.objective), "met": b.met,
+        "baselines": [{"rule": b.rule, "objective": encode_float(b.objective), "met": b.met,
                        "requirements": [_requirement_dict(r) for r in b.requirements]} for b in point.baselines],
         "gains": [{"loop": g.loop, "kp": g.kp, "ki": g.ki, "kd": g.kd, "tf": g.tf} for g in point.gains],
         "solve_time_s": point.solve_time_s, "time_s": point.time_s, "error": point.error, "worker": point.worker,

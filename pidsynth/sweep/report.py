@@ -15,10 +15,16 @@ gain and phase margins and the stability decay rate.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
+from importlib.metadata import version as package_version
+from importlib.resources import files
 from pathlib import Path
 from typing import Any
 
+from pidsynth.reports.html import format_number
+from pidsynth.reports.plots import OPTIMUM_COLOUR, baseline_colour, figure, to_svg
+from pidsynth.results import write_atomic
 from pidsynth.sweep.points import LOWER_LIMIT_TYPES, PointResult, baseline_metric
 from pidsynth.sweep.schema import Sweep
 
@@ -90,8 +96,6 @@ def _finite(value: float | None) -> bool:
 
 
 def _pareto_figure(points: Sequence[PointResult], x: str, y: str) -> dict[str, Any]:
-    from pidsynth.reports.plots import OPTIMUM_COLOUR, baseline_colour, figure, to_svg
-
     finished = [p for p in points if p.finished and _finite(p.metric(x)) and _finite(p.metric(y))]
     max_x, max_y = _maximized(points, x), _maximized(points, y)
     xs = [p.metric(x) for p in finished]
@@ -144,9 +148,6 @@ def _pareto_figure(points: Sequence[PointResult], x: str, y: str) -> dict[str, A
 
 def _stylesheet() -> str:
     """The run report's stylesheet (so both reports look alike)."""
-    import re
-    from importlib.resources import files
-
     try:
         text = (files("pidsynth.reports") / "templates" / "report.html.j2").read_text(encoding="utf-8")
     except OSError:
@@ -215,7 +216,6 @@ def render_sweep_report(sweep: Sweep, points: Sequence[PointResult]) -> str:
     """The sweep report as one self-contained HTML document."""
     import jinja2
 
-    from pidsynth.reports.html import format_number
 
     pairs = list(sweep.pareto) or default_pairs(sweep, points)
     figures = [_pareto_figure(points, x, y) for x, y in pairs]
@@ -238,8 +238,6 @@ def render_sweep_report(sweep: Sweep, points: Sequence[PointResult]) -> str:
             "solve_time": format_number(p.solve_time_s, 3), "error": p.error or "", "failed": not p.finished,
         })
     try:
-        from importlib.metadata import version as package_version
-
         version = package_version("pidsynth")
     except Exception:  # noqa: BLE001 -- not installed: the report still renders
         version = ""
@@ -256,8 +254,6 @@ def render_sweep_report(sweep: Sweep, points: Sequence[PointResult]) -> str:
 
 def write_sweep_report(sweep: Sweep, points: Sequence[PointResult], out_dir: str | Path) -> Path:
     """Write ``out_dir/sweep.html`` atomically and return its path."""
-    from pidsynth.results import write_atomic
-
     path = Path(out_dir) / "sweep.html"
     write_atomic(path, render_sweep_report(sweep, points))
     return path

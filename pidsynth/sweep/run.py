@@ -16,16 +16,21 @@ every solver library), or a Dask :class:`distributed.Client` -- on a
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
 from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from pidsynth.errors import NotApplicableError
+from pidsynth.results import write_atomic
 from pidsynth.sweep.expand import SweepPoint, expand_sweep
 from pidsynth.sweep.points import PointResult, point_from_dict, point_to_dict, run_job
+from pidsynth.sweep.report import write_sweep_report
 from pidsynth.sweep.schema import Sweep
+from pidsynth.sweep.table import table_columns, table_rows, write_csv, write_parquet
 
 __all__ = ["SweepResult", "read_done", "run_sweep"]
 
@@ -120,9 +125,6 @@ def _with_start(text: str, neighbour: PointResult) -> str:
 
 
 def _pool(jobs: list[tuple], workers: int) -> Iterator[PointResult]:
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
     context = multiprocessing.get_context("spawn")
     # One BLAS thread per worker: the workers already fill the cores, and each worker's numpy would
     # otherwise start a thread per core (measured: no speed-up at all with 2 workers on 2 cores). A
@@ -186,8 +188,6 @@ def _engine(jobs: list[tuple], workers: int, scheduler: str | None) -> Iterable[
 
 
 def _save(out_dir: Path, point: PointResult) -> None:
-    from pidsynth.results import write_atomic
-
     write_atomic(out_dir / "points" / f"{point.spec_hash}.json",
                  json.dumps(point_to_dict(point), indent=1, allow_nan=False) + "\n")
 
@@ -217,8 +217,6 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, *, workers: int = 1, scheduler:
     -------
     SweepResult
     """
-    from pidsynth.sweep.table import table_columns, table_rows, write_csv, write_parquet
-
     say = progress or (lambda _line: None)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -265,7 +263,5 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, *, workers: int = 1, scheduler:
     parquet_path = write_parquet(out / "sweep.parquet", rows, columns)
     html_path = None
     if report:
-        from pidsynth.sweep.report import write_sweep_report
-
         html_path = write_sweep_report(sweep, ordered, out)
     return SweepResult(points=ordered, skipped=skipped, csv=csv_path, parquet=parquet_path, html=html_path)

@@ -41,6 +41,7 @@ every swept point.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,17 +55,18 @@ from pydantic import (
     model_validator,
 )
 
-from pidsynth.errors import SpecError
+from pidsynth.errors import SpecError, did_you_mean
+from pidsynth.spec import load_spec, parse_spec
 from pidsynth.spec.fields import (
     SI_UNITS,
     Boolean,
     Name,
     Section,
     any_quantity,
-    did_you_mean,
     issue,
     to_number,
 )
+from pidsynth.spec.loader import first_error
 from pidsynth.spec.reader import (
     FieldPath,
     YamlDocument,
@@ -74,7 +76,7 @@ from pidsynth.spec.reader import (
     read_yaml_file,
 )
 
-__all__ = ["Axis", "Sweep", "SweepFile", "load_sweep", "locate_field"]
+__all__ = ["Axis", "Sweep", "SweepFile", "load_sweep", "locate_field", "set_field", "spec_text"]
 
 
 # ------------------------------------------------------------------------------ axes
@@ -372,14 +374,11 @@ def load_sweep(path: str | Path) -> Sweep:
         ``FILE:LINE:COL: field: message`` for a malformed sweep file, a base
         spec that does not load, or a swept path that names no field of the base.
     """
-    from pidsynth.spec import load_spec
-    from pidsynth.spec.loader import _first_error
-
     document = read_yaml_file(path)
     try:
         model = SweepFile.model_validate(document.data)
     except ValidationError as exc:
-        raise _first_error(exc, document) from None
+        raise first_error(exc, document) from None
     folder = Path(path).parent
     bases: list[tuple[str, Any]] = []
     if model.base is not None:
@@ -417,9 +416,6 @@ def load_sweep(path: str | Path) -> Sweep:
 def _check_keys_exist(document: YamlDocument, model: SweepFile, bases: list[tuple[str, Any]],
                       fields: list[tuple[FieldPath, ...]]) -> None:
     """A new last key must be one the spec accepts: a dry run with each axis' first value."""
-    from pidsynth.spec import parse_spec
-    from pidsynth.sweep.expand import set_field, spec_text
-
     for (label, spec), located in zip(bases, fields):
         for axis, field_path in zip(model.sweep.values(), located):
             data = spec.to_data()
@@ -492,3 +488,16 @@ def _find_item(items: list[Any], word: str, here: str) -> int:
 
 def _raise(message: str) -> int:
     raise ValueError(message)
+
+
+def set_field(data: Any, path: FieldPath, value: Any) -> None:
+    """Set ``value`` at a concrete path (from :func:`~pidsynth.sweep.schema.locate_field`) in place."""
+    node = data
+    for element in path[:-1]:
+        node = node[element]
+    node[path[-1]] = value
+
+
+def spec_text(data: Any) -> str:
+    """Spec data as JSON text (JSON is YAML, so :func:`~pidsynth.spec.parse_spec` reads it)."""
+    return json.dumps(data, indent=1, allow_nan=False)

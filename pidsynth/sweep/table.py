@@ -27,10 +27,13 @@ from __future__ import annotations
 import csv
 import io
 import math
+import os
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from pidsynth.results import write_atomic
 from pidsynth.sweep.points import PointResult
 
 __all__ = ["TIMING_COLUMNS", "pyarrow_available", "table_columns", "table_rows", "write_csv", "write_parquet"]
@@ -113,8 +116,6 @@ def csv_text(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> str:
 
 def write_csv(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> Path:
     """Write the table as CSV atomically; returns the path."""
-    from pidsynth.results import write_atomic
-
     write_atomic(Path(path), csv_text(rows, columns))
     return Path(path)
 
@@ -136,8 +137,6 @@ def write_parquet(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[
     """
     if not pyarrow_available():
         return None
-    import os
-    import tempfile
 
     import pyarrow as pa
     import pyarrow.parquet as pq

@@ -13,7 +13,7 @@ over PI or PID gains (PID with a fixed derivative filter time constant or a
 fixed ratio N). All times are in seconds, frequencies in rad/s.
 
 :func:`load_disturbance_problem` states the problem as an ordinary
-:class:`~pidsynth.synthesis.problem.Problem` (so the spec route, the NLP and
+:class:`~pidsynth.problem.Problem` (so the spec route, the NLP and
 the verifier all see it); :func:`tune_load_disturbance` solves it "globally in
 practice" for a SISO loop: a direct search over two or three log-gains from
 the classical rules and a log grid of starts, with the load response computed
@@ -35,15 +35,21 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING
 
 import numpy as np
+from scipy.optimize import minimize
 
+from pidsynth.constraints.frequency_domain import (
+    ComplementarySensitivityPeak,
+    SensitivityPeak,
+    Stability,
+)
+from pidsynth.controller.gains import PIDGains, Structure
 from pidsynth.errors import NotApplicableError, PlantError, SolverError
 from pidsynth.plant.lti import Plant
-from pidsynth.synthesis.pid import PIDGains, Structure
-from pidsynth.synthesis.problem import (
+from pidsynth.problem import (
     LoopConfig,
     Objective,
     ObjectiveKind,
@@ -52,11 +58,20 @@ from pidsynth.synthesis.problem import (
     ScenarioKind,
     SolverOptions,
 )
-
-if TYPE_CHECKING:
-    from collections.abc import Callable
-
-    from pidsynth.synthesis.synthesize import SynthesisResult
+from pidsynth.synthesis.classical.ultimate import ultimate_point
+from pidsynth.synthesis.result import (
+    Baseline,
+    SolverReport,
+    SynthesisResult,
+    SynthesisStatus,
+)
+from pidsynth.synthesis.starts import StartPoint, classical_starts
+from pidsynth.verification.robust import verify_gains
+from pidsynth.verification.simulate import (
+    design_recurrences,
+    plant_response,
+    verification_grid,
+)
 
 __all__ = ["LoadDisturbanceDesign", "LoadResponse", "amigo_integrating", "default_horizon", "integrating_model",
            "load_disturbance_problem", "load_response", "tune_load_disturbance"]
@@ -82,8 +97,6 @@ def default_horizon(plant: Plant) -> float:
     (dead time plus the other lags): the integral time of a robust PI there is
     about 13 apparent dead times (AMIGO), and the load response lasts several.
     """
-    from pidsynth.synthesis.ultimate import ultimate_point
-
     poles = plant.poles()
     lags = sum(1.0 / abs(p) for p in poles if abs(p) > 1e-12)
     apparent = lags + plant.total_delay()
@@ -135,12 +148,6 @@ def load_disturbance_problem(
         One loop, one scenario ``"load"`` (unit step at input 0, r = 0), objective IAE,
         requirements ``ms`` (``mt``) and stability.
     """
-    from pidsynth.constraints.requirements import (
-        ComplementarySensitivityPeak,
-        SensitivityPeak,
-        Stability,
-    )
-
     if not plant.is_siso:
         raise PlantError(f"the load-disturbance design is for SISO plants; this one has {plant.noutputs} outputs and "
                          f"{plant.ninputs} inputs (use plant.subsystem(output, input))")
@@ -210,8 +217,6 @@ class _Evaluator:
     """Frequency responses precomputed once per plant; each gain set costs two FFT-sized products."""
 
     def __init__(self, problem: Problem, ms_grid: np.ndarray) -> None:
-        from pidsynth.synthesis.verify import plant_response
-
         self.problem = problem
         self.loop = problem.loops[0]
         self.dt = problem.dt
@@ -241,7 +246,6 @@ class _Evaluator:
     def controller(self, gains: PIDGains, w: np.ndarray) -> np.ndarray:
         if self.dt is None:
             return gains.frequency_response(w)
-        from pidsynth.synthesis.verify import design_recurrences
 
         rec = design_recurrences(self.problem, [gains])[0]
         zinv = np.exp(-1j * w * self.dt)
@@ -278,8 +282,6 @@ def load_response(problem: Problem, gains: PIDGains) -> LoadResponse:
 
 
 def _ms_grid(problem: Problem, points: int) -> np.ndarray:
-    from pidsynth.synthesis.verify import verification_grid
-
     return verification_grid(problem, points)
 
 
@@ -405,8 +407,6 @@ class _Search:
         return bool(np.min(self.constraints(x)) >= -1e-9)
 
     def local(self, name: str, x0: np.ndarray) -> _Local:
-        from scipy.optimize import minimize
-
         res = minimize(self.objective, x0, method="SLSQP",
                        constraints=[{"type": "ineq", "fun": self.constraints}],
                        bounds=[(v - 7.0, v + 7.0) for v in x0],
@@ -419,11 +419,6 @@ class _Search:
 
 
 def _limits(problem: Problem) -> tuple[float, float | None]:
-    from pidsynth.constraints.requirements import (
-        ComplementarySensitivityPeak,
-        SensitivityPeak,
-    )
-
     ms = next((r.limit for r in problem.requirements if isinstance(r, SensitivityPeak)), math.inf)
     mt = next((r.limit for r in problem.requirements if isinstance(r, ComplementarySensitivityPeak)), None)
     return ms, mt
@@ -535,14 +530,6 @@ def tune_load_disturbance(
     SolverError
         When no start gives a stable closed loop.
     """
-    from pidsynth.synthesis.starts import classical_starts
-    from pidsynth.synthesis.synthesize import (
-        Baseline,
-        SolverReport,
-        SynthesisResult,
-        verify_gains,
-    )
-
     say = progress or (lambda _msg: None)
     t0 = time.perf_counter()
     problem = plant if isinstance(plant, Problem) else load_disturbance_problem(
@@ -554,7 +541,6 @@ def tune_load_disturbance(
     loop = problem.loops[0]
     if not any(st.name == "amigo" for st in starts) and np.any(np.abs(problem.plant.poles()) <= 1e-12):
         # the FOPDT rules do not apply to an integrating plant; AMIGO's integrating form does
-        from pidsynth.synthesis.starts import StartPoint
 
         gains, _, _ = amigo_integrating(problem.plant, loop.structure, filter_ratio=loop.filter_ratio or 10.0)
         starts = [StartPoint("amigo", (loop.conform(gains),), ("AMIGO for integrating processes",)), *starts]
@@ -622,7 +608,7 @@ def tune_load_disturbance(
             b_verdict, _ = verify_gains(problem, list(st.gains))
             base.append(Baseline(st.name, st.gains, b_verdict, st.notes, st.source))
     elapsed = time.perf_counter() - t0
-    status = "met" if verdict.met else ("not_met" if verdict.stable else "solver_failed")
+    status = SynthesisStatus.from_verdict(verdict)
     report = SolverReport(status="direct search (SLSQP from rules and a log grid)", iterations=iterations,
                           solve_time_s=elapsed, build_time_s=0.0, start_point=loc.start, starts_tried=tuple(tried),
                           history=())

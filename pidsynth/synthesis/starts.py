@@ -18,10 +18,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from pidsynth.controller.gains import PIDGains, Structure
 from pidsynth.errors import NotApplicableError, PlantError
 from pidsynth.plant.lti import Plant
-from pidsynth.synthesis.pid import PIDGains, Structure
-from pidsynth.synthesis.problem import LoopConfig, Problem
+from pidsynth.problem import LoopConfig, Objective, Problem, Scenario
+from pidsynth.synthesis.classical.rules import rule_ids, tune
+from pidsynth.verification.simulate import closed_loop_poles
 
 POLE_PLACEMENT = "pole-placement"
 #: rules that need extra design targets and are not used as automatic starts
@@ -150,8 +152,6 @@ class _ChannelLoop:
     """Stability and sensitivity peak of one loop on its own diagonal channel, the other loops open."""
 
     def __init__(self, problem: Problem, loop: LoopConfig, top: float) -> None:
-        from pidsynth.synthesis.problem import Objective, Scenario
-
         channel = problem.plant.subsystem(loop.output, loop.input)
         self.problem = Problem(plant=channel, loops=(replace(loop, output=0, input=0),),
                                scenarios=(Scenario("step", "reference_step", 1.0, loop=0),), requirements=(),
@@ -182,8 +182,6 @@ def _placed_gains(loop: LoopConfig, b0: float, a1: float, a0: float, w: float) -
 
 
 def _rule_gains(problem: Problem, loop: LoopConfig, rule: str) -> tuple[PIDGains, str, str | None]:
-    from pidsynth.synthesis.rules import tune
-
     channel = loop_channel(problem, loop)
     structure = loop.structure
     try:
@@ -207,8 +205,6 @@ def classical_starts(problem: Problem) -> list[StartPoint]:
     A rule that applies to no loop is skipped; a loop it does not apply to
     uses pole placement, noted in :attr:`StartPoint.notes`.
     """
-    from pidsynth.synthesis.rules import rule_ids
-
     rules = problem.solver.start_rules
     wanted = [r for r in (rules if rules is not None else rule_ids()) if r != POLE_PLACEMENT and r not in _TARGETED_RULES]
     fallback = [pole_placement_gains(problem, lp) for lp in problem.loops]
@@ -246,8 +242,6 @@ def instability(problem: Problem, gains: list[PIDGains]) -> float:
 
     On a robust problem, the largest over every optimization model.
     """
-    from pidsynth.synthesis.verify import closed_loop_poles
-
     if problem.robust is not None:
         return max(instability(problem.for_model(plant), gains) for plant in problem.models)
     try:

@@ -1,173 +1,51 @@
 """Synthesis end to end: starts, NLP solves, verification, baselines.
 
-:func:`synthesize` returns a :class:`SynthesisResult` whose requirement
-verdicts are the **verified** numbers (see :mod:`pidsynth.synthesis.verify`);
-the solver's own claim is kept beside each one.
+:func:`synthesize` returns a :class:`~pidsynth.synthesis.result.SynthesisResult`
+whose requirement verdicts are the **verified** numbers (see
+:mod:`pidsynth.verification`); the solver's own claim is kept beside each one.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from pidsynth.constraints.requirements import (
-    Evaluation,
-    RequirementResult,
-    _FrequencyRequirement,
-    evaluate_requirements,
-)
+from pidsynth.constraints.base import Evaluation, RequirementResult
+from pidsynth.constraints.frequency_domain import FrequencyRequirement
 from pidsynth.errors import SolverError
-from pidsynth.synthesis.nlp import NLPSolution, SynthesisNLP
-from pidsynth.synthesis.objective import verified_objective
-from pidsynth.synthesis.pid import PIDGains
-from pidsynth.synthesis.problem import Problem
-from pidsynth.synthesis.starts import StartPoint, classical_starts, stabilize_start
-from pidsynth.synthesis.verify import (
-    claimed_evaluation,
-    design_recurrences,
-    evaluate_design,
+from pidsynth.problem import Problem
+from pidsynth.synthesis.convex.problem import convex_start
+from pidsynth.synthesis.nlp.solver import NLPSolution, SynthesisNLP, claimed_evaluation
+from pidsynth.synthesis.result import (
+    Baseline,
+    Progress,
+    SolverReport,
+    SynthesisResult,
+    SynthesisStatus,
+    verify_baselines,
 )
+from pidsynth.synthesis.starts import StartPoint, classical_starts, stabilize_start
+from pidsynth.verification.robust import robust_report, verify_gains, verify_models
+from pidsynth.verification.simulate import evaluate_design
+from pidsynth.verification.verdict import Verdict, discrepancies, verdict_rank
 
-if TYPE_CHECKING:
-    from pidsynth.synthesis.robust import RobustReport
+__all__ = ["Candidate", "synthesize"]
 
-Progress = Callable[[str], None]
 _DEFAULT_STARTS = 2  # the best two ranked starts are always solved
 
 
 @dataclass(frozen=True)
-class Verdict:
-    """A design's verified requirement table and objective."""
+class Candidate:
+    """One solved start: its solution, its verified verdict and evaluation, and the NLP that solved it."""
 
-    requirements: tuple[RequirementResult, ...]
-    objective: float
-    stable: bool
-
-    @property
-    def met(self) -> bool:
-        return all(r.met for r in self.requirements if r.hard)
-
-    @property
-    def total_violation(self) -> float:
-        total = 0.0
-        for r in self.requirements:
-            if not r.met:
-                scale = max(abs(r.limit), 1e-12)
-                total += min(-r.margin / scale, 1e6) if math.isfinite(r.margin) else 1e6
-        return total
-
-    def failed(self) -> list[RequirementResult]:
-        return [r for r in self.requirements if not r.met]
-
-
-@dataclass(frozen=True)
-class Baseline:
-    """A classical rule's controller, verified like the optimum."""
-
-    rule: str
-    gains: tuple[PIDGains, ...]
+    start: StartPoint
+    solution: NLPSolution
     verdict: Verdict
-    notes: tuple[str, ...] = ()
-    source: str = ""
-
-
-@dataclass(frozen=True)
-class SolverReport:
-    """How the optimizer ran."""
-
-    status: str
-    iterations: int
-    solve_time_s: float
-    build_time_s: float
-    start_point: str
-    starts_tried: tuple[str, ...]
-    history: tuple[tuple[int, float, float], ...]
-    elastic: bool = False
-    grid_rounds: int = 1
-    conflicting: tuple[str, ...] = ()
-
-
-@dataclass(frozen=True)
-class SynthesisResult:
-    """The outcome of :func:`synthesize`.
-
-    Attributes
-    ----------
-    status
-        ``"met"`` (every hard requirement verified met), ``"not_met"`` (best
-        compromise; see :attr:`verdict`), or ``"solver_failed"``.
-    gains
-        One :class:`PIDGains` per loop (the verified design).
-    verdict
-        Verified requirements (with the solver's claims) and objective.
-    baselines
-        The classical rules, verified the same way.
-    robust
-        Robust synthesis: the requirements on every model and the Monte Carlo
-        check (None for a single-model problem); :attr:`verdict` then holds,
-        per requirement, the worst model's result.
-    """
-
-    problem: Problem = field(repr=False)
-    status: str
-    gains: tuple[PIDGains, ...]
-    verdict: Verdict
-    solver: SolverReport
-    baselines: tuple[Baseline, ...]
-    discrepancies: tuple[str, ...] = ()
-    evaluation: Evaluation | None = field(default=None, repr=False)
-    robust: RobustReport | None = None
-
-    @property
-    def met(self) -> bool:
-        return self.status == "met"
-
-    def recurrences(self) -> tuple:
-        return design_recurrences(self.problem, list(self.gains), self.problem.step)
-
-
-def verify_gains(problem: Problem, gains: list[PIDGains],
-                 claimed: Evaluation | Sequence[Evaluation | None] | None = None) -> tuple[Verdict, Evaluation]:
-    """Verified requirement table and objective of one gain set.
-
-    On a robust problem every requirement is verified on every optimization
-    model and each row is the worst model's (see :mod:`pidsynth.synthesis.robust`);
-    the evaluation returned is the nominal model's. ``claimed`` is the
-    solver's view, of the nominal model or one per model.
-    """
-    if problem.robust is not None:
-        from pidsynth.synthesis.robust import verify_models
-
-        checked = verify_models(problem, gains, claimed)
-        return checked.verdict, checked.evaluation
-    if claimed is not None and not isinstance(claimed, Evaluation):
-        claimed = claimed[0] if claimed else None
-    return verify_single_model(problem, gains, claimed)
-
-
-def verify_single_model(problem: Problem, gains: list[PIDGains],
-                        claimed: Evaluation | None = None) -> tuple[Verdict, Evaluation]:
-    """Verified requirement table and objective of one gain set on ``problem.plant`` alone."""
-    from pidsynth.constraints.requirements import Stability
-
-    ev = evaluate_design(problem, gains)
-    requirements = list(problem.requirements)
-    if not any(isinstance(r, Stability) for r in requirements):
-        requirements.append(Stability(0.0))  # closed-loop stability is always checked
-    results = evaluate_requirements(requirements, ev, claimed, tolerance=problem.verification.tolerance * 1e-3)
-    stable = all(r.met for r in results if r.name == "stability")
-    objective = verified_objective(problem, ev, gains) if stable else math.inf
-    return Verdict(tuple(results), objective, stable), ev
-
-
-def verify_baselines(problem: Problem, starts: list[StartPoint]) -> list[Baseline]:
-    """Every classical rule's controller, verified like an optimum."""
-    return [Baseline(st.name, st.gains, verify_gains(problem, list(st.gains))[0], st.notes, st.source) for st in starts]
+    evaluation: Evaluation
+    nlp: SynthesisNLP
 
 
 # ---------------------------------------------------------------------- main entry
@@ -208,8 +86,6 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
 
     stable_starts = [s for s in (stabilize_start(problem, st) for st in starts) if s is not None]
     if problem.solver.start_rules is None or "convex" in problem.solver.start_rules:
-        from pidsynth.synthesis.convex_problem import convex_start
-
         convex = convex_start(problem)  # single PI/PID loop with an ms requirement; None otherwise
         convex = stabilize_start(problem, convex) if convex is not None else None
         if convex is not None:
@@ -252,7 +128,7 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
         chosen = [*chosen[:-1], given]
     chosen += _random_starts(problem, nlp, ranked[0], problem.solver.multistart)
 
-    candidates: list[tuple[StartPoint, NLPSolution, Verdict, Evaluation, SynthesisNLP]] = []
+    candidates: list[Candidate] = []
     tried = []
     solve_time, iterations = 0.0, 0
     rounds = 1
@@ -274,7 +150,7 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
         say(f"start {st.name}: {sol.status} after {sol.iterations} iterations ({sol.solve_time_s:.2f} s)")
         claimed = _claims(problem, nlp, sol.theta)
         verdict, ev = verify_gains(problem, sol.gains, claimed)
-        candidates.append((st, sol, verdict, ev, nlp))
+        candidates.append(Candidate(st, sol, verdict, ev, nlp))
 
     if not candidates:
         if timed_out:
@@ -284,31 +160,31 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
     best = _best(candidates)
     # Frequency constraints hold on the NLP grid; where the dense grid finds a
     # violation between grid points, add those frequencies and solve again.
-    while rounds < 4 and not best[2].met and _frequency_failures(best[2]):
+    while rounds < 4 and not best.verdict.met and _frequency_failures(best.verdict):
         if time.perf_counter() > deadline:
             timed_out = True
             break
-        extra = _peak_frequencies(problem, best[3], best[2])
+        extra = _peak_frequencies(problem, best.evaluation, best.verdict)
         if problem.robust is not None:
             # the violation may be on any model: add every model's sensitivity peaks
-            extra = np.concatenate([extra, *(_peak_frequencies(pm, evaluate_design(pm, best[1].gains), best[2])
-                                             for pm in best[4].model_problems[1:])])
+            extra = np.concatenate([extra, *(_peak_frequencies(pm, evaluate_design(pm, best.solution.gains), best.verdict)
+                                             for pm in best.nlp.model_problems[1:])])
         if extra.size == 0:
             break
         rounds += 1
-        omega = np.unique(np.concatenate([best[4].omega, extra]))
-        nlp = SynthesisNLP(problem, list(stable_starts[0].gains), omega=omega, elastic=best[4].elastic)
+        omega = np.unique(np.concatenate([best.nlp.omega, extra]))
+        nlp = SynthesisNLP(problem, list(stable_starts[0].gains), omega=omega, elastic=best.nlp.elastic)
         build_time += nlp.build_time_s
-        sol = nlp.solve(list(best[1].gains), deadline=deadline)
+        sol = nlp.solve(list(best.solution.gains), deadline=deadline)
         solve_time += sol.solve_time_s
         iterations += sol.iterations
         claimed = _claims(problem, nlp, sol.theta)
         verdict, ev = verify_gains(problem, sol.gains, claimed)
         say(f"grid refinement {rounds}: {sol.status}, {'met' if verdict.met else 'not met'}")
-        candidates.append((best[0], sol, verdict, ev, nlp))
+        candidates.append(Candidate(best.start, sol, verdict, ev, nlp))
         best = _best(candidates)
 
-    st, sol, verdict, ev, used = best
+    st, sol, verdict, ev, used = best.start, best.solution, best.verdict, best.evaluation, best.nlp
     gains = tuple(sol.gains)
     fallback = None
     if not verdict.stable:
@@ -327,30 +203,25 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
         if sol.slacks.get(k, 0.0) > 1e-6 and b.requirement.hard
         and (b.requirement.kind, problem.loops[b.instance.loop].name if b.instance.loop is not None else None) in failed
     }))
-    if not verdict.stable:
-        status = "solver_failed"
-    elif timed_out:
-        status = "time_limit"
-    else:
-        status = "met" if verdict.met else "not_met"
-    discrepancies = _discrepancies(problem, verdict)
+    status = SynthesisStatus.from_verdict(verdict)
+    if timed_out and verdict.stable:
+        status = SynthesisStatus.TIME_LIMIT
     report = SolverReport(
         status=sol.status, iterations=iterations, solve_time_s=solve_time,
-        build_time_s=build_time + sum(n.solver_build_time_s for n in {id(c[4]): c[4] for c in candidates}.values()),
+        build_time_s=build_time + sum(n.solver_build_time_s for n in {id(c.nlp): c.nlp for c in candidates}.values()),
         start_point=st.name, starts_tried=tuple(tried), history=sol.history, elastic=bool(conflicting),
         grid_rounds=rounds, conflicting=conflicting,
     )
     robust = None
     if problem.robust is not None:
-        from pidsynth.synthesis.robust import robust_report, verify_models
-
         claims = None if fallback is not None else _claims(problem, used, sol.theta)
         robust = robust_report(problem, list(gains), verify_models(problem, list(gains), claims))
         if robust.monte_carlo is not None:
             mc = robust.monte_carlo
             say(f"Monte Carlo check: {mc.met} of {mc.count} sampled models meet every requirement")
     say(f"done in {time.perf_counter() - t_start:.2f} s: {status}")
-    return SynthesisResult(problem, status, gains, verdict, report, tuple(baselines), discrepancies, ev, robust)
+    return SynthesisResult(problem, status, gains, verdict, report, tuple(baselines),
+                           discrepancies(problem, verdict), ev, robust)
 
 
 def _stable_fallback(problem: Problem, starts: list[StartPoint]) -> tuple[StartPoint, Verdict, Evaluation] | None:
@@ -388,7 +259,7 @@ def _baseline_result(problem: Problem, baselines: list[Baseline], say: Progress,
     report = SolverReport(status="time_limit", iterations=0, solve_time_s=0.0, build_time_s=0.0,
                           start_point=b.rule, starts_tried=(), history=())
     say(f"done in {time.perf_counter() - t_start:.2f} s: time_limit (best classical baseline {b.rule})")
-    return SynthesisResult(problem=problem, status="time_limit", gains=tuple(b.gains), verdict=verdict,
+    return SynthesisResult(problem=problem, status=SynthesisStatus.TIME_LIMIT, gains=tuple(b.gains), verdict=verdict,
                            solver=report, baselines=tuple(baselines), discrepancies=(), evaluation=ev)
 
 
@@ -430,20 +301,15 @@ def _random_starts(problem: Problem, nlp: SynthesisNLP, base: StartPoint, count:
     return out
 
 
-def verdict_rank(verdict: Verdict) -> tuple:
-    """Sort key of verified designs, best first: stable, all met, smallest violation, lowest objective."""
-    return (not verdict.stable, not verdict.met, verdict.total_violation if not verdict.met else 0.0, verdict.objective)
-
-
-def _best(candidates: list) -> tuple:
-    return min(candidates, key=lambda c: verdict_rank(c[2]))
+def _best(candidates: list[Candidate]) -> Candidate:
+    return min(candidates, key=lambda c: verdict_rank(c.verdict))
 
 
 def _frequency_failures(verdict: Verdict) -> list[RequirementResult]:
     """Frequency requirements that the solver claimed met on its grid but that fail on the dense grid."""
     out = []
     for r in verdict.failed():
-        if not isinstance(r.requirement, _FrequencyRequirement) or r.claimed is None:
+        if not isinstance(r.requirement, FrequencyRequirement) or r.claimed is None:
             continue
         if r.requirement.violation(r.claimed) <= 1e-9 * max(1.0, abs(r.limit)):
             out.append(r)
@@ -466,7 +332,7 @@ def _peak_frequencies(problem: Problem, ev: Evaluation, verdict: Verdict) -> np.
     names = [lp.name for lp in problem.loops]
     top = math.pi / problem.dt if problem.dt is not None else math.inf
     for r in verdict.failed():
-        if not isinstance(r.requirement, _FrequencyRequirement) or r.loop not in names:
+        if not isinstance(r.requirement, FrequencyRequirement) or r.loop not in names:
             continue
         w = r.requirement.measured_frequency(ev, names.index(r.loop))
         if w is not None:
@@ -474,18 +340,3 @@ def _peak_frequencies(problem: Problem, ev: Evaluation, verdict: Verdict) -> np.
     return np.asarray(extra)
 
 
-def _discrepancies(problem: Problem, verdict: Verdict) -> tuple[str, ...]:
-    tol = problem.verification.tolerance
-    out = []
-    for r in verdict.requirements:
-        if r.claimed is None or not math.isfinite(r.claimed) or not math.isfinite(r.measured):
-            continue
-        if isinstance(r.requirement, _FrequencyRequirement) and r.requirement.kind in ("gain_margin", "phase_margin"):
-            # the solver's claim is a lower bound from its disk condition: only a verified value below it disagrees
-            if r.measured >= r.claimed * (1 - max(tol, 1e-3)):
-                continue
-        scale = max(abs(r.limit), abs(r.measured), 1e-12)
-        if abs(r.claimed - r.measured) / scale > max(tol, 1e-3) * 10:
-            where = f"{r.loop}" + (f", {r.scenario}" if r.scenario else "")
-            out.append(f"{r.name} ({where}): solver claimed {r.claimed:.6g}, verified {r.measured:.6g}")
-    return tuple(out)

@@ -1,0 +1,603 @@
+"""Gain, phase and delay margins and sensitivity peaks of a SISO loop.
+
+The loop gain ``L`` is given as a :class:`LoopResponse`: a callable giving
+``L(j*omega)`` (continuous) or ``L(exp(j*omega*dt))`` (discrete), so dead
+time stays exact (``exp(-j*omega*L)`` is evaluated, never approximated).
+
+Measurement
+-----------
+``L`` is evaluated on a dense logarithmic grid that is refined wherever the
+phase or the magnitude changes quickly between neighbours (delays,
+resonances). Crossings are then located by root bracketing (Brent) between
+the grid points and peaks by bounded scalar minimisation around the best
+grid points, both in ``log(omega)``, so results are accurate to roughly
+1e-9 relative, far below the grid spacing.
+
+* Gain crossovers: roots of ``log|L| = 0``.
+* Phase crossovers: roots of ``Im L / |L| = 0`` where ``Re L < 0``. The
+  unwrapped phase is never used, so a delay's unbounded phase lag causes no
+  wrapping mistakes. ``omega = 0`` counts when ``L(0)`` is finite and
+  negative, and, for a discrete loop, the Nyquist frequency ``pi/dt`` counts
+  when ``L(-1) < 0``.
+
+Conventions (those of python-control's ``stability_margins``)
+--------------------------------------------------------------
+* Every gain margin is ``1/|L|`` at a phase crossover; the reported ``gm`` is
+  the one closest to 1 on a log scale (smallest ``|log gm|``), so a
+  conditionally stable loop may report ``gm < 1`` (a gain *reduction*
+  margin). ``gm = inf`` without phase crossovers.
+* Every phase margin is ``(angle(L) mod 360) - 180`` degrees, in
+  ``[-180, 180)``, at a gain crossover; the reported ``pm`` is the one of
+  smallest magnitude. ``pm = inf`` without gain crossovers.
+* The delay margin (as MATLAB's ``allmargin``) is the smallest extra dead time
+  that puts a gain crossover on -1: ``min_i (pm_i mod 360)·pi/180 / wc_i``
+  seconds (for a single crossover with positive PM, ``pm/wcp``). For a
+  discrete loop it is also given in seconds (MATLAB gives sample periods).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.optimize import brentq, minimize_scalar
+
+from pidsynth.controller.discretize import discretize_pid
+from pidsynth.controller.gains import PIDGains
+from pidsynth.errors import PlantError
+from pidsynth.plant.lti import DiscretePlant, Plant, siso_channel
+
+__all__ = [
+    "LoopResponse",
+    "Margins",
+    "SensitivityPeaks",
+    "loop_response",
+    "sensitivity_peaks",
+    "stability_margins",
+    "zoh_response",
+]
+
+# Below this loop gain a phase crossover means a gain margin above 80 dB;
+# the grid is not refined there (a delay makes the phase spin forever).
+_NEGLIGIBLE_GAIN = 1e-4
+_MAX_PHASE_STEP = math.pi / 8
+_MAX_LOG_GAIN_STEP = 0.25
+
+
+@dataclass(frozen=True)
+class LoopResponse:
+    """A SISO loop gain evaluated on demand.
+
+    Attributes
+    ----------
+    evaluate
+        ``evaluate(omega) -> complex array`` of the same shape: ``L(j omega)``
+        for a continuous loop, ``L(exp(j omega dt))`` for a discrete one.
+    dt
+        None for a continuous loop, else the sample time in seconds (the
+        analysis stops at the Nyquist frequency ``pi/dt``).
+    omega_range
+        The frequency band (rad/s, both > 0) where the loop's dynamics lie;
+        the analysis grid spans it.
+    """
+
+    evaluate: Callable[[np.ndarray], np.ndarray]
+    dt: float | None
+    omega_range: tuple[float, float]
+
+    def __post_init__(self) -> None:
+        lo, hi = (float(v) for v in self.omega_range)
+        if not (0 < lo < hi and math.isfinite(hi)):
+            raise ValueError(f"omega_range must be (low, high) with 0 < low < high < inf, found {self.omega_range!r}")
+        if self.dt is not None:
+            if not (math.isfinite(self.dt) and self.dt > 0):
+                raise ValueError(f"dt must be None (continuous) or a positive sample time, found {self.dt!r}")
+            hi = min(hi, math.pi / self.dt)
+            lo = min(lo, hi / 10.0)
+        object.__setattr__(self, "omega_range", (lo, hi))
+
+    def __call__(self, omega: object) -> np.ndarray:
+        w = np.asarray(omega, dtype=float)
+        return np.asarray(self.evaluate(w), dtype=complex).reshape(w.shape)
+
+
+@dataclass(frozen=True)
+class SensitivityPeaks:
+    """Peaks of ``|S| = 1/|1+L|`` and ``|T| = |L/(1+L)|`` with their frequencies (rad/s)."""
+
+    ms: float
+    w_ms: float
+    mt: float
+    w_mt: float
+
+
+@dataclass(frozen=True)
+class Margins:
+    """Stability margins of a SISO loop (see the module notes for the conventions).
+
+    Attributes
+    ----------
+    gm, gm_db
+        Gain margin (absolute and in dB); inf without a phase crossover.
+    pm
+        Phase margin in degrees; inf without a gain crossover.
+    wcg
+        Phase-crossover frequency of ``gm`` (rad/s), nan without one.
+    wcp
+        Gain-crossover frequency of ``pm`` (rad/s), nan without one.
+    ms, w_ms, mt, w_mt
+        Sensitivity peaks and where they occur.
+    delay_margin
+        Smallest extra dead time (s) that destabilises; inf without gain crossover.
+    all_gain_crossovers, all_phase_margins
+        Every gain-crossover frequency and the phase margin there.
+    all_phase_crossovers, all_gain_margins
+        Every phase-crossover frequency and the gain margin there.
+    """
+
+    gm: float
+    gm_db: float
+    pm: float
+    wcg: float
+    wcp: float
+    ms: float
+    w_ms: float
+    mt: float
+    w_mt: float
+    delay_margin: float
+    all_gain_crossovers: tuple[float, ...]
+    all_phase_margins: tuple[float, ...]
+    all_phase_crossovers: tuple[float, ...]
+    all_gain_margins: tuple[float, ...]
+
+    def as_dict(self) -> dict[str, object]:
+        """JSON-friendly mapping."""
+        return {
+            "gm": self.gm, "gm_db": self.gm_db, "pm": self.pm, "wcg": self.wcg, "wcp": self.wcp,
+            "ms": self.ms, "w_ms": self.w_ms, "mt": self.mt, "w_mt": self.w_mt,
+            "delay_margin": self.delay_margin,
+            "all_gain_crossovers": list(self.all_gain_crossovers),
+            "all_phase_margins": list(self.all_phase_margins),
+            "all_phase_crossovers": list(self.all_phase_crossovers),
+            "all_gain_margins": list(self.all_gain_margins),
+        }
+
+
+# ---------------------------------------------------------------------- building loops
+def zoh_response(plant: Plant, dt: float) -> Callable[[np.ndarray], np.ndarray]:
+    """The exact ZOH sampled plant's frequency response as a function of omega.
+
+    Equal to ``plant.discretize(dt).frequency_response`` (shape ``(p, m, N)``),
+    but the whole-sample parts of the delays are applied as the phase factors
+    ``exp(-j omega dt d)`` instead of shift-register states, so long delays
+    cost nothing. Only the fractional part of each input delay is discretized
+    (modified z-transform).
+    """
+    if not (math.isfinite(dt) and dt > 0):
+        raise PlantError(f"the sample time must be positive and finite, found {dt!r}")
+    in_delay = np.asarray(plant.input_delay, dtype=float)
+    out_delay = np.asarray(plant.output_delay, dtype=float)
+    if plant.is_siso:
+        in_delay, out_delay = in_delay + out_delay, np.zeros(1)
+    out_samples = out_delay / dt
+    if np.any(np.abs(out_samples - np.round(out_samples)) > 1e-6 * np.maximum(1.0, out_samples)):
+        raise PlantError(
+            f"output delays {out_delay.tolist()} s are not whole multiples of the sample time {dt} s; "
+            "for a MIMO plant put the dead time on the inputs, or choose a sample time that divides them"
+        )
+    d_out = np.round(out_samples)
+    d_in = np.floor(in_delay / dt + 1e-9)
+    frac = in_delay - d_in * dt
+    frac[frac < 1e-9 * dt] = 0.0
+    core = replace(plant, input_delay=tuple(frac), output_delay=(0.0,) * plant.noutputs).discretize(dt)
+
+    def evaluate(omega: np.ndarray) -> np.ndarray:
+        w = np.atleast_1d(np.asarray(omega, dtype=float)).ravel()
+        shift = np.exp(-1j * dt * w[None, None, :] * (d_in[None, :, None] + d_out[:, None, None]))
+        return core.frequency_response(w) * shift
+
+    return evaluate
+
+
+def _characteristic_frequencies_continuous(plant: Plant) -> list[float]:
+    freqs = [abs(p) for p in plant.poles()]
+    if plant.tf_data is not None and plant.tf_data[0].size > 1:
+        freqs += [abs(z) for z in np.roots(plant.tf_data[0])]
+    delay = plant.total_delay(0, 0)
+    if delay > 0:
+        freqs.append(1.0 / delay)
+    return freqs
+
+
+def _characteristic_frequencies_discrete(plant: DiscretePlant) -> list[float]:
+    freqs = []
+    for z in plant.poles():
+        if abs(z) > 0:
+            freqs.append(abs(np.log(complex(z))) / plant.dt)
+    return freqs
+
+
+def _controller_frequencies(gains: PIDGains | None) -> list[float]:
+    if gains is None:
+        return []
+    freqs = []
+    if gains.ki and gains.kp:
+        freqs.append(abs(gains.ki / gains.kp))
+    if gains.kd and gains.kp:
+        freqs.append(abs(gains.kp / gains.kd))
+    if gains.tf > 0:
+        freqs.append(1.0 / gains.tf)
+    return freqs
+
+
+def _range_from(freqs: list[float]) -> tuple[float, float]:
+    good = [f for f in freqs if np.isfinite(f) and f > 1e-12]
+    if not good:
+        return (1e-3, 1e3)
+    return (10.0 ** (math.floor(math.log10(min(good))) - 2), 10.0 ** (math.ceil(math.log10(max(good))) + 2))
+
+
+def loop_response(
+    plant: Plant | DiscretePlant,
+    gains: PIDGains | None = None,
+    *,
+    dt: float | None = None,
+    method: str = "tustin",
+    output: int = 0,
+    input: int = 0,
+) -> LoopResponse:
+    """The loop gain ``C·P`` of one channel of a plant.
+
+    Parameters
+    ----------
+    plant
+        A continuous :class:`~pidsynth.plant.lti.Plant` (delays exact) or a
+        :class:`~pidsynth.plant.lti.DiscretePlant`.
+    gains
+        The controller; None for the plant alone (unity controller).
+    dt
+        For a continuous plant: None analyses the continuous loop; a sample
+        time analyses the sampled-data loop, i.e. the exact ZOH plant
+        ``plant.discretize(dt)`` times the controller recurrence
+        ``discretize_pid(gains, dt, method)``. For a discrete plant it must be
+        None or the plant's own sample time.
+    method
+        Controller discretization method (see
+        :func:`~pidsynth.controller.discretize.discretize_pid`).
+    output, input
+        The channel ``output <- input`` the loop is closed around (all other
+        loops open; see :mod:`pidsynth.analysis.closedloop` for the loop
+        gain with the others closed).
+    """
+    if not (0 <= output < plant.noutputs and 0 <= input < plant.ninputs):
+        raise PlantError(
+            f"channel (output {output}, input {input}) does not exist; the plant has "
+            f"{plant.noutputs} outputs and {plant.ninputs} inputs (indices start at 0)"
+        )
+    ctrl_freqs = _controller_frequencies(gains)
+    if isinstance(plant, DiscretePlant):
+        if dt is not None and not math.isclose(dt, plant.dt, rel_tol=1e-12):
+            raise PlantError(
+                f"the plant is discrete with sample time {plant.dt} s, but dt = {dt} s was asked; "
+                "discretize the continuous plant at the wanted sample time instead"
+            )
+        sampled = siso_channel(plant, output, input)
+        sample_time = plant.dt
+        freqs = _characteristic_frequencies_discrete(sampled)
+    else:
+        channel = plant if plant.is_siso else plant.subsystem(output, input)
+        freqs = _characteristic_frequencies_continuous(channel)
+        if dt is None:
+            def evaluate_continuous(w: np.ndarray) -> np.ndarray:
+                flat = np.atleast_1d(w).ravel()
+                value = channel.frequency_response(flat)[0, 0]
+                if gains is not None:
+                    value = value * gains.frequency_response(flat)
+                return value.reshape(np.shape(w))
+
+            return LoopResponse(evaluate_continuous, None, _range_from(freqs + ctrl_freqs))
+        sampled = channel
+        sample_time = float(dt)
+    rec = discretize_pid(gains, sample_time, method) if gains is not None else None
+    plant_response = sampled.frequency_response if isinstance(sampled, DiscretePlant) else zoh_response(sampled, sample_time)
+
+    def evaluate_discrete(w: np.ndarray) -> np.ndarray:
+        flat = np.atleast_1d(w).ravel()
+        value = plant_response(flat)[0, 0]
+        if rec is not None:
+            value = value * rec.frequency_response(flat)
+        return value.reshape(np.shape(w))
+
+    return LoopResponse(evaluate_discrete, sample_time, _range_from(freqs + ctrl_freqs))
+
+
+# ---------------------------------------------------------------------- grid
+def _grid(loop: LoopResponse, points: int, max_points: int) -> tuple[np.ndarray, np.ndarray]:
+    """A log grid over the loop's range, refined where L changes quickly."""
+    lo, hi = _extended_range(loop)
+    w = np.logspace(math.log10(lo), math.log10(hi), max(points, 16))
+    if loop.dt is not None:
+        w[-1] = math.pi / loop.dt
+    values = loop(w)
+    for _ in range(40):
+        if w.size >= max_points:
+            break
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = values[1:] / values[:-1]
+            big = np.maximum(np.abs(values[1:]), np.abs(values[:-1]))
+            coarse = (np.abs(np.angle(ratio)) > _MAX_PHASE_STEP) | (np.abs(np.log(np.abs(ratio))) > _MAX_LOG_GAIN_STEP)
+        coarse &= np.isfinite(ratio) & (big > _NEGLIGIBLE_GAIN)
+        idx = np.flatnonzero(coarse)
+        if idx.size == 0:
+            break
+        idx = idx[: max(1, max_points - w.size)]
+        mids = np.sqrt(w[idx] * w[idx + 1])
+        new_values = loop(mids)
+        w = np.insert(w, idx + 1, mids)
+        values = np.insert(values, idx + 1, new_values)
+    return w, values
+
+
+def _extended_range(loop: LoopResponse) -> tuple[float, float]:
+    """Widen the hinted band by decades while a gain crossover may still lie beyond it."""
+    lo, hi = loop.omega_range
+
+    def mag(x: float) -> float:
+        return abs(_value_at(loop, x))
+
+    for _ in range(12):
+        m_lo, m_below = mag(lo), mag(lo / 10.0)
+        if np.isfinite(m_below) and m_lo < 1.0 and m_below > 1.01 * m_lo:
+            lo /= 10.0
+        else:
+            break
+    if loop.dt is None:
+        for _ in range(12):
+            m_hi, m_above = mag(hi), mag(hi * 10.0)
+            if np.isfinite(m_above) and m_hi > 1.0 and m_above < m_hi / 1.01:
+                hi *= 10.0
+            else:
+                break
+    return lo, hi
+
+
+def _brent(f: Callable[[float], float], a: float, b: float) -> float | None:
+    """Root of f(omega) bracketed in [a, b], searched in log(omega)."""
+    fa, fb = f(a), f(b)
+    if not (np.isfinite(fa) and np.isfinite(fb)) or fa * fb > 0:
+        # the grid's sign change was rounding noise (e.g. a loop whose phase sits on -180)
+        return None
+    root = brentq(lambda x: f(math.exp(x)), math.log(a), math.log(b), xtol=1e-14, rtol=1e-14, maxiter=200)
+    return math.exp(root)
+
+
+def _dedupe(values: list[float]) -> list[float]:
+    out: list[float] = []
+    for v in sorted(values):
+        if not out or abs(v - out[-1]) > 1e-9 * max(abs(v), 1e-300):
+            out.append(v)
+    return out
+
+
+def _gain_crossovers(loop: LoopResponse, w: np.ndarray, values: np.ndarray) -> list[float]:
+    with np.errstate(divide="ignore"):
+        f = np.log(np.abs(values))
+    found = [float(w[k]) for k in np.flatnonzero(f == 0.0)]
+    ok = np.isfinite(f[:-1]) & np.isfinite(f[1:])
+    for k in np.flatnonzero(ok & (f[:-1] * f[1:] < 0)):
+        root = _brent(lambda x: math.log(abs(complex(loop(x)))), float(w[k]), float(w[k + 1]))
+        if root is not None:
+            found.append(root)
+    return _dedupe(found)
+
+
+def _value_at(loop: LoopResponse, x: float) -> complex:
+    """L at one frequency; nan where it is singular (an integrator at omega = 0)."""
+    with np.errstate(all="ignore"):
+        try:
+            return complex(loop(x))
+        except (np.linalg.LinAlgError, ZeroDivisionError):
+            return complex(math.nan, math.nan)
+
+
+def _static_value(loop: LoopResponse, w: np.ndarray, values: np.ndarray) -> complex:
+    """L(0) when the loop has a finite static gain, else nan.
+
+    The grid starts well below the slowest dynamics, so a finite static gain
+    agrees with the first grid value; an integrator evaluated at exactly
+    omega = 0 can give a huge finite number of arbitrary sign instead, which
+    this comparison rejects.
+    """
+    v0 = _value_at(loop, 0.0)
+    if np.isfinite(v0) and np.isfinite(values[0]) and abs(values[0] - v0) <= 0.05 * abs(v0):
+        return v0
+    return complex(math.nan, math.nan)
+
+
+def _phase_crossovers(loop: LoopResponse, w: np.ndarray, values: np.ndarray) -> list[float]:
+    def sin_phase(x: float) -> float:
+        v = complex(loop(x))
+        return v.imag / abs(v)
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g = values.imag / np.abs(values)
+    finite = np.isfinite(g)
+    found: list[float] = []
+    for k in np.flatnonzero(finite & (g == 0.0) & (values.real < 0)):
+        found.append(float(w[k]))
+    bracket = finite[:-1] & finite[1:] & (g[:-1] * g[1:] < 0) & (values.real[:-1] < 0) & (values.real[1:] < 0)
+    for k in np.flatnonzero(bracket):
+        root = _brent(sin_phase, float(w[k]), float(w[k + 1]))
+        if root is None:
+            continue
+        v = complex(loop(root))
+        # a pole on the imaginary axis also flips the sign of Im L, through infinity
+        if v.real < 0 and abs(v.imag) <= 1e-6 * abs(v):
+            found.append(root)
+    # L is real at omega = 0 (if finite) and, for a discrete loop, at the Nyquist frequency
+    ends = [(0.0, _static_value(loop, w, values))]
+    if loop.dt is not None:
+        ends.append((math.pi / loop.dt, _value_at(loop, math.pi / loop.dt)))
+    for x, v in ends:
+        if np.isfinite(v) and v.real < 0 and abs(v.imag) <= 1e-9 * abs(v):
+            found.append(x)
+    return _dedupe(found)
+
+
+def _refine_peak(h: Callable[[float], float], w: np.ndarray, magnitude: np.ndarray, k: int) -> tuple[float, float]:
+    """Maximise h around grid point k (bounded, in log omega)."""
+    if k == 0 or k == w.size - 1:
+        return float(magnitude[k]), float(w[k])
+    a, b = math.log(w[k - 1]), math.log(w[k + 1])
+    res = minimize_scalar(lambda x: -h(math.exp(x)), bounds=(a, b), method="bounded", options={"xatol": 1e-12})
+    if -res.fun >= magnitude[k]:
+        return float(-res.fun), float(math.exp(res.x))
+    return float(magnitude[k]), float(w[k])
+
+
+def _peak(h: Callable[[float], float], w: np.ndarray, magnitude: np.ndarray, candidates: int = 4) -> tuple[float, float]:
+    # nan (undefined) never wins; +inf (L = -1 on the grid) always does
+    finite = np.where(np.isnan(magnitude), -np.inf, magnitude)
+    interior = np.flatnonzero((finite[1:-1] >= finite[:-2]) & (finite[1:-1] >= finite[2:])) + 1
+    picks = set(interior[np.argsort(finite[interior])[::-1][:candidates]].tolist())
+    picks.add(int(np.argmax(finite)))
+    best = (-math.inf, math.nan)
+    for k in picks:
+        best = max(best, _refine_peak(h, w, finite, k))
+    return best
+
+
+def _sensitivity(loop: LoopResponse, w: np.ndarray, values: np.ndarray) -> SensitivityPeaks:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s_mag = 1.0 / np.abs(1.0 + values)
+        t_mag = np.abs(values) / np.abs(1.0 + values)
+    # an integrator makes |T| -> 1 and |S| -> 0 as omega -> 0: nan-free limits
+    infinite = ~np.isfinite(values)
+    s_mag[infinite] = 0.0
+    t_mag[infinite] = 1.0
+
+    def s_fun(x: float) -> float:
+        return 1.0 / abs(1.0 + complex(loop(x)))
+
+    def t_fun(x: float) -> float:
+        v = complex(loop(x))
+        return abs(v) / abs(1.0 + v)
+
+    ms, w_ms = _peak(s_fun, w, s_mag)
+    mt, w_mt = _peak(t_fun, w, t_mag)
+    v0 = _static_value(loop, w, values)
+    if not np.isfinite(v0) and abs(values[0]) > 1.0 and mt < 1.0:
+        # an integrating loop: |T| -> 1 as omega -> 0
+        mt, w_mt = 1.0, 0.0
+    if np.isfinite(v0) and v0 != -1:
+        if 1.0 / abs(1.0 + v0) > ms:
+            ms, w_ms = 1.0 / abs(1.0 + v0), 0.0
+        if abs(v0) / abs(1.0 + v0) > mt:
+            mt, w_mt = abs(v0) / abs(1.0 + v0), 0.0
+    return SensitivityPeaks(ms, w_ms, mt, w_mt)
+
+
+def sensitivity_peaks(loop: LoopResponse, *, points: int = 2000, max_points: int = 100_000) -> SensitivityPeaks:
+    """Peaks of the sensitivity ``|S| = 1/|1+L|`` and complementary sensitivity ``|T|``.
+
+    An infinite peak (``L = -1`` on the axis) is returned as inf. For an
+    unstable closed loop the peaks are finite numbers without meaning; check
+    stability separately (:mod:`pidsynth.analysis.closedloop`).
+    """
+    w, values = _grid(loop, points, max_points)
+    return _sensitivity(loop, w, values)
+
+
+def stability_margins(
+    loop: LoopResponse,
+    *,
+    points: int = 2000,
+    refine: bool = True,
+    max_points: int = 100_000,
+) -> Margins:
+    """Gain, phase and delay margins and sensitivity peaks of a loop.
+
+    Parameters
+    ----------
+    loop
+        The loop gain, e.g. from :func:`loop_response`.
+    points
+        Size of the initial logarithmic grid over ``loop.omega_range``.
+    refine
+        Refine the grid where L changes quickly and polish crossings and
+        peaks (recommended). Without it only the initial grid is used:
+        crossings are interpolated linearly in ``log omega`` and peaks are
+        grid maxima.
+    max_points
+        Upper bound on the refined grid's size.
+
+    Examples
+    --------
+    ``L(s) = exp(-0.1 s)/s`` crosses over at 1 rad/s with a phase margin of
+    ``90 - 0.1·180/pi`` = 84.27 degrees, and its gain margin is ``5*pi`` = 15.71:
+
+    >>> loop = loop_response(Plant.from_tf([1], [1, 0], delay=0.1))
+    >>> m = stability_margins(loop)
+    >>> round(m.pm, 2), round(m.wcp, 6), round(m.gm, 4)
+    (84.27, 1.0, 15.708)
+    """
+    if refine:
+        w, values = _grid(loop, points, max_points)
+        wc = _gain_crossovers(loop, w, values)
+        w180 = _phase_crossovers(loop, w, values)
+        peaks = _sensitivity(loop, w, values)
+    else:
+        w, values = _grid(loop, points, 0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            wc = _linear_crossings(w, np.log(np.abs(values)))
+            g = np.where(values.real < 0, values.imag / np.abs(values), np.nan)
+            w180 = _linear_crossings(w, g)
+            s_mag = 1.0 / np.abs(1.0 + values)
+            t_mag = np.abs(values) / np.abs(1.0 + values)
+        ks, kt = int(np.nanargmax(s_mag)), int(np.nanargmax(t_mag))
+        peaks = SensitivityPeaks(float(s_mag[ks]), float(w[ks]), float(t_mag[kt]), float(w[kt]))
+
+    wc_values = loop(np.asarray(wc, dtype=float)) if wc else np.zeros(0, complex)
+    pms = np.remainder(np.angle(wc_values, deg=True), 360.0) - 180.0
+    w180_values = loop(np.asarray(w180, dtype=float)) if w180 else np.zeros(0, complex)
+    with np.errstate(divide="ignore"):
+        gms = 1.0 / np.abs(w180_values)
+
+    if gms.size and not np.all(np.isinf(gms)):
+        with np.errstate(divide="ignore"):
+            i = int(np.argmin(np.abs(np.log(gms))))
+        gm, wcg = float(gms[i]), float(w180[i])
+    else:
+        gm, wcg = math.inf, math.nan
+    if pms.size:
+        j = int(np.argmin(np.abs(pms)))
+        pm, wcp = float(pms[j]), float(wc[j])
+    else:
+        pm, wcp = math.inf, math.nan
+    delay_margin = math.inf
+    for wi, pmi in zip(wc, pms):
+        if wi > 0:
+            delay_margin = min(delay_margin, math.radians(float(np.remainder(pmi, 360.0))) / wi)
+    with np.errstate(divide="ignore"):
+        gm_db = 20.0 * math.log10(gm) if gm > 0 else -math.inf
+    return Margins(
+        gm=gm, gm_db=gm_db, pm=pm, wcg=wcg, wcp=wcp,
+        ms=peaks.ms, w_ms=peaks.w_ms, mt=peaks.mt, w_mt=peaks.w_mt,
+        delay_margin=delay_margin,
+        all_gain_crossovers=tuple(float(v) for v in wc),
+        all_phase_margins=tuple(float(v) for v in pms),
+        all_phase_crossovers=tuple(float(v) for v in w180),
+        all_gain_margins=tuple(float(v) for v in gms),
+    )
+
+
+def _linear_crossings(w: np.ndarray, f: np.ndarray) -> list[float]:
+    """Zero crossings of f between grid points, linear in log omega."""
+    out = []
+    x = np.log(w)
+    ok = np.isfinite(f[:-1]) & np.isfinite(f[1:]) & (f[:-1] * f[1:] < 0)
+    for k in np.flatnonzero(ok):
+        out.append(float(np.exp(x[k] - f[k] * (x[k + 1] - x[k]) / (f[k + 1] - f[k]))))
+    return out

@@ -1,0 +1,7 @@
+"""``python -m pidsynth.cli``: the same as the ``pidsynth`` console script."""
+
+import sys
+
+from pidsynth.cli import main
+
+sys.exit(main())

@@ -1,0 +1,257 @@
+"""Requirements: one definition shared by the NLP, the verifier, reports and tests.
+
+Each requirement class holds its limit and knows
+
+* :meth:`Requirement.instances` — the (loop, scenario) pairs it applies to;
+* :meth:`Requirement.measure` — the numeric value from an :class:`Evaluation`
+  (dense, fine-step data for verification; the NLP's own samples for the
+  solver's claim);
+* :meth:`Requirement.violation` — how far the measured value is beyond the
+  limit (> 0 violated, <= 0 met with that margin), in the requirement's unit;
+* :meth:`Requirement.constraints` — the smooth, pointwise symbolic form for the
+  NLP (every entry must be <= 0; no max() inside the NLP);
+* :meth:`Requirement.claim` — the solver's claim from the NLP's own evaluation.
+
+The requirement types themselves are in :mod:`~pidsynth.constraints.time_domain`,
+:mod:`~pidsynth.constraints.frequency_domain` and :mod:`~pidsynth.constraints.mimo`;
+:mod:`~pidsynth.constraints.registry` names them all.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+from pidsynth.problem import Problem, Scenario, ScenarioKind
+
+__all__ = [
+    "BACKOFF", "BACKOFF_FREQUENCY", "CROSSOVER_BAND", "CROSSOVER_FADE", "Evaluation", "Instance", "Measurement",
+    "Requirement", "RequirementResult", "Response", "evaluate_requirements",
+]
+
+#: Time-domain limits are tightened by this fraction in the NLP: it sees the
+#: samples only, the verifier also the intersample response (and the report
+#: shows both), so a constraint active at the samples still holds in between.
+BACKOFF = 0.02
+#: Frequency-domain disks are widened by this fraction: the NLP sees its grid,
+#: the verifier a dense grid with refinement between its points.
+BACKOFF_FREQUENCY = 1e-3
+#: Phase-margin rows hold the phase condition in full where CROSSOVER_BAND[0] <= |L| <= CROSSOVER_BAND[1],
+#: around the gain crossover (the condition is exact at |L| = 1). The band reaches below 1 so that the
+#: grid point just past the crossover is in it however far |L| falls between two grid points (up to
+#: 10 %); further below 1 the condition would be stricter than the phase margin itself.
+CROSSOVER_BAND = (0.9, 1.3)
+#: ... and fade out over these widths below and above it (no restriction beyond |L| <= 0.7 or >= 1.8).
+CROSSOVER_FADE = (0.2, 0.5)
+
+
+# ---------------------------------------------------------------------- evaluation data
+@dataclass(frozen=True)
+class Response:
+    """One scenario's closed-loop response.
+
+    ``y`` has shape (outputs, N) in output units, ``u`` (inputs, N) the
+    controller outputs (actuator commands), ``target`` the reference per output.
+    """
+
+    scenario: Scenario
+    t: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    target: np.ndarray
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Everything a requirement may measure, for one set of gains.
+
+    Attributes
+    ----------
+    responses
+        Scenario name -> :class:`Response`.
+    omega
+        Frequency grid (rad/s) of ``sensitivity``.
+    sensitivity
+        ``S_ii`` of each loop with the other loops closed, shape (loops, len(omega)).
+    loop_gain
+        Optional callable ``(loop, omega) -> L_i(j omega)`` for exact margin
+        refinement; ``None`` means measure on the grid only.
+    poles
+        Closed-loop poles of the full MIMO loop (z-plane if ``dt`` else s-plane).
+    dt
+        Sample time of the poles (None: continuous).
+    mimo
+        Optional callable ``omega -> (G_l, C)``: the paired plant ``G_l[i, j] = G[out_i, in_j]``
+        (loops x loops x len(omega)) and the controllers ``C_i`` (loops x len(omega)) as the loop
+        sees them (sampled: exact ZOH), for MIMO requirements; ``None`` when not available.
+    """
+
+    problem: Problem
+    responses: dict[str, Response]
+    omega: np.ndarray
+    sensitivity: np.ndarray
+    loop_gain: Callable[[int, np.ndarray], np.ndarray] | None = None
+    poles: np.ndarray | None = None
+    dt: float | None = None
+    mimo: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None
+    cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """A measured value with a short explanation (which output, which time)."""
+
+    value: float
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class Instance:
+    """Where a requirement applies: a loop (or None for all) and a scenario (or None)."""
+
+    loop: int | None
+    scenario: str | None
+
+
+# ---------------------------------------------------------------------- base class
+@dataclass(frozen=True)
+class Requirement(ABC):
+    """A limit on one property of the closed loop.
+
+    Parameters
+    ----------
+    limit
+        In the requirement's SI unit (fractions for percentages, rad for angles).
+    loops
+        Loop indices it applies to (None: all loops).
+    scenarios
+        Scenario names it applies to (None: the natural ones).
+    hard
+        Hard constraint (True) or weighted soft term.
+    weight
+        Weight of the soft term.
+    """
+
+    limit: float
+    loops: tuple[int, ...] | None = None
+    scenarios: tuple[str, ...] | None = None
+    hard: bool = True
+    weight: float = 1.0
+
+    kind: ClassVar[str] = ""
+    unit: ClassVar[str] = ""
+    display_scale: ClassVar[float] = 1.0  # SI -> display unit
+    upper: ClassVar[bool] = True  # measured <= limit (True) or measured >= limit
+    needs_mimo: ClassVar[bool] = False  # measured from Evaluation.mimo (the NLP's claim has none)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.limit, (int, float)) or math.isnan(self.limit):
+            raise ValueError(f"{self.kind}: the limit must be a number, found {self.limit!r}")
+
+    # -- where it applies
+    def loop_indices(self, problem: Problem) -> tuple[int, ...]:
+        return self.loops if self.loops is not None else tuple(range(len(problem.loops)))
+
+    def _scenario_ok(self, sc: Scenario) -> bool:
+        return self.scenarios is None or sc.name in self.scenarios
+
+    def instances(self, problem: Problem) -> list[Instance]:
+        """Reference scenarios of each loop (time-domain default)."""
+        out = []
+        for i in self.loop_indices(problem):
+            for sc in problem.scenarios:
+                if sc.kind is ScenarioKind.REFERENCE and sc.loop == i and self._scenario_ok(sc):
+                    out.append(Instance(i, sc.name))
+        return out
+
+    # -- numbers
+    @abstractmethod
+    def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
+        """The measured value (SI) at an instance."""
+
+    def violation(self, measured: float) -> float:
+        """> 0: violated by that much; <= 0: met with that margin (SI units)."""
+        if math.isnan(measured):
+            return math.inf
+        return measured - self.limit if self.upper else self.limit - measured
+
+    def constraints(self, sym: Any, inst: Instance) -> Any:
+        """Symbolic entries that must all be <= 0 (CasADi SX column); None if verified only."""
+        return None
+
+    def claim(self, claimed: Evaluation, inst: Instance) -> float | None:
+        """The solver's claim: the value measured on the NLP's own evaluation (None where it has none)."""
+        if self.needs_mimo and claimed.mimo is None:
+            return None
+        return self.measure(claimed, inst).value
+
+    # -- display
+    def to_display(self, value: float | None) -> float | None:
+        if value is None:
+            return None
+        return value * self.display_scale
+
+    @property
+    def label(self) -> str:
+        return self.kind
+
+    def describe_limit(self) -> str:
+        op = "<=" if self.upper else ">="
+        return f"{op} {self.to_display(self.limit):.4g} {self.unit}".strip()
+
+
+@dataclass(frozen=True)
+class RequirementResult:
+    """One requirement at one instance: limit, verified value, claim, verdict."""
+
+    requirement: Requirement = field(repr=False)
+    name: str
+    loop: str | None
+    scenario: str | None
+    limit: float
+    measured: float
+    claimed: float | None
+    met: bool
+    margin: float
+    detail: str = ""
+    hard: bool = True
+
+
+def evaluate_requirements(
+    requirements: tuple[Requirement, ...] | list[Requirement],
+    verified: Evaluation,
+    claimed: Evaluation | None = None,
+    *,
+    tolerance: float = 1e-9,
+) -> list[RequirementResult]:
+    """Measure every requirement at every instance.
+
+    ``tolerance`` is relative to the limit (numerical noise at an active constraint).
+    """
+    problem = verified.problem
+    results = []
+    for req in requirements:
+        for inst in req.instances(problem):
+            m = req.measure(verified, inst)
+            claim = req.claim(claimed, inst) if claimed is not None else None
+            v = req.violation(m.value)
+            tol = tolerance * max(1.0, abs(req.limit))
+            results.append(RequirementResult(
+                requirement=req,
+                name=req.kind,
+                loop=problem.loops[inst.loop].name if inst.loop is not None else None,
+                scenario=inst.scenario,
+                limit=req.limit,
+                measured=m.value,
+                claimed=claim,
+                met=bool(v <= tol),
+                margin=-v,
+                detail=m.detail,
+                hard=req.hard,
+            ))
+    return results

@@ -1,0 +1,223 @@
+"""Time-domain requirements, measured on the scenarios' step responses."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from pidsynth.analysis.step import step_info
+from pidsynth.constraints.base import (
+    BACKOFF,
+    Evaluation,
+    Instance,
+    Measurement,
+    Requirement,
+    Response,
+)
+from pidsynth.problem import Problem, Scenario, ScenarioKind
+
+__all__ = ["Coupling", "Overshoot", "PeakControl", "RiseTime", "SettlingTime", "SteadyStateError", "input_scales"]
+
+
+def _ref(problem: Problem, inst: Instance) -> tuple[Scenario, int, float]:
+    sc = next(s for s in problem.scenarios if s.name == inst.scenario)
+    loop = problem.loops[inst.loop]
+    return sc, loop.output, sc.size
+
+
+def _normalized(resp: Response, output: int, size: float) -> np.ndarray:
+    return resp.y[output] / size
+
+
+# ---------------------------------------------------------------------- time domain
+@dataclass(frozen=True)
+class Overshoot(Requirement):
+    """Peak above the reference, as a fraction of the step (displayed in %)."""
+
+    kind: ClassVar[str] = "overshoot"
+    unit: ClassVar[str] = "%"
+    display_scale: ClassVar[float] = 100.0
+
+    def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
+        sc, out, size = _ref(ev.problem, inst)
+        yn = _normalized(ev.responses[sc.name], out, size)
+        k = int(np.argmax(yn))
+        return Measurement(max(0.0, float(yn[k] - 1.0)), f"peak at t = {ev.responses[sc.name].t[k]:.4g} s")
+
+    def constraints(self, sym: Any, inst: Instance) -> Any:
+        sc, out, size = _ref(sym.problem, inst)
+        return sym.y[sc.name][out, :].T / size - (1.0 + self.limit * (1 - BACKOFF))
+
+
+@dataclass(frozen=True)
+class RiseTime(Requirement):
+    """Time from ``levels[0]`` to ``levels[1]`` of the step (s).
+
+    The NLP form is sufficient, not exact: the output stays above the upper
+    level from the limit on.
+    """
+
+    levels: tuple[float, float] = (0.1, 0.9)
+    kind: ClassVar[str] = "rise_time"
+    unit: ClassVar[str] = "s"
+
+    def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
+        sc, out, size = _ref(ev.problem, inst)
+        resp = ev.responses[sc.name]
+        info = step_info(resp.t, _normalized(resp, out, 1.0) / size, final_value=1.0, rise_levels=self.levels)
+        value = float(info.rise_time) if info.rise_time is not None else math.inf
+        return Measurement(value if math.isfinite(value) else math.inf, "")
+
+    def constraints(self, sym: Any, inst: Instance) -> Any:
+        sc, out, size = _ref(sym.problem, inst)
+        k0 = int(math.ceil(self.limit / sym.step - 1e-9))
+        if k0 >= sym.samples:
+            return None
+        return self.levels[1] - sym.y[sc.name][out, k0:].T / size
+
+
+@dataclass(frozen=True)
+class SettlingTime(Requirement):
+    """Time after which the output stays within ``band`` of the reference (s)."""
+
+    band: float = 0.02
+    kind: ClassVar[str] = "settling_time"
+    unit: ClassVar[str] = "s"
+
+    def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
+        sc, out, size = _ref(ev.problem, inst)
+        resp = ev.responses[sc.name]
+        info = step_info(resp.t, resp.y[out] / size, final_value=1.0, settling_band=self.band)
+        value = info.settling_time
+        if value is None or not math.isfinite(value):
+            return Measurement(math.inf, "not settled within the horizon")
+        # settled at the very end of the horizon means not settled at all
+        if value >= resp.t[-1] - 1e-12:
+            return Measurement(math.inf, "not settled within the horizon")
+        return Measurement(float(value), f"band {self.band * 100:g} %")
+
+    def constraints(self, sym: Any, inst: Instance) -> Any:
+        import casadi as ca
+
+        sc, out, size = _ref(sym.problem, inst)
+        k0 = int(math.ceil(self.limit / sym.step - 1e-9))
+        if k0 >= sym.samples:
+            return None
+        yn = sym.y[sc.name][out, k0:].T / size
+        band = self.band * (1 - BACKOFF)
+        return ca.vertcat(yn - 1.0 - band, 1.0 - band - yn)
+
+    def describe_limit(self) -> str:
+        return f"<= {self.limit:.4g} s ({self.band * 100:g} % band)"
+
+
+@dataclass(frozen=True)
+class SteadyStateError(Requirement):
+    """Error at the end of the horizon relative to the loop's step size (displayed in %)."""
+
+    kind: ClassVar[str] = "steady_state_error"
+    unit: ClassVar[str] = "%"
+    display_scale: ClassVar[float] = 100.0
+
+    def instances(self, problem: Problem) -> list[Instance]:
+        out = []
+        for i in self.loop_indices(problem):
+            for sc in problem.scenarios:
+                natural = sc.kind is ScenarioKind.LOAD or sc.loop == i
+                if self._scenario_ok(sc) and (natural or self.scenarios is not None):
+                    out.append(Instance(i, sc.name))
+        return out
+
+    def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
+        resp = ev.responses[inst.scenario]
+        out = ev.problem.loops[inst.loop].output
+        scale = ev.problem.reference_size(inst.loop)
+        return Measurement(abs(float(resp.y[out, -1] - resp.target[out])) / scale, f"at t = {resp.t[-1]:.4g} s")
+
+    def constraints(self, sym: Any, inst: Instance) -> Any:
+        import casadi as ca
+
+        out = sym.problem.loops[inst.loop].output
+        scale = sym.problem.reference_size(inst.loop)
+        err = (sym.y[inst.scenario][out, -1] - sym.target[inst.scenario][out]) / scale
+        return ca.vertcat(err - self.limit, -err - self.limit)
+
+
+@dataclass(frozen=True)
+class PeakControl(Requirement):
+    """Peak |u| of a loop's actuator over the scenarios (plant-input units, e.g. A)."""
+
+    kind: ClassVar[str] = "peak_control"
+    unit: ClassVar[str] = ""
+
+    def instances(self, problem: Problem) -> list[Instance]:
+        return [Instance(i, sc.name) for i in self.loop_indices(problem) for sc in problem.scenarios if self._scenario_ok(sc)]
+
+    def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
+        resp = ev.responses[inst.scenario]
+        inp = ev.problem.loops[inst.loop].input
+        k = int(np.argmax(np.abs(resp.u[inp])))
+        return Measurement(float(abs(resp.u[inp, k])), f"input {ev.problem.plant.input_names[inp]} at t = {resp.t[k]:.4g} s")
+
+    def constraints(self, sym: Any, inst: Instance) -> Any:
+        import casadi as ca
+
+        inp = sym.problem.loops[inst.loop].input
+        un = sym.u[inst.scenario][inp, :].T / (self.limit * (1 - BACKOFF))
+        return ca.vertcat(un - 1.0, -un - 1.0)
+
+    def describe_limit(self) -> str:
+        return f"<= {self.limit:.4g}"
+
+
+@dataclass(frozen=True)
+class Coupling(Requirement):
+    """Peak excursion of the other loops' outputs when one loop steps.
+
+    Each output j is normalized by its own loop's reference step size, so
+    axes in different units compare as fractions of their own steps
+    (displayed in %).
+    """
+
+    kind: ClassVar[str] = "coupling"
+    unit: ClassVar[str] = "%"
+    display_scale: ClassVar[float] = 100.0
+
+    def _others(self, problem: Problem, loop: int) -> list[tuple[int, float]]:
+        return [(lp.output, problem.reference_size(j)) for j, lp in enumerate(problem.loops) if j != loop]
+
+    def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
+        resp = ev.responses[inst.scenario]
+        best, detail = 0.0, "no other loop"
+        for out, scale in self._others(ev.problem, inst.loop):
+            value = float(np.max(np.abs(resp.y[out]))) / scale
+            if value >= best:
+                best, detail = value, f"on {ev.problem.plant.output_names[out]}"
+        return Measurement(best, detail)
+
+    def constraints(self, sym: Any, inst: Instance) -> Any:
+        import casadi as ca
+
+        blocks = []
+        for out, scale in self._others(sym.problem, inst.loop):
+            yn = sym.y[inst.scenario][out, :].T / scale
+            c = self.limit * (1 - BACKOFF)
+            blocks += [yn - c, -yn - c]
+        return ca.vertcat(*blocks) if blocks else None
+
+
+def input_scales(problem: Problem) -> np.ndarray:
+    """Per plant input: the peak-control limit of its loop (1 where none is given).
+
+    The one scale of actuator signals, shared by the effort objective (NLP and
+    verifier) and the input-side MIMO sensitivity.
+    """
+    scale = np.ones(problem.plant.ninputs)
+    for req in problem.requirements:
+        if isinstance(req, PeakControl):
+            for i in req.loop_indices(problem):
+                scale[problem.loops[i].input] = req.limit
+    return scale
