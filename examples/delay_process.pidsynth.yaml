@@ -1,5 +1,5 @@
 # A process with dead time under a sampled PI controller: the FOPDT plant
-# G(s) = 2 e^{-0.2 s}/(s+1) of the textbook chapter's, example 5.3.1, with the SIMC PI rule
+# G(s) = 2 e^{-0.2 s}/(s+1) of the textbook chapter's example 5.3.1, with the SIMC PI rule
 # of Skogestad (2003, J. Process Control 13:291) at tau_c = L = 0.2 s:
 # kp = T/(K (tau_c + L)) = 1.25, Ti = min(T, 4 (tau_c + L)) = 1 s, so ki = 1.25.
 # For tau_c = L the rule is known for PM about 61 deg and GM about 3 (10 dB);

@@ -5,7 +5,8 @@ Usage::
     python scripts/compare_results.py BEFORE AFTER
 
 Each folder holds one sub-folder per run (``result.json`` and ``export/``).
-Every ``result.json`` must be equal key by key, apart from keys that hold
+Every ``result.json`` must be equal key by key (the first folder's texts read
+with ``RENAMES``), apart from keys that hold
 timings (``*_time_s``, ``*_s`` seconds); every exported file byte for byte.
 Exit code 0 when all agree, 1 otherwise (each difference printed on one line).
 """
@@ -16,6 +17,14 @@ import json
 import math
 import sys
 from pathlib import Path
+
+#: wording of the older outputs rewritten before comparing (project history names, renamed in 0.1)
+RENAMES = (
+    ("the X–Y–θ flexure-stage thesis chapter (seed 000)", "the thesis chapter on the X–Y–θ flexure stage"),
+    (" after E. K. Boukas (seed 001)", " after E. K. Boukas"),
+    ("(seed 001 Remark", "(the textbook chapter, Remark"),
+    ("(seed 001 §", "(the textbook chapter, §"),
+)
 
 #: keys whose values are wall-clock measurements
 TIMING_KEYS = frozenset({"solve_time_s", "build_time_s", "time_s", "wall_time_s", "elapsed_s"})
@@ -38,6 +47,9 @@ def _differences(a: object, b: object, where: str) -> list[str]:
         return [d for i, (x, y) in enumerate(zip(a, b, strict=True)) for d in _differences(x, y, f"{where}[{i}]")]
     if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
         return []
+    if isinstance(a, str):
+        for old, new in RENAMES:
+            a = a.replace(old, new)
     return [] if a == b else [f"{where}: {a!r} != {b!r}"]
 
 

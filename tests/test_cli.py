@@ -360,7 +360,7 @@ def test_analyze_delay_closed_form():
 def test_analyze_sampled_loop_uses_the_recurrence():
     import control
 
-    # P(s) = 2/(s+1) sampled by ZOH at 0.1 s is 0.1903/(z - 0.9048) (the textbook chapter's, example 4.7.1);
+    # P(s) = 2/(s+1) sampled by ZOH at 0.1 s is 0.1903/(z - 0.9048) (the textbook chapter's example 4.7.1);
     # with the Tustin PI the closed-loop poles are those of python-control's sampled loop
     data = json.loads(invoke("analyze", "2/(s+1)", "--controller", "pi:kp=1,ki=2", "--sample-time", "0.1",
                              "--json").stdout)

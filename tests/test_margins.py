@@ -5,10 +5,10 @@ References:
   continuous and discrete loops;
 * closed forms for loops with dead time (``k e^{-Ls}/s`` and FOPDT loops),
   solved independently in the test;
-* the textbook chapter's, example 5.3.3 (corrected values): ``K/(s(0.1s+1))``
+* the textbook chapter's example 5.3.3 (corrected values): ``K/(s(0.1s+1))``
   with ``K = 3.8019`` has PM = 70.3 deg and GM = inf; PM in [45, 50] deg needs
   ``K`` in about [10.95, 14.14];
-* the textbook chapter's, example 4.6.2: ``K z/((z-1)(z-0.368))`` reaches -1 at ``K = 2.736``;
+* the textbook chapter's example 4.6.2: ``K z/((z-1)(z-0.368))`` reaches -1 at ``K = 2.736``;
 * brute-force dense grids for the sensitivity peaks.
 """
 

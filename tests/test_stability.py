@@ -122,7 +122,7 @@ def test_routh_rows_of_a_cubic():
 
 @pytest.mark.parametrize(("a3", "a2"), [(0.5, 4000.0), (2.0, 1e5), (1e-3, 10.0)])
 def test_seed_000_axis_polynomials(a3, a2):
-    # s^2 + a3 s + a2 with a2 = 2kx/M > 0 and a3 = 2bx/M > 0: stable (the thesis chapter's, section 4)
+    # s^2 + a3 s + a2 with a2 = 2kx/M > 0 and a3 = 2bx/M > 0: stable (the thesis chapter's section 4)
     table = routh_table([1, a3, a2])
     np.testing.assert_allclose(table.first_column, [1, a3, a2])
     assert table.is_stable

@@ -209,7 +209,7 @@ def breakaway_points(num: object, den: object, *, tol: float = 1e-7) -> np.ndarr
 
     Examples
     --------
-    The textbook chapter's, example 4.6.1, ``1 + K (z+1)/(z-1)^2``:
+    The textbook chapter's example 4.6.1, ``1 + K (z+1)/(z-1)^2``:
 
     >>> breakaway_points([1, 1], [1, -2, 1])
     array([-3.,  1.])
@@ -363,7 +363,7 @@ def stable_gain_intervals(num: object, den: object, domain: Domain = "s") -> tup
 
     Examples
     --------
-    The textbook chapter's, example 4.6.2, ``1 + K z/((z-1)(z-0.368))``:
+    The textbook chapter's example 4.6.2, ``1 + K z/((z-1)(z-0.368))``:
 
     >>> [(i.low, round(i.high, 6)) for i in stable_gain_intervals([1, 0], [1, -1.368, 0.368], "z")]
     [(0.0, 2.736)]

@@ -270,7 +270,7 @@ def jury_table(coefficients: object, *, rtol: float = 1e-12) -> JuryTable:
 
     Examples
     --------
-    The textbook chapter's, problem 5 (a): ``z^3 + 0.8 z^2 + 0.17 z + 0.01`` (roots -0.1, -0.2, -0.5):
+    The textbook chapter's problem 5 (a): ``z^3 + 0.8 z^2 + 0.17 z + 0.01`` (roots -0.1, -0.2, -0.5):
 
     >>> jury_table([1, 0.8, 0.17, 0.01]).is_stable
     True

@@ -41,6 +41,7 @@ class FrequencyRequirement(Requirement):
     measured_at: ClassVar[str] = ""
 
     def instances(self, problem: Problem) -> list[Instance]:
+        """One instance per loop, with no scenario (the frequency response is scenario-free)."""
         return [Instance(i, None) for i in self.loop_indices(problem)]
 
     def _margins(self, ev: Evaluation, loop: int) -> Margins | None:
@@ -84,10 +85,12 @@ class DiskRequirement(FrequencyRequirement):
         """The value of the requirement that a disk of radius ``r`` implies."""
 
     def constraints(self, sym: Any, inst: Instance) -> Any:
+        """``|S_i(jw_k)|^2 r^2 - 1 <= 0`` at every grid frequency: the Nyquist curve avoids the disk."""
         r = self.radius() * (1 + BACKOFF_FREQUENCY)
         return (sym.s_re[inst.loop] ** 2 + sym.s_im[inst.loop] ** 2) * r**2 - 1.0
 
     def claim(self, claimed: Evaluation, inst: Instance) -> float | None:
+        """The value the disk condition implies on the NLP's grid, where the NLP has no loop gain."""
         if self.claims_from_disk and claimed.loop_gain is None and inst.loop is not None:
             return self.claimed_from_grid(claimed, inst.loop)
         return super().claim(claimed, inst)
@@ -116,11 +119,13 @@ class GainMargin(DiskRequirement):
     upper: ClassVar[bool] = False
 
     def to_display(self, value: float | None) -> float | None:
+        """The gain margin in dB (inf and -inf kept)."""
         if value is None:
             return None
         return 20 * math.log10(value) if value > 0 and math.isfinite(value) else (math.inf if value == math.inf else -math.inf)
 
     def radius(self) -> float:
+        """``1 - 1/GM``: the disk that excludes a gain of ``GM`` at the phase crossover."""
         return 1.0 - 1.0 / self.limit
 
     def crossover_mask(self, s: np.ndarray) -> np.ndarray:
@@ -130,9 +135,11 @@ class GainMargin(DiskRequirement):
         return (np.abs(L) < 1.0) & (L.real < 0) & (np.abs(L.imag) < np.abs(L.real))
 
     def from_radius(self, r: float) -> float:
+        """``1/(1 - r)``: the gain margin a disk of radius ``r`` guarantees."""
         return math.inf if r >= 1 else 1.0 / (1.0 - r)
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
+        """Gain margin at the phase crossover; a lower bound from the disk where no loop gain is given."""
         m = self._margins(ev, inst.loop)
         if m is None:
             return Measurement(self.claimed_from_grid(ev, inst.loop), "lower bound from the disk condition")
@@ -149,6 +156,7 @@ class PhaseMargin(DiskRequirement):
     upper: ClassVar[bool] = False
 
     def radius(self) -> float:
+        """``2 sin(PM/2)``: the disk that the unit circle leaves at a phase margin of ``PM``."""
         return 2.0 * math.sin(self.limit / 2.0)
 
     def crossover_mask(self, s: np.ndarray) -> np.ndarray:
@@ -190,9 +198,11 @@ class PhaseMargin(DiskRequirement):
         return float(np.min(math.pi - np.abs(np.angle(L))))
 
     def from_radius(self, r: float) -> float:
+        """``2 asin(r/2)``: the phase margin a disk of radius ``r`` guarantees."""
         return math.pi if r >= 2 else 2.0 * math.asin(r / 2.0)
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
+        """Phase margin at the gain crossover (rad); a lower bound from the disk where no loop gain is given."""
         m = self._margins(ev, inst.loop)
         if m is None:
             return Measurement(self.claimed_from_grid(ev, inst.loop), "lower bound from the disk condition")
@@ -203,7 +213,7 @@ class PhaseMargin(DiskRequirement):
 
 @dataclass(frozen=True)
 class SensitivityPeak(DiskRequirement):
-    """Ms = max |S_ii(jw)| of each loop with the other loops closed."""
+    """Ms = max ``|S_ii(jw)|`` of each loop with the other loops closed."""
 
     claims_from_disk: ClassVar[bool] = False
 
@@ -212,12 +222,15 @@ class SensitivityPeak(DiskRequirement):
     measured_at: ClassVar[str] = "w_ms"
 
     def radius(self) -> float:
+        """``1/Ms``: the disk around -1 that a sensitivity peak of ``Ms`` leaves free."""
         return 1.0 / self.limit
 
     def from_radius(self, r: float) -> float:
+        """``1/r``: the sensitivity peak a disk of radius ``r`` implies."""
         return 1.0 / r
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
+        """Peak of ``|S_ii(jw)|`` and its frequency (on the grid where no loop gain is given)."""
         m = self._margins(ev, inst.loop)
         if m is None:
             k = int(np.argmax(np.abs(ev.sensitivity[inst.loop])))
@@ -225,21 +238,24 @@ class SensitivityPeak(DiskRequirement):
         return Measurement(float(m.ms), f"at {m.w_ms:.4g} rad/s")
 
     def describe_limit(self) -> str:
+        """The limit, e.g. ``<= 1.4``."""
         return f"<= {self.limit:.4g}"
 
 
 @dataclass(frozen=True)
 class ComplementarySensitivityPeak(FrequencyRequirement):
-    """Mt = max |T_ii(jw)| = max |1 - S_ii| of each loop with the other loops closed."""
+    """Mt = max ``|T_ii(jw)| = |1 - S_ii(jw)|`` of each loop with the other loops closed."""
 
     kind: ClassVar[str] = "mt"
     unit: ClassVar[str] = ""
     measured_at: ClassVar[str] = "w_mt"
 
     def constraints(self, sym: Any, inst: Instance) -> Any:
+        """``|1 - S_i(jw_k)| <= limit`` at every grid frequency (backed off)."""
         return (1.0 - sym.s_re[inst.loop]) ** 2 + sym.s_im[inst.loop] ** 2 - (self.limit * (1 - BACKOFF_FREQUENCY)) ** 2
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
+        """Peak of ``|T_ii(jw)|`` and its frequency (on the grid where no loop gain is given)."""
         m = self._margins(ev, inst.loop)
         if m is None:
             t = np.abs(1.0 - ev.sensitivity[inst.loop])
@@ -248,6 +264,7 @@ class ComplementarySensitivityPeak(FrequencyRequirement):
         return Measurement(float(m.mt), f"at {m.w_mt:.4g} rad/s")
 
     def describe_limit(self) -> str:
+        """The limit, e.g. ``<= 1.3``."""
         return f"<= {self.limit:.4g}"
 
 
@@ -267,6 +284,7 @@ class Stability(Requirement):
     upper: ClassVar[bool] = False
 
     def instances(self, problem: Problem) -> list[Instance]:
+        """One instance: the full closed loop."""
         return [Instance(None, None)]
 
     def claim(self, claimed: Evaluation, inst: Instance) -> float | None:
@@ -274,6 +292,7 @@ class Stability(Requirement):
         return None
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
+        """Decay rate of the slowest closed-loop pole (1/s; ``-ln(max|z|)/dt`` in discrete time)."""
         if ev.poles is None or ev.poles.size == 0:
             return Measurement(math.inf, "no poles")
         if ev.dt is not None:
@@ -308,6 +327,7 @@ class Stability(Requirement):
         return ca.log(ca.sumsqr(m) / n + 1e-300)
 
     def violation(self, measured: float) -> float:
+        """``limit - rate``; with a zero limit, any rate that is not strictly positive is violated."""
         if math.isnan(measured):
             return math.inf
         # strictly stable is required even for a zero decay rate
@@ -316,4 +336,5 @@ class Stability(Requirement):
         return self.limit - measured
 
     def describe_limit(self) -> str:
+        """``stable``, or the decay rate asked for."""
         return "stable" if self.limit == 0 else f"decay rate >= {self.limit:.4g} 1/s"

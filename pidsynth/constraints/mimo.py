@@ -236,6 +236,7 @@ class MimoSensitivityPeak(Requirement):
             raise ValueError(f"mimo_ms: the limit is a peak singular value >= 1, found {self.limit:g}")
 
     def instances(self, problem: Problem) -> list[Instance]:
+        """One instance: the full loop."""
         return [Instance(None, None)]
 
     def _scaled(self, ev: Evaluation, omega: np.ndarray) -> np.ndarray:
@@ -243,6 +244,7 @@ class MimoSensitivityPeak(Requirement):
         return sensitivity_matrices(*ev.mimo(omega), at=self.at) * (w[None, None, :] / w[None, :, None])
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
+        """Peak over frequency of the largest singular value of the scaled ``S``."""
         if ev.mimo is None:
             return Measurement(math.nan, "no MIMO frequency response")
         sigma = max_singular_values(self._scaled(ev, ev.omega))
@@ -254,6 +256,7 @@ class MimoSensitivityPeak(Requirement):
         return Measurement(value, f"at the plant {self.at}, {where:.4g} rad/s")
 
     def constraints(self, sym: Any, inst: Instance) -> Any:
+        """The scaled ``S`` has its largest singular value below the limit at every grid frequency."""
         import casadi as ca
 
         if sym.plant_loop is None or not sym.controller:
@@ -270,6 +273,7 @@ class MimoSensitivityPeak(Requirement):
         return ca.vertcat(*rows)
 
     def describe_limit(self) -> str:
+        """The limit and where ``S`` is taken (plant input or output)."""
         return f"<= {self.limit:.4g} (sigma_max of S at the plant {self.at})"
 
 
@@ -308,11 +312,13 @@ class DiskMargin(Requirement):
         return disk_alpha(self.limit)
 
     def instances(self, problem: Problem) -> list[Instance]:
+        """One instance for the full loop (simultaneous), or one per loop (loop at a time)."""
         if self.simultaneous:
             return [Instance(None, None)]
         return [Instance(i, None) for i in self.loop_indices(problem)]
 
     def to_display(self, value: float | None) -> float | None:
+        """The disk margin as the gain margin it guarantees, in dB."""
         if value is None:
             return None
         if not math.isfinite(value):
@@ -320,6 +326,7 @@ class DiskMargin(Requirement):
         return 20 * math.log10(value) if value > 0 else -math.inf
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
+        """Smallest disk margin over frequency, and where it occurs."""
         if inst.loop is not None:
             x = ev.sensitivity[inst.loop] - 0.5
             k = int(np.argmax(np.abs(x)))
@@ -344,6 +351,7 @@ class DiskMargin(Requirement):
         return Measurement(disk_gain(alpha), detail)
 
     def constraints(self, sym: Any, inst: Instance) -> Any:
+        """The scaled ``S - I/2`` stays below ``1/alpha`` in norm at every grid frequency."""
         import casadi as ca
 
         bound = 1.0 / (self.alpha * (1 + BACKOFF_FREQUENCY))
@@ -386,6 +394,7 @@ class DiskMargin(Requirement):
         return out
 
     def describe_limit(self) -> str:
+        """The limit as the gain margin it guarantees (dB), and its scope."""
         scope = f"all channels at the plant {self.at}" if self.simultaneous else "loop at a time"
         return f">= {self.to_display(self.limit):.4g} dB ({scope})"
 

@@ -42,12 +42,14 @@ class Overshoot(Requirement):
     display_scale: ClassVar[float] = 100.0
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
+        """Peak of the normalized step response above 1, and when it occurs."""
         sc, out, size = _ref(ev.problem, inst)
         yn = _normalized(ev.responses[sc.name], out, size)
         k = int(np.argmax(yn))
         return Measurement(max(0.0, float(yn[k] - 1.0)), f"peak at t = {ev.responses[sc.name].t[k]:.4g} s")
 
     def constraints(self, sym: Any, inst: Instance) -> Any:
+        """Every sample of the normalized step stays below ``1 + limit`` (backed off)."""
         sc, out, size = _ref(sym.problem, inst)
         return sym.y[sc.name][out, :].T / size - (1.0 + self.limit * (1 - BACKOFF))
 
@@ -65,6 +67,7 @@ class RiseTime(Requirement):
     unit: ClassVar[str] = "s"
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
+        """Time from the lower to the upper level of the normalized step (inf if never reached)."""
         sc, out, size = _ref(ev.problem, inst)
         resp = ev.responses[sc.name]
         info = step_info(resp.t, _normalized(resp, out, 1.0) / size, final_value=1.0, rise_levels=self.levels)
@@ -72,6 +75,7 @@ class RiseTime(Requirement):
         return Measurement(value if math.isfinite(value) else math.inf, "")
 
     def constraints(self, sym: Any, inst: Instance) -> Any:
+        """From the limit on, every sample stays above the upper level (sufficient, not exact)."""
         sc, out, size = _ref(sym.problem, inst)
         k0 = int(math.ceil(self.limit / sym.step - 1e-9))
         if k0 >= sym.samples:
@@ -88,6 +92,7 @@ class SettlingTime(Requirement):
     unit: ClassVar[str] = "s"
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
+        """Last time the step leaves the band (inf if it is not settled before the horizon ends)."""
         sc, out, size = _ref(ev.problem, inst)
         resp = ev.responses[sc.name]
         info = step_info(resp.t, resp.y[out] / size, final_value=1.0, settling_band=self.band)
@@ -100,6 +105,7 @@ class SettlingTime(Requirement):
         return Measurement(float(value), f"band {self.band * 100:g} %")
 
     def constraints(self, sym: Any, inst: Instance) -> Any:
+        """From the limit on, every sample of the normalized step stays inside the band (backed off)."""
         import casadi as ca
 
         sc, out, size = _ref(sym.problem, inst)
@@ -111,6 +117,7 @@ class SettlingTime(Requirement):
         return ca.vertcat(yn - 1.0 - band, 1.0 - band - yn)
 
     def describe_limit(self) -> str:
+        """The limit with its band, e.g. ``<= 0.05 s (2 % band)``."""
         return f"<= {self.limit:.4g} s ({self.band * 100:g} % band)"
 
 
@@ -123,6 +130,7 @@ class SteadyStateError(Requirement):
     display_scale: ClassVar[float] = 100.0
 
     def instances(self, problem: Problem) -> list[Instance]:
+        """The loop's own step scenarios and every load scenario (or the scenarios named)."""
         out = []
         for i in self.loop_indices(problem):
             for sc in problem.scenarios:
@@ -132,12 +140,14 @@ class SteadyStateError(Requirement):
         return out
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
+        """Error at the last sample, relative to the loop's reference step size."""
         resp = ev.responses[inst.scenario]
         out = ev.problem.loops[inst.loop].output
         scale = ev.problem.reference_size(inst.loop)
         return Measurement(abs(float(resp.y[out, -1] - resp.target[out])) / scale, f"at t = {resp.t[-1]:.4g} s")
 
     def constraints(self, sym: Any, inst: Instance) -> Any:
+        """The relative error at the last sample lies within ``±limit``."""
         import casadi as ca
 
         out = sym.problem.loops[inst.loop].output
@@ -148,21 +158,24 @@ class SteadyStateError(Requirement):
 
 @dataclass(frozen=True)
 class PeakControl(Requirement):
-    """Peak |u| of a loop's actuator over the scenarios (plant-input units, e.g. A)."""
+    """Peak ``|u|`` of a loop's actuator over the scenarios (plant-input units, e.g. A)."""
 
     kind: ClassVar[str] = "peak_control"
     unit: ClassVar[str] = ""
 
     def instances(self, problem: Problem) -> list[Instance]:
+        """Every scenario the requirement applies to, for each of its loops."""
         return [Instance(i, sc.name) for i in self.loop_indices(problem) for sc in problem.scenarios if self._scenario_ok(sc)]
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
+        """Largest actuator magnitude of the loop's input over the scenario."""
         resp = ev.responses[inst.scenario]
         inp = ev.problem.loops[inst.loop].input
         k = int(np.argmax(np.abs(resp.u[inp])))
         return Measurement(float(abs(resp.u[inp, k])), f"input {ev.problem.plant.input_names[inp]} at t = {resp.t[k]:.4g} s")
 
     def constraints(self, sym: Any, inst: Instance) -> Any:
+        """Every sample of the loop's input lies within ``±limit`` (backed off)."""
         import casadi as ca
 
         inp = sym.problem.loops[inst.loop].input
@@ -170,6 +183,7 @@ class PeakControl(Requirement):
         return ca.vertcat(un - 1.0, -un - 1.0)
 
     def describe_limit(self) -> str:
+        """The limit in the actuator's units, e.g. ``<= 2``."""
         return f"<= {self.limit:.4g}"
 
 
@@ -190,6 +204,7 @@ class Coupling(Requirement):
         return [(lp.output, problem.reference_size(j)) for j, lp in enumerate(problem.loops) if j != loop]
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
+        """Largest excursion of any other loop's output, relative to that loop's step size."""
         resp = ev.responses[inst.scenario]
         best, detail = 0.0, "no other loop"
         for out, scale in self._others(ev.problem, inst.loop):
@@ -199,6 +214,7 @@ class Coupling(Requirement):
         return Measurement(best, detail)
 
     def constraints(self, sym: Any, inst: Instance) -> Any:
+        """Every sample of every other loop's normalized output lies within ``±limit`` (backed off)."""
         import casadi as ca
 
         blocks = []

@@ -79,6 +79,7 @@ class DerivativeFilterSpec(Section):
 
     @classmethod
     def complete(cls, data: dict[str, Any]) -> dict[str, Any]:
+        """Reject contradictory fields (ratio with time constant, ...) before validation."""
         if "ratio" in data and "time_constant" in data:
             raise issue(("time_constant",), "give either 'ratio' or 'time_constant', not both", at_key=True)
         if data.get("optimize") is True and "time_constant" in data:
@@ -469,6 +470,7 @@ class RequirementSpec(Section):
 
     @classmethod
     def complete(cls, data: dict[str, Any]) -> dict[str, Any]:
+        """Fill in the defaults that depend on the type (band, levels, inputs) before validation."""
         kind = str(data.get("type", "")).strip().lower()
         if kind == "settling_time":
             data.setdefault("band", "2 %")

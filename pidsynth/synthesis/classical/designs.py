@@ -1,14 +1,14 @@
-"""Classical designs that need the plant model itself (the textbook chapter's, §5.3–5.4).
+"""Classical designs that need the plant model itself (the textbook chapter, §5.3–5.4).
 
 * :func:`design_zn_frequency`: the frequency-domain Ziegler–Nichols method of
   the textbook chapter's Table 5.3 for plants ``k/prod(tau_i s + 1)``: the controller zeros
   cancel the slowest lags and the loop gain is set for a phase margin and/or a
   gain margin, solved exactly on the analytic phase of the loop.
 * :func:`design_p_damping`: a proportional gain that puts a closed-loop pole
-  pair on the line of damping ratio ``zeta`` (root locus, the textbook chapter's §5.4).
+  pair on the line of damping ratio ``zeta`` (root locus, the textbook chapter, §5.4).
 * :func:`design_pi_root_locus`: a PI controller whose zero satisfies the angle
   condition at the dominant pole ``s_d`` given by an overshoot and a settling
-  time, with the gain from the magnitude condition (the textbook chapter's §5.4, after
+  time, with the gain from the magnitude condition (the textbook chapter, §5.4, after
   Boukas).
 
 Root-locus designs place two poles; the rest of the closed loop (and the PI
@@ -40,7 +40,7 @@ __all__ = [
 
 # Settling-time constants c in t_s = c/(zeta*wn) (the usual 4 for 2 % and 3 for 5 %).
 _SETTLING_CONSTANT = {2.0: 4.0, 5.0: 3.0}
-# The gain margin the frequency-domain Ziegler–Nichols method asks for (the textbook chapter's §5.3).
+# The gain margin the frequency-domain Ziegler–Nichols method asks for (the textbook chapter, §5.3).
 _ZN_FREQUENCY_MIN_GM_DB = 8.0
 
 
@@ -293,7 +293,7 @@ def design_zn_frequency(
     output: int = 0,
     input: int = 0,
 ) -> FrequencyDesign:
-    """Frequency-domain Ziegler–Nichols design (the textbook chapter's §5.3, Table 5.3).
+    """Frequency-domain Ziegler–Nichols design (the textbook chapter, §5.3, Table 5.3).
 
     For a plant ``k exp(-L s)/prod(tau_i s + 1)`` with ``tau1 >= tau2 >= ...``:
     PI takes ``Ti = tau1``; PID takes ``Ti = tau1 + tau2``,
@@ -383,7 +383,7 @@ def design_zn_frequency(
     if gain_margin is None and gm < _ZN_FREQUENCY_MIN_GM_DB:
         warnings.append(
             f"gain margin {gm:.1f} dB is below the {_ZN_FREQUENCY_MIN_GM_DB:g} dB the method asks for "
-            "(the textbook chapter's §5.3); pass gain_margin=8 to enforce it"
+            "(the textbook chapter, §5.3); pass gain_margin=8 to enforce it"
         )
     gains = PIDGains.from_ideal(kp, ti, td)
     return FrequencyDesign(
@@ -472,7 +472,7 @@ def design_p_damping(
     the angle condition holds and ``Kp = -1/G(s)``. As in the textbook chapter's
     procedure the locus runs over ``K = k*Kp > 0`` (negative feedback). Of the
     intersections that give a stable loop, the one with the smallest ``|Kp|`` is used
-    (the textbook chapter's §5.4, example 5.4.1: ``5/(s(s+1))``, ``zeta = 0.707`` gives
+    (the textbook chapter, §5.4, example 5.4.1: ``5/(s(s+1))``, ``zeta = 0.707`` gives
     ``s_d = -0.5 + 0.5j`` and ``Kp = 0.1``).
 
     Raises
@@ -543,7 +543,7 @@ def design_pi_root_locus(
     output: int = 0,
     input: int = 0,
 ) -> RootLocusDesign:
-    """A PI controller ``Kp*(s + z)/s`` placing the dominant closed-loop poles (the textbook chapter's §5.4).
+    """A PI controller ``Kp*(s + z)/s`` placing the dominant closed-loop poles (the textbook chapter, §5.4).
 
     1. ``zeta = -ln(d)/sqrt(pi**2 + ln(d)**2)`` for ``d = overshoot/100``;
        ``wn = c/(zeta*settling_time)`` with ``c = 4`` for a 2 % band, 3 for

@@ -260,7 +260,7 @@ def ultimate_point(plant: Plant | DiscretePlant, *, output: int = 0, input: int 
         When the phase never reaches -180° (e.g. a mass–spring–damper axis:
         the ultimate gain is infinite), for open-loop unstable plants, plants
         with undamped poles or with more than one integrator. A single
-        integrator (the textbook chapter's, example 5.3.2) is supported.
+        integrator (the textbook chapter's example 5.3.2) is supported.
     """
     siso = siso_channel(plant, output, input)
     info = _classify(siso)

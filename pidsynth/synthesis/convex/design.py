@@ -370,7 +370,7 @@ def convex_pid_design(
     tolerance: float = 1e-6,
     start: PIDGains | None = None,
 ) -> ConvexDesign:
-    """Maximize the integral gain of a PI/PID loop subject to Ms (and Mt, |CS|) by convex–concave iterations.
+    """Maximize the integral gain of a PI/PID loop subject to Ms (and Mt, ``|CS|``) by convex–concave iterations.
 
     Parameters
     ----------
@@ -576,7 +576,7 @@ def _signed_bounds(bounds: Mapping[str, tuple[float, float]], sign: float) -> di
 def _peak_points(fresp: Callable, sign: float, w: np.ndarray, x: np.ndarray, struct: Structure, tf: float,
                  dt: float | None, meth: Method, prewarp: float | None, ms: float, mt: float | None,
                  delay: float = 0.0) -> np.ndarray:
-    """Dense-grid frequencies where |S| or |T| exceeds its limit, with their neighbours (empty when none does)."""
+    """Dense-grid frequencies where ``|S|`` or ``|T|`` exceeds its limit, with their neighbours (empty when none does)."""
     logw = np.log(w)
     dense = np.exp(np.interp(np.arange((w.size - 1) * _DENSE_FACTOR + 1) / _DENSE_FACTOR, np.arange(w.size), logw))
     if delay > 0:
