@@ -51,8 +51,12 @@ def main(argv: list[str] | None = None) -> int:
     ok = True
     for structure in structures:
         t0 = time.perf_counter()
-        rows = run_amigo_batch(structure=structure, ms=args.ms, subset=args.subset,
-                               progress=lambda m: print(m, file=sys.stderr, flush=True))
+        rows = run_amigo_batch(
+            structure=structure,
+            ms=args.ms,
+            subset=args.subset,
+            progress=lambda m: print(m, file=sys.stderr, flush=True),
+        )
         print(f"\n== {structure.upper()}, Ms <= {args.ms:g} ({time.perf_counter() - t0:.1f} s) ==")
         print(format_amigo_table(rows), flush=True)
         if args.out:

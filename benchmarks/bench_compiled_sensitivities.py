@@ -84,19 +84,27 @@ def main(argv: list[str] | None = None) -> int:
         values[label] = [np.asarray(v) for v in both(theta0)]
         jacobian = ca.Function(f"{label}_jacobian_only", [theta], [ca.jacobian(y, theta)])
         timings[label] = (_per_call(traj.function, theta0, args.calls), _per_call(jacobian, theta0, args.calls))
-    errors = [float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
-              for a, b in zip(values["compiled"], values["unrolled"])]
+    errors = [
+        float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
+        for a, b in zip(values["compiled"], values["unrolled"])
+    ]
     if not max(errors) < 1e-9:
         parser.exit(1, f"error: the compiled trajectories differ from the unrolled ones (relative {max(errors):.2e})\n")
 
-    print(f"stage: {len(problem.loops)} loops, {problem.samples} samples x {len(problem.scenarios)} scenarios, "
-          f"{scaling.size} gains, {compiled.size} trajectory values")
+    print(
+        f"stage: {len(problem.loops)} loops, {problem.samples} samples x {len(problem.scenarios)} scenarios, "
+        f"{scaling.size} gains, {compiled.size} trajectory values"
+    )
     for label, build in (("unrolled SX graph", build_unrolled), ("compiled step", build_compiled)):
         key = label.split()[0]
-        print(f"  {label}: Y {timings[key][0] * 1e3:.3f} ms, dY/dtheta {timings[key][1] * 1e3:.3f} ms per call "
-              f"(built in {build:.2f} s)")
-    print(f"  Jacobian ratio {timings['unrolled'][1] / timings['compiled'][1]:.2f}x; "
-          f"the two agree to {max(errors):.1e} (relative)")
+        print(
+            f"  {label}: Y {timings[key][0] * 1e3:.3f} ms, dY/dtheta {timings[key][1] * 1e3:.3f} ms per call "
+            f"(built in {build:.2f} s)"
+        )
+    print(
+        f"  Jacobian ratio {timings['unrolled'][1] / timings['compiled'][1]:.2f}x; "
+        f"the two agree to {max(errors):.1e} (relative)"
+    )
     return 0
 
 

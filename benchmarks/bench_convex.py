@@ -50,8 +50,12 @@ def main(argv: list[str] | None = None) -> int:
     from pidsynth.results import write_atomic
 
     t0 = time.perf_counter()
-    rows = compare_convex_nlp(amigo_test_batch(subset=args.subset), structure=args.structure, ms=args.ms,
-                              progress=lambda m: print(m, file=sys.stderr, flush=True))
+    rows = compare_convex_nlp(
+        amigo_test_batch(subset=args.subset),
+        structure=args.structure,
+        ms=args.ms,
+        progress=lambda m: print(m, file=sys.stderr, flush=True),
+    )
     print(f"\n== {args.structure.upper()}, Ms <= {args.ms:g} ({time.perf_counter() - t0:.1f} s) ==")
     print(format_comparison_table(rows), flush=True)
     if args.out:

@@ -55,9 +55,11 @@ def main(argv: list[str] | None = None) -> int:
         path = Path(folder) / "bench.sweep.yaml"
         path.write_text(SWEEP.format(base=base, points=args.points), encoding="utf-8")
         sweep = load_sweep(path)
-        engines = [("serial", {"workers": 1}),
-                   (f"process pool, {args.workers} workers", {"workers": args.workers}),
-                   (f"Dask LocalCluster, {args.workers} workers", {"workers": args.workers, "scheduler": "local"})]
+        engines = [
+            ("serial", {"workers": 1}),
+            (f"process pool, {args.workers} workers", {"workers": args.workers}),
+            (f"Dask LocalCluster, {args.workers} workers", {"workers": args.workers, "scheduler": "local"}),
+        ]
         tables = []
         print(f"{args.points} points on {os.cpu_count()} CPUs (load average {os.getloadavg()[0]:.1f})")
         print(f"{'engine':34s} {'wall s':>8s} {'points/s':>9s} {'speed-up':>9s} {'mean point s':>13s}")
@@ -70,8 +72,10 @@ def main(argv: list[str] | None = None) -> int:
             serial = serial or wall
             times = [p.time_s for p in result.points if p.time_s is not None]
             mean = sum(times) / len(times) if times else float("nan")
-            print(f"{label:34s} {wall:8.2f} {len(result.points) / wall:9.3f} {serial / wall:8.2f}x {mean:13.2f}",
-                  flush=True)
+            print(
+                f"{label:34s} {wall:8.2f} {len(result.points) / wall:9.3f} {serial / wall:8.2f}x {mean:13.2f}",
+                flush=True,
+            )
             if result.failed:
                 print(f"  {len(result.failed)} points failed: {result.failed[0].error}", file=sys.stderr)
             rows = read_csv(result.csv)

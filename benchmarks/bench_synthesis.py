@@ -48,8 +48,10 @@ def _table(verdict) -> str:
     for r in verdict.requirements:
         req = r.requirement
         value = req.to_display(r.measured)
-        rows.append(f"    {'PASS' if r.met else 'FAIL'} {r.name:18s} {str(r.loop or 'all'):6s} {str(r.scenario or ''):11s} "
-                    f"{value:10.4g} {req.unit:4s} {req.describe_limit()}")
+        rows.append(
+            f"    {'PASS' if r.met else 'FAIL'} {r.name:18s} {r.loop or 'all'!s:6s} {r.scenario or ''!s:11s} "
+            f"{value:10.4g} {req.unit:4s} {req.describe_limit()}"
+        )
     return "\n".join(rows)
 
 
@@ -80,8 +82,9 @@ def _grid_margins(omega: np.ndarray, L: np.ndarray, dt: float | None) -> tuple[f
         xw = np.log(np.asarray(w, dtype=float))
         return np.interp(xw, x, L.real) + 1j * np.interp(xw, x, L.imag)
 
-    m = stability_margins(LoopResponse(evaluate, dt, (float(omega[0]), float(omega[-1]))), points=omega.size,
-                          refine=False)
+    m = stability_margins(
+        LoopResponse(evaluate, dt, (float(omega[0]), float(omega[-1]))), points=omega.size, refine=False
+    )
     return math.radians(m.pm), m.gm
 
 
@@ -122,8 +125,9 @@ def run_differential_evolution(problem, start, *, generations: int, seed: int = 
         responses = simulate_scenarios(problem, gains, oversample=1)
         with np.errstate(all="ignore"):
             s = 1.0 / (1.0 + loop_gains(problem, gains, omega, plant_fr))
-        ev = Evaluation(problem=problem, responses=responses, omega=omega, sensitivity=s, loop_gain=None,
-                        poles=poles, dt=dt)
+        ev = Evaluation(
+            problem=problem, responses=responses, omega=omega, sensitivity=s, loop_gain=None, poles=poles, dt=dt
+        )
         penalty = 0.0
         for r in evaluate_requirements(requirements, ev):
             value = r.measured
@@ -138,8 +142,9 @@ def run_differential_evolution(problem, start, *, generations: int, seed: int = 
         return verified_objective(problem, ev, gains) + 1e2 * penalty
 
     t0 = time.perf_counter()
-    res = differential_evolution(cost, bounds, seed=seed, maxiter=generations, popsize=15, tol=1e-8,
-                                 polish=False, x0=theta0, updating="deferred")
+    res = differential_evolution(
+        cost, bounds, seed=seed, maxiter=generations, popsize=15, tol=1e-8, polish=False, x0=theta0, updating="deferred"
+    )
     elapsed = time.perf_counter() - t0
     gains = scaling.gains_numeric(res.x, problem)
     verdict, _ = verify_gains(problem, gains)
@@ -169,8 +174,10 @@ def scaling_study() -> None:
         problem = replace(base, horizon=horizon)
         start = stabilize_start(problem, next(s for s in classical_starts(problem) if s.name == "pole-placement"))
         sol, verdict, build = run_pidsynth(problem, start)
-        print(f"  {problem.samples:5d} samples: solve {sol.solve_time_s:7.3f} s, {sol.iterations:4d} iterations, "
-              f"build {build:6.2f} s, {'met' if verdict.met else 'not met'}")
+        print(
+            f"  {problem.samples:5d} samples: solve {sol.solve_time_s:7.3f} s, {sol.iterations:4d} iterations, "
+            f"build {build:6.2f} s, {'met' if verdict.met else 'not met'}"
+        )
 
     print("\nsolve time vs loops (first-order channels, each coupled 20 % to its neighbours within blocks of 3):")
     for n in (1, 3, 6, 9):
@@ -182,15 +189,24 @@ def scaling_study() -> None:
         plant = Plant(A, B, np.eye(n), np.zeros((n, n)), input_delay=(0.1,) * n)
         loops = tuple(LoopConfig(f"l{i}", i, i, "pi") for i in range(n))
         scenarios = tuple(Scenario(f"step-{i}", "reference_step", 1.0, loop=i) for i in range(n))
-        problem = Problem(plant=plant, loops=loops, scenarios=scenarios,
-                          requirements=(Overshoot(0.05), SensitivityPeak(1.6)), objective=Objective(),
-                          horizon=8.0, dt=0.04, solver=SolverOptions(start_rules=("amigo",)))
+        problem = Problem(
+            plant=plant,
+            loops=loops,
+            scenarios=scenarios,
+            requirements=(Overshoot(0.05), SensitivityPeak(1.6)),
+            objective=Objective(),
+            horizon=8.0,
+            dt=0.04,
+            solver=SolverOptions(start_rules=("amigo",)),
+        )
         start = stabilize_start(problem, classical_starts(problem)[0])
         sol, verdict, build = run_pidsynth(problem, start)
         full = synthesize(problem)
-        print(f"  {n} loops: solve {sol.solve_time_s:7.3f} s, {sol.iterations:4d} iterations, build {build:6.2f} s, "
-              f"{'met' if verdict.met else 'not met'}; whole synthesis: solve {full.solver.solve_time_s:.3f} s "
-              f"({full.solver.iterations} iterations, {full.solver.grid_rounds} grid rounds), {full.status}")
+        print(
+            f"  {n} loops: solve {sol.solve_time_s:7.3f} s, {sol.iterations:4d} iterations, build {build:6.2f} s, "
+            f"{'met' if verdict.met else 'not met'}; whole synthesis: solve {full.solver.solve_time_s:.3f} s "
+            f"({full.solver.iterations} iterations, {full.solver.grid_rounds} grid rounds), {full.status}"
+        )
 
 
 def main() -> None:
@@ -207,31 +223,41 @@ def main() -> None:
     starts = [s for s in (stabilize_start(problem, st) for st in classical_starts(problem)) if s is not None]
     ranker = SynthesisNLP(problem, list(starts[0].gains), elastic=True)
     start = _rank_starts(ranker, starts)[0]
-    print(f"problem: {problem.name}, {len(problem.loops)} loops, {problem.samples} samples x "
-          f"{len(problem.scenarios)} scenarios, start '{start.name}'")
+    print(
+        f"problem: {problem.name}, {len(problem.loops)} loops, {problem.samples} samples x "
+        f"{len(problem.scenarios)} scenarios, start '{start.name}'"
+    )
 
     sol, verdict, build = run_pidsynth(problem, start)
-    print(f"\npidsynth NLP: solve {sol.solve_time_s:.3f} s wall ({sol.iterations} iterations), "
-          f"model build {build:.2f} s (reported separately)")
+    print(
+        f"\npidsynth NLP: solve {sol.solve_time_s:.3f} s wall ({sol.iterations} iterations), "
+        f"model build {build:.2f} s (reported separately)"
+    )
     print(f"  verified objective {verdict.objective:.6g}, {'all met' if verdict.met else 'NOT all met'}")
     print(_table(verdict))
 
     t0 = time.perf_counter()
     full = synthesize(problem)
     wall = time.perf_counter() - t0
-    print(f"\nwhole synthesis as `pidsynth demo` runs it (two starts, dense-grid rounds, baselines verified): "
-          f"{wall:.1f} s wall, IPOPT {full.solver.solve_time_s:.3f} s ({full.solver.iterations} iterations, "
-          f"{full.solver.grid_rounds} grid rounds), winning start '{full.solver.start_point}'")
+    print(
+        f"\nwhole synthesis as `pidsynth demo` runs it (two starts, dense-grid rounds, baselines verified): "
+        f"{wall:.1f} s wall, IPOPT {full.solver.solve_time_s:.3f} s ({full.solver.iterations} iterations, "
+        f"{full.solver.grid_rounds} grid rounds), winning start '{full.solver.start_point}'"
+    )
     print(f"  verified objective {full.verdict.objective:.6g}, {full.status}")
 
     generations = 10 if args.quick else args.generations
-    gains, de_verdict, de_time, evaluations = run_differential_evolution(problem, start, generations=generations)
-    print(f"\nscipy differential_evolution + penalties: {de_time:.2f} s wall ({evaluations} evaluations, "
-          f"{generations} generations)")
+    _gains, de_verdict, de_time, evaluations = run_differential_evolution(problem, start, generations=generations)
+    print(
+        f"\nscipy differential_evolution + penalties: {de_time:.2f} s wall ({evaluations} evaluations, "
+        f"{generations} generations)"
+    )
     print(f"  verified objective {de_verdict.objective:.6g}, {'all met' if de_verdict.met else 'NOT all met'}")
     print(_table(de_verdict))
-    print(f"\nratio (DE wall / NLP solve wall): {de_time / sol.solve_time_s:.1f}x; "
-          f"objective NLP/DE: {verdict.objective / de_verdict.objective:.3f}")
+    print(
+        f"\nratio (DE wall / NLP solve wall): {de_time / sol.solve_time_s:.1f}x; "
+        f"objective NLP/DE: {verdict.objective / de_verdict.objective:.3f}"
+    )
     if not args.quick:
         scaling_study()
 

@@ -54,18 +54,36 @@ numpydoc_class_members_toctree = False
 numpydoc_xref_param_type = False
 numpydoc_attributes_as_param_list = True
 # Docstring checks run on every documented object; a failure is a warning (an error with -W).
-# Every check below passes on the public API. Not enabled because the API does not pass them yet: ES01 (extended summary), EX01 (examples), SA01
+# Every check below passes on the public API. Not enabled because the API does not pass them yet:
+# ES01 (extended summary), EX01 (examples), SA01
 # (see also), PR01 and PR04 (every parameter documented, with a type), RT01 and RT03 (returns
 # section), GL02 (closing quotes), SS02, SS03, SS05, SS06 (summary wording).
 numpydoc_validation_checks = {
     "GL08",  # the object has no docstring
-    "GL01", "GL03", "GL05", "GL06", "GL07", "GL09", "GL10",  # layout: quotes, blank lines, tabs, known sections in order
-    "SS01", "SS04",  # a summary exists and is not indented
-    "PR02", "PR03",  # no unknown parameters, in the signature's order
-    "PR05", "PR06", "PR07", "PR08", "PR09", "PR10",  # parameter types and descriptions well formed
-    "RT02", "RT04", "RT05",  # returns section well formed
+    "GL01",
+    "GL03",
+    "GL05",
+    "GL06",
+    "GL07",
+    "GL09",
+    "GL10",  # layout: quotes, blank lines, tabs, known sections in order
+    "SS01",
+    "SS04",  # a summary exists and is not indented
+    "PR02",
+    "PR03",  # no unknown parameters, in the signature's order
+    "PR05",
+    "PR06",
+    "PR07",
+    "PR08",
+    "PR09",
+    "PR10",  # parameter types and descriptions well formed
+    "RT02",
+    "RT04",
+    "RT05",  # returns section well formed
     "YD01",  # generators document what they yield
-    "SA02", "SA03", "SA04",  # see-also entries well formed
+    "SA02",
+    "SA03",
+    "SA04",  # see-also entries well formed
 }
 
 # ------------------------------------------------------------------------------ HTML

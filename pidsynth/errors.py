@@ -68,9 +68,7 @@ class ExpressionError(PidsynthError, ValueError):
         self.expression = expression
         self.position = position
         pointer = " " * position + "^"
-        super().__init__(
-            f"{message} at character {position + 1} of {expression!r}\n  {expression}\n  {pointer}"
-        )
+        super().__init__(f"{message} at character {position + 1} of {expression!r}\n  {expression}\n  {pointer}")
 
 
 class PlantError(PidsynthError, ValueError):

@@ -44,7 +44,10 @@ def decode_float(value: Any) -> float:
 
 
 def json_value(value: Any) -> Any:
-    """Plain JSON data: floats through :func:`encode_float`, tuples and arrays as lists, numpy scalars as Python numbers."""
+    """Plain JSON data.
+
+    Floats go through :func:`encode_float`, tuples and arrays become lists, numpy scalars Python numbers.
+    """
     if isinstance(value, dict):
         return {str(k): json_value(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):

@@ -64,28 +64,44 @@ def problem_from_spec(spec: object) -> Problem:
         if ls.fixed is not None:
             fixed = {n: float(getattr(ls.fixed, n)) for n in ("kp", "ki", "kd") if getattr(ls.fixed, n) is not None}
         try:
-            loops.append(LoopConfig(
-                name=lp.name, output=lp.output, input=lp.input, structure=ls.structure,
-                filter_ratio=flt.ratio if flt.time_constant is None else None,
-                filter_time_constant=flt.time_constant,
-                filter_optimized=flt.optimize,
-                **({"filter_ratio_range": flt.ratio_range} if flt.ratio_range is not None else {}),
-                b=ls.setpoint_weights.b, c=ls.setpoint_weights.c, bounds=bounds, fixed=fixed,
-            ))
+            loops.append(
+                LoopConfig(
+                    name=lp.name,
+                    output=lp.output,
+                    input=lp.input,
+                    structure=ls.structure,
+                    filter_ratio=flt.ratio if flt.time_constant is None else None,
+                    filter_time_constant=flt.time_constant,
+                    filter_optimized=flt.optimize,
+                    **({"filter_ratio_range": flt.ratio_range} if flt.ratio_range is not None else {}),
+                    b=ls.setpoint_weights.b,
+                    c=ls.setpoint_weights.c,
+                    bounds=bounds,
+                    fixed=fixed,
+                )
+            )
         except ValueError as exc:
             raise spec_error(s, lp.path, str(exc)) from exc
     scenarios = tuple(
         Scenario(name=sc.name, kind=sc.type, size=sc.size, loop=sc.loop, input=sc.input) for sc in resolved.scenarios
     )
     if not scenarios:
-        raise spec_error(s, "scenarios", "expected at least one scenario (a step experiment to tune for); "
-                                         "remove the key for a reference step on each loop", at_key=True)
+        raise spec_error(
+            s,
+            "scenarios",
+            "expected at least one scenario (a step experiment to tune for); "
+            "remove the key for a reference step on each loop",
+            at_key=True,
+        )
     requirements: list[Requirement] = []
     for req in resolved.requirements:
         cls = REQUIREMENT_TYPES[req.spec.type]
         kwargs: dict[str, object] = dict(
-            limit=float(req.limit), loops=tuple(req.loops), scenarios=req.scenarios,
-            hard=bool(req.spec.hard), weight=float(req.spec.weight),
+            limit=float(req.limit),
+            loops=tuple(req.loops),
+            scenarios=req.scenarios,
+            hard=bool(req.spec.hard),
+            weight=float(req.spec.weight),
         )
         if req.spec.type == "settling_time" and req.spec.band is not None:
             kwargs["band"] = float(req.spec.band)
@@ -98,7 +114,9 @@ def problem_from_spec(spec: object) -> Problem:
         if req.spec.type in ("gain_margin", "disk_margin") and not req.limit > 1:
             raise spec_error(s, f"{req.path}.limit", f"a gain margin limit must exceed 1 (0 dB), found {req.limit:g}")
         if req.spec.type in ("ms", "mt") and not req.limit >= 1:
-            raise spec_error(s, f"{req.path}.limit", f"an {req.spec.type} limit is a peak magnitude >= 1, found {req.limit:g}")
+            raise spec_error(
+                s, f"{req.path}.limit", f"an {req.spec.type} limit is a peak magnitude >= 1, found {req.limit:g}"
+            )
         try:
             requirements.append(cls(**kwargs))
         except (TypeError, ValueError) as exc:
@@ -106,13 +124,19 @@ def problem_from_spec(spec: object) -> Problem:
 
     horizon = float(s.horizon) if s.horizon is not None else _default_horizon(resolved)
     solver = SolverOptions(
-        max_iterations=s.solver.max_iterations, time_limit=float(s.solver.time_limit),
-        tolerance=float(s.solver.tolerance), frequency_points=s.solver.frequency_points,
-        multistart=s.start.multistart, seed=s.start.seed, start_rules=resolved.start_rules,
-        method=s.solver.method, compile=s.solver.compile,
+        max_iterations=s.solver.max_iterations,
+        time_limit=float(s.solver.time_limit),
+        tolerance=float(s.solver.tolerance),
+        frequency_points=s.solver.frequency_points,
+        multistart=s.start.multistart,
+        seed=s.start.seed,
+        start_rules=resolved.start_rules,
+        method=s.solver.method,
+        compile=s.solver.compile,
     )
     verification = VerificationOptions(
-        frequency_points=s.verification.frequency_points, oversample=s.verification.oversample,
+        frequency_points=s.verification.frequency_points,
+        oversample=s.verification.oversample,
         tolerance=float(s.verification.tolerance),
     )
     weights = dict(resolved.objective_weights)
@@ -121,12 +145,21 @@ def problem_from_spec(spec: object) -> Problem:
     robust = build_model_set(s)
     try:
         return Problem(
-            plant=resolved.plant, loops=tuple(loops), scenarios=scenarios, requirements=tuple(requirements),
+            plant=resolved.plant,
+            loops=tuple(loops),
+            scenarios=scenarios,
+            requirements=tuple(requirements),
             objective=Objective(kind=s.objective.type, weights=weights, effort_weight=float(s.objective.effort_weight)),
-            horizon=horizon, dt=resolved.sample_time, method=Method(s.controller.method),
-            prewarp=s.controller.prewarp, solver=solver, verification=verification,
+            horizon=horizon,
+            dt=resolved.sample_time,
+            method=Method(s.controller.method),
+            prewarp=s.controller.prewarp,
+            solver=solver,
+            verification=verification,
             name=s.name or Path(str(s.source)).stem,
-            plant_parameters=parameters, allocation=allocation, robust=robust,
+            plant_parameters=parameters,
+            allocation=allocation,
+            robust=robust,
             start_gains=_stored_start(resolved, loops),
         )
     except ValueError as exc:
@@ -149,8 +182,11 @@ def _physical_description(spec: object) -> tuple[tuple, tuple | None]:
 
     params = XYThetaParameters().replace(**stage.parameters) if stage.parameters else XYThetaParameters()
     units = XYThetaParameters.units()
-    rows = tuple((name, float(value), units.get(name, "")) for name, value in params.as_dict().items()
-                 if isinstance(value, (int, float)))
+    rows = tuple(
+        (name, float(value), units.get(name, ""))
+        for name, value in params.as_dict().items()
+        if isinstance(value, (int, float))
+    )
     matrix = stage.allocation if stage.allocation is not None else default_allocation(params)
     return rows, tuple(tuple(float(v) for v in row) for row in matrix)
 
@@ -169,7 +205,8 @@ def run_spec(spec: object, *, progress: Progress | None = None, time_limit: floa
         )
     if problem.dt is not None and problem.samples < _MIN_SAMPLES:
         raise spec_error(
-            spec, "sample_time",
+            spec,
+            "sample_time",
             f"the sample time {problem.dt:g} s leaves {problem.samples} samples in the {problem.horizon:g} s "
             f"horizon, fewer than {_MIN_SAMPLES}: is the unit right (ms rather than s)? Shorten 'sample_time' "
             "or lengthen 'horizon'",
@@ -178,8 +215,9 @@ def run_spec(spec: object, *, progress: Progress | None = None, time_limit: floa
         try:
             return synthesize_convex(problem, progress=progress)
         except NotApplicableError as exc:
-            raise SpecError(f"solver.method convex: {exc}", file=str(getattr(spec, "source", None)),
-                            field="solver.method") from exc
+            raise SpecError(
+                f"solver.method convex: {exc}", file=str(getattr(spec, "source", None)), field="solver.method"
+            ) from exc
     return synthesize(problem, progress=progress, time_limit=time_limit)
 
 

@@ -73,14 +73,17 @@ class LoopConfig:
         if self.filter_optimized:
             low, high = self.filter_ratio_range
             if self.filter_time_constant is not None or self.filter_ratio is None:
-                raise ValueError(f"loop {self.name}: an optimized derivative filter needs a start ratio N, "
-                                 "not a fixed time constant")
+                raise ValueError(
+                    f"loop {self.name}: an optimized derivative filter needs a start ratio N, not a fixed time constant"
+                )
             if not (0 < low < high and math.isfinite(high)):
-                raise ValueError(f"loop {self.name}: the filter ratio range must be 0 < low < high < inf, "
-                                 f"found [{low}, {high}]")
+                raise ValueError(
+                    f"loop {self.name}: the filter ratio range must be 0 < low < high < inf, found [{low}, {high}]"
+                )
             if not low <= self.filter_ratio <= high:
-                raise ValueError(f"loop {self.name}: the start filter ratio {self.filter_ratio} is outside its "
-                                 f"range [{low}, {high}]")
+                raise ValueError(
+                    f"loop {self.name}: the start filter ratio {self.filter_ratio} is outside its range [{low}, {high}]"
+                )
         for key in (*self.bounds, *self.fixed):
             if key not in GAIN_NAMES:
                 raise ValueError(f"loop {self.name}: unknown gain {key!r}; expected one of {GAIN_NAMES}")
@@ -123,7 +126,11 @@ class LoopConfig:
 
     def gains(self, kp: float, ki: float = 0.0, kd: float = 0.0, n: float | None = None) -> PIDGains:
         """Numeric :class:`PIDGains` for this loop's structure and filter (``n``: an optimized N)."""
-        values = {"kp": kp, "ki": ki if self.structure.has_integral else 0.0, "kd": kd if self.structure.has_derivative else 0.0}
+        values = {
+            "kp": kp,
+            "ki": ki if self.structure.has_integral else 0.0,
+            "kd": kd if self.structure.has_derivative else 0.0,
+        }
         values.update(self.fixed)
         tf = self.derivative_filter(values["kp"], values["kd"], n) if values["kd"] else 0.0
         return PIDGains(kp=values["kp"], ki=values["ki"], kd=values["kd"], tf=abs(tf), b=self.b, c=self.c)
@@ -166,8 +173,11 @@ class LoopConfig:
 
     def _search_bounds(self) -> list[tuple[str, float, float]]:
         """``(gain, low, high)`` of each bounded gain the optimizer changes (the structure has it, not fixed)."""
-        return [(name, min(b), max(b)) for name, b in self.bounds.items()
-                if name in self.active_gains and name not in self.fixed]
+        return [
+            (name, min(b), max(b))
+            for name, b in self.bounds.items()
+            if name in self.active_gains and name not in self.fixed
+        ]
 
 
 class ScenarioKind(StrEnum):
@@ -244,8 +254,8 @@ class SolverOptions:
     hessian: str = "limited-memory"
     #: "nlp" (CasADi/IPOPT) or "convex" (convex-concave design of a single PI/PID loop)
     method: str = "nlp"
-    #: the NLP's simulation: "auto" (C-compiled for two loops or more when a compiler is found), "never" (CasADi's unrolled
-    #: graph), "always" (compiled, or SolverError)
+    #: the NLP's simulation: "auto" (C-compiled for two loops or more when a compiler is found),
+    #: "never" (CasADi's unrolled graph), "always" (compiled, or SolverError)
     compile: str = "auto"
 
     def __post_init__(self) -> None:
@@ -316,8 +326,10 @@ class ModelSet:
         if len(self.labels) != len(self.models):
             raise ValueError(f"expected one label per robust model ({len(self.models)}), found {len(self.labels)}")
         if len(self.monte_carlo_labels) != len(self.monte_carlo):
-            raise ValueError(f"expected one label per Monte Carlo model ({len(self.monte_carlo)}), "
-                             f"found {len(self.monte_carlo_labels)}")
+            raise ValueError(
+                f"expected one label per Monte Carlo model ({len(self.monte_carlo)}), "
+                f"found {len(self.monte_carlo_labels)}"
+            )
 
 
 @dataclass(frozen=True)
@@ -366,15 +378,19 @@ class Problem:
     def __post_init__(self) -> None:
         object.__setattr__(self, "method", Method(self.method))
         if self.start_gains is not None and len(self.start_gains) != len(self.loops):
-            raise ValueError(f"expected start gains for each of the {len(self.loops)} loops, "
-                             f"found {len(self.start_gains)}")
+            raise ValueError(
+                f"expected start gains for each of the {len(self.loops)} loops, found {len(self.start_gains)}"
+            )
         if self.robust is not None:
             shape = (self.plant.noutputs, self.plant.ninputs)
-            for label, model in zip(self.robust.labels + self.robust.monte_carlo_labels,
-                                    self.robust.models + self.robust.monte_carlo):
+            for label, model in zip(
+                self.robust.labels + self.robust.monte_carlo_labels, self.robust.models + self.robust.monte_carlo
+            ):
                 if (model.noutputs, model.ninputs) != shape:
-                    raise ValueError(f"robust model {label} has {model.noutputs} outputs and {model.ninputs} inputs; "
-                                     f"every model needs the nominal plant's {shape[0]} and {shape[1]}")
+                    raise ValueError(
+                        f"robust model {label} has {model.noutputs} outputs and {model.ninputs} inputs; "
+                        f"every model needs the nominal plant's {shape[0]} and {shape[1]}"
+                    )
         if not self.loops:
             raise ValueError("a problem needs at least one loop")
         if not self.scenarios:
@@ -389,8 +405,10 @@ class Problem:
             raise ValueError("each plant output and input may be paired with at most one loop")
         for lp in self.loops:
             if not (0 <= lp.output < self.plant.noutputs and 0 <= lp.input < self.plant.ninputs):
-                raise ValueError(f"loop {lp.name} pairs output {lp.output} and input {lp.input}, outside the plant's "
-                                 f"{self.plant.noutputs} outputs and {self.plant.ninputs} inputs")
+                raise ValueError(
+                    f"loop {lp.name} pairs output {lp.output} and input {lp.input}, outside the plant's "
+                    f"{self.plant.noutputs} outputs and {self.plant.ninputs} inputs"
+                )
 
     @property
     def models(self) -> tuple[Plant, ...]:
@@ -419,7 +437,7 @@ class Problem:
 
     @property
     def samples(self) -> int:
-        return int(math.ceil(self.horizon / self.step)) + 1
+        return math.ceil(self.horizon / self.step) + 1
 
     def reference_size(self, loop: int) -> float:
         """The reference step size of a loop (first reference scenario on it; 1 if none)."""

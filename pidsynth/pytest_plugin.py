@@ -59,12 +59,23 @@ _CACHE_KEY = pytest.StashKey[dict]()
 
 def pytest_addoption(parser: pytest.Parser) -> None:
     group = parser.getgroup("pidsynth", "pidsynth constraint checks")
-    group.addoption("--pidsynth-specs", action="store", default=None, metavar="GLOB",
-                    help=f"spec files to collect (default {DEFAULT_GLOB!r}, or the ini value pidsynth_specs)")
-    group.addoption("--pidsynth-mode", action="store", default=None, choices=MODES,
-                    help="check: re-verify stored controllers (default); synthesize: optimize, then check")
-    parser.addini("pidsynth_specs", f"glob of pidsynth spec files to collect (default {DEFAULT_GLOB})",
-                  default=DEFAULT_GLOB)
+    group.addoption(
+        "--pidsynth-specs",
+        action="store",
+        default=None,
+        metavar="GLOB",
+        help=f"spec files to collect (default {DEFAULT_GLOB!r}, or the ini value pidsynth_specs)",
+    )
+    group.addoption(
+        "--pidsynth-mode",
+        action="store",
+        default=None,
+        choices=MODES,
+        help="check: re-verify stored controllers (default); synthesize: optimize, then check",
+    )
+    parser.addini(
+        "pidsynth_specs", f"glob of pidsynth spec files to collect (default {DEFAULT_GLOB})", default=DEFAULT_GLOB
+    )
     parser.addini("pidsynth_mode", "check or synthesize (default check)", default="check")
 
 
@@ -113,7 +124,7 @@ def _cached(config: pytest.Config, path: Path, mode: str) -> Any:
     if key not in cache:
         try:
             cache[key] = _compute(path, mode)
-        except Exception as exc:  # noqa: BLE001 -- remembered, so every item of the spec reports it
+        except Exception as exc:
             cache[key] = exc
     value = cache[key]
     if isinstance(value, Exception):
@@ -230,12 +241,16 @@ class RequirementItem(pytest.Item):
     def runtest(self) -> None:
         outcome = _cached(self.config, self.path, self.mode)
         if outcome is _NO_DESIGN:
-            pytest.skip(f"{self.path.name} stores no controller (add loop gains or check.result, "
-                        "or use --pidsynth-mode synthesize)")
+            pytest.skip(
+                f"{self.path.name} stores no controller (add loop gains or check.result, "
+                "or use --pidsynth-mode synthesize)"
+            )
         results = outcome.verdict.requirements
         if len(results) <= self.index:
-            raise RequirementFailed(f"the verifier returned {len(results)} results, expected more than "
-                                    f"{self.index}; the spec changed during the session?")
+            raise RequirementFailed(
+                f"the verifier returned {len(results)} results, expected more than "
+                f"{self.index}; the spec changed during the session?"
+            )
         finding = finding_of(results[self.index], self.label, outcome.problem, worst_model(outcome, self.index))
         text = describe_finding(finding)
         if not finding.met and finding.hard:

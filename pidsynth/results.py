@@ -18,6 +18,7 @@ and ``monte_carlo`` (``null`` or ``count``, ``seed``, ``met``, ``fraction_met``,
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -55,13 +56,27 @@ def _requirement_row(r: RequirementResult) -> dict[str, Any]:
 
 
 def _gains_row(name: str, structure: str, g: PIDGains) -> dict[str, Any]:
-    return {"name": name, "structure": structure, "kp": g.kp, "ki": g.ki, "kd": g.kd, "tf": g.tf,
-            "ti": g.ti, "td": g.td, "b": g.b, "c": g.c}
+    return {
+        "name": name,
+        "structure": structure,
+        "kp": g.kp,
+        "ki": g.ki,
+        "kd": g.kd,
+        "tf": g.tf,
+        "ti": g.ti,
+        "td": g.td,
+        "b": g.b,
+        "c": g.c,
+    }
 
 
 def _verdict(v: Verdict) -> dict[str, Any]:
-    return {"met": v.met, "stable": v.stable, "objective": v.objective,
-            "requirements": [_requirement_row(r) for r in v.requirements]}
+    return {
+        "met": v.met,
+        "stable": v.stable,
+        "objective": v.objective,
+        "requirements": [_requirement_row(r) for r in v.requirements],
+    }
 
 
 def _robust(result: SynthesisResult) -> dict[str, Any] | None:
@@ -74,13 +89,31 @@ def _robust(result: SynthesisResult) -> dict[str, Any] | None:
         "met_on_all": rb.met_on_all,
         "models": [{"label": m.label, **_verdict(m.verdict)} for m in rb.models],
         "worst_models": list(rb.worst_models),
-        "monte_carlo": None if mc is None else {
-            "count": mc.count, "seed": mc.seed, "met": mc.met, "fraction_met": mc.fraction_met,
+        "monte_carlo": None
+        if mc is None
+        else {
+            "count": mc.count,
+            "seed": mc.seed,
+            "met": mc.met,
+            "fraction_met": mc.fraction_met,
             "failed_models": list(mc.failed_models),
-            "worst": [{"name": w.name, "loop": w.loop, "scenario": w.scenario, "limit": w.limit,
-                       "measured": w.measured, "margin": w.margin, "met": w.met, "hard": w.hard, "model": w.model,
-                       "unit": w.unit, "limit_display": w.limit_display, "measured_display": w.measured_display}
-                      for w in mc.worst],
+            "worst": [
+                {
+                    "name": w.name,
+                    "loop": w.loop,
+                    "scenario": w.scenario,
+                    "limit": w.limit,
+                    "measured": w.measured,
+                    "margin": w.margin,
+                    "met": w.met,
+                    "hard": w.hard,
+                    "model": w.model,
+                    "unit": w.unit,
+                    "limit_display": w.limit_display,
+                    "measured_display": w.measured_display,
+                }
+                for w in mc.worst
+            ],
         },
     }
 
@@ -106,10 +139,18 @@ def result_dict(result: SynthesisResult, *, exports: dict[str, Any] | None = Non
         "form": "u_k = sum_j br_j r_(k-j) - sum_j by_j y_(k-j) - sum_(i>=1) a_i u_(k-i)",
         "plant_model": plant.discretize(p.step).delay_method,
         "loops": [
-            {"name": lp.name, "br": list(rec.br), "by": list(rec.by), "a": list(rec.a),
-             "b": list(rec.by) if rec.is_one_dof else None, "one_dof": rec.is_one_dof}
+            {
+                "name": lp.name,
+                "br": list(rec.br),
+                "by": list(rec.by),
+                "a": list(rec.a),
+                "b": list(rec.by) if rec.is_one_dof else None,
+                "one_dof": rec.is_one_dof,
+            }
             for lp, rec in zip(p.loops, recs)
-        ] if p.dt is not None else [],
+        ]
+        if p.dt is not None
+        else [],
     }
     data = {
         "schema": SCHEMA,
@@ -118,10 +159,14 @@ def result_dict(result: SynthesisResult, *, exports: dict[str, Any] | None = Non
         "met": result.met,
         "plant": {
             "name": plant.name,
-            "inputs": list(plant.input_names), "outputs": list(plant.output_names),
-            "input_units": list(plant.input_units), "output_units": list(plant.output_units),
-            "input_delay": list(plant.input_delay), "output_delay": list(plant.output_delay),
-            "delay_model": plant.delay_model, "states": plant.nstates,
+            "inputs": list(plant.input_names),
+            "outputs": list(plant.output_names),
+            "input_units": list(plant.input_units),
+            "output_units": list(plant.output_units),
+            "input_delay": list(plant.input_delay),
+            "output_delay": list(plant.output_delay),
+            "delay_model": plant.delay_model,
+            "states": plant.nstates,
         },
         "horizon": p.horizon,
         "loops": loops,
@@ -142,7 +187,9 @@ def result_dict(result: SynthesisResult, *, exports: dict[str, Any] | None = Non
         },
         "baselines": [
             {
-                "rule": b.rule, "source": b.source, "notes": list(b.notes),
+                "rule": b.rule,
+                "source": b.source,
+                "notes": list(b.notes),
                 "loops": [_gains_row(lp.name, lp.structure.value, g) for lp, g in zip(p.loops, b.gains)],
                 **_verdict(b.verdict),
             }
@@ -172,10 +219,8 @@ def write_atomic(path: Path, text: str) -> None:
         os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     except BaseException:
-        try:
+        with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
-        except FileNotFoundError:
-            pass
         raise
 
 
@@ -190,14 +235,18 @@ def _fmt(value: float | None, digits: int = 4) -> str:
 def summary_text(result: SynthesisResult, *, exports: dict[str, Any] | None = None) -> str:
     """A plain-text summary: verdict, gains, requirements, baselines, solver (and code exports, if given)."""
     p = result.problem
+    verdict_text = "every requirement verified as met" if result.met else "NOT all requirements met"
     lines = [
         f"pidsynth result: {p.name}",
-        f"status: {result.status} ({'every requirement verified as met' if result.met else 'NOT all requirements met'})",
+        f"status: {result.status} ({verdict_text})",
         "",
         "gains (parallel form, C(s) = kp + ki/s + kd s/(tf s + 1)):",
     ]
     for lp, g in zip(p.loops, result.gains):
-        lines.append(f"  {lp.name:8s} {lp.structure.value:4s} kp={_fmt(g.kp, 6)} ki={_fmt(g.ki, 6)} kd={_fmt(g.kd, 6)} tf={_fmt(g.tf, 6)} s")
+        lines.append(
+            f"  {lp.name:8s} {lp.structure.value:4s} kp={_fmt(g.kp, 6)} ki={_fmt(g.ki, 6)}"
+            f" kd={_fmt(g.kd, 6)} tf={_fmt(g.tf, 6)} s"
+        )
     lines += ["", "requirements (verified | solver's claim):"]
     for r in result.verdict.requirements:
         req = r.requirement
@@ -225,8 +274,11 @@ def summary_text(result: SynthesisResult, *, exports: dict[str, Any] | None = No
         f"start '{result.solver.start_point}'",
     ]
     if exports is not None and exports.get("requested"):
-        lines.append(f"code exports: {', '.join(exports['written'])}" if exports["skipped"] is None
-                     else f"code exports: none ({exports['skipped']})")
+        lines.append(
+            f"code exports: {', '.join(exports['written'])}"
+            if exports["skipped"] is None
+            else f"code exports: none ({exports['skipped']})"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -234,24 +286,34 @@ def _robust_lines(result: SynthesisResult) -> list[str]:
     rb = result.robust
     if rb is None:
         return []
-    lines = ["", f"robust design ({rb.objective}-case objective) on {len(rb.models)} models "
-                 f"(the requirement rows above are each requirement's worst model):"]
+    lines = [
+        "",
+        f"robust design ({rb.objective}-case objective) on {len(rb.models)} models "
+        f"(the requirement rows above are each requirement's worst model):",
+    ]
     for m in rb.models:
         failed = sorted({f"{r.name}[{r.loop}]" if r.loop else r.name for r in m.verdict.failed() if r.hard})
         verdict = "meets all" if m.verdict.met else "fails " + ", ".join(failed)
         lines.append(f"  {m.label:28s} objective {_fmt(m.verdict.objective)}  {verdict}")
-    worst = [f"{r.name}" + (f"[{r.loop}]" if r.loop else "") + f" -> {label}"
-             for r, label in zip(result.verdict.requirements, rb.worst_models)]
+    worst = [
+        f"{r.name}" + (f"[{r.loop}]" if r.loop else "") + f" -> {label}"
+        for r, label in zip(result.verdict.requirements, rb.worst_models)
+    ]
     lines.append("  worst model per requirement: " + ", ".join(worst))
     mc = rb.monte_carlo
     if mc is not None:
-        lines += ["", f"Monte Carlo check on {mc.count} models not used in the optimization (seed {mc.seed}): "
-                      f"{mc.met} of {mc.count} meet every requirement ({100 * mc.fraction_met:.1f} %)"]
+        lines += [
+            "",
+            f"Monte Carlo check on {mc.count} models not used in the optimization (seed {mc.seed}): "
+            f"{mc.met} of {mc.count} meet every requirement ({100 * mc.fraction_met:.1f} %)",
+        ]
         for w in mc.worst:
             where = f"{w.loop or 'all'}" + (f" / {w.scenario}" if w.scenario else "")
             mark = "PASS" if w.met else "FAIL"
-            lines.append(f"  [{mark}] {w.name:20s} {where:24s} worst {_fmt(w.measured_display)} {w.unit:4s} "
-                         f"(limit {_fmt(w.limit_display)}) on {w.model}")
+            lines.append(
+                f"  [{mark}] {w.name:20s} {where:24s} worst {_fmt(w.measured_display)} {w.unit:4s} "
+                f"(limit {_fmt(w.limit_display)}) on {w.model}"
+            )
     return lines
 
 

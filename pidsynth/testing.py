@@ -120,8 +120,10 @@ def _load(spec: object) -> Any:
         return spec
     if isinstance(spec, (str, Path)):
         return load_spec(spec)
-    raise TypeError(f"expected a Spec or the path of a spec file, found {type(spec).__name__}; "
-                    "load one with pidsynth.spec.load_spec")
+    raise TypeError(
+        f"expected a Spec or the path of a spec file, found {type(spec).__name__}; "
+        "load one with pidsynth.spec.load_spec"
+    )
 
 
 def _result_path(spec: Any) -> Path:
@@ -133,23 +135,33 @@ def _result_path(spec: Any) -> Path:
     return base / written
 
 
-def _gains_from_rows(rows: Sequence[Mapping[str, Any]], loops: Sequence[Any], where: str,
-                     spec: Any | None = None) -> tuple[PIDGains, ...]:
+def _gains_from_rows(
+    rows: Sequence[Mapping[str, Any]], loops: Sequence[Any], where: str, spec: Any | None = None
+) -> tuple[PIDGains, ...]:
     by_name = {str(row.get("name")): row for row in rows}
     gains = []
     for lp in loops:
         row = by_name.get(lp.name)
         if row is None:
-            message = (f"{where} has no gains for loop {lp.name!r} (it has {', '.join(sorted(by_name)) or 'none'}); "
-                       "rerun 'pidsynth run' for this spec or rename the loop")
+            message = (
+                f"{where} has no gains for loop {lp.name!r} (it has {', '.join(sorted(by_name)) or 'none'}); "
+                "rerun 'pidsynth run' for this spec or rename the loop"
+            )
             if spec is not None:
                 raise spec_error(spec, "check.result", message)
             raise SpecError(message)
         try:
             kd = float(row.get("kd") or 0.0)
-            gains.append(PIDGains(kp=float(row["kp"]), ki=float(row.get("ki") or 0.0), kd=kd,
-                                  tf=float(row.get("tf") or 0.0) if kd else 0.0,
-                                  b=float(row.get("b", 1.0)), c=float(row.get("c", 1.0))))
+            gains.append(
+                PIDGains(
+                    kp=float(row["kp"]),
+                    ki=float(row.get("ki") or 0.0),
+                    kd=kd,
+                    tf=float(row.get("tf") or 0.0) if kd else 0.0,
+                    b=float(row.get("b", 1.0)),
+                    c=float(row.get("c", 1.0)),
+                )
+            )
         except (KeyError, TypeError, ValueError) as exc:
             raise SpecError(f"{where}: loop {lp.name!r} needs numbers kp, ki, kd, tf: {exc}") from exc
     return tuple(gains)
@@ -172,8 +184,11 @@ def stored_design(spec: object) -> tuple[tuple[PIDGains, ...], str]:
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
         except OSError as exc:
-            raise spec_error(spec, "check.result", f"cannot read {path}: {exc.strerror or exc}; "
-                                                   "write it with 'pidsynth run SPEC --out DIR'") from exc
+            raise spec_error(
+                spec,
+                "check.result",
+                f"cannot read {path}: {exc.strerror or exc}; write it with 'pidsynth run SPEC --out DIR'",
+            ) from exc
         except json.JSONDecodeError as exc:
             raise spec_error(spec, "check.result", f"{path} is not JSON ({exc.msg} at line {exc.lineno})") from exc
         rows = data.get("loops") if isinstance(data, dict) else None
@@ -182,9 +197,12 @@ def stored_design(spec: object) -> tuple[tuple[PIDGains, ...], str]:
         return _gains_from_rows(rows, resolved.loops, str(path), spec), str(path)
     missing = [lp.name for lp in resolved.loops if lp.spec.gains is None]
     if missing:
-        raise spec_error(spec, "controller.loops",
-                         f"check mode needs a stored controller: loop(s) {', '.join(missing)} have no 'gains'; "
-                         "add 'gains: {kp: ..., ki: ..., kd: ...}' to every loop or 'check: {result: result.json}'")
+        raise spec_error(
+            spec,
+            "controller.loops",
+            f"check mode needs a stored controller: loop(s) {', '.join(missing)} have no 'gains'; "
+            "add 'gains: {kp: ..., ki: ..., kd: ...}' to every loop or 'check: {result: result.json}'",
+        )
     return tuple(lp.stored_gains for lp in resolved.loops), "stored gains"
 
 
@@ -241,8 +259,19 @@ def finding_of(r: Any, name: str | None = None, problem: Any | None = None, mode
             if lp.name == r.loop:
                 unit = problem.plant.input_units[lp.input] or ""
     margin = (limit - measured) if req.upper else (measured - limit)
-    return Finding(name or r.name, r.loop, r.scenario, measured, limit, unit, bool(req.upper), bool(r.met),
-                   bool(r.hard), margin, model)
+    return Finding(
+        name or r.name,
+        r.loop,
+        r.scenario,
+        measured,
+        limit,
+        unit,
+        bool(req.upper),
+        bool(r.met),
+        bool(r.hard),
+        margin,
+        model,
+    )
 
 
 def _finding_from_row(row: Mapping[str, Any]) -> Finding:
@@ -251,7 +280,6 @@ def _finding_from_row(row: Mapping[str, Any]) -> Finding:
             return math.nan
         return float(value)  # "inf" strings of result.json parse as floats
 
-
     measured, limit = number(row.get("measured_display")), number(row.get("limit_display"))
     kind = REQUIREMENT_TYPES.get(str(row.get("name")))
     upper = bool(kind.upper) if kind is not None else measured > limit
@@ -259,8 +287,18 @@ def _finding_from_row(row: Mapping[str, Any]) -> Finding:
     if math.isnan(margin):
         margin = number(row.get("margin"))
     met = bool(row.get("met"))
-    return Finding(str(row.get("name")), row.get("loop"), row.get("scenario"), measured, limit,
-                   str(row.get("unit") or ""), upper, met, bool(row.get("hard", True)), margin)
+    return Finding(
+        str(row.get("name")),
+        row.get("loop"),
+        row.get("scenario"),
+        measured,
+        limit,
+        str(row.get("unit") or ""),
+        upper,
+        met,
+        bool(row.get("hard", True)),
+        margin,
+    )
 
 
 def findings(result: object, spec: object | None = None) -> tuple[Finding, ...]:
@@ -278,8 +316,10 @@ def findings(result: object, spec: object | None = None) -> tuple[Finding, ...]:
     data = _result_data(result)
     rows = data.get("requirements")
     if not isinstance(rows, list):
-        raise ValueError("expected a pidsynth result.json with a 'requirements' list; "
-                         f"found keys {', '.join(map(str, data)) or 'none'}")
+        raise ValueError(
+            "expected a pidsynth result.json with a 'requirements' list; "
+            f"found keys {', '.join(map(str, data)) or 'none'}"
+        )
     return tuple(_finding_from_row(row) for row in rows)
 
 
@@ -293,10 +333,13 @@ def _result_data(result: object) -> Mapping[str, Any]:
         try:
             return json.loads(path.read_text(encoding="utf-8"))
         except OSError as exc:
-            raise FileNotFoundError(f"cannot read the result {path}: {exc.strerror or exc}; "
-                                    "pass a result.json, its directory, a SynthesisResult or a spec file") from exc
-    raise TypeError(f"expected a SynthesisResult, CheckResult, Verdict, result.json path or dict, "
-                    f"found {type(result).__name__}")
+            raise FileNotFoundError(
+                f"cannot read the result {path}: {exc.strerror or exc}; "
+                "pass a result.json, its directory, a SynthesisResult or a spec file"
+            ) from exc
+    raise TypeError(
+        f"expected a SynthesisResult, CheckResult, Verdict, result.json path or dict, found {type(result).__name__}"
+    )
 
 
 def _reverify(result: object, spec: object) -> tuple[Any, Any]:
@@ -304,8 +347,10 @@ def _reverify(result: object, spec: object) -> tuple[Any, Any]:
     spec = _load(spec)
     problem = problem_from_spec(spec)
     if isinstance(result, (SynthesisResult, CheckResult)):
-        rows = [{"name": lp.name, "kp": g.kp, "ki": g.ki, "kd": g.kd, "tf": g.tf, "b": g.b, "c": g.c}
-                for lp, g in zip(result.problem.loops, result.gains)]
+        rows = [
+            {"name": lp.name, "kp": g.kp, "ki": g.ki, "kd": g.kd, "tf": g.tf, "b": g.b, "c": g.c}
+            for lp, g in zip(result.problem.loops, result.gains)
+        ]
         where = "the result"
     else:
         rows = _result_data(result).get("loops") or []
@@ -334,8 +379,10 @@ def describe_finding(f: Finding) -> str:
     if f.model is not None:
         where += f" on model {f.model}"
     soft = "" if f.hard else " [soft]"
-    return (f"{f.loop or 'all loops'}: {f.name} {_number(f.measured)}{unit} {op} limit "
-            f"{_number(f.limit)}{unit}{where}{soft}")
+    return (
+        f"{f.loop or 'all loops'}: {f.name} {_number(f.measured)}{unit} {op} limit "
+        f"{_number(f.limit)}{unit}{where}{soft}"
+    )
 
 
 def assert_meets(result: object, spec: object | None = None) -> None:

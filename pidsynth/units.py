@@ -93,13 +93,14 @@ def parse_quantity(value: object, dimension: str) -> float:
         try:
             result = float(value)
         except OverflowError:
-            raise ValueError(f"expected a finite {dimension}, found an integer too large for double precision") from None
+            raise ValueError(
+                f"expected a finite {dimension}, found an integer too large for double precision"
+            ) from None
     elif isinstance(value, str):
         match = _QUANTITY.match(value)
         if match is None:
             raise ValueError(
-                f"expected a number with a {dimension} unit such as "
-                f"'{_example(dimension)}', found {value!r}"
+                f"expected a number with a {dimension} unit such as '{_example(dimension)}', found {value!r}"
             )
         number, unit = match.groups()
         if unit not in _UNITS:

@@ -42,4 +42,6 @@ FEATURES = [
 
 def all_loops() -> list[tuple[str, ExportLoop]]:
     """Every gain case with every feature set, as (id, loop)."""
-    return [(f"{cid}-{fid}", make_loop(cid, f"{cid}_{fid}", **feat)) for cid, _, _ in GAIN_CASES for fid, feat in FEATURES]
+    return [
+        (f"{cid}-{fid}", make_loop(cid, f"{cid}_{fid}", **feat)) for cid, _, _ in GAIN_CASES for fid, feat in FEATURES
+    ]

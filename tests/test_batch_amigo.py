@@ -59,10 +59,13 @@ def test_amigo_gains_follow_the_published_formulas(rows) -> None:
     assert (g1.amigo_gains.kp, g1.amigo_gains.ki) == pytest.approx(_amigo_pi_fopdt(1.0, 10.0, 1.0), rel=1e-3)
 
 
-@pytest.mark.parametrize(("family", "value", "expected"), [
-    ("G6", 0.1, (0.45 / 1.0, 0.45 / 8.0, 0.45 * 0.5)),  # PID, integrating: kp = 0.45/(Kv L), Ti = 8 L, Td = 0.5 L
-    ("G6", 1.0, (0.45, 0.45 / 8.0, 0.225)),
-])
+@pytest.mark.parametrize(
+    ("family", "value", "expected"),
+    [
+        ("G6", 0.1, (0.45 / 1.0, 0.45 / 8.0, 0.45 * 0.5)),  # PID, integrating: kp = 0.45/(Kv L), Ti = 8 L, Td = 0.5 L
+        ("G6", 1.0, (0.45, 0.45 / 8.0, 0.225)),
+    ],
+)
 def test_amigo_pid_for_integrating_plants(family: str, value: float, expected: tuple) -> None:
     gains, model = amigo_gains(batch_plant(family, value).plant, "pid")
     assert (gains.kp, gains.ki, gains.kd) == pytest.approx(expected, rel=1e-9)
@@ -72,8 +75,9 @@ def test_amigo_pid_for_integrating_plants(family: str, value: float, expected: t
 
 def _row(amigo_ms: float, no_worse: bool | None, met: bool = True) -> AmigoRow:
     g = PIDGains(1.0, 0.5)
-    return AmigoRow("G1 T=1", "G1", "pi", g, 2.0, 1.4, met, g, 3.0, amigo_ms, amigo_ms <= 1.4, no_worse, 1.0,
-                    "amigo", "FOPDT")
+    return AmigoRow(
+        "G1 T=1", "G1", "pi", g, 2.0, 1.4, met, g, 3.0, amigo_ms, amigo_ms <= 1.4, no_worse, 1.0, "amigo", "FOPDT"
+    )
 
 
 def test_table_says_where_amigo_exceeds_ms_and_where_the_optimum_is_worse() -> None:
@@ -97,12 +101,15 @@ def test_cli_writes_the_table_csv_and_json(tmp_path, capsys) -> None:
     assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary files left
 
 
-@pytest.mark.parametrize(("args", "message"), [
-    (["--structure", "pd"], "expected pi or pid"),
-    (["--ms", "0.8"], "Ms must be a number > 1"),
-    (["--plants", "G7:1"], "unknown test-batch family"),
-    (["--plants", "G1"], "FAMILY:VALUE"),
-])
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--structure", "pd"], "expected pi or pid"),
+        (["--ms", "0.8"], "Ms must be a number > 1"),
+        (["--plants", "G7:1"], "unknown test-batch family"),
+        (["--plants", "G1"], "FAMILY:VALUE"),
+    ],
+)
 def test_cli_bad_input_exits_2(args: list[str], message: str, capsys) -> None:
     code = main(["batch", "amigo", *args, "--quiet"])
     captured = capsys.readouterr()

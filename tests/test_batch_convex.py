@@ -79,8 +79,24 @@ def test_both_methods_meet_ms_and_agree_on_the_optimum(batch_run, index):
 
 
 def _row(label: str, ki_convex: float, ki_nlp: float, met: bool = True) -> ComparisonRow:
-    return ComparisonRow(label, "pi", PIDGains(0.5, ki_convex), 7, 0.2, 1.4, 2.0, met, PIDGains(0.5, ki_nlp), 40,
-                         1.0, 3.0, 1.399, 2.01, True, "amigo")
+    return ComparisonRow(
+        label,
+        "pi",
+        PIDGains(0.5, ki_convex),
+        7,
+        0.2,
+        1.4,
+        2.0,
+        met,
+        PIDGains(0.5, ki_nlp),
+        40,
+        1.0,
+        3.0,
+        1.399,
+        2.01,
+        True,
+        "amigo",
+    )
 
 
 def test_table_and_files_from_rows():
@@ -107,12 +123,15 @@ def test_comparison_problem_is_the_max_ki_problem():
     assert problem.loops[0].filter_ratio == 10.0 and problem.loops[0].structure.value == "pid"
 
 
-@pytest.mark.parametrize("args, match", [
-    (["--structure", "pd"], "--structure must be pi or pid"),
-    (["--ms", "0.9"], "--ms must be a sensitivity peak"),
-    (["--family", "G7"], "unknown test-batch families G7"),
-    (["--subset", "--family", "G2,G3", "--limit", "0"], ""),
-])
+@pytest.mark.parametrize(
+    "args, match",
+    [
+        (["--structure", "pd"], "--structure must be pi or pid"),
+        (["--ms", "0.9"], "--ms must be a sensitivity peak"),
+        (["--family", "G7"], "unknown test-batch families G7"),
+        (["--subset", "--family", "G2,G3", "--limit", "0"], ""),
+    ],
+)
 def test_cli_bad_input(args, match, capsys, tmp_path):
     code = main(["batch", "convex", "--out", str(tmp_path), *args])
     assert code == 2
@@ -121,10 +140,42 @@ def test_cli_bad_input(args, match, capsys, tmp_path):
 
 
 def test_table_flags_a_convex_filter_off_the_ratio():
-    on = ComparisonRow("a", "pid", PIDGains(1.0, 1.0, 0.5, 0.05), 9, 0.4, 1.4, 5.5, True,
-                       PIDGains(1.0, 1.0, 0.5, 0.05), 40, 1.0, 2.0, 1.4, 5.6, True, "amigo")
-    off = ComparisonRow("b", "pid", PIDGains(1.0, 1.0, 0.5, 0.1), 9, 0.4, 1.4, 5.5, True,
-                        PIDGains(1.0, 1.0, 0.5, 0.05), 40, 1.0, 2.0, 1.4, 5.6, True, "amigo")
+    on = ComparisonRow(
+        "a",
+        "pid",
+        PIDGains(1.0, 1.0, 0.5, 0.05),
+        9,
+        0.4,
+        1.4,
+        5.5,
+        True,
+        PIDGains(1.0, 1.0, 0.5, 0.05),
+        40,
+        1.0,
+        2.0,
+        1.4,
+        5.6,
+        True,
+        "amigo",
+    )
+    off = ComparisonRow(
+        "b",
+        "pid",
+        PIDGains(1.0, 1.0, 0.5, 0.1),
+        9,
+        0.4,
+        1.4,
+        5.5,
+        True,
+        PIDGains(1.0, 1.0, 0.5, 0.05),
+        40,
+        1.0,
+        2.0,
+        1.4,
+        5.6,
+        True,
+        "amigo",
+    )
     assert on.convex_on_ratio and not off.convex_on_ratio  # N = 10: tf = kd/(10 kp) = 0.05 s
     lines = format_comparison_table((on, off)).splitlines()
     assert "not kd/(kp N)" not in lines[2] and "convex tf 0.1 s is not kd/(kp N)" in lines[3]

@@ -45,10 +45,11 @@ def test_the_baselines_grid_margins_follow_python_controls_conventions():
     w = np.logspace(-1, 3, 2000)
     s = 1j * w
     bench = _bench()
-    for L in (2.0 * np.exp(-1.2 * s) / (s * (s + 1)),  # PM about -47 deg; GM about 0.48, the nearest to 1
-              30.0 * (s + 1) ** 2 / (s**3 * (s / 20 + 1))):  # PM about 38 deg; GM about 0.019 (< 1)
+    for L in (
+        2.0 * np.exp(-1.2 * s) / (s * (s + 1)),  # PM about -47 deg; GM about 0.48, the nearest to 1
+        30.0 * (s + 1) ** 2 / (s**3 * (s / 20 + 1)),
+    ):  # PM about 38 deg; GM about 0.019 (< 1)
         pm, gm = bench._grid_margins(w, L, None)
         want_gm, want_pm, *_ = control.stability_margins(control.frd(L, w))
         assert math.degrees(pm) == pytest.approx(want_pm, abs=0.05)
         assert gm == pytest.approx(want_gm, rel=1e-2)
-

@@ -78,9 +78,14 @@ def test_every_ipopt_call_of_a_solve_runs_on_one_thread(monkeypatch):
     fake = FakeOpenBLAS(2)
     monkeypatch.setattr(blas, "casadi_openblas", lambda: fake)
     problem = Problem(
-        plant=Plant.from_tf([1.0], [1.0, 1.0], delay=1.0), loops=(LoopConfig("y", 0, 0, "pi"),),
-        scenarios=(Scenario("step", "reference_step", 1.0, loop=0),), requirements=(Overshoot(0.05),),
-        objective=Objective(), horizon=20.0, dt=0.05, solver=SolverOptions(),
+        plant=Plant.from_tf([1.0], [1.0, 1.0], delay=1.0),
+        loops=(LoopConfig("y", 0, 0, "pi"),),
+        scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
+        requirements=(Overshoot(0.05),),
+        objective=Objective(),
+        horizon=20.0,
+        dt=0.05,
+        solver=SolverOptions(),
     )
     start = [PIDGains(kp=0.3, ki=0.3)]
     nlp = SynthesisNLP(problem, start)

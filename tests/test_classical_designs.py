@@ -98,7 +98,8 @@ def test_margins_agree_with_python_control(structure: str, pm: float | None, gm:
     gm_abs, measured_pm = margins(ideal_controller(design.gains) * G_533)
     gm_db = 20 * math.log10(gm_abs) if math.isfinite(gm_abs) else math.inf
     assert design.phase_margin == pytest.approx(measured_pm, abs=1e-3)
-    assert design.gain_margin == pytest.approx(gm_db, abs=1e-3) or math.isinf(design.gain_margin) and math.isinf(gm_db)
+    both_infinite = math.isinf(design.gain_margin) and math.isinf(gm_db)
+    assert both_infinite or design.gain_margin == pytest.approx(gm_db, abs=1e-3)
     if design.binding == "phase_margin":
         assert measured_pm == pytest.approx(pm, abs=1e-3)
         assert gm is None or gm_db >= gm - 1e-6
@@ -214,7 +215,9 @@ def test_seed_542_pi_with_the_exact_dominant_pole() -> None:
     assert design.controller_zero == pytest.approx(-(9.0 + omega_d**2) / 5.0, rel=1e-9)
     assert design.gains.kp == pytest.approx(1.0, rel=1e-9)
     assert design.gains.ki == pytest.approx((9.0 + omega_d**2) / 5.0, rel=1e-9)
-    closed = control.feedback(control.tf([design.gains.kp, design.gains.ki], [1.0, 0.0]) * control.tf([5.0], [1.0, 1.0]))
+    closed = control.feedback(
+        control.tf([design.gains.kp, design.gains.ki], [1.0, 0.0]) * control.tf([5.0], [1.0, 1.0])
+    )
     assert np.min(np.abs(control.poles(closed) - design.dominant_pole)) < 1e-9
     info = control.step_info(closed, T=np.linspace(0.0, 5.0, 10001), SettlingTimeThreshold=0.05)
     assert design.overshoot == pytest.approx(info["Overshoot"], abs=1e-3)
@@ -263,12 +266,27 @@ def test_damping_from_overshoot_matches_the_second_order_formula() -> None:
         (lambda: design_pi_root_locus(SPEED, 120.0, 1.0), "overshoot must be a percentage"),
         (lambda: design_pi_root_locus(SPEED, 5.0, -1.0), "settling_time must be a positive"),
         (lambda: design_pi_root_locus(SPEED, 5.0, 1.0, band=0.0), "band must be a percentage"),
-        (lambda: design_pi_root_locus(Plant.from_tf([1.0], [1.0, 4.0, 6.0, 4.0, 1.0]), 5.0, 0.5), "unstable|angle condition"),
+        (
+            lambda: design_pi_root_locus(Plant.from_tf([1.0], [1.0, 4.0, 6.0, 4.0, 1.0]), 5.0, 0.5),
+            "unstable|angle condition",
+        ),
         (lambda: design_pi_root_locus(Plant.from_tf([1.0], [1.0, 2.0, 2.0]), 5.0, 0.3), "angle condition"),
         (lambda: design_pi_root_locus(Plant.from_tf([1.0], [1.0, 4.0, 3.0]), 10.0, 2.0), "structure='p'"),
         (lambda: design_pi_root_locus(SPEED, 5.0, 1.0, dominant_pole=1 + 1j), "left half-plane"),
     ],
-    ids=["zeta", "delay", "no-crossing", "lightly-damped", "overshoot", "settling", "band", "high-order", "angle", "zero-at-origin", "pole"],
+    ids=[
+        "zeta",
+        "delay",
+        "no-crossing",
+        "lightly-damped",
+        "overshoot",
+        "settling",
+        "band",
+        "high-order",
+        "angle",
+        "zero-at-origin",
+        "pole",
+    ],
 )
 def test_root_locus_not_applicable(call, match: str) -> None:
     with pytest.raises(NotApplicableError, match=match):

@@ -70,8 +70,12 @@ def test_version():
 
 
 def test_python_dash_m_runs_the_same_cli():
-    done = subprocess.run([sys.executable, "-m", "pidsynth", "tune", "fopdt:K=2,T=1,L=0.2", "--rule", "zn-step",
-                           "--json"], capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-m", "pidsynth", "tune", "fopdt:K=2,T=1,L=0.2", "--rule", "zn-step", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["kp"] == pytest.approx(3.0)
 
@@ -88,15 +92,19 @@ def test_validate_ok(tmp_path):
     path = write(tmp_path, SPEC)
     result = invoke("validate", str(path))
     assert result.exit_code == 0, result.stderr
-    assert result.stdout.strip() == (f"{path}: ok (plant: 3 inputs, 3 outputs, 9 states; 3 loops, 3 scenarios, "
-                                     "2 requirements; sample time 100 us)")
+    assert result.stdout.strip() == (
+        f"{path}: ok (plant: 3 inputs, 3 outputs, 9 states; 3 loops, 3 scenarios, 2 requirements; sample time 100 us)"
+    )
 
 
 @pytest.mark.parametrize(
     ("text", "pattern"),
     [
         (SPEC.replace("sample_time: 0.1 ms", "sample_time: 0.1 parsec"), r"^spec.yaml:5:14: sample_time: unknown unit"),
-        (SPEC.replace("lags:", "lagz:"), r"^spec.yaml:4:5: plant.xytheta_stage.lagz: unknown key 'lagz'; did you mean 'lags'\?"),
+        (
+            SPEC.replace("lags:", "lagz:"),
+            r"^spec.yaml:4:5: plant.xytheta_stage.lagz: unknown key 'lagz'; did you mean 'lags'\?",
+        ),
         ("plant: [1, 2\n", r"^spec.yaml:2:1: YAML syntax error"),
         ("", r"^spec.yaml:1:1: the spec is empty"),
     ],
@@ -118,8 +126,20 @@ def test_plant_json_shape(tmp_path):
     result = invoke("plant", str(path), "--json")
     assert result.exit_code == 0, result.stderr
     data = json.loads(result.stdout)
-    for key in ("A", "B", "C", "D", "inputs", "outputs", "input_units", "output_units", "input_delay",
-                "output_delay", "sample_time", "states"):
+    for key in (
+        "A",
+        "B",
+        "C",
+        "D",
+        "inputs",
+        "outputs",
+        "input_units",
+        "output_units",
+        "input_delay",
+        "output_delay",
+        "sample_time",
+        "states",
+    ):
         assert key in data
     n = data["states"]
     assert n == 9  # six mechanical states and three amplifier lags
@@ -151,9 +171,14 @@ SEED_TUNING = [
     # the textbook chapter's example 5.3.1 (corrected): Kp = 1.2 T/(k L) = 3.0, Ti = 2L = 0.4, Td = L/2 = 0.1
     ("2*exp(-0.2*s)/(s+1)", "zn-step", {"kp": 3.0, "ti": 0.4, "td": 0.1}, {"K": 2.0, "T": 1.0, "L": 0.2}),
     ("fopdt:K=2,T=1,L=0.2", "zn-step", {"kp": 3.0, "ti": 0.4, "td": 0.1}, {"K": 2.0, "T": 1.0, "L": 0.2}),
-    # the textbook chapter's example 5.3.2 (corrected): Ku = 15, Tu = 2 pi/sqrt(50) = 0.8886, Kp = 9, Ti = 0.4443, Td = 0.1111
-    ("1/(s*(0.1*s+1)*(0.2*s+1))", "zn-ultimate", {"kp": 9.0, "ti": 0.4443, "td": 0.1111},
-     {"ku": 15.0, "tu": 2 * math.pi / math.sqrt(50)}),
+    # the textbook chapter's example 5.3.2 (corrected): Ku = 15, Tu = 2 pi/sqrt(50) = 0.8886,
+    # Kp = 9, Ti = 0.4443, Td = 0.1111
+    (
+        "1/(s*(0.1*s+1)*(0.2*s+1))",
+        "zn-ultimate",
+        {"kp": 9.0, "ti": 0.4443, "td": 0.1111},
+        {"ku": 15.0, "tu": 2 * math.pi / math.sqrt(50)},
+    ),
 ]
 
 
@@ -174,8 +199,7 @@ def test_tune_seed_examples(plant, rule, gains, model):
 
 
 def test_tune_pi_has_nulls_for_absent_terms():
-    data = json.loads(invoke("tune", "2*exp(-0.2*s)/(s+1)", "--rule", "zn-step", "--structure", "pi",
-                             "--json").stdout)
+    data = json.loads(invoke("tune", "2*exp(-0.2*s)/(s+1)", "--rule", "zn-step", "--structure", "pi", "--json").stdout)
     # Ziegler-Nichols 1942 PI: Kp = 0.9/a = 0.9/(2*0.2/1) = 2.25, Ti = L/0.3
     assert data["kp"] == pytest.approx(2.25) and data["ti"] == pytest.approx(0.2 / 0.3)
     assert data["kd"] is None and data["td"] is None and data["tf"] is None
@@ -199,17 +223,31 @@ def test_tune_human_table():
 @pytest.mark.parametrize(
     ("args", "pattern"),
     [
-        (("tune", "1/(s+q)", "--rule", "zn-step"), r"^pidsynth: error: unknown identifier 'q'.* at character 6 of '1/\(s\+q\)'$"),
+        (
+            ("tune", "1/(s+q)", "--rule", "zn-step"),
+            r"^pidsynth: error: unknown identifier 'q'.* at character 6 of '1/\(s\+q\)'$",
+        ),
         (("tune", "2*exp(-0.2*s)/(s+1)", "--rule", "zn-stepp"), r"^pidsynth: error: unknown tuning rule 'zn-stepp'"),
         (("tune", "2*exp(-0.2*s)/(s+1)", "--rule", "simc", "--lambda", "1"), r"--lambda is the IMC filter"),
         (("tune", "2*exp(-0.2*s)/(s+1)", "--rule", "zn-step", "--structure", "pii"), r"^pidsynth: error: "),
         (("analyze", "1/(s+1", "--json"), r"^pidsynth: error: "),
-        (("analyze", "1/(s+1)", "--controller", "pid:kp=3,tii=0.4"), r"--controller: unknown key 'tii'; did you mean 'ti'\?"),
+        (
+            ("analyze", "1/(s+1)", "--controller", "pid:kp=3,tii=0.4"),
+            r"--controller: unknown key 'tii'; did you mean 'ti'\?",
+        ),
         (("analyze", "1/(s+1)", "--sample-time", "5 kg"), r"--sample-time: unit 'kg' is a mass"),
         (("analyze", "1/(s+1)", "--method", "euler", "--sample-time", "0.1"), r"--method: expected tustin"),
     ],
-    ids=["bad-plant", "unknown-rule", "lambda-not-imc", "bad-structure", "unbalanced", "bad-controller",
-         "bad-sample-time", "bad-method"],
+    ids=[
+        "bad-plant",
+        "unknown-rule",
+        "lambda-not-imc",
+        "bad-structure",
+        "unbalanced",
+        "bad-controller",
+        "bad-sample-time",
+        "bad-method",
+    ],
 )
 def test_bad_input_is_one_line_exit_2(args, pattern):
     assert_bad_input(invoke(*args), pattern)
@@ -224,8 +262,9 @@ def test_internal_error_exit_3_and_debug(monkeypatch):
     monkeypatch.setattr(inspect_commands, "analyze_loop", broken)
     result = invoke("analyze", "1/(s+1)")
     assert result.exit_code == 3
-    assert result.stderr.strip() == ("pidsynth: internal error: ZeroDivisionError: boom "
-                                     "(rerun with --debug for the traceback)")
+    assert result.stderr.strip() == (
+        "pidsynth: internal error: ZeroDivisionError: boom (rerun with --debug for the traceback)"
+    )
     result = invoke("--debug", "analyze", "1/(s+1)")
     assert result.exit_code == 3 and "Traceback" in result.stderr and "ZeroDivisionError" in result.stderr
 
@@ -283,8 +322,13 @@ def _control_loop(num, den, gains):
 
 ANALYZE_CASES = [
     # (plant expression, controller string, num, den, (kp, ki, kd, tf))
-    ("1/(s*(0.1*s+1)*(0.2*s+1))", "pid:kp=9,ti=0.4443,td=0.1111,n=10", [1], [0.02, 0.3, 1, 0],
-     (9.0, 9.0 / 0.4443, 9.0 * 0.1111, 0.01111)),
+    (
+        "1/(s*(0.1*s+1)*(0.2*s+1))",
+        "pid:kp=9,ti=0.4443,td=0.1111,n=10",
+        [1],
+        [0.02, 0.3, 1, 0],
+        (9.0, 9.0 / 0.4443, 9.0 * 0.1111, 0.01111),
+    ),
     ("4/((0.1*s+1)*(0.2*s+1)*(0.5*s+1))", "pi:kp=1.5,ki=2", [4], [0.01, 0.17, 0.8, 1], (1.5, 2.0, 0.0, 0.0)),
     ("5/(s*(s+1))", "p:kp=0.1", [5], [1, 1, 0], (0.1, 0.0, 0.0, 0.0)),
 ]
@@ -362,15 +406,16 @@ def test_analyze_sampled_loop_uses_the_recurrence():
 
     # P(s) = 2/(s+1) sampled by ZOH at 0.1 s is 0.1903/(z - 0.9048) (the textbook chapter's example 4.7.1);
     # with the Tustin PI the closed-loop poles are those of python-control's sampled loop
-    data = json.loads(invoke("analyze", "2/(s+1)", "--controller", "pi:kp=1,ki=2", "--sample-time", "0.1",
-                             "--json").stdout)
+    data = json.loads(
+        invoke("analyze", "2/(s+1)", "--controller", "pi:kp=1,ki=2", "--sample-time", "0.1", "--json").stdout
+    )
     plant = control.sample_system(control.tf([2], [1, 1]), 0.1, method="zoh")
     # the textbook chapter's Tustin PI: C(z) = ((kp + ki T/2) z + (ki T/2 - kp)) / (z - 1)
     controller = control.tf([1 + 2 * 0.1 / 2, 2 * 0.1 / 2 - 1], [1, -1], 0.1)
     expected = control.feedback(controller * plant, 1).poles()
     poles = np.array([complex(*p) for p in data["closed_loop_poles"]])
     np.testing.assert_allclose(np.sort_complex(poles), np.sort_complex(expected), atol=1e-9)
-    gm, pm, wcg, wcp = control.margin(controller * plant)
+    _gm, pm, _wcg, _wcp = control.margin(controller * plant)
     assert data["margins"]["pm"] == pytest.approx(pm, rel=1e-4)
     assert data["pole_plane"] == "z" and data["sample_time"] == 0.1 and data["method"] == "tustin"
 

@@ -19,12 +19,28 @@ from pidsynth.spec import load_spec, parse_spec
 from pidsynth.testing import check
 
 
-@pytest.mark.parametrize(("plant", "loops", "dt", "kinds"), [
-    ("fopdt", 1, 0.01, {"stability", "overshoot", "settling_time", "phase_margin", "gain_margin", "ms"}),
-    ("expression", 1, None, {"stability", "overshoot", "settling_time", "phase_margin", "ms"}),
-    ("xytheta", 3, 2e-4, {"stability", "overshoot", "settling_time", "phase_margin", "gain_margin", "ms",
-                          "peak_control", "coupling"}),
-])
+@pytest.mark.parametrize(
+    ("plant", "loops", "dt", "kinds"),
+    [
+        ("fopdt", 1, 0.01, {"stability", "overshoot", "settling_time", "phase_margin", "gain_margin", "ms"}),
+        ("expression", 1, None, {"stability", "overshoot", "settling_time", "phase_margin", "ms"}),
+        (
+            "xytheta",
+            3,
+            2e-4,
+            {
+                "stability",
+                "overshoot",
+                "settling_time",
+                "phase_margin",
+                "gain_margin",
+                "ms",
+                "peak_control",
+                "coupling",
+            },
+        ),
+    ],
+)
 def test_init_writes_a_commented_spec_that_validates_and_resolves(tmp_path, capsys, plant, loops, dt, kinds):
     out = tmp_path / f"{plant}.pidsynth.yaml"
     assert main(["init", "--plant", plant, "--out", str(out)]) == 0
@@ -99,7 +115,10 @@ def test_fopdt_starter_runs_end_to_end(tmp_path):
 
     (loop,) = result["loops"]
     s = ct.tf("s")
-    L = (ct.c2d(loop["kp"] + loop["ki"] / s, 0.01, "tustin") * ct.c2d(2 / (s + 1), 0.01, "zoh")
-         * ct.tf([1], [1] + [0] * 20, 0.01))
+    L = (
+        ct.c2d(loop["kp"] + loop["ki"] / s, 0.01, "tustin")
+        * ct.c2d(2 / (s + 1), 0.01, "zoh")
+        * ct.tf([1], [1] + [0] * 20, 0.01)
+    )
     gm, pm, _, _ = ct.margin(L)
     assert 20 * math.log10(gm) >= 6 - 1e-3 and pm >= 45 - 0.05

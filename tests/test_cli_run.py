@@ -30,15 +30,26 @@ def test_demo_meets_every_requirement_verified(demo):
     assert result["schema"] == 1 and result["status"] == "met"
     assert result["requirements"] and all(r["met"] for r in result["requirements"])
     kinds = {r["name"] for r in result["requirements"]}
-    assert {"overshoot", "settling_time", "phase_margin", "gain_margin", "ms", "peak_control", "coupling",
-            "stability"} <= kinds
+    assert {
+        "overshoot",
+        "settling_time",
+        "phase_margin",
+        "gain_margin",
+        "ms",
+        "peak_control",
+        "coupling",
+        "stability",
+    } <= kinds
     assert (out / "summary.txt").read_text().startswith("pidsynth result:")
 
 
 def test_demo_records_the_exports_it_wrote(demo):
     _, result, out = demo
-    assert result["exports"] == {"requested": ["json", "c", "st", "python"],
-                                 "written": ["json", "c", "st", "python"], "skipped": None}
+    assert result["exports"] == {
+        "requested": ["json", "c", "st", "python"],
+        "written": ["json", "c", "st", "python"],
+        "skipped": None,
+    }
     assert (out / "export").is_dir() and any((out / "export").iterdir())
     assert "code exports: json, c, st, python" in (out / "summary.txt").read_text()
 
@@ -57,8 +68,10 @@ def test_exported_coefficients_reproduce_the_verified_overshoot(demo):
     spec = load_spec(packaged_spec_path())
     plant = build_plant(spec)
     dt = result["discrete"]["sample_time"]
-    recs = [Recurrence(tuple(lp["br"]), tuple(lp["by"]), tuple(lp["a"]), dt, result["discrete"]["method"])
-            for lp in result["discrete"]["loops"]]
+    recs = [
+        Recurrence(tuple(lp["br"]), tuple(lp["by"]), tuple(lp["a"]), dt, result["discrete"]["method"])
+        for lp in result["discrete"]["loops"]
+    ]
     pairing = [(plant.output_names.index(lp["output"]), plant.input_names.index(lp["input"])) for lp in result["loops"]]
     cl = discrete_closed_loop(plant.discretize(dt), recs, pairing)
     assert cl.spectral_radius() < 1
@@ -119,8 +132,11 @@ def test_bad_spec_exits_2_with_one_line_and_keeps_the_old_result(tmp_path, capsy
 
 def test_stage_with_impossible_settling_time_is_a_named_compromise(tmp_path):
     """The demo stage asked to settle in 3 ms (a tenth of its resonance period is 2 ms): exit 1, settling named."""
-    text = packaged_spec_path().read_text().replace("{type: settling_time, limit: 30 ms, band: 2 %}",
-                                                    "{type: settling_time, limit: 3 ms, band: 2 %}")
+    text = (
+        packaged_spec_path()
+        .read_text()
+        .replace("{type: settling_time, limit: 30 ms, band: 2 %}", "{type: settling_time, limit: 3 ms, band: 2 %}")
+    )
     assert "limit: 3 ms" in text
     spec = tmp_path / "stage-fast.yaml"
     spec.write_text(text)
@@ -137,8 +153,12 @@ def test_stage_with_impossible_settling_time_is_a_named_compromise(tmp_path):
 def test_a_continuous_time_design_writes_its_result_without_code(tmp_path, capsys):
     """No sample time: nothing to export, but the run (default outputs: json export, report) still succeeds."""
     spec = tmp_path / "continuous.yaml"
-    spec.write_text(SISO_SPEC.replace("sample_time: 50 ms\n", "").replace(
-        "  - {type: overshoot, limit: 1 %}\n  - {type: settling_time, limit: 0.8 s}\n", "  - {type: overshoot, limit: 5 %}\n"))
+    spec.write_text(
+        SISO_SPEC.replace("sample_time: 50 ms\n", "").replace(
+            "  - {type: overshoot, limit: 1 %}\n  - {type: settling_time, limit: 0.8 s}\n",
+            "  - {type: overshoot, limit: 5 %}\n",
+        )
+    )
     out = tmp_path / "out"
     code = main(["run", str(spec), "--out", str(out)])
     captured = capsys.readouterr()
@@ -157,8 +177,12 @@ def test_a_continuous_time_design_writes_its_result_without_code(tmp_path, capsy
 def test_a_skipped_export_is_in_the_json_printed_under_quiet(tmp_path, capsys):
     """--quiet --json prints no progress line, so the skip must be in the printed result itself."""
     spec = tmp_path / "continuous.yaml"
-    spec.write_text(SISO_SPEC.replace("sample_time: 50 ms\n", "").replace(
-        "  - {type: overshoot, limit: 1 %}\n  - {type: settling_time, limit: 0.8 s}\n", "  - {type: overshoot, limit: 5 %}\n"))
+    spec.write_text(
+        SISO_SPEC.replace("sample_time: 50 ms\n", "").replace(
+            "  - {type: overshoot, limit: 1 %}\n  - {type: settling_time, limit: 0.8 s}\n",
+            "  - {type: overshoot, limit: 5 %}\n",
+        )
+    )
     code = main(["run", str(spec), "--out", str(tmp_path / "out"), "--quiet", "--json"])
     captured = capsys.readouterr()
     assert code == 0, captured.err
@@ -178,5 +202,7 @@ def test_bounds_with_no_stable_loop_exit_3_with_one_line_and_keep_an_earlier_res
     err = capsys.readouterr().err
     assert code == 3
     assert err.count("\n") == 1 and "Traceback" not in err
-    assert err.startswith("pidsynth: solver failure: no starting point gives a stable closed loop within the gain bounds")
+    assert err.startswith(
+        "pidsynth: solver failure: no starting point gives a stable closed loop within the gain bounds"
+    )
     assert json.loads((out / "result.json").read_text()) == {"earlier": "good"}

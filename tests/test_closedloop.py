@@ -235,8 +235,9 @@ def test_diagonal_plant_is_two_independent_loops():
     expected = np.concatenate([control.poles(T1), control.poles(T2)])
     np.testing.assert_allclose(_sorted(cl.poles()), _sorted(expected), rtol=1e-8)
     w = np.logspace(-2, 2, 40)
-    L = loop_at_a_time(plant.frequency_response(w), np.array([C1.frequency_response(w), C2.frequency_response(w)]),
-                       [(0, 0), (1, 1)])
+    L = loop_at_a_time(
+        plant.frequency_response(w), np.array([C1.frequency_response(w), C2.frequency_response(w)]), [(0, 0), (1, 1)]
+    )
     np.testing.assert_allclose(L[0], C1.frequency_response(w) * G11(1j * w), rtol=1e-10)
     np.testing.assert_allclose(L[1], C2.frequency_response(w) * G22(1j * w), rtol=1e-10)
 
@@ -320,8 +321,9 @@ def test_unpaired_input_is_held_at_zero():
     T = control.feedback(_pid_tf(C1) * G11, 1)
     np.testing.assert_allclose(resp.y[0], control.step_response(T, t).outputs, atol=1e-9)
     # y1 sees u0 through G21
-    np.testing.assert_allclose(resp.y[1], control.step_response(G21 * control.feedback(_pid_tf(C1), G11), t).outputs,
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        resp.y[1], control.step_response(G21 * control.feedback(_pid_tf(C1), G11), t).outputs, atol=1e-9
+    )
 
 
 def test_sensitivities():

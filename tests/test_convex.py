@@ -54,14 +54,17 @@ PLANTS = {
 }
 
 
-@pytest.mark.parametrize("case, structure, kwargs", [
-    ("fopdt", "pi", {}),
-    ("fopdt", "pid", {"filter_time_constant": 0.05}),
-    ("fopdt", "pi", {"mt": 1.3}),
-    ("fopdt-negative", "pi", {}),
-    ("integrating-delay", "pi", {}),
-    ("lag4", "pid", {"filter_time_constant": 0.1}),
-])
+@pytest.mark.parametrize(
+    "case, structure, kwargs",
+    [
+        ("fopdt", "pi", {}),
+        ("fopdt", "pid", {"filter_time_constant": 0.05}),
+        ("fopdt", "pi", {"mt": 1.3}),
+        ("fopdt-negative", "pi", {}),
+        ("integrating-delay", "pi", {}),
+        ("lag4", "pid", {"filter_time_constant": 0.1}),
+    ],
+)
 def test_design_meets_ms_on_a_dense_grid(case, structure, kwargs):
     plant, closed_form = PLANTS[case]
     design = convex_pid_design(plant, structure=structure, ms=1.4, **kwargs)
@@ -185,24 +188,27 @@ TWO_BY_TWO = Plant(A=-np.eye(2), B=np.eye(2), C=np.eye(2), D=np.zeros((2, 2)))
 FOPDT = PLANTS["fopdt"][0]
 
 
-@pytest.mark.parametrize("plant, kwargs, error, match", [
-    (TWO_BY_TWO, {}, NotApplicableError, "SISO"),
-    (FOPDT, {"structure": "pd"}, SpecError, "'pi' or 'pid'"),
-    (FOPDT, {"structure": "pidx"}, SpecError, "'pi' or 'pid'"),
-    (FOPDT, {"ms": 1.0}, SpecError, "ms is a sensitivity peak"),
-    (FOPDT, {"mt": 0.9}, SpecError, "mt is a peak"),
-    (FOPDT, {"dt": -0.1}, SpecError, "sample time"),
-    (FOPDT, {"dt": 0.1, "method": "matched"}, NotApplicableError, "not linear"),
-    (FOPDT, {"method": "euler"}, SpecError, "unknown discretization method"),
-    (FOPDT, {"structure": "pid"}, SpecError, "derivative filter"),
-    (FOPDT, {"start": PIDGains(kp=5.0, ki=5.0)}, SpecError, "start controller is infeasible"),
-    (FOPDT, {"omega": np.array([1.0, 2.0])}, SpecError, "at least 8"),
-    (FOPDT, {"bounds": {"kx": (0.0, 1.0)}}, SpecError, "bounds"),
-    (FOPDT, {"max_iterations": 0}, SpecError, "max_iterations"),
-    (Plant.from_tf([1.0], [1.0, -1.0]), {}, NotApplicableError, "unstable"),
-    (Plant.from_tf([1.0], [1.0, 0.0, 0.0]), {}, NotApplicableError, "more than one integrator"),
-    (Plant.from_tf([1.0], [1.0, 1.0]), {}, SolverError, "unbounded"),
-])
+@pytest.mark.parametrize(
+    "plant, kwargs, error, match",
+    [
+        (TWO_BY_TWO, {}, NotApplicableError, "SISO"),
+        (FOPDT, {"structure": "pd"}, SpecError, "'pi' or 'pid'"),
+        (FOPDT, {"structure": "pidx"}, SpecError, "'pi' or 'pid'"),
+        (FOPDT, {"ms": 1.0}, SpecError, "ms is a sensitivity peak"),
+        (FOPDT, {"mt": 0.9}, SpecError, "mt is a peak"),
+        (FOPDT, {"dt": -0.1}, SpecError, "sample time"),
+        (FOPDT, {"dt": 0.1, "method": "matched"}, NotApplicableError, "not linear"),
+        (FOPDT, {"method": "euler"}, SpecError, "unknown discretization method"),
+        (FOPDT, {"structure": "pid"}, SpecError, "derivative filter"),
+        (FOPDT, {"start": PIDGains(kp=5.0, ki=5.0)}, SpecError, "start controller is infeasible"),
+        (FOPDT, {"omega": np.array([1.0, 2.0])}, SpecError, "at least 8"),
+        (FOPDT, {"bounds": {"kx": (0.0, 1.0)}}, SpecError, "bounds"),
+        (FOPDT, {"max_iterations": 0}, SpecError, "max_iterations"),
+        (Plant.from_tf([1.0], [1.0, -1.0]), {}, NotApplicableError, "unstable"),
+        (Plant.from_tf([1.0], [1.0, 0.0, 0.0]), {}, NotApplicableError, "more than one integrator"),
+        (Plant.from_tf([1.0], [1.0, 1.0]), {}, SolverError, "unbounded"),
+    ],
+)
 def test_bad_input(plant, kwargs, error, match):
     with pytest.raises(error, match=match):
         convex_pid_design(plant, **kwargs)

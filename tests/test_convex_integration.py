@@ -91,10 +91,15 @@ def test_solver_options_reject_unknown_methods():
 
 def test_nlp_uses_the_convex_start_by_default():
     problem = Problem(
-        plant=Plant.from_tf([1.0], [1.0, 1.0], delay=1.0), loops=(LoopConfig("y", 0, 0, "pi"),),
-        scenarios=(Scenario("load", "load_step", 1.0, input=0),), requirements=(SensitivityPeak(1.4),),
-        objective=Objective("max_integral_gain"), horizon=30.0, dt=0.05,
-        solver=SolverOptions(start_rules=("amigo", "convex")), verification=VerificationOptions(oversample=2),
+        plant=Plant.from_tf([1.0], [1.0, 1.0], delay=1.0),
+        loops=(LoopConfig("y", 0, 0, "pi"),),
+        scenarios=(Scenario("load", "load_step", 1.0, input=0),),
+        requirements=(SensitivityPeak(1.4),),
+        objective=Objective("max_integral_gain"),
+        horizon=30.0,
+        dt=0.05,
+        solver=SolverOptions(start_rules=("amigo", "convex")),
+        verification=VerificationOptions(oversample=2),
     )
     messages = []
     result = synthesize(problem, progress=messages.append)

@@ -40,10 +40,15 @@ MS_14 = (SensitivityPeak(1.4),)
 
 def _problem(plant=FOPDT, requirements=MS_14, loops=None, dt=0.05):
     return Problem(
-        plant=plant, loops=loops or (LoopConfig("y", 0, 0, "pi"),),
-        scenarios=(Scenario("load", "load_step", 1.0, input=0),), requirements=requirements,
-        objective=Objective("max_integral_gain"), horizon=30.0, dt=dt,
-        solver=SolverOptions(start_rules=("amigo",)), verification=VerificationOptions(oversample=2),
+        plant=plant,
+        loops=loops or (LoopConfig("y", 0, 0, "pi"),),
+        scenarios=(Scenario("load", "load_step", 1.0, input=0),),
+        requirements=requirements,
+        objective=Objective("max_integral_gain"),
+        horizon=30.0,
+        dt=dt,
+        solver=SolverOptions(start_rules=("amigo",)),
+        verification=VerificationOptions(oversample=2),
     )
 
 
@@ -54,12 +59,16 @@ def test_convex_start_is_the_convex_design():
     assert start.gains[0].ki == pytest.approx(design.gains.ki, rel=1e-9)
 
 
-@pytest.mark.parametrize("problem", [
-    _problem(requirements=(ComplementarySensitivityPeak(1.3),)),  # no ms requirement
-    _problem(loops=(LoopConfig("y", 0, 0, "pd"),)),
-    _problem(plant=TWO_BY_TWO, loops=(LoopConfig("a", 0, 0, "pi"), LoopConfig("b", 1, 1, "pi"))),
-    _problem(loops=(LoopConfig("y", 0, 0, "pi", fixed={"kp": 0.3}),)),
-], ids=["no-ms", "pd", "two-loops", "fixed-gain"])
+@pytest.mark.parametrize(
+    "problem",
+    [
+        _problem(requirements=(ComplementarySensitivityPeak(1.3),)),  # no ms requirement
+        _problem(loops=(LoopConfig("y", 0, 0, "pd"),)),
+        _problem(plant=TWO_BY_TWO, loops=(LoopConfig("a", 0, 0, "pi"), LoopConfig("b", 1, 1, "pi"))),
+        _problem(loops=(LoopConfig("y", 0, 0, "pi", fixed={"kp": 0.3}),)),
+    ],
+    ids=["no-ms", "pd", "two-loops", "fixed-gain"],
+)
 def test_convex_start_does_not_apply(problem):
     assert convex_start(problem) is None
     with pytest.raises(NotApplicableError):

@@ -60,8 +60,14 @@ def runs(tmp_path_factory):
     env = dict(os.environ, PYTHONPATH=str(REPO), PYTHONHASHSEED="random")
     env.pop("PIDSYNTH_TEST_PAUSE", None)
     children = [
-        subprocess.Popen([sys.executable, "-m", "pidsynth.cli", "run", str(spec), "--out", str(root / f"child{k}"),
-                          "--quiet"], env=env, cwd=root, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        subprocess.Popen(
+            [sys.executable, "-m", "pidsynth.cli", "run", str(spec), "--out", str(root / f"child{k}"), "--quiet"],
+            env=env,
+            cwd=root,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         for k in (1, 2)
     ]
     codes = [main(["run", str(spec), "--out", str(root / "inprocess"), "--quiet"])]

@@ -111,7 +111,9 @@ def test_two_dof_paths(method):
     """With b, c the r-path is kp*b + ki/s + kd*c*s/(tf s+1); the y-path is the full controller."""
     g = PIDGains(kp=2.0, ki=5.0, kd=0.3, tf=0.02, b=0.4, c=0.0)
     rec = discretize_pid(g, T, method)
-    r_path = discretize_pid(PIDGains(kp=g.kp * g.b, ki=g.ki, kd=g.kd * g.c, tf=g.tf) if g.c else PIDGains(kp=g.kp * g.b, ki=g.ki), T, method)
+    r_path = discretize_pid(
+        PIDGains(kp=g.kp * g.b, ki=g.ki, kd=g.kd * g.c, tf=g.tf) if g.c else PIDGains(kp=g.kp * g.b, ki=g.ki), T, method
+    )
     omega = np.logspace(0, 2.4, 15)
     zinv = np.exp(-1j * omega * T)
     resp_r = sum(cf * zinv**j for j, cf in enumerate(rec.br)) / sum(cf * zinv**j for j, cf in enumerate(rec.a))
@@ -145,8 +147,8 @@ def test_seed_example_4_7_1_zoh_and_w_transform():
     g = np.array([plant.frequency_response([0.0])[0, 0, 0]])  # DC: 2
     assert g[0] == pytest.approx(2.0, rel=1e-12)
     A, B, C = plant.A[0, 0], plant.B[0, 0], plant.C[0, 0]
-    assert A == pytest.approx(0.9048, abs=5e-5)
-    assert B * C == pytest.approx(0.1903, abs=5e-5)
+    assert pytest.approx(0.9048, abs=5e-5) == A
+    assert pytest.approx(0.1903, abs=5e-5) == B * C
     gz = C * B / (z - A)
     np.testing.assert_allclose(gz, 0.1903 / (z - 0.9048), rtol=3e-4)
     w = np.array([0.1, 1.0, 3.0 + 1.0j])

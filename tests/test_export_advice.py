@@ -19,9 +19,15 @@ GAINS = PIDGains(kp=1.0, ki=0.5)
 
 
 def _problem(dt):
-    return Problem(plant=Plant.from_tf([1.0], DEN), loops=(LoopConfig("y", 0, 0, "pi"),),
-                   scenarios=(Scenario("step", "reference_step", 1.0, loop=0),), requirements=(),
-                   objective=Objective(), horizon=40.0, dt=dt)
+    return Problem(
+        plant=Plant.from_tf([1.0], DEN),
+        loops=(LoopConfig("y", 0, 0, "pi"),),
+        scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
+        requirements=(),
+        objective=Objective(),
+        horizon=40.0,
+        dt=dt,
+    )
 
 
 def _control_margins(dt):

@@ -24,14 +24,21 @@ EXC = standard_excitation(300)
 def _harness(loops, real: str) -> str:
     """A main() that reads one sample per line (r y manual u_manual reset) and prints every loop's u."""
     fmt = "%lf" if real == "double" else "%f"
-    lines = ['#include <stdio.h>', '#include "pidsynth_controllers.h"', "int main(void)", "{",
-             f"    {real} r, y, um; int manual, reset;"]
+    lines = [
+        "#include <stdio.h>",
+        '#include "pidsynth_controllers.h"',
+        "int main(void)",
+        "{",
+        f"    {real} r, y, um; int manual, reset;",
+    ]
     lines += [f"    pidsynth_{lp.name}_state s{i};" for i, lp in enumerate(loops)]
     lines += [f"    pidsynth_{lp.name}_reset(&s{i});" for i, lp in enumerate(loops)]
     lines += [f'    while (scanf("{fmt} {fmt} %d {fmt} %d", &r, &y, &manual, &um, &reset) == 5) {{']
     for i, lp in enumerate(loops):
-        lines += [f"        if (reset) pidsynth_{lp.name}_reset(&s{i});",
-                  f'        printf("%.17g ", (double)pidsynth_{lp.name}_step(&s{i}, r, y, manual, um));']
+        lines += [
+            f"        if (reset) pidsynth_{lp.name}_reset(&s{i});",
+            f'        printf("%.17g ", (double)pidsynth_{lp.name}_step(&s{i}, r, y, manual, um));',
+        ]
     lines += ['        printf("\\n");', "    }", "    return 0;", "}", ""]
     return "\n".join(lines)
 
@@ -42,8 +49,20 @@ def _run_c(tmp_path, loops, precision: str, exc=EXC) -> np.ndarray:
     (tmp_path / src.source_name).write_text(src.source)
     (tmp_path / "main.c").write_text(_harness(loops, precision))
     exe = tmp_path / "ctrl"
-    cmd = [CC, "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", "-ffp-contract=off",
-           "-o", str(exe), str(tmp_path / "main.c"), str(tmp_path / src.source_name)]
+    cmd = [
+        CC,
+        "-std=c99",
+        "-pedantic",
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        "-O2",
+        "-ffp-contract=off",
+        "-o",
+        str(exe),
+        str(tmp_path / "main.c"),
+        str(tmp_path / src.source_name),
+    ]
     build = subprocess.run(cmd, capture_output=True, text=True, check=False)
     assert build.returncode == 0, build.stderr
     rows = zip(exc.r.tolist(), exc.y.tolist(), exc.manual.tolist(), exc.u_manual.tolist(), exc.reset.tolist())
@@ -53,8 +72,12 @@ def _run_c(tmp_path, loops, precision: str, exc=EXC) -> np.ndarray:
 
 
 def _references(loops, exc=EXC) -> np.ndarray:
-    return np.column_stack([simulate_controller(lp, exc.r, exc.y, manual=exc.manual, u_manual=exc.u_manual,
-                                                reset=exc.reset) for lp in loops])
+    return np.column_stack(
+        [
+            simulate_controller(lp, exc.r, exc.y, manual=exc.manual, u_manual=exc.u_manual, reset=exc.reset)
+            for lp in loops
+        ]
+    )
 
 
 @pytest.fixture(scope="module")

@@ -37,13 +37,21 @@ def result():
     """A coupled 2x2 stage with input delay, 2-DOF PID and PI loops, designed by the optimizer."""
     A = np.diag([-1.0, -2.0])
     B = np.array([[1.0, 0.4], [0.8, 2.0]])
-    plant = Plant(A, B, np.eye(2), np.zeros((2, 2)), input_delay=(0.1, 0.1), input_names=("u1", "u2"),
-                  output_names=("y1", "y2"))
+    plant = Plant(
+        A, B, np.eye(2), np.zeros((2, 2)), input_delay=(0.1, 0.1), input_names=("u1", "u2"), output_names=("y1", "y2")
+    )
     loops = (LoopConfig("a", 0, 0, "pid", b=0.5, c=0.0), LoopConfig("b", 1, 1, "pi"))
     scenarios = (Scenario("step-a", "reference_step", 1.0, loop=0), Scenario("load-b", "load_step", 0.5, input=1))
-    problem = Problem(plant=plant, loops=loops, scenarios=scenarios,
-                      requirements=(Overshoot(0.1), SensitivityPeak(1.8)), objective=Objective(),
-                      horizon=6.0, dt=0.02, solver=SolverOptions(start_rules=("amigo",)))
+    problem = Problem(
+        plant=plant,
+        loops=loops,
+        scenarios=scenarios,
+        requirements=(Overshoot(0.1), SensitivityPeak(1.8)),
+        objective=Objective(),
+        horizon=6.0,
+        dt=0.02,
+        solver=SolverOptions(start_rules=("amigo",)),
+    )
     return synthesize(problem)
 
 
@@ -100,15 +108,41 @@ def test_cli_export_from_result_json(result, tmp_path, capsys):
     path = tmp_path / "result.json"
     path.write_text(json.dumps(result_dict(result), allow_nan=False))
     out = tmp_path / "code"
-    code = main(["export", str(path), "--target", "python", "--target", "c", "--target", "st",
-                 "--fixed-point", "Q7.24", "--u-min", "-3", "--u-max", "3", "--anti-windup", "back_calculation",
-                 "--tracking-time", "0.1", "--out", str(out)])
+    code = main(
+        [
+            "export",
+            str(path),
+            "--target",
+            "python",
+            "--target",
+            "c",
+            "--target",
+            "st",
+            "--fixed-point",
+            "Q7.24",
+            "--u-min",
+            "-3",
+            "--u-max",
+            "3",
+            "--anti-windup",
+            "back_calculation",
+            "--tracking-time",
+            "0.1",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0
     printed = capsys.readouterr().out
     assert printed.count("fixed point: loop") == 2
     assert sorted(p.name for p in out.iterdir()) == [
-        "pidsynth_controllers.c", "pidsynth_controllers.h", "pidsynth_controllers.py", "pidsynth_controllers.st",
-        "pidsynth_controllers_fixed.c", "pidsynth_controllers_fixed.h"]
+        "pidsynth_controllers.c",
+        "pidsynth_controllers.h",
+        "pidsynth_controllers.py",
+        "pidsynth_controllers.st",
+        "pidsynth_controllers_fixed.c",
+        "pidsynth_controllers_fixed.h",
+    ]
     mod = _module(out / "pidsynth_controllers.py")
     loops = loops_from_result(json.loads(path.read_text()))
     r = np.concatenate([np.zeros(5), 4.0 * np.ones(200)])
@@ -116,20 +150,29 @@ def test_cli_export_from_result_json(result, tmp_path, capsys):
     for loop in loops:
         ctrl = getattr(mod, f"Controller_{loop.name}")()
         got = [ctrl.step(a, b) for a, b in zip(r, y)]
-        limited = loop.__class__(**{**{f: getattr(loop, f) for f in ("name", "br", "by", "a", "dt", "method")},
-                                    "u_min": -3.0, "u_max": 3.0, "anti_windup": "back_calculation",
-                                    "tracking_time": 0.1})
+        limited = loop.__class__(
+            **{
+                **{f: getattr(loop, f) for f in ("name", "br", "by", "a", "dt", "method")},
+                "u_min": -3.0,
+                "u_max": 3.0,
+                "anti_windup": "back_calculation",
+                "tracking_time": 0.1,
+            }
+        )
         np.testing.assert_array_equal(got, simulate_controller(limited, r, y))
         assert max(abs(v) for v in got) == 3.0
 
 
-@pytest.mark.parametrize("argv, match", [
-    (["--target", "rust"], "unknown export target"),
-    (["--target", "json", "--fixed-point", "Q15"], "add the target 'c'"),
-    (["--target", "c", "--fixed-point", "Q40"], "<= 32 bits"),
-    (["--target", "json", "--anti-windup", "magic"], "--anti-windup must be"),
-    (["--target", "json", "--u-min", "1", "--u-max", "0"], "u_min < u_max"),
-])
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["--target", "rust"], "unknown export target"),
+        (["--target", "json", "--fixed-point", "Q15"], "add the target 'c'"),
+        (["--target", "c", "--fixed-point", "Q40"], "<= 32 bits"),
+        (["--target", "json", "--anti-windup", "magic"], "--anti-windup must be"),
+        (["--target", "json", "--u-min", "1", "--u-max", "0"], "u_min < u_max"),
+    ],
+)
 def test_cli_export_bad_options(result, tmp_path, capsys, argv, match):
     path = tmp_path / "result.json"
     path.write_text(json.dumps(result_dict(result), allow_nan=False))
@@ -148,9 +191,17 @@ def test_cli_export_not_json(tmp_path, capsys):
 def test_write_exports_all_targets_with_advice(result, tmp_path):
     paths = write_exports(result, tmp_path, ["c", "st", "python", "json"], fixed_point="Q15", advice=True)
     names = {p.name for p in paths}
-    assert {"pidsynth_controllers.c", "pidsynth_controllers.h", "pidsynth_controllers_fixed.c",
-            "pidsynth_controllers_fixed.h", "pidsynth_controllers.st", "pidsynth_controllers.py",
-            "controllers.json", "fixed_point_bounds.txt", "sample_time_advice.txt"} == names
+    assert {
+        "pidsynth_controllers.c",
+        "pidsynth_controllers.h",
+        "pidsynth_controllers_fixed.c",
+        "pidsynth_controllers_fixed.h",
+        "pidsynth_controllers.st",
+        "pidsynth_controllers.py",
+        "controllers.json",
+        "fixed_point_bounds.txt",
+        "sample_time_advice.txt",
+    } == names
     advice = (tmp_path / "export" / "sample_time_advice.txt").read_text()
     assert advice.startswith(f"sample time {result.problem.dt:.6g} s") and "  a: wc = " in advice
     assert (tmp_path / "export" / "fixed_point_bounds.txt").read_text().count("loop ") == 2

@@ -33,8 +33,15 @@ def test_parse_qformat(text, m, n):
     assert parse_qformat(text) == QFormat(m, n)
 
 
-@pytest.mark.parametrize("text, match", [("Q32", "1 \\+ m \\+ n <= 32"), ("Q16.16", "<= 32"), ("Q0.0", "n >= 1"),
-                                         ("float", "expected a fixed-point format")])
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("Q32", "1 \\+ m \\+ n <= 32"),
+        ("Q16.16", "<= 32"),
+        ("Q0.0", "n >= 1"),
+        ("float", "expected a fixed-point format"),
+    ],
+)
 def test_bad_qformat(text, match):
     with pytest.raises(SpecError, match=match):
         parse_qformat(text)
@@ -53,10 +60,10 @@ def test_linear_regime_within_printed_bound(case_id, fmt):
     is the one printed in the generated header."""
     q = parse_qformat(fmt)
     loop = make_loop(case_id)
-    scale = 0.04 * 2.0 ** q.m
+    scale = 0.04 * 2.0**q.m
     exc = standard_excitation(400, scale=scale, modes=False)
     ref = simulate_controller(loop, exc.r, exc.y)
-    assert np.max(np.abs(ref)) < 0.9 * 2.0 ** q.m, "the test excitation must stay in the linear regime"
+    assert np.max(np.abs(ref)) < 0.9 * 2.0**q.m, "the test excitation must stay in the linear regime"
     fl = fix_loop(loop, q)
     got = simulate_fixed(fl, exc.r, exc.y) * q.lsb
     r_range, y_range = np.max(np.abs(exc.r)), np.max(np.abs(exc.y))
@@ -92,15 +99,24 @@ C_LOOPS = [make_loop(cid, f"{cid}_{fid}", **feat) for cid in CASES for fid, feat
 
 
 def _harness(loops) -> str:
-    lines = ["#include <stdio.h>", '#include "pidsynth_controllers_fixed.h"', "int main(void)", "{",
-             "    long r, y, um; int manual, reset;"]
+    lines = [
+        "#include <stdio.h>",
+        '#include "pidsynth_controllers_fixed.h"',
+        "int main(void)",
+        "{",
+        "    long r, y, um; int manual, reset;",
+    ]
     lines += [f"    pidsynth_{lp.name}_q_state s{i};" for i, lp in enumerate(loops)]
     lines += [f"    pidsynth_{lp.name}_q_reset(&s{i});" for i, lp in enumerate(loops)]
     lines += ['    while (scanf("%ld %ld %d %ld %d", &r, &y, &manual, &um, &reset) == 5) {']
     for i, lp in enumerate(loops):
-        lines += [f"        if (reset) pidsynth_{lp.name}_q_reset(&s{i});",
-                  (f'        printf("%ld ", (long)pidsynth_{lp.name}_q_step(&s{i}, (int32_t)r, (int32_t)y, manual, '
-                   '(int32_t)um));')]
+        lines += [
+            f"        if (reset) pidsynth_{lp.name}_q_reset(&s{i});",
+            (
+                f'        printf("%ld ", (long)pidsynth_{lp.name}_q_step(&s{i}, (int32_t)r, (int32_t)y, manual, '
+                "(int32_t)um));"
+            ),
+        ]
     lines += ['        printf("\\n");', "    }", "    return 0;", "}", ""]
     return "\n".join(lines)
 
@@ -109,26 +125,41 @@ def _harness(loops) -> str:
 @pytest.mark.parametrize("fmt", ["Q15", "Q31", "Q3.12"])
 def test_compiled_fixed_point_equals_integer_model(tmp_path, fmt):
     q = parse_qformat(fmt)
-    exc = standard_excitation(300, scale=0.5 * 2.0 ** q.m)  # saturates the limits and the Q range
+    exc = standard_excitation(300, scale=0.5 * 2.0**q.m)  # saturates the limits and the Q range
     src = render_fixed_c(C_LOOPS, q)
     (tmp_path / src.header_name).write_text(src.header)
     (tmp_path / src.source_name).write_text(src.source)
     (tmp_path / "main.c").write_text(_harness(C_LOOPS))
     exe = tmp_path / "fixed"
-    build = subprocess.run([CC, "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", "-o", str(exe),
-                            str(tmp_path / "main.c"), str(tmp_path / src.source_name)], capture_output=True, text=True,
-                           check=False)
+    build = subprocess.run(
+        [
+            CC,
+            "-std=c99",
+            "-pedantic",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-O2",
+            "-o",
+            str(exe),
+            str(tmp_path / "main.c"),
+            str(tmp_path / src.source_name),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert build.returncode == 0, build.stderr
     rq = [q.quantize(v) for v in exc.r.tolist()]
     yq = [q.quantize(v) for v in exc.y.tolist()]
     uq = [q.quantize(v) for v in exc.u_manual.tolist()]
-    stdin = "".join(f"{a} {b} {int(m)} {c} {int(z)}\n" for a, b, m, c, z in
-                    zip(rq, yq, exc.manual.tolist(), uq, exc.reset.tolist()))
+    stdin = "".join(
+        f"{a} {b} {int(m)} {c} {int(z)}\n" for a, b, m, c, z in zip(rq, yq, exc.manual.tolist(), uq, exc.reset.tolist())
+    )
     run = subprocess.run([str(exe)], input=stdin, capture_output=True, text=True, check=True)
     got = np.array([[int(v) for v in line.split()] for line in run.stdout.splitlines()])
     for i, lp in enumerate(C_LOOPS):
-        model = simulate_fixed(fix_loop(lp, q), exc.r, exc.y, manual=exc.manual, u_manual=exc.u_manual,
-                               reset=exc.reset)
+        model = simulate_fixed(fix_loop(lp, q), exc.r, exc.y, manual=exc.manual, u_manual=exc.u_manual, reset=exc.reset)
         np.testing.assert_array_equal(got[:, i], model, err_msg=lp.name)
     limited = [i for i, lp in enumerate(C_LOOPS) if lp.name.endswith("_clamp")]
     assert any(np.any(got[:, i] == fix_loop(C_LOOPS[i], q).u_max) for i in limited), "limits must be hit"

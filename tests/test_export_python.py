@@ -45,4 +45,4 @@ def test_only_the_standard_library():
 
 
 def test_controllers_listed(module):
-    assert module.CONTROLLERS == tuple(f"Controller_{lp.name}" for _, lp in LOOPS)
+    assert tuple(f"Controller_{lp.name}" for _, lp in LOOPS) == module.CONTROLLERS

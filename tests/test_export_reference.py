@@ -39,8 +39,9 @@ def test_linear_equals_direct_form(case_id):
 
 
 @pytest.mark.parametrize("case_id", ["pi_tustin", "pid_tustin", "pid_2dof_backward", "pid_zoh", "pid_matched"])
-@pytest.mark.parametrize("mode, tt", [("none", None), ("clamping", None), ("back_calculation", 0.05),
-                                      ("back_calculation", None)])
+@pytest.mark.parametrize(
+    "mode, tt", [("none", None), ("clamping", None), ("back_calculation", 0.05), ("back_calculation", None)]
+)
 def test_anti_windup_on_increments(case_id, mode, tt):
     """Anti-windup written on the increments du_k of the unlimited recurrence (Astrom & Hagglund,
     Advanced PID Control, 2006, sec. 3.5: conditional integration and tracking)."""
@@ -69,11 +70,15 @@ def test_anti_windup_on_increments(case_id, mode, tt):
 
 def test_anti_windup_leaves_saturation_sooner():
     """After the large setpoint step down the wound-up loop stays at the limit longer."""
-    runs = {m: simulate_controller(make_loop("pi_tustin", u_min=-0.8, u_max=1.1, anti_windup=m), EXC.r, EXC.y)
-            for m in ("none", "clamping", "back_calculation")}
+    runs = {
+        m: simulate_controller(make_loop("pi_tustin", u_min=-0.8, u_max=1.1, anti_windup=m), EXC.r, EXC.y)
+        for m in ("none", "clamping", "back_calculation")
+    }
     first_step_down = 400 // 3
+
     def time_at_limit(u):
-        return int(np.argmax(u[first_step_down - 60:] < 1.1))
+        return int(np.argmax(u[first_step_down - 60 :] < 1.1))
+
     assert time_at_limit(runs["clamping"]) < time_at_limit(runs["none"])
     assert time_at_limit(runs["back_calculation"]) < time_at_limit(runs["none"])
 
@@ -98,7 +103,7 @@ def test_bumpless_manual_to_auto():
     du = np.diff(_linear("pid_tustin"), prepend=0.0)
     assert u[k_back] == pytest.approx(exc.u_manual[k_back] + du[k_back], rel=1e-9)
     # after the transfer it runs on the increments again
-    np.testing.assert_allclose(np.diff(u[k_back:k_back + 30]), du[k_back + 1:k_back + 30], rtol=1e-8, atol=1e-12)
+    np.testing.assert_allclose(np.diff(u[k_back : k_back + 30]), du[k_back + 1 : k_back + 30], rtol=1e-8, atol=1e-12)
 
 
 def test_reset_restarts_from_zero():
@@ -119,19 +124,22 @@ def test_integral_detection_and_velocity_denominator():
         _ = make_loop("pd_tustin").g
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"name": "x y"}, "identifier"),
-    ({"name": ""}, "identifier"),
-    ({"by": (1.0,)}, "same length"),
-    ({"a": (2.0, -1.0)}, "a_0 = 1"),
-    ({"br": (1.0, math.nan)}, "finite"),
-    ({"br": "ab"}, "list of numbers"),
-    ({"dt": 0.0}, "sample time"),
-    ({"u_min": 1.0, "u_max": 1.0}, "u_min < u_max"),
-    ({"rate_limit": 0.0}, "rate limit"),
-    ({"anti_windup": "magic"}, "anti_windup must be one of"),
-    ({"tracking_time": -1.0}, "tracking time"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"name": "x y"}, "identifier"),
+        ({"name": ""}, "identifier"),
+        ({"by": (1.0,)}, "same length"),
+        ({"a": (2.0, -1.0)}, "a_0 = 1"),
+        ({"br": (1.0, math.nan)}, "finite"),
+        ({"br": "ab"}, "list of numbers"),
+        ({"dt": 0.0}, "sample time"),
+        ({"u_min": 1.0, "u_max": 1.0}, "u_min < u_max"),
+        ({"rate_limit": 0.0}, "rate limit"),
+        ({"anti_windup": "magic"}, "anti_windup must be one of"),
+        ({"tracking_time": -1.0}, "tracking time"),
+    ],
+)
 def test_bad_loops(kwargs, match):
     base = {"name": "x", "br": (1.0, -0.9), "by": (1.0, -0.9), "a": (1.0, -1.0), "dt": 0.01}
     base.update(kwargs)

@@ -95,20 +95,27 @@ class FunctionBlock:
 
     def call(self, **inputs):
         self.ns.update(inputs)
-        exec(self.code, {}, self.ns)  # noqa: S102 -- the test's own translation of the emitted subset
+        exec(self.code, {}, self.ns)
         return self.ns["u"]
 
 
 def _blocks(source: str) -> dict[str, str]:
-    return {m.group(1): m.group(0) for m in re.finditer(r"FUNCTION_BLOCK (\w+)\n.*?END_FUNCTION_BLOCK", source, re.DOTALL)}
+    return {
+        m.group(1): m.group(0) for m in re.finditer(r"FUNCTION_BLOCK (\w+)\n.*?END_FUNCTION_BLOCK", source, re.DOTALL)
+    }
 
 
 # ----------------------------------------------------------------- tests
 # blark takes about a second per block: parse one block of every emitted shape
 # (integral with two-sided clamping, back-calculation, one-sided clamping with rate limit,
 # no integral with rate limit, and the memoryless P loop)
-PARSED = ["pid_tustin-clamp", "pid_2dof_backward-backcalc", "pi_tustin-clamp_rate", "pd_tustin-none_rate",
-          "p_only-linear"]
+PARSED = [
+    "pid_tustin-clamp",
+    "pid_2dof_backward-backcalc",
+    "pi_tustin-clamp_rate",
+    "pd_tustin-none_rate",
+    "p_only-linear",
+]
 
 
 def test_blark_parses_every_shape():
@@ -133,14 +140,23 @@ def test_blark_rejects_broken_text():
 @pytest.mark.parametrize("case_id, loop", LOOPS, ids=[c for c, _ in LOOPS])
 def test_interpreted_block_equals_reference(case_id, loop):
     fb = FunctionBlock(_blocks(render_st([loop]))[block_name(loop)])
-    out = [fb.call(r=float(EXC.r[k]), y=float(EXC.y[k]), manual=bool(EXC.manual[k]),
-                   u_manual=float(EXC.u_manual[k]), reset=bool(EXC.reset[k])) for k in range(EXC.n)]
+    out = [
+        fb.call(
+            r=float(EXC.r[k]),
+            y=float(EXC.y[k]),
+            manual=bool(EXC.manual[k]),
+            u_manual=float(EXC.u_manual[k]),
+            reset=bool(EXC.reset[k]),
+        )
+        for k in range(EXC.n)
+    ]
     ref = simulate_controller(loop, EXC.r, EXC.y, manual=EXC.manual, u_manual=EXC.u_manual, reset=EXC.reset)
     np.testing.assert_array_equal(np.array(out), ref)
 
 
-@pytest.mark.parametrize("value, text", [(1e-05, "1.0E-05"), (2.0, "2.0"), (-0.5, "-0.5"), (1.5e20, "1.5E+20"),
-                                         (3.0e-7, "3.0E-07")])
+@pytest.mark.parametrize(
+    "value, text", [(1e-05, "1.0E-05"), (2.0, "2.0"), (-0.5, "-0.5"), (1.5e20, "1.5E+20"), (3.0e-7, "3.0E-07")]
+)
 def test_real_literals(value, text):
     assert st_real(value) == text and float(text) == value
 

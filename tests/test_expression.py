@@ -22,7 +22,8 @@ from pidsynth.plant.fopdt import FOPDT
 PARSE_TABLE = [
     # the textbook chapter's example 5.3.1: 2 e^{-0.2 s}/(s+1)
     ("2*exp(-0.2*s)/(s+1)", [2.0], [1.0, 1.0], 0.2),
-    # the textbook chapter's example 5.3.2: 1/(s(0.1s+1)(0.2s+1)) = 1/(0.02 s^3 + 0.3 s^2 + s) = 50/(s^3 + 15 s^2 + 50 s)
+    # the textbook chapter's example 5.3.2:
+    # 1/(s(0.1s+1)(0.2s+1)) = 1/(0.02 s^3 + 0.3 s^2 + s) = 50/(s^3 + 15 s^2 + 50 s)
     ("1/(s*(0.1*s+1)*(0.2*s+1))", [50.0], [1.0, 15.0, 50.0, 0.0], 0.0),
     # the textbook chapter's example 5.3.3: (0.1s+1)(0.2s+1)(0.5s+1) = 0.01 s^3 + 0.17 s^2 + 0.8 s + 1
     ("4/((0.1*s+1)*(0.2*s+1)*(0.5*s+1))", [400.0], [1.0, 17.0, 80.0, 100.0], 0.0),
@@ -87,8 +88,10 @@ FORMULAS = [
     ("exp(-s)/(1+s)^2", lambda s: cmath.exp(-s) / (1 + s) ** 2),
     ("(1-2*s)/(s+1)^3", lambda s: (1 - 2 * s) / (s + 1) ** 3),
     ("exp(-s)/(s+1) + exp(-s)/(s+2)", lambda s: cmath.exp(-s) / (s + 1) + cmath.exp(-s) / (s + 2)),
-    ("(s^2 + 0.4*s + 100)/((s^2 + 2*s + 400)*(0.01*s + 1))",
-     lambda s: (s**2 + 0.4 * s + 100) / ((s**2 + 2 * s + 400) * (0.01 * s + 1))),
+    (
+        "(s^2 + 0.4*s + 100)/((s^2 + 2*s + 400)*(0.01*s + 1))",
+        lambda s: (s**2 + 0.4 * s + 100) / ((s**2 + 2 * s + 400) * (0.01 * s + 1)),
+    ),
 ]
 
 

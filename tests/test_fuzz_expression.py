@@ -31,11 +31,54 @@ FUZZ = settings(
 )
 SECONDS = 5.0
 
-TOKENS = st.sampled_from([
-    "s", "S", "exp", "e", "x", "pi", "nan", "inf", "(", ")", "+", "-", "*", "/", "^", "**", " ", ".",
-    "0", "1", "2", "0.5", "1e3", "1e-3", "1e308", "1e400", "1e-400", "10", "64", "65", ",", "=",
-    "fopdt:", "K=", "T=", "L=", "ms", "\u2212", "\u00d7", "\t", "\n", "'", "#", "_",
-])
+TOKENS = st.sampled_from(
+    [
+        "s",
+        "S",
+        "exp",
+        "e",
+        "x",
+        "pi",
+        "nan",
+        "inf",
+        "(",
+        ")",
+        "+",
+        "-",
+        "*",
+        "/",
+        "^",
+        "**",
+        " ",
+        ".",
+        "0",
+        "1",
+        "2",
+        "0.5",
+        "1e3",
+        "1e-3",
+        "1e308",
+        "1e400",
+        "1e-400",
+        "10",
+        "64",
+        "65",
+        ",",
+        "=",
+        "fopdt:",
+        "K=",
+        "T=",
+        "L=",
+        "ms",
+        "\u2212",
+        "\u00d7",
+        "\t",
+        "\n",
+        "'",
+        "#",
+        "_",
+    ]
+)
 
 
 def _check(text: str) -> None:
@@ -73,9 +116,12 @@ def test_random_arithmetic(text):
 
 
 @FUZZ
-@given(st.lists(st.sampled_from(["(s+1)", "(2*s+3)", "s", "(0.1*s+1)^3", "exp(-0.1*s)", "1e-3", "1e3"]),
-                min_size=1, max_size=40),
-       st.lists(st.sampled_from(["*", "/", "+", "-"]), min_size=39, max_size=39))
+@given(
+    st.lists(
+        st.sampled_from(["(s+1)", "(2*s+3)", "s", "(0.1*s+1)^3", "exp(-0.1*s)", "1e-3", "1e3"]), min_size=1, max_size=40
+    ),
+    st.lists(st.sampled_from(["*", "/", "+", "-"]), min_size=39, max_size=39),
+)
 def test_long_combinations_stay_bounded(factors, operators):
     """Products, quotients and sums of many factors: a plant or a degree/size refusal, in bounded time."""
     text = factors[0] + "".join(op + f for op, f in zip(operators, factors[1:]))
@@ -87,8 +133,12 @@ ROOTS = st.floats(min_value=0.01, max_value=100.0)
 
 
 @FUZZ
-@given(poles=st.lists(ROOTS, min_size=1, max_size=5), zeros=st.lists(ROOTS, max_size=4),
-       gain=st.floats(min_value=1e-3, max_value=1e3), delay=st.floats(min_value=0.0, max_value=10.0))
+@given(
+    poles=st.lists(ROOTS, min_size=1, max_size=5),
+    zeros=st.lists(ROOTS, max_size=4),
+    gain=st.floats(min_value=1e-3, max_value=1e3),
+    delay=st.floats(min_value=0.0, max_value=10.0),
+)
 def test_factored_expressions_give_their_poles_zeros_gain_and_delay(poles, zeros, gain, delay):
     """``K*(s+z1)...*exp(-L*s)/((s+p1)...)``: numpy's poly/roots of the same factors are the reference."""
     if len(zeros) >= len(poles):
@@ -105,25 +155,28 @@ def test_factored_expressions_give_their_poles_zeros_gain_and_delay(poles, zeros
     assert plant.input_delay[0] + plant.output_delay[0] == pytest.approx(delay, rel=1e-12, abs=1e-15)
 
 
-@pytest.mark.parametrize("text, message", [
-    ("(" * 150 + "s" + ")" * 150, r"nests more than 100 levels"),
-    ("-" * 500 + "1", r"nests more than 100 levels"),
-    ("2^" * 200 + "1", r"nests more than 100 levels"),
-    ("1/(s+1)^65", r"exponent 65 is larger than 64"),
-    ("1/((s+1)^8)^9", r"degree 72, more than 64"),
-    ("(s+1)^40/(s+2)^40*(s+3)^40", r"degree 80, more than 64"),
-    ("+".join(f"1/(s+{k})" for k in range(1, 71)), r"degree 65, more than 64"),
-    ("((1.234567891^64)^64)^64", r"grow beyond double precision"),
-    ("1e-99999999/(s+1)", r"underflows double precision"),
-    ("1e400/(s+1)", r"overflows double precision"),
-    ("1e-400/(s+1)", r"underflows double precision"),
-    ("1" * 100 + "/(s+1)", r"more than 64 digits"),
-    ("x" * 10_001, r"more than 10000"),
-    ("exp(1000)/(s+1)", r"overflows double precision"),
-    ("0*s/(s+1)", r"identically zero"),
-    ("s/s^0", r"improper"),
-    ("nan/(s+1)", r"not a finite number"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("(" * 150 + "s" + ")" * 150, r"nests more than 100 levels"),
+        ("-" * 500 + "1", r"nests more than 100 levels"),
+        ("2^" * 200 + "1", r"nests more than 100 levels"),
+        ("1/(s+1)^65", r"exponent 65 is larger than 64"),
+        ("1/((s+1)^8)^9", r"degree 72, more than 64"),
+        ("(s+1)^40/(s+2)^40*(s+3)^40", r"degree 80, more than 64"),
+        ("+".join(f"1/(s+{k})" for k in range(1, 71)), r"degree 65, more than 64"),
+        ("((1.234567891^64)^64)^64", r"grow beyond double precision"),
+        ("1e-99999999/(s+1)", r"underflows double precision"),
+        ("1e400/(s+1)", r"overflows double precision"),
+        ("1e-400/(s+1)", r"underflows double precision"),
+        ("1" * 100 + "/(s+1)", r"more than 64 digits"),
+        ("x" * 10_001, r"more than 10000"),
+        ("exp(1000)/(s+1)", r"overflows double precision"),
+        ("0*s/(s+1)", r"identically zero"),
+        ("s/s^0", r"improper"),
+        ("nan/(s+1)", r"not a finite number"),
+    ],
+)
 def test_limits(text, message):
     start = time.perf_counter()
     with pytest.raises(ExpressionError, match=message):

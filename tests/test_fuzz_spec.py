@@ -50,12 +50,17 @@ BASE: dict[str, Any] = {
     "sample_time": "10 ms",
     "controller": {
         "method": "tustin",
-        "loops": [{
-            "name": "y", "output": 0, "input": 0, "structure": "pid",
-            "derivative_filter": {"ratio": 10},
-            "bounds": {"kp": [0.01, 100]},
-            "gains": {"kp": 1.25, "ki": 1.25, "kd": 0.1},
-        }],
+        "loops": [
+            {
+                "name": "y",
+                "output": 0,
+                "input": 0,
+                "structure": "pid",
+                "derivative_filter": {"ratio": 10},
+                "bounds": {"kp": [0.01, 100]},
+                "gains": {"kp": 1.25, "ki": 1.25, "kd": 0.1},
+            }
+        ],
     },
     "scenarios": [{"name": "step", "type": "reference_step", "loop": "y", "size": 1}],
     "horizon": "6 s",
@@ -75,15 +80,57 @@ BASE: dict[str, Any] = {
 
 # Values that are wrong somewhere, off by orders of magnitude, or degenerate.
 ODD_VALUES = [
-    None, True, False, "", "abc", [], {}, [1, 2], {"a": 1}, 0, -1, 1e308, -1e308, 1e-308, 5e-324,
-    math.nan, math.inf, -math.inf, 10**400, "20 ks", "20 kms", "1e999 s", "1e-999 s", "-1 s", "0 s",
-    "1 ns", "1000000 s", "1e-9 s", "20 ms", "5 %", "nan", "inf", "45 deg", "6 dB", "2 A", "10 um",
-    "1/(s+1)", "s^2/(s+1)", "0", "exp(s)", "((((s))))", "fopdt:K=0,T=1,L=0", 2**63, -(2**63), 1.5,
+    None,
+    True,
+    False,
+    "",
+    "abc",
+    [],
+    {},
+    [1, 2],
+    {"a": 1},
+    0,
+    -1,
+    1e308,
+    -1e308,
+    1e-308,
+    5e-324,
+    math.nan,
+    math.inf,
+    -math.inf,
+    10**400,
+    "20 ks",
+    "20 kms",
+    "1e999 s",
+    "1e-999 s",
+    "-1 s",
+    "0 s",
+    "1 ns",
+    "1000000 s",
+    "1e-9 s",
+    "20 ms",
+    "5 %",
+    "nan",
+    "inf",
+    "45 deg",
+    "6 dB",
+    "2 A",
+    "10 um",
+    "1/(s+1)",
+    "s^2/(s+1)",
+    "0",
+    "exp(s)",
+    "((((s))))",
+    "fopdt:K=0,T=1,L=0",
+    2**63,
+    -(2**63),
+    1.5,
 ]
 
 
 def _dump(data: Any) -> str:
     """YAML text of plain data: JSON layout (a YAML 1.2 subset) with YAML's .nan and .inf."""
+
     def encode(value: Any) -> Any:
         if isinstance(value, dict):
             return {k: encode(v) for k, v in value.items()}
@@ -203,10 +250,11 @@ SECTIONS = _sections(BASE)
 
 def _typos(word: str) -> st.SearchStrategy[str]:
     """One deleted, doubled or swapped character of ``word``."""
+
     def edit(index: int, kind: int) -> str:
         i = index % len(word)
         if kind == 0:
-            return word[:i] + word[i + 1:]
+            return word[:i] + word[i + 1 :]
         if kind == 1:
             return word[:i] + word[i] + word[i:]
         j = min(i + 1, len(word) - 1)
@@ -224,8 +272,9 @@ def test_a_misspelt_key_gets_a_did_you_mean(data):
     node = BASE
     for element in section:
         node = node[element]
-    key = data.draw(st.sampled_from([k for k in node if len(k) >= 5]) if any(len(k) >= 5 for k in node)
-                    else st.just(None))
+    key = data.draw(
+        st.sampled_from([k for k in node if len(k) >= 5]) if any(len(k) >= 5 for k in node) else st.just(None)
+    )
     if key is None:
         return
     typo = data.draw(_typos(key))
@@ -279,9 +328,13 @@ def test_transfer_function_with_any_coefficients(num, den):
     _load(_dump(_replace(BASE, ("plant",), {"transfer_function": {"num": num, "den": den}})))
 
 
-MATRIX = st.integers(0, 3).flatmap(lambda rows: st.lists(
-    st.lists(st.one_of(st.sampled_from([0, 1, -1, 1e300, -1e-300]), st.floats(-10, 10)),
-             min_size=0, max_size=3), min_size=rows, max_size=rows))
+MATRIX = st.integers(0, 3).flatmap(
+    lambda rows: st.lists(
+        st.lists(st.one_of(st.sampled_from([0, 1, -1, 1e300, -1e-300]), st.floats(-10, 10)), min_size=0, max_size=3),
+        min_size=rows,
+        max_size=rows,
+    )
+)
 
 
 def _empty_state_space_fixed() -> bool:
@@ -303,8 +356,12 @@ def test_state_space_with_any_dimensions(A, B, C, D):
     _load(_dump(_replace(BASE, ("plant",), {"state_space": {"A": A, "B": B, "C": C, "D": D}})))
 
 
-@pytest.mark.xfail(not _empty_state_space_fixed(), raises=IndexError, strict=True,
-                   reason="spec/plant.py indexes D[0] of an empty D; patch J-spec-plant-degenerate")
+@pytest.mark.xfail(
+    not _empty_state_space_fixed(),
+    raises=IndexError,
+    strict=True,
+    reason="spec/plant.py indexes D[0] of an empty D; patch J-spec-plant-degenerate",
+)
 def test_an_empty_state_space_is_refused():
     with pytest.raises(SpecError, match=r"plant\.state_space\.A: expected at least one state"):
         parse_spec("plant: {state_space: {A: [], B: [], C: [], D: []}}\n", source=SOURCE)
@@ -318,13 +375,19 @@ def _zero_tf_refused() -> bool:
     return False
 
 
-@pytest.mark.xfail(not _zero_tf_refused(), strict=True,
-                   reason="a zero transfer function loads (then divides by zero); patch J-spec-plant-degenerate")
-@pytest.mark.parametrize("plant", [
-    "{transfer_function: {num: [0], den: [1, 1]}}",
-    "{transfer_function: {num: [0, 0], den: [1, 2, 1]}}",
-    "{state_space: {A: [[-1]], B: [[0]], C: [[1]], D: [[0]]}}",
-])
+@pytest.mark.xfail(
+    not _zero_tf_refused(),
+    strict=True,
+    reason="a zero transfer function loads (then divides by zero); patch J-spec-plant-degenerate",
+)
+@pytest.mark.parametrize(
+    "plant",
+    [
+        "{transfer_function: {num: [0], den: [1, 1]}}",
+        "{transfer_function: {num: [0, 0], den: [1, 2, 1]}}",
+        "{state_space: {A: [[-1]], B: [[0]], C: [[1]], D: [[0]]}}",
+    ],
+)
 def test_a_zero_gain_plant_is_refused(plant):
     with pytest.raises(SpecError, match=r"identically zero") as info:
         problem_from_spec(parse_spec(f"plant: {plant}\n", source=SOURCE))
@@ -339,13 +402,22 @@ def test_plant_expression_from_random_tokens(expression):
 
 # ------------------------------------------------------------------------------ random documents
 YAML_SCALARS = st.one_of(
-    st.none(), st.booleans(), st.integers(), st.floats(), st.text(max_size=12),
+    st.none(),
+    st.booleans(),
+    st.integers(),
+    st.floats(),
+    st.text(max_size=12),
     st.sampled_from(["1/(s+1)", "20 ms", "5 %", "plant", "expression", "loops"]),
 )
-KEYS = st.one_of(st.sampled_from(list(BASE) + ["expression", "fopdt", "loops", "type", "limit"]),
-                 st.text(string.ascii_lowercase + "_", min_size=1, max_size=10))
-DOCUMENTS = st.recursive(YAML_SCALARS, lambda children: st.one_of(
-    st.lists(children, max_size=4), st.dictionaries(KEYS, children, max_size=5)), max_leaves=25)
+KEYS = st.one_of(
+    st.sampled_from(list(BASE) + ["expression", "fopdt", "loops", "type", "limit"]),
+    st.text(string.ascii_lowercase + "_", min_size=1, max_size=10),
+)
+DOCUMENTS = st.recursive(
+    YAML_SCALARS,
+    lambda children: st.one_of(st.lists(children, max_size=4), st.dictionaries(KEYS, children, max_size=5)),
+    max_leaves=25,
+)
 
 
 @FUZZ
@@ -367,26 +439,35 @@ def test_random_yaml_punctuation(text):
 
 
 # ------------------------------------------------------------------------------ bounded sizes
-@pytest.mark.parametrize("text, message", [
-    ("plant: " + "[" * 5000 + "]" * 5000 + "\n", r"nest more than 64 levels"),
-    ("plant: " + "{a: " * 5000 + "1" + "}" * 5000 + "\n", r"nest more than 64 levels"),
-    ("plant: {expression: '" + "(" * 5000 + "s" + ")" * 5000 + "'}\n", r"more than 10000|nests more than"),
-    ("plant: {expression: '" + "(" * 200 + "s" + ")" * 200 + "'}\n", r"nests more than 100 levels"),
-    ("plant: {expression: '" + "-" * 3000 + "1/(s+1)'}\n", r"nests more than 100 levels"),
-    ("plant: {expression: '1/(s+1)^1000000'}\n", r"exponent 1000000 is larger than 64"),
-    ("plant: {expression: '1/((s+1)^64)^64'}\n", r"degree 128, more than 64"),
-    ("plant: {expression: '" + "(s+1)*" * 1500 + "1'}\n", r"more than 10000 characters|degree 65"),
-    ("plant: {expression: '1/(" + "(s+1)*" * 100 + "1)'}\n", r"degree 65, more than 64"),
-    ("plant: {expression: '1e-999999999/(s+1)'}\n", r"underflows double precision"),
-    ("plant: {expression: '1e999999999/(s+1)'}\n", r"overflows double precision"),
-    ("plant: {expression: '1/(s+" + "9" * 5000 + ")'}\n", r"more than 64 digits"),
-    ("plant: {fopdt: {K: 1" + "0" * 400 + ", T: 1 s, L: 0 s}}\n", r"too large for double precision"),
-    ("plant: {fopdt: {K: 1, T: '1" + "0" * 400 + " s', L: 0 s}}\n", r"finite"),
-    ("plant: {expression: '1/(s+1)'}\nsample_time: " + "9" * 5000 + "\n", r"cannot read .* as an integer \(5000 digits\)"),
-    ("a: &a [1,1,1,1,1,1,1,1,1,1]\nb: &b [*a,*a,*a,*a,*a,*a,*a,*a,*a,*a]\nc: &c [*b,*b,*b,*b,*b,*b,*b,*b,*b,*b]\n"
-     "d: &d [*c,*c,*c,*c,*c,*c,*c,*c,*c,*c]\ne: &e [*d,*d,*d,*d,*d,*d,*d,*d,*d,*d]\nf: [*e,*e,*e,*e,*e,*e,*e,*e,*e]\n",
-     r"more than 100000 values"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("plant: " + "[" * 5000 + "]" * 5000 + "\n", r"nest more than 64 levels"),
+        ("plant: " + "{a: " * 5000 + "1" + "}" * 5000 + "\n", r"nest more than 64 levels"),
+        ("plant: {expression: '" + "(" * 5000 + "s" + ")" * 5000 + "'}\n", r"more than 10000|nests more than"),
+        ("plant: {expression: '" + "(" * 200 + "s" + ")" * 200 + "'}\n", r"nests more than 100 levels"),
+        ("plant: {expression: '" + "-" * 3000 + "1/(s+1)'}\n", r"nests more than 100 levels"),
+        ("plant: {expression: '1/(s+1)^1000000'}\n", r"exponent 1000000 is larger than 64"),
+        ("plant: {expression: '1/((s+1)^64)^64'}\n", r"degree 128, more than 64"),
+        ("plant: {expression: '" + "(s+1)*" * 1500 + "1'}\n", r"more than 10000 characters|degree 65"),
+        ("plant: {expression: '1/(" + "(s+1)*" * 100 + "1)'}\n", r"degree 65, more than 64"),
+        ("plant: {expression: '1e-999999999/(s+1)'}\n", r"underflows double precision"),
+        ("plant: {expression: '1e999999999/(s+1)'}\n", r"overflows double precision"),
+        ("plant: {expression: '1/(s+" + "9" * 5000 + ")'}\n", r"more than 64 digits"),
+        ("plant: {fopdt: {K: 1" + "0" * 400 + ", T: 1 s, L: 0 s}}\n", r"too large for double precision"),
+        ("plant: {fopdt: {K: 1, T: '1" + "0" * 400 + " s', L: 0 s}}\n", r"finite"),
+        (
+            "plant: {expression: '1/(s+1)'}\nsample_time: " + "9" * 5000 + "\n",
+            r"cannot read .* as an integer \(5000 digits\)",
+        ),
+        (
+            "a: &a [1,1,1,1,1,1,1,1,1,1]\nb: &b [*a,*a,*a,*a,*a,*a,*a,*a,*a,*a]\n"
+            "c: &c [*b,*b,*b,*b,*b,*b,*b,*b,*b,*b]\nd: &d [*c,*c,*c,*c,*c,*c,*c,*c,*c,*c]\n"
+            "e: &e [*d,*d,*d,*d,*d,*d,*d,*d,*d,*d]\nf: [*e,*e,*e,*e,*e,*e,*e,*e,*e]\n",
+            r"more than 100000 values",
+        ),
+    ],
+)
 def test_huge_inputs_are_refused_quickly(text, message):
     start = time.perf_counter()
     with pytest.raises(SpecError, match=message) as info:
@@ -396,17 +477,20 @@ def test_huge_inputs_are_refused_quickly(text, message):
 
 
 # ------------------------------------------------------------------------------ units and magnitudes
-@pytest.mark.parametrize("field, value, message", [
-    ("sample_time", "20 ks", r"sample_time: unknown unit 'ks'.*time units are s, ms"),
-    ("sample_time", "20 mS", r"did you mean 'ms'\?"),
-    ("sample_time", "1e-400 s", r"underflows double precision"),
-    ("sample_time", ".nan", r"expected a finite time, found NaN"),
-    ("sample_time", ".inf", r"expected a finite time"),
-    ("sample_time", "-10 ms", r"expected a time > 0 s"),
-    ("sample_time", "0 s", r"expected a time > 0 s"),
-    ("horizon", "1 ms", r"horizon: expected a horizon of at least two samples"),
-    ("sample_time", "100 s", r"horizon: expected a horizon of at least two samples"),
-])
+@pytest.mark.parametrize(
+    "field, value, message",
+    [
+        ("sample_time", "20 ks", r"sample_time: unknown unit 'ks'.*time units are s, ms"),
+        ("sample_time", "20 mS", r"did you mean 'ms'\?"),
+        ("sample_time", "1e-400 s", r"underflows double precision"),
+        ("sample_time", ".nan", r"expected a finite time, found NaN"),
+        ("sample_time", ".inf", r"expected a finite time"),
+        ("sample_time", "-10 ms", r"expected a time > 0 s"),
+        ("sample_time", "0 s", r"expected a time > 0 s"),
+        ("horizon", "1 ms", r"horizon: expected a horizon of at least two samples"),
+        ("sample_time", "100 s", r"horizon: expected a horizon of at least two samples"),
+    ],
+)
 def test_times_off_by_orders_of_magnitude(field, value, message):
     text = _dump(_replace(BASE, (field,), "PLACEHOLDER")).replace('"PLACEHOLDER"', value)
     with pytest.raises(SpecError, match=message) as info:
@@ -415,15 +499,18 @@ def test_times_off_by_orders_of_magnitude(field, value, message):
 
 
 # ------------------------------------------------------------------------------ safety
-@pytest.mark.parametrize("text", [
-    "plant: !!python/object/apply:os.system ['touch pwned']\n",
-    "plant: !!python/object:os.system {}\n",
-    "plant: {expression: !!python/name:os.system ''}\n",
-    "plant: {expression: !!python/object/new:str ['1/(s+1)']}\n",
-    "!!python/object/apply:os.system ['touch pwned']\n",
-    "plant: !custom {expression: '1/(s+1)'}\n",
-    "plant: {expression: !!binary MS8ocysxKQ==}\n",
-])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "plant: !!python/object/apply:os.system ['touch pwned']\n",
+        "plant: !!python/object:os.system {}\n",
+        "plant: {expression: !!python/name:os.system ''}\n",
+        "plant: {expression: !!python/object/new:str ['1/(s+1)']}\n",
+        "!!python/object/apply:os.system ['touch pwned']\n",
+        "plant: !custom {expression: '1/(s+1)'}\n",
+        "plant: {expression: !!binary MS8ocysxKQ==}\n",
+    ],
+)
 def test_python_tags_are_refused_and_never_run(text, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     with pytest.raises(SpecError, match=r"unsupported YAML tag") as info:
@@ -469,24 +556,28 @@ def test_cli_validate_gives_exit_2_and_one_line(path, value, tmp_path_factory):
         assert err == "" and "ok" in out
 
 
-@pytest.mark.parametrize("text", [
-    "plant: {expression: '1/(s+1)^100'}\n",
-    "plant: {expression: '" + "(" * 300 + "s" + ")" * 300 + "'}\n",
-    "plant: " + "[" * 300 + "]" * 300 + "\n",
-    "plant: {fopdt: {K: 1" + "0" * 400 + ", T: 1 s, L: 0 s}}\n",
-    "plant: !!python/object/apply:os.system ['true']\n",
-    "plant: {expression: '1/(s+1)'}\nsample_time: 20 ks\n",
-    "plant: {expression: 's^2/(s+1)'}\n",
-    "plant: {state_space: {A: [[1, 2]], B: [[1]], C: [[1]], D: [[0]]}}\n",
-    "\t plant: x\n",
-    "",
-])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "plant: {expression: '1/(s+1)^100'}\n",
+        "plant: {expression: '" + "(" * 300 + "s" + ")" * 300 + "'}\n",
+        "plant: " + "[" * 300 + "]" * 300 + "\n",
+        "plant: {fopdt: {K: 1" + "0" * 400 + ", T: 1 s, L: 0 s}}\n",
+        "plant: !!python/object/apply:os.system ['true']\n",
+        "plant: {expression: '1/(s+1)'}\nsample_time: 20 ks\n",
+        "plant: {expression: 's^2/(s+1)'}\n",
+        "plant: {state_space: {A: [[1, 2]], B: [[1]], C: [[1]], D: [[0]]}}\n",
+        "\t plant: x\n",
+        "",
+    ],
+)
 @pytest.mark.parametrize("command", ["validate", "run"])
 def test_cli_bad_specs_exit_2_with_one_line(text, command, tmp_path):
     spec = tmp_path / "spec.yaml"
     spec.write_text(text, encoding="utf-8")
-    code, out, err = _cli([command, str(spec), "--out", str(tmp_path / "out"), "--quiet"] if command == "run"
-                          else [command, str(spec)])
+    code, _out, err = _cli(
+        [command, str(spec), "--out", str(tmp_path / "out"), "--quiet"] if command == "run" else [command, str(spec)]
+    )
     assert code == 2, err
     assert err.count("\n") == 1 and "Traceback" not in err and err.startswith(f"{spec}:"), err
     assert not (tmp_path / "out").exists()
@@ -498,8 +589,12 @@ def _sample_time_sanity() -> bool:
     return hasattr(pipeline, "_MIN_SAMPLES")
 
 
-@pytest.mark.xfail(not _sample_time_sanity(), strict=True, raises=AssertionError,
-                   reason="a sample time of a few samples per horizon is synthesized (patch J-pipeline-run-spec)")
+@pytest.mark.xfail(
+    not _sample_time_sanity(),
+    strict=True,
+    raises=AssertionError,
+    reason="a sample time of a few samples per horizon is synthesized (patch J-pipeline-run-spec)",
+)
 @pytest.mark.parametrize("sample_time", ["20 s", "2 s"])
 def test_a_sample_time_in_the_wrong_unit_is_refused(monkeypatch, sample_time):
     """20 s meant as 20 ms: the default 20 s horizon of a 1 s plant holds 2 samples."""
@@ -509,8 +604,10 @@ def test_a_sample_time_in_the_wrong_unit_is_refused(monkeypatch, sample_time):
         raise AssertionError("the synthesis started")
 
     monkeypatch.setattr(pipeline, "synthesize", started)
-    spec = parse_spec(f"plant: {{expression: '1/(s+1)'}}\nsample_time: {sample_time}\n"
-                      "requirements: [{type: ms, limit: 1.6}]\n", source=SOURCE)
+    spec = parse_spec(
+        f"plant: {{expression: '1/(s+1)'}}\nsample_time: {sample_time}\nrequirements: [{{type: ms, limit: 1.6}}]\n",
+        source=SOURCE,
+    )
     with pytest.raises(SpecError, match=r"sample_time: the sample time .* fewer than 20: is the unit right") as info:
         pipeline.run_spec(spec)
     assert LOCATED.match(info.value.one_line()) and info.value.line == 2
@@ -524,24 +621,37 @@ def _integer_limits() -> bool:
     return False
 
 
-@pytest.mark.xfail(not _integer_limits(), strict=True, raises=pytest.fail.Exception,
-                   reason="sizes that would build a huge NLP load (patch J-schema-integer-limits)")
-@pytest.mark.parametrize("section, key", [("solver", "frequency_points"), ("solver", "max_iterations"),
-                                          ("verification", "frequency_points"), ("verification", "oversample"),
-                                          ])
+@pytest.mark.xfail(
+    not _integer_limits(),
+    strict=True,
+    raises=pytest.fail.Exception,
+    reason="sizes that would build a huge NLP load (patch J-schema-integer-limits)",
+)
+@pytest.mark.parametrize(
+    "section, key",
+    [
+        ("solver", "frequency_points"),
+        ("solver", "max_iterations"),
+        ("verification", "frequency_points"),
+        ("verification", "oversample"),
+    ],
+)
 def test_sizes_that_would_hang_the_synthesis_are_refused(section, key):
     with pytest.raises(SpecError, match=rf"{section}\.{key}: expected an integer .*<= \d+, found 10000000000"):
         parse_spec(f"plant: {{expression: '1/(s+1)'}}\n{section}: {{{key}: 10000000000}}\n", source=SOURCE)
 
 
-@pytest.mark.parametrize("extra, message", [
-    ("objective: {type: iea}", r"objective\.type: .*found 'iea'; did you mean 'iae'\?"),
-    ("controller: {loops: [{output: 0, structure: pdi}]}", r"structure: .*found 'pdi'; did you mean 'pid'\?"),
-    ("controller: {method: tustn}", r"controller\.method: .*did you mean 'tustin'\?"),
-    ("requirements: [{type: overshot, limit: 5 %}]", r"did you mean 'overshoot'\?"),
-    ("start: {rules: [amgio]}", r"start\.rules\[0\]: unknown rule 'amgio'; did you mean 'amigo'\?"),
-    ("controller: {loops: [{output: positon}]}", r"no output named 'positon'.*did you mean 'position'\?"),
-])
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        ("objective: {type: iea}", r"objective\.type: .*found 'iea'; did you mean 'iae'\?"),
+        ("controller: {loops: [{output: 0, structure: pdi}]}", r"structure: .*found 'pdi'; did you mean 'pid'\?"),
+        ("controller: {method: tustn}", r"controller\.method: .*did you mean 'tustin'\?"),
+        ("requirements: [{type: overshot, limit: 5 %}]", r"did you mean 'overshoot'\?"),
+        ("start: {rules: [amgio]}", r"start\.rules\[0\]: unknown rule 'amgio'; did you mean 'amigo'\?"),
+        ("controller: {loops: [{output: positon}]}", r"no output named 'positon'.*did you mean 'position'\?"),
+    ],
+)
 def test_misspelt_values_get_a_did_you_mean(extra, message):
     text = "plant: {expression: '1/(s+1)', outputs: [position], inputs: [current]}\n" + extra + "\n"
     with pytest.raises(SpecError, match=message) as info:

@@ -58,22 +58,53 @@ class Case:
 
 CASES = [
     Case("open-loop unstable", "1/((s-1)*(0.1*s+1))", "pid", 0.02, 8.0, (SensitivityPeak(2.5),), "met"),
-    Case("integrating", "1/(s*(s+1))", "pi", 0.05, 30.0, (SensitivityPeak(1.8),), "met",
-         "only the pole-placement start applies; its bandwidth is lowered until Ms <= 2 on the channel"),
+    Case(
+        "integrating",
+        "1/(s*(s+1))",
+        "pi",
+        0.05,
+        30.0,
+        (SensitivityPeak(1.8),),
+        "met",
+        "only the pole-placement start applies; its bandwidth is lowered until Ms <= 2 on the channel",
+    ),
     Case("double integrator", "1/s^2", "pid", 0.05, 20.0, (SensitivityPeak(2.0),), "met"),
     Case("non-minimum phase", "(1-s)/(s+1)^2", "pi", 0.05, 20.0, (SensitivityPeak(1.6), Overshoot(0.2)), "met"),
-    Case("lightly damped resonance", "1/((s^2+0.1*s+1)*(0.1*s+1))", "pid", 0.05, 30.0,
-         (SensitivityPeak(2.0),), "met"),
-    Case("long delay L/T = 10", "exp(-10*s)/(s+1)", "pi", 0.5, 100.0, (SensitivityPeak(1.6),), "met",
-         "solved, but slowly (about 90 s on a loaded 2-core machine)", slow=True),
-    Case("stiff (1e-6 s and 1e3 s)", "1/((1e-6*s+1)*(1000*s+1))", "pi", 5.0, 2000.0,
-         (SensitivityPeak(1.6), SettlingTime(600.0)), "not_met",
-         "the start's gains are tiny (kp about 3e-4) and the NLP stays near them: the loop never settles; "
-         "reported as not met with settling time inf"),
+    Case("lightly damped resonance", "1/((s^2+0.1*s+1)*(0.1*s+1))", "pid", 0.05, 30.0, (SensitivityPeak(2.0),), "met"),
+    Case(
+        "long delay L/T = 10",
+        "exp(-10*s)/(s+1)",
+        "pi",
+        0.5,
+        100.0,
+        (SensitivityPeak(1.6),),
+        "met",
+        "solved, but slowly (about 90 s on a loaded 2-core machine)",
+        slow=True,
+    ),
+    Case(
+        "stiff (1e-6 s and 1e3 s)",
+        "1/((1e-6*s+1)*(1000*s+1))",
+        "pi",
+        5.0,
+        2000.0,
+        (SensitivityPeak(1.6), SettlingTime(600.0)),
+        "not_met",
+        "the start's gains are tiny (kp about 3e-4) and the NLP stays near them: the loop never settles; "
+        "reported as not met with settling time inf",
+    ),
     Case("gain 1e6", "1e6/(s+1)", "pi", 0.05, 10.0, (SensitivityPeak(1.6),), "met"),
     Case("gain 1e-6", "1e-6/(s+1)", "pi", 0.05, 10.0, (SensitivityPeak(1.6),), "met"),
-    Case("PI on an unstable double pole", "1/(s-1)^2", "pi", 0.02, 8.0, (SensitivityPeak(2.0),), "refused",
-         "no starting point gives a stable closed loop"),
+    Case(
+        "PI on an unstable double pole",
+        "1/(s-1)^2",
+        "pi",
+        0.02,
+        8.0,
+        (SensitivityPeak(2.0),),
+        "refused",
+        "no starting point gives a stable closed loop",
+    ),
 ]
 
 VERIFY_POINTS = 500
@@ -81,9 +112,13 @@ VERIFY_POINTS = 500
 
 def _problem(case: Case) -> Problem:
     return Problem(
-        plant=parse_plant(case.expression), loops=(LoopConfig("y", 0, 0, case.structure),),
-        scenarios=(Scenario("step", "reference_step", 1.0, loop=0),), requirements=case.requirements,
-        objective=Objective(), horizon=case.horizon, dt=case.dt,
+        plant=parse_plant(case.expression),
+        loops=(LoopConfig("y", 0, 0, case.structure),),
+        scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
+        requirements=case.requirements,
+        objective=Objective(),
+        horizon=case.horizon,
+        dt=case.dt,
         solver=SolverOptions(start_rules=("amigo", "simc"), time_limit=30.0, frequency_points=60),
         verification=VerificationOptions(frequency_points=VERIFY_POINTS, oversample=2),
     )
@@ -111,8 +146,13 @@ def _independent_loop(case: Case, gains) -> tuple[bool, float]:
     return bool(np.all(np.abs(poles) < 1.0)), ms
 
 
-@pytest.mark.parametrize("case", [pytest.param(c, id=c.name, marks=pytest.mark.skipif(
-    c.slow and not SLOW, reason="slow; PIDSYNTH_SLOW_TESTS=1")) for c in CASES])
+@pytest.mark.parametrize(
+    "case",
+    [
+        pytest.param(c, id=c.name, marks=pytest.mark.skipif(c.slow and not SLOW, reason="slow; PIDSYNTH_SLOW_TESTS=1"))
+        for c in CASES
+    ],
+)
 def test_hard_plant(case):
     problem = _problem(case)
     if case.outcome == "refused":
@@ -137,6 +177,15 @@ def test_hard_plant(case):
 def test_the_table_covers_the_issue():
     """Open-loop unstable, integrating, NMP, lightly damped, long delay, stiff and badly scaled are all here."""
     words = " ".join(c.name for c in CASES)
-    for kind in ("unstable", "integrating", "double integrator", "non-minimum phase", "resonance",
-                 "long delay", "stiff", "gain 1e6", "gain 1e-6"):
+    for kind in (
+        "unstable",
+        "integrating",
+        "double integrator",
+        "non-minimum phase",
+        "resonance",
+        "long delay",
+        "stiff",
+        "gain 1e6",
+        "gain 1e-6",
+    ):
         assert kind in words

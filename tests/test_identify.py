@@ -45,9 +45,9 @@ def test_fopdt_data_is_identified_exactly(method: str, K: float, T: float, L: fl
     t = np.linspace(0.0, L + 35.0 * T, 35001)
     model = identify_fopdt(t, fopdt_step(t, K, T, L), method=method)
     assert model.method == method
-    assert model.K == pytest.approx(K, rel=1e-6)
-    assert model.T == pytest.approx(T, rel=1e-6)
-    assert model.L == pytest.approx(L, abs=1e-6 * T)
+    assert pytest.approx(K, rel=1e-6) == model.K
+    assert pytest.approx(T, rel=1e-6) == model.T
+    assert pytest.approx(L, abs=1e-6 * T) == model.L
 
 
 @pytest.mark.parametrize("method", METHODS)
@@ -57,7 +57,7 @@ def test_nonuniform_grid_offset_step_and_step_size(method: str) -> None:
     t = np.unique(np.concatenate([np.linspace(0.0, 1.0, 11), 1.0 + np.geomspace(1e-4, 80.0, 40000)]))
     y = 3.0 + 2.0 * fopdt_step(t - 1.0, K, T, L)
     model = identify_fopdt(t, y, step_size=2.0, method=method, initial_value=3.0, step_time=1.0)
-    assert (model.K, model.T, model.L) == pytest.approx((K, T, L), rel=1e-5)
+    assert pytest.approx((K, T, L), rel=1e-5) == (model.K, model.T, model.L)
 
 
 def second_order_step(t: np.ndarray) -> np.ndarray:
@@ -84,17 +84,17 @@ def test_second_order_data_matches_closed_form(method: str) -> None:
     t = np.linspace(0.0, 40.0, 40001)
     model = identify_fopdt(t, second_order_step(t), method=method)
     T, L = second_order_reference(method)
-    assert model.K == pytest.approx(1.0, rel=1e-9)
-    assert model.T == pytest.approx(T, rel=1e-6)
-    assert model.L == pytest.approx(L, rel=1e-6)
+    assert pytest.approx(1.0, rel=1e-9) == model.K
+    assert pytest.approx(T, rel=1e-6) == model.T
+    assert pytest.approx(L, rel=1e-6) == model.L
 
 
 @pytest.mark.parametrize("method", ["tangent", "tangent-63", "two-point"])
 def test_second_order_plant_matches_closed_form(method: str) -> None:
     model = identify_plant_fopdt(Plant.from_tf([1.0], [1.0, 2.0, 1.0]), method=method)
     T, L = second_order_reference(method)
-    assert model.T == pytest.approx(T, rel=1e-6)
-    assert model.L == pytest.approx(L, rel=1e-6)
+    assert pytest.approx(T, rel=1e-6) == model.T
+    assert pytest.approx(L, rel=1e-6) == model.L
 
 
 def test_least_squares_is_a_local_minimum_better_than_its_start() -> None:
@@ -121,8 +121,8 @@ def test_third_order_with_dead_time_tangent() -> None:
     model = identify_plant_fopdt(Plant.from_tf([1.0], [1.0, 3.0, 3.0, 1.0], 0.5), method="tangent")
     slope = 2.0 * math.exp(-2.0)
     y_inflection = 1.0 - 5.0 * math.exp(-2.0)
-    assert model.T == pytest.approx(1.0 / slope, rel=1e-6)
-    assert model.L == pytest.approx(0.5 + 2.0 - y_inflection / slope, rel=1e-6)
+    assert pytest.approx(1.0 / slope, rel=1e-6) == model.T
+    assert pytest.approx(0.5 + 2.0 - y_inflection / slope, rel=1e-6) == model.L
 
 
 @pytest.mark.parametrize(
@@ -130,14 +130,21 @@ def test_third_order_with_dead_time_tangent() -> None:
     [
         Plant.from_tf([1.5], [2.0, 1.0], 0.5),
         Plant.from_zpk([], [-0.5], 0.75, 0.5),
-        Plant(np.array([[-0.5]]), np.array([[1.0]]), np.array([[0.75]]), np.array([[0.0]]), input_delay=(0.3,), output_delay=(0.2,)),
+        Plant(
+            np.array([[-0.5]]),
+            np.array([[1.0]]),
+            np.array([[0.75]]),
+            np.array([[0.0]]),
+            input_delay=(0.3,),
+            output_delay=(0.2,),
+        ),
     ],
     ids=["tf", "zpk", "state-space"],
 )
 def test_first_order_plant_is_returned_exactly(plant: Plant) -> None:
     model = identify_plant_fopdt(plant, method="two-point")
     assert model.method == "exact"
-    assert (model.K, model.T, model.L) == pytest.approx((1.5, 2.0, 0.5), rel=1e-12)
+    assert pytest.approx((1.5, 2.0, 0.5), rel=1e-12) == (model.K, model.T, model.L)
 
 
 def test_mimo_channel_is_selected() -> None:
@@ -146,7 +153,7 @@ def test_mimo_channel_is_selected() -> None:
     C = np.array([[2.0, 0.0], [0.0, 8.0]])
     plant = Plant(A, B, C, np.zeros((2, 2)), input_delay=(0.1, 0.4))
     model = identify_plant_fopdt(plant, input=1, output=1, method="tangent")
-    assert (model.K, model.T, model.L) == pytest.approx((2.0, 0.25, 0.4), rel=1e-9)
+    assert pytest.approx((2.0, 0.25, 0.4), rel=1e-9) == (model.K, model.T, model.L)
 
 
 @pytest.mark.parametrize(

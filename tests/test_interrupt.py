@@ -43,8 +43,9 @@ verification: {frequency_points: 300, oversample: 2}
 outputs: {export: [json, c], report: true}
 """
 
-pytestmark = pytest.mark.skipif(not hasattr(os, "mkfifo") or sys.platform == "win32",
-                                reason="needs POSIX signals and FIFOs")
+pytestmark = pytest.mark.skipif(
+    not hasattr(os, "mkfifo") or sys.platform == "win32", reason="needs POSIX signals and FIFOs"
+)
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +67,11 @@ def _start(spec: Path, out: Path, phase: str) -> subprocess.Popen:
     env = dict(os.environ, PIDSYNTH_TEST_PAUSE=f"{phase}:{fifo}", PYTHONPATH=str(REPO))
     return subprocess.Popen(
         [sys.executable, "-m", "pidsynth.cli", "run", str(spec), "--out", str(out)],
-        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
         cwd=out.parent,
     )
 
@@ -107,8 +112,7 @@ def interrupted(good_run, tmp_path_factory):
         out = root / f"out{k}"
         shutil.copytree(good, out)
         children.append((out, _start(spec, out, phase)))
-    return {case: (out, *_signal_when_paused(child, case[0], case[1]))
-            for (out, child), case in zip(children, CASES)}
+    return {case: (out, *_signal_when_paused(child, case[0], case[1])) for (out, child), case in zip(children, CASES)}
 
 
 @pytest.mark.parametrize("case", CASES, ids=[f"{c[0]}-{signal.Signals(c[1]).name}" for c in CASES])
@@ -128,7 +132,7 @@ def test_an_interrupted_run_keeps_the_earlier_outputs(good_run, interrupted, cas
 
 def test_a_failed_run_keeps_the_earlier_outputs(good_run, tmp_path):
     """An error after the spec loaded (here: the plant cannot be stabilized) writes nothing."""
-    spec, good, files = good_run
+    _spec, good, files = good_run
     out = tmp_path / "out"
     shutil.copytree(good, out)
     bad = tmp_path / "bad.yaml"
@@ -161,9 +165,12 @@ def test_names_in_a_spec_cannot_direct_writes_outside_the_output_directory(tmp_p
     root = tmp_path / "root"
     (root / "specs").mkdir(parents=True)
     spec = root / "specs" / "spec.yaml"
-    spec.write_text(SPEC.replace("name: interrupted", "name: ../../escape").replace(
-        "{output: 0, structure: pi}", "{name: ../../evil, output: 0, structure: pi}").replace(
-        "export: [json, c]", "export: []"), encoding="utf-8")
+    spec.write_text(
+        SPEC.replace("name: interrupted", "name: ../../escape")
+        .replace("{output: 0, structure: pi}", "{name: ../../evil, output: 0, structure: pi}")
+        .replace("export: [json, c]", "export: []"),
+        encoding="utf-8",
+    )
     out = root / "out"
     assert main(["run", str(spec), "--out", str(out), "--quiet"]) in (0, 1)
     outside = {p for p in root.rglob("*") if out not in p.parents and p != out}
@@ -173,8 +180,12 @@ def test_names_in_a_spec_cannot_direct_writes_outside_the_output_directory(tmp_p
 
 def test_a_loop_name_that_is_no_identifier_fails_the_c_export_and_writes_nothing(tmp_path):
     spec = tmp_path / "spec.yaml"
-    spec.write_text(SPEC.replace("{output: 0, structure: pi}", "{name: ../../evil, output: 0, structure: pi}")
-                    .replace("report: true", "report: false"), encoding="utf-8")
+    spec.write_text(
+        SPEC.replace("{output: 0, structure: pi}", "{name: ../../evil, output: 0, structure: pi}").replace(
+            "report: true", "report: false"
+        ),
+        encoding="utf-8",
+    )
     out = tmp_path / "out"
     err = io.StringIO()
     with contextlib.redirect_stderr(err):

@@ -190,14 +190,17 @@ def test_problem_states_the_standard_load_disturbance_problem() -> None:
     assert p2.loops[0].filter_time_constant == 0.1 and p2.horizon == 30.0 and p2.dt == 0.05
 
 
-@pytest.mark.parametrize(("kwargs", "match"), [
-    ({"structure": "pd"}, "structure must be 'pi' or 'pid'"),
-    ({"structure": "xyz"}, "structure must be 'pi' or 'pid'"),
-    ({"ms": 0.9}, "ms must be a number > 1"),
-    ({"mt": 0.5}, "mt must be a number >= 1"),
-    ({"filter_ratio": 10.0}, "only meaningful for structure 'pid'"),
-    ({"structure": "pid", "filter_ratio": 10.0, "filter_time_constant": 0.1}, "not both"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"structure": "pd"}, "structure must be 'pi' or 'pid'"),
+        ({"structure": "xyz"}, "structure must be 'pi' or 'pid'"),
+        ({"ms": 0.9}, "ms must be a number > 1"),
+        ({"mt": 0.5}, "mt must be a number >= 1"),
+        ({"filter_ratio": 10.0}, "only meaningful for structure 'pid'"),
+        ({"structure": "pid", "filter_ratio": 10.0, "filter_time_constant": 0.1}, "not both"),
+    ],
+)
 def test_bad_problem_arguments(kwargs: dict, match: str) -> None:
     with pytest.raises(ValueError, match=match):
         load_disturbance_problem(batch_plant("G1", 1.0).plant, **kwargs)
@@ -239,9 +242,13 @@ def test_the_example_spec_states_this_problem_and_its_stored_gains_verify(pytest
     installed = any(ep.value == "pidsynth.pytest_plugin" for ep in importlib.metadata.entry_points(group="pytest11"))
     shutil.copy(example, pytester.path / example.name)
     quiet = ("no:cacheprovider", "no:unraisableexception", "no:hypothesispytest", "no:benchmark")
-    result = pytester.runpytest(*([] if installed else ["-p", "pidsynth.pytest_plugin"]),
-                                *(a for p in quiet for a in ("-p", p)),
-                                "-W", "ignore::pytest.PytestAssertRewriteWarning", "-v")
+    result = pytester.runpytest(
+        *([] if installed else ["-p", "pidsynth.pytest_plugin"]),
+        *(a for p in quiet for a in ("-p", p)),
+        "-W",
+        "ignore::pytest.PytestAssertRewriteWarning",
+        "-v",
+    )
     result.assert_outcomes(passed=2)
     result.stdout.fnmatch_lines(["*load_disturbance_fopdt.pidsynth.yaml::y::ms PASSED*"])
 

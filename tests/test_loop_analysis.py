@@ -18,8 +18,14 @@ from pidsynth.plant.lti import Plant
 
 
 def test_json_value_maps_non_finite_numbers():
-    data = {"a": math.inf, "b": -math.inf, "c": math.nan, "d": (1, np.float64(2.5)), "e": np.bool_(True),
-            "f": np.arange(2)}
+    data = {
+        "a": math.inf,
+        "b": -math.inf,
+        "c": math.nan,
+        "d": (1, np.float64(2.5)),
+        "e": np.bool_(True),
+        "f": np.arange(2),
+    }
     assert json_value(data) == {"a": "inf", "b": "-inf", "c": None, "d": [1, 2.5], "e": True, "f": [0, 1]}
 
 
@@ -66,8 +72,13 @@ def test_pi_loop_matches_python_control():
     [
         (Plant(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), np.ones((1, 2))), None, {}, PlantError, r"SISO"),
         (Plant.from_tf([1], [1, 1]), PIDGains(kp=1, kd=0.1), {}, NotApplicableError, r"no filter"),
-        (Plant.from_tf([1], [1, 1]), PIDGains(kp=1, kd=0.1, tf=0.01), {"sample_time": 0.1, "method": "forward"},
-         NotApplicableError, r"forward Euler"),
+        (
+            Plant.from_tf([1], [1, 1]),
+            PIDGains(kp=1, kd=0.1, tf=0.01),
+            {"sample_time": 0.1, "method": "forward"},
+            NotApplicableError,
+            r"forward Euler",
+        ),
     ],
     ids=["mimo", "unfiltered-derivative", "forward-euler"],
 )

@@ -327,7 +327,7 @@ def test_delayed_zoh_step_equals_continuous_step_at_samples(K: float, T: float, 
 def test_delayed_zoh_matches_modified_z_transform(K: float, T: float, L: float, dt: float) -> None:
     # L = d*dt + tau; G(z) = K z^-d (b1 z^-1 + b2 z^-2)/(1 - a z^-1),
     # a = e^{-dt/T}, b1 = 1 - e^{-(dt - tau)/T}, b2 = e^{-(dt - tau)/T} - a (Franklin, Powell & Workman, sec. 4.3)
-    d = int(math.floor(L / dt + 1e-9))
+    d = math.floor(L / dt + 1e-9)
     tau = max(L - d * dt, 0.0)
     if tau < 1e-9 * dt:
         tau = 0.0
@@ -397,8 +397,11 @@ def test_frequency_response_over_many_points_against_python_control(points) -> N
     w = np.logspace(-2, 1.4, points)
     got = plant.frequency_response(w)
     reference = control.ss(plant.A, plant.B, plant.C, plant.D)
-    delays = np.exp(-1j * w[None, None, :] * (np.array(plant.output_delay)[:, None, None]
-                                              + np.array(plant.input_delay)[None, :, None]))
+    delays = np.exp(
+        -1j
+        * w[None, None, :]
+        * (np.array(plant.output_delay)[:, None, None] + np.array(plant.input_delay)[None, :, None])
+    )
     expected = np.stack([np.asarray(reference(1j * wk)) for wk in w], axis=-1) * delays
     np.testing.assert_allclose(got, expected, rtol=1e-11)
     free = Plant(plant.A, plant.B, plant.C, plant.D)

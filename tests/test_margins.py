@@ -51,8 +51,9 @@ CONTINUOUS = [
     pytest.param([3.8019], [0.1, 1, 0], id="seed-5.3.3-printed-K"),
     pytest.param([12.0], [0.1, 1, 0], id="seed-5.3.3-K12"),
     pytest.param([1.0], [0.02, 0.3, 1, 0], id="seed-5.3.2-Kp1"),
-    pytest.param([9.0 * 0.4443 * 0.1111, 9.0 * 0.4443, 9.0], [0.4443 * 0.02, 0.4443 * 0.3, 0.4443, 0, 0],
-                 id="seed-5.3.2-ZN-PID"),
+    pytest.param(
+        [9.0 * 0.4443 * 0.1111, 9.0 * 0.4443, 9.0], [0.4443 * 0.02, 0.4443 * 0.3, 0.4443, 0, 0], id="seed-5.3.2-ZN-PID"
+    ),
     pytest.param([4.0], [0.01, 0.17, 0.8, 1.0], id="three-lags"),
     pytest.param([1, 1], [1, 2, 3, 4, 0.5], id="fourth-order-unstable-loop"),
     pytest.param([2.0], [1.0, 0.2, 1.0], id="resonant"),
@@ -173,8 +174,14 @@ def test_seed_462_gain_margin_at_nyquist(K):
 SAMPLED = [
     pytest.param([2.0], [1.0, 1.0], 0.0, PIDGains(kp=1.0, ki=1.0), 0.1, id="PI-first-order"),
     pytest.param([2.0], [1.0, 1.0], 0.2, PIDGains(kp=1.0, ki=1.0), 0.1, id="PI-first-order-2-sample-delay"),
-    pytest.param([1.0], [0.02, 0.3, 1.0, 0.0], 0.0, PIDGains(kp=9.0, ki=9 / 0.4443, kd=9 * 0.1111, tf=0.01), 0.005,
-                 id="seed-5.3.2-ZN-PID"),
+    pytest.param(
+        [1.0],
+        [0.02, 0.3, 1.0, 0.0],
+        0.0,
+        PIDGains(kp=9.0, ki=9 / 0.4443, kd=9 * 0.1111, tf=0.01),
+        0.005,
+        id="seed-5.3.2-ZN-PID",
+    ),
     pytest.param([5.0], [1.0, 1.0, 0.0], 0.0, PIDGains(kp=0.1), 0.05, id="seed-5.4.1-P"),
 ]
 
@@ -279,11 +286,17 @@ def test_unrefined_grid_is_close():
 # --------------------------------------------------------------------------- channels, errors
 def test_mimo_channel_selection():
     # 2x2 plant [[1/(s+1), 0.5/(s+2)], [0.2/(s+3), 2/(s^2+s+1)]] as one state-space model
-    blocks = [control.ss(control.tf(n, d)) for n, d in
-              [([1.0], [1.0, 1.0]), ([0.5], [1.0, 2.0]), ([0.2], [1.0, 3.0]), ([2.0], [1.0, 1.0, 1.0])]]
+    blocks = [
+        control.ss(control.tf(n, d))
+        for n, d in [([1.0], [1.0, 1.0]), ([0.5], [1.0, 2.0]), ([0.2], [1.0, 3.0]), ([2.0], [1.0, 1.0, 1.0])]
+    ]
     G = control.append(*blocks)  # inputs/outputs 0..3 diagonal; sum pairs with fixed matrices
-    G = control.ss(G.A, G.B @ np.array([[1, 0], [0, 1], [1, 0], [0, 1]]),
-                   np.array([[1, 1, 0, 0], [0, 0, 1, 1]]) @ G.C, np.zeros((2, 2)))
+    G = control.ss(
+        G.A,
+        G.B @ np.array([[1, 0], [0, 1], [1, 0], [0, 1]]),
+        np.array([[1, 1, 0, 0], [0, 0, 1, 1]]) @ G.C,
+        np.zeros((2, 2)),
+    )
     plant = Plant.from_control(G)
     g = PIDGains(kp=1.0, ki=0.5)
     m = stability_margins(loop_response(plant, g, output=1, input=1))
@@ -303,10 +316,12 @@ def test_margins_as_dict():
         (lambda: LoopResponse(lambda w: w, None, (1.0, 0.5)), ValueError, "omega_range"),
         (lambda: LoopResponse(lambda w: w, -1.0, (0.1, 1.0)), ValueError, "dt must be None"),
         (lambda: loop_response(Plant.from_tf([1], [1, 1]), output=1), PlantError, "does not exist"),
-        (lambda: loop_response(_discrete_plant(control.tf([1], [1, -0.5], 0.1)), dt=0.2), PlantError,
-         "sample time 0.1"),
-        (lambda: discretize_pid(PIDGains(kp=1.0), 0.1).frequency_response([1.0], path="u"),
-         ValueError, "path must be"),
+        (
+            lambda: loop_response(_discrete_plant(control.tf([1], [1, -0.5], 0.1)), dt=0.2),
+            PlantError,
+            "sample time 0.1",
+        ),
+        (lambda: discretize_pid(PIDGains(kp=1.0), 0.1).frequency_response([1.0], path="u"), ValueError, "path must be"),
     ],
 )
 def test_bad_input(build, error, match):

@@ -64,9 +64,15 @@ def test_sensitivity_matrices_match_python_control_closed_loop():
     omega = np.logspace(-2, 2, 25)
     gl = control.frequency_response(g, omega).complex  # (2, 2, N)
     c = np.array([control.frequency_response(pi[i], omega).complex.ravel() for i in range(2)])
-    s_out = control.frequency_response(control.feedback(control.ss([], [], [], np.eye(2)), control.ss(g * k)), omega).complex
-    s_in = control.frequency_response(control.feedback(control.ss([], [], [], np.eye(2)), control.ss(k * g)), omega).complex
-    np.testing.assert_allclose(sensitivity_matrices(gl, c, at="output"), np.moveaxis(s_out, -1, 0), rtol=1e-9, atol=1e-12)
+    s_out = control.frequency_response(
+        control.feedback(control.ss([], [], [], np.eye(2)), control.ss(g * k)), omega
+    ).complex
+    s_in = control.frequency_response(
+        control.feedback(control.ss([], [], [], np.eye(2)), control.ss(k * g)), omega
+    ).complex
+    np.testing.assert_allclose(
+        sensitivity_matrices(gl, c, at="output"), np.moveaxis(s_out, -1, 0), rtol=1e-9, atol=1e-12
+    )
     np.testing.assert_allclose(sensitivity_matrices(gl, c, at="input"), np.moveaxis(s_in, -1, 0), rtol=1e-9, atol=1e-12)
 
 
@@ -149,9 +155,15 @@ def test_spinning_satellite_input_disk_margin():
 def _siso_problem(requirements=()) -> Problem:
     plant = Plant.from_tf([2.0], [1.0, 1.0, 0.0])
     plant = plant.series_input_lag(0.1)
-    return Problem(plant=plant, loops=(LoopConfig("y", 0, 0, structure="pd", filter_ratio=10.0),),
-                   scenarios=(Scenario("step", "reference_step", 1.0, loop=0),), requirements=tuple(requirements),
-                   objective=Objective(), horizon=10.0, dt=None)
+    return Problem(
+        plant=plant,
+        loops=(LoopConfig("y", 0, 0, structure="pd", filter_ratio=10.0),),
+        scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
+        requirements=tuple(requirements),
+        objective=Objective(),
+        horizon=10.0,
+        dt=None,
+    )
 
 
 def test_single_loop_disk_margin_matches_python_control():
@@ -178,9 +190,16 @@ def _coupled_problem(requirements) -> Problem:
     from pidsynth.constraints.frequency_domain import SensitivityPeak
     from pidsynth.problem import SolverOptions
 
-    return Problem(plant=plant, loops=loops, scenarios=scenarios,
-                   requirements=(SensitivityPeak(1.6), *requirements), objective=Objective(), horizon=12.0,
-                   dt=0.05, solver=SolverOptions(start_rules=("amigo", "skogestad-simc"), max_iterations=300))
+    return Problem(
+        plant=plant,
+        loops=loops,
+        scenarios=scenarios,
+        requirements=(SensitivityPeak(1.6), *requirements),
+        objective=Objective(),
+        horizon=12.0,
+        dt=0.05,
+        solver=SolverOptions(start_rules=("amigo", "skogestad-simc"), max_iterations=300),
+    )
 
 
 @pytest.fixture(scope="module")
@@ -221,14 +240,17 @@ requirements:
 """
 
 
-@pytest.mark.parametrize("req, message", [
-    ("{type: ms, limit: 1.5, at: input}", "'at' applies to mimo_ms and disk_margin only"),
-    ("{type: mimo_ms, limit: 2, simultaneous: false}", "'simultaneous' applies to disk_margin only"),
-    ("{type: mimo_ms, limit: 0.5}", "singular value of S >= 1"),
-    ("{type: disk_margin, limit: -3 dB}", "disk gain margin >= 1"),
-    ("{type: mimo_ms, limit: 2, loops: [y]}", "mimo_ms measures the full loop"),
-    ("{type: disk_margin, limit: 6 dB, at: middle}", "input"),
-])
+@pytest.mark.parametrize(
+    "req, message",
+    [
+        ("{type: ms, limit: 1.5, at: input}", "'at' applies to mimo_ms and disk_margin only"),
+        ("{type: mimo_ms, limit: 2, simultaneous: false}", "'simultaneous' applies to disk_margin only"),
+        ("{type: mimo_ms, limit: 0.5}", "singular value of S >= 1"),
+        ("{type: disk_margin, limit: -3 dB}", "disk gain margin >= 1"),
+        ("{type: mimo_ms, limit: 2, loops: [y]}", "mimo_ms measures the full loop"),
+        ("{type: disk_margin, limit: 6 dB, at: middle}", "input"),
+    ],
+)
 def test_bad_mimo_requirements(req, message):
     with pytest.raises(SpecError, match=message):
         parse_spec(_STAGE.format(req=req), source="stage.yaml")
@@ -237,8 +259,11 @@ def test_bad_mimo_requirements(req, message):
 def test_mimo_requirements_from_a_spec():
     from pidsynth.pipeline import problem_from_spec
 
-    spec = parse_spec(_STAGE.format(req="{type: disk_margin, limit: 6 dB, simultaneous: false, at: output}")
-                      + "  - {type: mimo_ms, limit: 1.8, at: input}\n", source="stage.yaml")
+    spec = parse_spec(
+        _STAGE.format(req="{type: disk_margin, limit: 6 dB, simultaneous: false, at: output}")
+        + "  - {type: mimo_ms, limit: 1.8, at: input}\n",
+        source="stage.yaml",
+    )
     reqs = problem_from_spec(spec).requirements
     dm = next(r for r in reqs if isinstance(r, DiskMargin))
     assert (dm.simultaneous, dm.at) == (False, "output")

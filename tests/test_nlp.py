@@ -25,19 +25,30 @@ from pidsynth.problem import LoopConfig, Objective, Problem, Scenario
 from pidsynth.synthesis.nlp.solver import SynthesisNLP, frequency_grid
 from pidsynth.verification.simulate import simulate_scenarios
 
+_FIVE_PERCENT_OVERSHOOT = (Overshoot(0.05),)
 
-def _stage_problem(requirements=(Overshoot(0.05),)) -> Problem:
+
+def _stage_problem(requirements=_FIVE_PERCENT_OVERSHOOT) -> Problem:
     # the demo stage: x and y coil forces 2 mm off the centre
-    plant = xytheta_plant(XYThetaParameters(lever_x=0.002, lever_y=0.002),
-                          lags=XYThetaLags(amplifier_time_constant=1e-4, computation_delay=1e-4))
+    plant = xytheta_plant(
+        XYThetaParameters(lever_x=0.002, lever_y=0.002),
+        lags=XYThetaLags(amplifier_time_constant=1e-4, computation_delay=1e-4),
+    )
     loops = tuple(LoopConfig(n, i, i, "pid", c=0.0, b=0.7) for i, n in enumerate(("x", "y", "theta")))
     scenarios = (
         Scenario("step-x", "reference_step", 10.0, loop=0),
         Scenario("step-theta", "reference_step", 0.2, loop=2),
         Scenario("load-y", "load_step", 0.05, input=1),
     )
-    return Problem(plant=plant, loops=loops, scenarios=scenarios, requirements=requirements,
-                   objective=Objective(), horizon=0.02, dt=2e-4)
+    return Problem(
+        plant=plant,
+        loops=loops,
+        scenarios=scenarios,
+        requirements=requirements,
+        objective=Objective(),
+        horizon=0.02,
+        dt=2e-4,
+    )
 
 
 STAGE_GAINS = [
@@ -89,9 +100,15 @@ def test_symbolic_sensitivities_equal_loop_at_a_time():
 
 def test_siso_sensitivity_matches_python_control():
     plant = Plant.from_tf([1.0], [1.0, 1.0], delay=0.3)
-    problem = Problem(plant=plant, loops=(LoopConfig("y", 0, 0, "pi"),),
-                      scenarios=(Scenario("s", "reference_step", 1.0, loop=0),),
-                      requirements=(SensitivityPeak(1.5),), objective=Objective(), horizon=10.0, dt=0.1)
+    problem = Problem(
+        plant=plant,
+        loops=(LoopConfig("y", 0, 0, "pi"),),
+        scenarios=(Scenario("s", "reference_step", 1.0, loop=0),),
+        requirements=(SensitivityPeak(1.5),),
+        objective=Objective(),
+        horizon=10.0,
+        dt=0.1,
+    )
     gains = [PIDGains(kp=0.8, ki=0.6)]
     nlp = SynthesisNLP(problem, gains)
     _, _, s = nlp.outputs_at(_theta(nlp, gains))
@@ -151,9 +168,16 @@ def _fopdt_problem(robust=None) -> Problem:
     from pidsynth.constraints.frequency_domain import SensitivityPeak
     from pidsynth.plant.fopdt import FOPDT
 
-    return Problem(plant=FOPDT(1.0, 1.0, 0.3).plant(), loops=(LoopConfig("y", 0, 0, "pi"),),
-                   scenarios=(Scenario("load", "load_step", 1.0, input=0),),
-                   requirements=(SensitivityPeak(1.4),), objective=Objective(), horizon=6.0, dt=0.1, robust=robust)
+    return Problem(
+        plant=FOPDT(1.0, 1.0, 0.3).plant(),
+        loops=(LoopConfig("y", 0, 0, "pi"),),
+        scenarios=(Scenario("load", "load_step", 1.0, input=0),),
+        requirements=(SensitivityPeak(1.4),),
+        objective=Objective(),
+        horizon=6.0,
+        dt=0.1,
+        robust=robust,
+    )
 
 
 @pytest.mark.parametrize("objective", ["worst", "mean"])
@@ -191,18 +215,21 @@ def test_sx_function_jacobian_through_mx_equals_the_sx_jacobian():
     X = ca.MX.sym("X", 3)
     through_mx = ca.Function("j", [X], [ca.jacobian(fun(X), X)])
     point = np.array([0.3, -1.2, 0.5])
-    expected = np.array([
-        [math.cos(0.3) * -1.2, math.sin(0.3), 0.0],
-        [-0.6, 0.0, math.exp(0.5)],
-        [0.0, 0.5, -1.2],
-    ])
+    expected = np.array(
+        [
+            [math.cos(0.3) * -1.2, math.sin(0.3), 0.0],
+            [-0.6, 0.0, math.exp(0.5)],
+            [0.0, 0.5, -1.2],
+        ]
+    )
     np.testing.assert_allclose(np.asarray(through_mx(point)), expected, rtol=1e-12, atol=1e-14)
     # and CasADi takes the handed Jacobian (the speed-up depends on it): a deliberately doubled one shows
     out = ca.SX.sym("out", 3, 1)
     doubled = ca.Function("jac_rows2", [x, out], [2 * ca.jacobian(expr, x)])
     honoured = ca.Function("rows2", [x], [expr], {"custom_jacobian": doubled, "jac_penalty": 0})
-    np.testing.assert_allclose(np.asarray(ca.Function("j2", [X], [ca.jacobian(honoured(X), X)])(point)), 2 * expected,
-                               rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(
+        np.asarray(ca.Function("j2", [X], [ca.jacobian(honoured(X), X)])(point)), 2 * expected, rtol=1e-12, atol=1e-14
+    )
 
 
 def test_stability_row_enters_when_the_solution_would_be_unstable():
@@ -215,8 +242,15 @@ def test_stability_row_enters_when_the_solution_would_be_unstable():
     """
     plant = Plant.from_control(control.tf([1.0], [1.0, 1.0])).series_input_lag(0.2)
     loops = (LoopConfig("l", 0, 0, "pi", fixed={"kp": 0.2}),)
-    problem = Problem(plant=plant, loops=loops, scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
-                      requirements=(), objective=Objective("max_integral_gain"), horizon=5.0, dt=0.05)
+    problem = Problem(
+        plant=plant,
+        loops=loops,
+        scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
+        requirements=(),
+        objective=Objective("max_integral_gain"),
+        horizon=5.0,
+        dt=0.05,
+    )
 
     def rho(ki):
         recs = [discretize_pid(PIDGains(kp=0.2, ki=ki), problem.dt)]
@@ -293,7 +327,7 @@ def test_an_exchange_cut_short_by_the_iteration_budget_says_so():
     values = np.asarray(nlp._g_all_fun(sol.theta)).ravel()
     for index, block in enumerate(nlp.blocks):
         if index in sol.slacks:
-            assert sol.slacks[index] <= max(float(values[block.start:block.stop].max()), 0.0) + 1e-6
+            assert sol.slacks[index] <= max(float(values[block.start : block.stop].max()), 0.0) + 1e-6
 
 
 def test_loose_exchange_rounds_end_at_the_optimum_of_tight_ones(monkeypatch):
@@ -486,7 +520,7 @@ def test_phase_margin_rows_apply_everywhere_and_gain_margin_rows_near_the_phase_
     _, _, s = nlp.outputs_at(theta)
     seen = set()
     for block in nlp.blocks:
-        rows = applicable[block.start:block.stop]
+        rows = applicable[block.start : block.stop]
         if isinstance(block.requirement, PhaseMargin):
             assert rows.all()
         elif isinstance(block.requirement, GainMargin):

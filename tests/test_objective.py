@@ -22,15 +22,19 @@ GAINS = [PIDGains(kp=0.4, ki=0.3)]
 
 def _problem(objective: Objective, requirements=()) -> Problem:
     return Problem(
-        plant=Plant.from_tf([1.0], [1.0, 1.0], delay=1.0), loops=(LoopConfig("y", 0, 0, "pi"),),
-        scenarios=(Scenario("step", "reference_step", SIZE, loop=0),), requirements=requirements,
-        objective=objective, horizon=HORIZON, dt=DT,
+        plant=Plant.from_tf([1.0], [1.0, 1.0], delay=1.0),
+        loops=(LoopConfig("y", 0, 0, "pi"),),
+        scenarios=(Scenario("step", "reference_step", SIZE, loop=0),),
+        requirements=requirements,
+        objective=objective,
+        horizon=HORIZON,
+        dt=DT,
     )
 
 
 def _reference_signals() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """t, normalized error and actuator of the Tustin PI on the ZOH plant with 20 samples of dead time."""
-    n = int(round(HORIZON / DT)) + 1
+    n = round(HORIZON / DT) + 1
     t = np.arange(n) * DT
     g = control.sample_system(control.tf([1.0], [1.0, 1.0]), DT, "zoh") * control.tf([1], [1] + [0] * 20, DT)
     rec = discretize_pid(GAINS[0], DT)
@@ -45,17 +49,23 @@ def _smoothed_abs(e):
     return np.sqrt(e**2 + ABS_SMOOTHING**2) - ABS_SMOOTHING
 
 
-@pytest.mark.parametrize(("objective", "requirements", "integrand"), [
-    (Objective("iae"), (), lambda t, e, u: _smoothed_abs(e)),
-    (Objective("itae"), (), lambda t, e, u: t * _smoothed_abs(e)),
-    (Objective("ise"), (), lambda t, e, u: e**2),
-    (Objective("itse"), (), lambda t, e, u: t * e**2),
-    (Objective("effort"), (), lambda t, e, u: u**2),
-    # the effort is scaled by the peak-control limit of the loop's input
-    (Objective("effort"), (PeakControl(4.0),), lambda t, e, u: (u / 4.0) ** 2),
-    (Objective("iae", weights={"step": 0.5}, effort_weight=0.1), (),
-     lambda t, e, u: 0.5 * (_smoothed_abs(e) + 0.1 * u**2)),
-])
+@pytest.mark.parametrize(
+    ("objective", "requirements", "integrand"),
+    [
+        (Objective("iae"), (), lambda t, e, u: _smoothed_abs(e)),
+        (Objective("itae"), (), lambda t, e, u: t * _smoothed_abs(e)),
+        (Objective("ise"), (), lambda t, e, u: e**2),
+        (Objective("itse"), (), lambda t, e, u: t * e**2),
+        (Objective("effort"), (), lambda t, e, u: u**2),
+        # the effort is scaled by the peak-control limit of the loop's input
+        (Objective("effort"), (PeakControl(4.0),), lambda t, e, u: (u / 4.0) ** 2),
+        (
+            Objective("iae", weights={"step": 0.5}, effort_weight=0.1),
+            (),
+            lambda t, e, u: 0.5 * (_smoothed_abs(e) + 0.1 * u**2),
+        ),
+    ],
+)
 def test_objective_is_the_sample_sum_of_its_integrand(objective, requirements, integrand):
     problem = _problem(objective, requirements)
     nlp = SynthesisNLP(problem, GAINS)

@@ -8,22 +8,25 @@ from pidsynth.controller.gains import PIDGains
 from pidsynth.problem import LoopConfig
 
 
-@pytest.mark.parametrize(("structure", "bounds", "fixed", "given", "expected", "outside"), [
-    # inside: unchanged
-    ("pi", {"ki": (0.1, 1.0)}, {}, (0.5, 0.3, 0.0), (0.5, 0.3, 0.0), ()),
-    # below and above a bound: to the bound
-    ("pi", {"ki": (0.7, 1.0)}, {}, (0.5, 0.3, 0.0), (0.5, 0.7, 0.0), ("ki",)),
-    ("pi", {"kp": (0.1, 0.2)}, {}, (0.5, 0.3, 0.0), (0.2, 0.3, 0.0), ("kp",)),
-    # a negative gain's bounds are negative, in either order
-    ("pi", {"kp": (-0.2, -0.1)}, {}, (-0.5, -0.3, 0.0), (-0.2, -0.3, 0.0), ("kp",)),
-    ("pi", {"kp": (-0.1, -0.2)}, {}, (-0.5, -0.3, 0.0), (-0.2, -0.3, 0.0), ("kp",)),
-    # a missing integral term in the start is clipped up to its lower bound
-    ("pi", {"ki": (0.7, 1.0)}, {}, (0.5, 0.0, 0.0), (0.5, 0.7, 0.0), ("ki",)),
-    # a gain the structure does not have is left at zero, whatever its bound
-    ("pi", {"kd": (0.1, 1.0)}, {}, (0.5, 0.3, 0.2), (0.5, 0.3, 0.0), ()),
-    # a fixed gain keeps its value
-    ("pi", {"ki": (0.7, 1.0)}, {"ki": 0.8}, (0.5, 0.3, 0.0), (0.5, 0.8, 0.0), ()),
-])
+@pytest.mark.parametrize(
+    ("structure", "bounds", "fixed", "given", "expected", "outside"),
+    [
+        # inside: unchanged
+        ("pi", {"ki": (0.1, 1.0)}, {}, (0.5, 0.3, 0.0), (0.5, 0.3, 0.0), ()),
+        # below and above a bound: to the bound
+        ("pi", {"ki": (0.7, 1.0)}, {}, (0.5, 0.3, 0.0), (0.5, 0.7, 0.0), ("ki",)),
+        ("pi", {"kp": (0.1, 0.2)}, {}, (0.5, 0.3, 0.0), (0.2, 0.3, 0.0), ("kp",)),
+        # a negative gain's bounds are negative, in either order
+        ("pi", {"kp": (-0.2, -0.1)}, {}, (-0.5, -0.3, 0.0), (-0.2, -0.3, 0.0), ("kp",)),
+        ("pi", {"kp": (-0.1, -0.2)}, {}, (-0.5, -0.3, 0.0), (-0.2, -0.3, 0.0), ("kp",)),
+        # a missing integral term in the start is clipped up to its lower bound
+        ("pi", {"ki": (0.7, 1.0)}, {}, (0.5, 0.0, 0.0), (0.5, 0.7, 0.0), ("ki",)),
+        # a gain the structure does not have is left at zero, whatever its bound
+        ("pi", {"kd": (0.1, 1.0)}, {}, (0.5, 0.3, 0.2), (0.5, 0.3, 0.0), ()),
+        # a fixed gain keeps its value
+        ("pi", {"ki": (0.7, 1.0)}, {"ki": 0.8}, (0.5, 0.3, 0.0), (0.5, 0.8, 0.0), ()),
+    ],
+)
 def test_within_bounds(structure, bounds, fixed, given, expected, outside):
     loop = LoopConfig("l", 0, 0, structure, bounds=bounds, fixed=fixed)
     gains = PIDGains(kp=given[0], ki=given[1], kd=given[2])
@@ -50,12 +53,15 @@ def test_within_bounds_keeps_an_optimized_filter_ratio():
     assert clipped.kd / (clipped.kp * clipped.tf) == pytest.approx(8.0, rel=1e-12)
 
 
-@pytest.mark.parametrize(("bounds", "kp"), [
-    ({"kp": (0.0, 5.0)}, -0.5),  # "kp >= 0" on a loop whose start needs a negative kp
-    ({"kp": (0.1, 5.0)}, -0.5),
-    ({"kp": (-1.0, 0.0)}, 0.5),
-    ({"ki": (0.1, 1.0)}, -0.5),  # an integral bound of the other sign
-])
+@pytest.mark.parametrize(
+    ("bounds", "kp"),
+    [
+        ({"kp": (0.0, 5.0)}, -0.5),  # "kp >= 0" on a loop whose start needs a negative kp
+        ({"kp": (0.1, 5.0)}, -0.5),
+        ({"kp": (-1.0, 0.0)}, 0.5),
+        ({"ki": (0.1, 1.0)}, -0.5),  # an integral bound of the other sign
+    ],
+)
 def test_bounds_that_exclude_the_start_sign_give_none(bounds, kp):
     loop = LoopConfig("l", 0, 0, "pid", bounds=bounds)
     assert loop.within_bounds(PIDGains(kp=kp, ki=kp, kd=kp * 0.1, tf=0.01)) is None

@@ -49,8 +49,9 @@ def _run(pytester: pytest.Pytester, *args: str) -> pytest.RunResult:
     # the plugin module is imported already (see above), so pytest cannot rewrite its asserts: fine;
     # the other plugins are blocked because each inner run would import them afresh (slow)
     quiet = ("no:cacheprovider", "no:unraisableexception", "no:hypothesispytest", "no:benchmark")
-    return pytester.runpytest(*PLUGIN, *(a for p in quiet for a in ("-p", p)),
-                              "-W", "ignore::pytest.PytestAssertRewriteWarning", *args)
+    return pytester.runpytest(
+        *PLUGIN, *(a for p in quiet for a in ("-p", p)), "-W", "ignore::pytest.PytestAssertRewriteWarning", *args
+    )
 
 
 def test_textbook_examples_pass_and_fail_as_verified(pytester):
@@ -59,15 +60,17 @@ def test_textbook_examples_pass_and_fail_as_verified(pytester):
     # 5.4.1: overshoot, settling, stability; 5.4.2: two failures + stability;
     # 5.3.2: four; delay process: six
     result.assert_outcomes(passed=3 + 1 + 4 + 6, failed=2)
-    result.stdout.fnmatch_lines([  # in collection order
-        "delay_process.pidsynth.yaml::stability PASSED (margin 1 1/s)*",
-        "delay_process.pidsynth.yaml::y::gain_margin PASSED (margin 3.7* dB)*",
-        "textbook_5_4_1_root_locus_p.pidsynth.yaml::y::overshoot PASSED (margin 0.6* %)*",
-        "textbook_5_4_2_root_locus_pi.pidsynth.yaml::y::overshoot FAILED*",
-        "textbook_5_4_2_root_locus_pi.pidsynth.yaml::y::settling_time FAILED*",
-        "y: overshoot 14.* % > limit 5 % (scenario step)",
-        "y: settling_time 1.0* s > limit 1 s (scenario step)",
-    ])
+    result.stdout.fnmatch_lines(
+        [  # in collection order
+            "delay_process.pidsynth.yaml::stability PASSED (margin 1 1/s)*",
+            "delay_process.pidsynth.yaml::y::gain_margin PASSED (margin 3.7* dB)*",
+            "textbook_5_4_1_root_locus_p.pidsynth.yaml::y::overshoot PASSED (margin 0.6* %)*",
+            "textbook_5_4_2_root_locus_pi.pidsynth.yaml::y::overshoot FAILED*",
+            "textbook_5_4_2_root_locus_pi.pidsynth.yaml::y::settling_time FAILED*",
+            "y: overshoot 14.* % > limit 5 % (scenario step)",
+            "y: settling_time 1.0* s > limit 1 s (scenario step)",
+        ]
+    )
     assert result.ret == pytest.ExitCode.TESTS_FAILED
 
 
@@ -76,15 +79,17 @@ def test_heavier_payload_fails_check_while_the_stored_stage_passes(pytester):
     result = _run(pytester, "-v", "-rf")
     items = 28  # stability + 3 x (overshoot, settling, PM, GM, Ms, coupling) + 9 peak_control
     result.assert_outcomes(passed=2 * items - 2, failed=2)
-    result.stdout.fnmatch_lines([
-        "stage.pidsynth.yaml::x::peak_control::step-y PASSED (margin 1.99* A)*",
-        "stage_heavy_payload.pidsynth.yaml::x::overshoot FAILED*",
-        "stage_heavy_payload.pidsynth.yaml::y::overshoot FAILED*",
-        "x: overshoot 2*% > limit 5 % (scenario step-x)",
-        "y: overshoot 2*% > limit 5 % (scenario step-y)",
-        "FAILED stage_heavy_payload.pidsynth.yaml::x::overshoot*",
-        "FAILED stage_heavy_payload.pidsynth.yaml::y::overshoot*",
-    ])
+    result.stdout.fnmatch_lines(
+        [
+            "stage.pidsynth.yaml::x::peak_control::step-y PASSED (margin 1.99* A)*",
+            "stage_heavy_payload.pidsynth.yaml::x::overshoot FAILED*",
+            "stage_heavy_payload.pidsynth.yaml::y::overshoot FAILED*",
+            "x: overshoot 2*% > limit 5 % (scenario step-x)",
+            "y: overshoot 2*% > limit 5 % (scenario step-y)",
+            "FAILED stage_heavy_payload.pidsynth.yaml::x::overshoot*",
+            "FAILED stage_heavy_payload.pidsynth.yaml::y::overshoot*",
+        ]
+    )
 
 
 def test_the_robust_stage_checks_each_requirement_on_its_worst_model(pytester):
@@ -97,11 +102,13 @@ def test_the_robust_stage_checks_each_requirement_on_its_worst_model(pytester):
     result = _run(pytester, "-v", "-rf")
     items = 28  # as for the single-model stage
     result.assert_outcomes(passed=2 * items - 1, failed=1)
-    result.stdout.fnmatch_lines([
-        "stage_robust.pidsynth.yaml::theta::phase_margin PASSED (margin * deg)*",
-        "stage_wider.pidsynth.yaml::theta::phase_margin FAILED*",
-        "theta: phase_margin 34.* deg < limit 35 deg on model heavy-soft-weak",
-    ])
+    result.stdout.fnmatch_lines(
+        [
+            "stage_robust.pidsynth.yaml::theta::phase_margin PASSED (margin * deg)*",
+            "stage_wider.pidsynth.yaml::theta::phase_margin FAILED*",
+            "theta: phase_margin 34.* deg < limit 35 deg on model heavy-soft-weak",
+        ]
+    )
 
 
 def test_only_the_glob_is_collected_and_it_is_configurable(pytester):
@@ -128,13 +135,15 @@ def test_a_glob_with_a_directory_reaches_outside_testpaths(pytester):
 
 def test_markers_select_and_strict_markers_accept_them(pytester):
     _copy(pytester, "textbook_5_4_1_root_locus_p.pidsynth.yaml")
-    pytester.makepyfile(test_mine="""
+    pytester.makepyfile(
+        test_mine="""
         import pytest
 
         @pytest.mark.pidsynth_synthesize
         def test_marked():
             assert True
-    """)
+    """
+    )
     selected = _run(pytester, "--strict-markers", "-m", "pidsynth")
     selected.assert_outcomes(passed=3, deselected=1)
     others = _run(pytester, "--strict-markers", "-m", "not pidsynth")
@@ -145,8 +154,8 @@ def test_markers_select_and_strict_markers_accept_them(pytester):
 
 def test_a_spec_without_stored_gains_is_skipped_in_check_mode(pytester):
     pytester.path.joinpath("open.pidsynth.yaml").write_text(
-        "plant: {transfer_function: {num: [5], den: [1, 1, 0]}}\n"
-        "requirements:\n  - {type: overshoot, limit: 5 %}\n")
+        "plant: {transfer_function: {num: [5], den: [1, 1, 0]}}\nrequirements:\n  - {type: overshoot, limit: 5 %}\n"
+    )
     result = _run(pytester, "-rs")
     result.assert_outcomes(skipped=2)
     result.stdout.fnmatch_lines(["*open.pidsynth.yaml stores no controller*--pidsynth-mode synthesize*"])
@@ -154,7 +163,8 @@ def test_a_spec_without_stored_gains_is_skipped_in_check_mode(pytester):
 
 def test_a_broken_spec_is_a_collection_error_with_its_position(pytester):
     pytester.path.joinpath("bad.pidsynth.yaml").write_text(
-        "plant: {transfer_function: {num: [5], den: [1, 1, 0]}}\nrequirements:\n  - {type: overshot, limit: 5 %}\n")
+        "plant: {transfer_function: {num: [5], den: [1, 1, 0]}}\nrequirements:\n  - {type: overshot, limit: 5 %}\n"
+    )
     result = _run(pytester)
     assert result.ret == pytest.ExitCode.INTERRUPTED
     result.stdout.fnmatch_lines(["*bad.pidsynth.yaml:3:*requirements[[]0[]].type*overshot*"])
@@ -183,7 +193,8 @@ def test_synthesize_mode_runs_the_synthesis_once_per_spec(pytester, monkeypatch)
 
 def test_fixture_and_assert_meets_in_a_hand_written_test(pytester):
     _copy(pytester, "delay_process.pidsynth.yaml", "textbook_5_4_2_root_locus_pi.pidsynth.yaml", into="specs")
-    pytester.makepyfile(test_guard="""
+    pytester.makepyfile(
+        test_guard="""
         from pidsynth.testing import assert_meets
 
         def test_delay_process(pidsynth_result):
@@ -193,13 +204,16 @@ def test_fixture_and_assert_meets_in_a_hand_written_test(pytester):
 
         def test_pi_design(pidsynth_result):
             assert_meets(pidsynth_result("specs/textbook_5_4_2_root_locus_pi.pidsynth.yaml"))
-    """)
+    """
+    )
     result = _run(pytester, "test_guard.py")
     result.assert_outcomes(passed=1, failed=1)
-    result.stdout.fnmatch_lines([
-        "*AssertionError: 2 of 3 hard requirements not met (textbook-5.4.2):",
-        "*  y: overshoot 14.* % > limit 5 % (scenario step)",
-    ])
+    result.stdout.fnmatch_lines(
+        [
+            "*AssertionError: 2 of 3 hard requirements not met (textbook-5.4.2):",
+            "*  y: overshoot 14.* % > limit 5 % (scenario step)",
+        ]
+    )
 
 
 def test_bad_mode_is_a_usage_error(pytester):

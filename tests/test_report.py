@@ -50,7 +50,6 @@ start:
 """
 
 
-
 @pytest.fixture(scope="module")
 def result():
     from pidsynth.pipeline import run_spec
@@ -71,7 +70,7 @@ def page(context):
 
 def _section(page: str, ident: str) -> str:
     start = page.index(f'<section id="{ident}">')
-    return page[start:page.index("</section>", start)]
+    return page[start : page.index("</section>", start)]
 
 
 # ---------------------------------------------------------------------- structure
@@ -121,13 +120,16 @@ def test_no_external_reference_anywhere(page):
     assert page.startswith("<!DOCTYPE html>")
 
 
-@pytest.mark.parametrize("html", [
-    '<img src="https://example.org/x.png">',
-    '<link rel="stylesheet" href="style.css">',
-    "<style>@import 'a.css';</style>",
-    '<a href="//cdn.example/x">',
-    '<div style="background: url(pic.png)">',
-])
+@pytest.mark.parametrize(
+    "html",
+    [
+        '<img src="https://example.org/x.png">',
+        '<link rel="stylesheet" href="style.css">',
+        "<style>@import 'a.css';</style>",
+        '<a href="//cdn.example/x">',
+        '<div style="background: url(pic.png)">',
+    ],
+)
 def test_external_patterns_catch_requests(html):
     assert any(p.search(html) for p in EXTERNAL)
 
@@ -168,8 +170,11 @@ def test_recurrence_equals_closed_form_tustin_pi(page, result):
     # Tustin PI, 1-DOF: u_k = u_{k-1} + (kp + ki T/2) e_k + (ki T/2 - kp) e_{k-1}
     b0, b1 = g.kp + g.ki * T / 2, g.ki * T / 2 - g.kp
     section = _section(page, "controllers")
-    table = re.findall(r"<tr><td>(\d)</td><td class=\"num\">([^<]*)</td><td class=\"num\">([^<]*)</td>"
-                       r"<td class=\"num\">([^<]*)</td></tr>", section)
+    table = re.findall(
+        r"<tr><td>(\d)</td><td class=\"num\">([^<]*)</td><td class=\"num\">([^<]*)</td>"
+        r"<td class=\"num\">([^<]*)</td></tr>",
+        section,
+    )
     values = {int(j): (br, by, a) for j, br, by, a in table}
 
     def num(text: str) -> float:
@@ -277,5 +282,7 @@ def test_stage_report_shows_physical_parameters_and_allocation():
     assert names["mass"]["unit"] == "kg" and float(names["mass"]["value"]) == XYThetaParameters().mass
     assert float(names["lever_x"]["value"]) == pytest.approx(0.002)  # the demo's override
     expected = default_allocation(XYThetaParameters(lever_x=0.002, lever_y=0.002))
-    got = np.array([[float(re.sub("[^0-9eE+.-]", "", v.replace("−", "-"))) for v in row] for row in plant["allocation"]])
+    got = np.array(
+        [[float(re.sub("[^0-9eE+.-]", "", v.replace("−", "-"))) for v in row] for row in plant["allocation"]]
+    )
     np.testing.assert_allclose(got, expected, rtol=1e-3)

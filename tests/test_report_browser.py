@@ -53,8 +53,15 @@ def _chromium() -> str:
 
 def _base_args(exe: str, profile: Path) -> list[str]:
     return [
-        exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-        "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={profile}",
+        exe,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--no-first-run",
+        f"--user-data-dir={profile}",
         # no name resolves: any request the page made could only fail
         "--host-resolver-rules=MAP * ~NOTFOUND",
         "--hide-scrollbars",
@@ -65,7 +72,11 @@ def _open(exe: str, page: Path, work: Path) -> BrowserRun:
     """Load ``page``; return its DOM, every console message and the requests the page itself made."""
     netlog = work / f"{page.stem}.netlog.json"
     args = _base_args(exe, work / f"profile-{page.stem}") + [
-        "--enable-logging=stderr", "--v=0", f"--log-net-log={netlog}", "--dump-dom", page.as_uri(),
+        "--enable-logging=stderr",
+        "--v=0",
+        f"--log-net-log={netlog}",
+        "--dump-dom",
+        page.as_uri(),
     ]
     proc = subprocess.run(args, capture_output=True, text=True, timeout=120, check=False)
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -109,7 +120,9 @@ def _page_height(exe: str, page: Path, work: Path) -> int:
 def _screenshot(exe: str, page: Path, work: Path, height: int) -> Path:
     shot = work / "report-screenshot.png"
     args = _base_args(exe, work / "profile-shot") + [
-        f"--window-size={WIDTH},{min(height, MAX_HEIGHT)}", f"--screenshot={shot}", page.as_uri(),
+        f"--window-size={WIDTH},{min(height, MAX_HEIGHT)}",
+        f"--screenshot={shot}",
+        page.as_uri(),
     ]
     proc = subprocess.run(args, capture_output=True, text=True, timeout=120, check=False)
     assert proc.returncode == 0 and shot.exists(), proc.stderr[-2000:]
@@ -133,9 +146,12 @@ def report_file(work) -> Path:
 def test_checks_catch_console_errors_and_requests(work):
     exe = _chromium()
     control = work / "control.html"
-    control.write_text('<!DOCTYPE html><html><head><title>c</title></head><body><p>control</p>'
-                       '<img src="http://report-check.invalid/x.png" alt="">'
-                       '<script>console.error("control error")</script></body></html>', encoding="utf-8")
+    control.write_text(
+        "<!DOCTYPE html><html><head><title>c</title></head><body><p>control</p>"
+        '<img src="http://report-check.invalid/x.png" alt="">'
+        '<script>console.error("control error")</script></body></html>',
+        encoding="utf-8",
+    )
     run = _open(exe, control, work)
     assert any("control error" in line for line in run.console)
     assert "http://report-check.invalid/x.png" in run.page_requests

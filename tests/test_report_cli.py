@@ -34,7 +34,7 @@ def rendered(run_dir):
 
 
 def _rows(page: str) -> dict[str, list[str]]:
-    verdict = page[page.index('<section id="verdict">'):page.index('<section id="baselines">')]
+    verdict = page[page.index('<section id="verdict">') : page.index('<section id="baselines">')]
     out = {}
     for key, body in re.findall(r'data-requirement="([^"]*)">(.*?)</tr>', verdict, re.DOTALL):
         out[key] = re.findall(r'<td class="num">([^<]*)</td>', body)
@@ -57,13 +57,21 @@ def test_rerendered_report_reproduces_the_stored_verdict(run_dir, rendered):
     assert data["solver"]["start_point"] in rendered
 
 
-@pytest.mark.parametrize("make, message", [
-    (lambda d, spec: (d / "missing.json", spec), r"missing\.json"),
-    (lambda d, spec: (_write(d / "bad.json", "{not json"), spec), r"not JSON .* expected a pidsynth result\.json"),
-    (lambda d, spec: (_write(d / "old.json", json.dumps({"schema": 0})), spec), r"expected a pidsynth result\.json of schema 1"),
-    (lambda d, spec: (d / "out", _write(d / "other.yaml", SPEC.replace("report-cli", "other-name"))),
-     r"the result is of 'report-cli' but the spec describes 'other-name'"),
-])
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda d, spec: (d / "missing.json", spec), r"missing\.json"),
+        (lambda d, spec: (_write(d / "bad.json", "{not json"), spec), r"not JSON .* expected a pidsynth result\.json"),
+        (
+            lambda d, spec: (_write(d / "old.json", json.dumps({"schema": 0})), spec),
+            r"expected a pidsynth result\.json of schema 1",
+        ),
+        (
+            lambda d, spec: (d / "out", _write(d / "other.yaml", SPEC.replace("report-cli", "other-name"))),
+            r"the result is of 'report-cli' but the spec describes 'other-name'",
+        ),
+    ],
+)
 def test_bad_input_exits_2_with_one_line(run_dir, make, message, capsys):
     spec, out = run_dir
     result, spec_path = make(out.parent, spec)

@@ -41,17 +41,28 @@ def _second_order(t):
 
 def _evaluation(poles=None, dt=None):
     plant2 = Plant(np.diag([-1.0, -2.0]), np.eye(2), np.eye(2), np.zeros((2, 2)))
-    problem = Problem(plant=plant2, loops=(LoopConfig("a", 0, 0, "pi"), LoopConfig("b", 1, 1, "pi")),
-                      scenarios=(Scenario("step-a", "reference_step", 2.0, loop=0),),
-                      requirements=(), objective=Objective(), horizon=30.0)
+    problem = Problem(
+        plant=plant2,
+        loops=(LoopConfig("a", 0, 0, "pi"), LoopConfig("b", 1, 1, "pi")),
+        scenarios=(Scenario("step-a", "reference_step", 2.0, loop=0),),
+        requirements=(),
+        objective=Objective(),
+        horizon=30.0,
+    )
     t = np.linspace(0, 30, 300_001)
     y = np.vstack([2.0 * _second_order(t), 0.1 * np.sin(t) * np.exp(-t)])
     u = np.vstack([3.0 * np.exp(-t), -0.5 * np.ones_like(t)])
     resp = Response(problem.scenarios[0], t, y, u, np.array([2.0, 0.0]))
     w = np.logspace(-2, 2, 500)
     s = np.vstack([1 / (1 + 2 / (1j * w * (1j * w + 1))), np.ones_like(w)])
-    return Evaluation(problem=problem, responses={"step-a": resp}, omega=w, sensitivity=s,
-                      poles=poles if poles is not None else np.array([-1.0, -0.5 + 1j, -0.5 - 1j]), dt=dt)
+    return Evaluation(
+        problem=problem,
+        responses={"step-a": resp},
+        omega=w,
+        sensitivity=s,
+        poles=poles if poles is not None else np.array([-1.0, -0.5 + 1j, -0.5 - 1j]),
+        dt=dt,
+    )
 
 
 def test_overshoot_and_settling_of_the_standard_second_order_response():
@@ -77,14 +88,23 @@ def test_coupling_peak_and_steady_state_error():
     assert sse == pytest.approx(abs(2.0 * _second_order(np.array([30.0]))[0] - 2.0) / 2.0, rel=1e-9)
 
 
-@pytest.mark.parametrize("req, measured, violated", [
-    (Overshoot(0.05), 0.04, False), (Overshoot(0.05), 0.06, True),
-    (GainMargin(2.0), 2.5, False), (GainMargin(2.0), 1.5, True),
-    (PhaseMargin(math.radians(45)), math.radians(50), False), (PhaseMargin(math.radians(45)), math.radians(40), True),
-    (SensitivityPeak(1.4), 1.39, False), (SensitivityPeak(1.4), 1.41, True),
-    (Stability(0.0), 0.1, False), (Stability(0.0), -0.1, True), (Stability(5.0), 4.0, True),
-    (Overshoot(0.05), float("nan"), True),
-])
+@pytest.mark.parametrize(
+    "req, measured, violated",
+    [
+        (Overshoot(0.05), 0.04, False),
+        (Overshoot(0.05), 0.06, True),
+        (GainMargin(2.0), 2.5, False),
+        (GainMargin(2.0), 1.5, True),
+        (PhaseMargin(math.radians(45)), math.radians(50), False),
+        (PhaseMargin(math.radians(45)), math.radians(40), True),
+        (SensitivityPeak(1.4), 1.39, False),
+        (SensitivityPeak(1.4), 1.41, True),
+        (Stability(0.0), 0.1, False),
+        (Stability(0.0), -0.1, True),
+        (Stability(5.0), 4.0, True),
+        (Overshoot(0.05), float("nan"), True),
+    ],
+)
 def test_violation_sign(req, measured, violated):
     assert (req.violation(measured) > 0) is violated
 
@@ -130,18 +150,30 @@ def test_measured_frequency_is_where_python_control_finds_the_value(kind):
     from pidsynth.controller.gains import PIDGains
     from pidsynth.verification.robust import verify_gains
 
-    requirement = {"phase_margin": PhaseMargin(math.radians(45.0)), "gain_margin": GainMargin(2.0),
-                   "ms": SensitivityPeak(1.6)}[kind]
+    requirement = {
+        "phase_margin": PhaseMargin(math.radians(45.0)),
+        "gain_margin": GainMargin(2.0),
+        "ms": SensitivityPeak(1.6),
+    }[kind]
     dt = 0.05
-    problem = Problem(plant=Plant.from_tf([1.0], [1.0, 1.0], delay=1.0), loops=(LoopConfig("y", 0, 0, "pi"),),
-                      scenarios=(Scenario("step", "reference_step", 1.0, loop=0),), requirements=(requirement,),
-                      objective=Objective(), horizon=20.0, dt=dt)
+    problem = Problem(
+        plant=Plant.from_tf([1.0], [1.0, 1.0], delay=1.0),
+        loops=(LoopConfig("y", 0, 0, "pi"),),
+        scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
+        requirements=(requirement,),
+        objective=Objective(),
+        horizon=20.0,
+        dt=dt,
+    )
     gains = [PIDGains(kp=0.9, ki=0.6)]
     _, ev = verify_gains(problem, gains)
     w = requirement.measured_frequency(ev, 0)
     rec = discretize_pid(gains[0], dt, problem.method)
-    loop = (control.sample_system(control.tf([1.0], [1.0, 1.0]), dt, "zoh") * control.tf([1], [1] + [0] * 20, dt)
-            * control.tf(list(rec.by), list(rec.a), dt))
+    loop = (
+        control.sample_system(control.tf([1.0], [1.0, 1.0]), dt, "zoh")
+        * control.tf([1], [1] + [0] * 20, dt)
+        * control.tf(list(rec.by), list(rec.a), dt)
+    )
     if kind == "ms":
         grid = np.linspace(1e-3, math.pi / dt, 200_001)
         want = grid[np.argmax(np.abs(1.0 / (1.0 + np.squeeze(loop(np.exp(1j * grid * dt))))))]

@@ -39,21 +39,30 @@ def _spec(robust: str):
 
 
 # ---------------------------------------------------------------------- spec validation
-@pytest.mark.parametrize(("robust", "message"), [
-    ("robust: {variations: {Kp: 20 %}}", r"robust\.variations\.Kp: unknown parameter 'Kp' of a fopdt plant; did you mean 'K'\?"),
-    ("robust: {variations: {K: 150 %}}", r"between 0 % and 100 %"),
-    ("robust: {variations: {K: 0.2}}", r"expected a relative spread such as '20 %'"),
-    ("robust: {variations: {L: {range: [0.4 s, 0.2 s]}}}", r"robust\.variations\.L\.range: .*low < high"),
-    ("robust: {variations: {T: {range: [1 kg, 2 s]}}}", r"robust\.variations\.T\.range\[0\]: .*mass, expected a time"),
-    ("robust: {variations: {K: {range: [-1, 2]}}}", r"K of the nominal's sign"),
-    ("robust: {variations: {K: {rnage: [1, 2]}}}", r"did you mean 'range'\?"),
-    ("robust: {variations: {K: 20 %}, objective: best}", r"robust\.objective: expected one of 'worst' or 'mean'"),
-    ("robust: {variations: {K: 20 %}, monte_carlo: {count: 0}}", r"robust\.monte_carlo\.count"),
-    ("robust: {variations: {K: 20 %}, models: {corners: false}}", r"at least one model besides the nominal"),
-    ("robust: {models: [{K: '+20 %'}], monte_carlo: {count: 3}}", r"Monte Carlo check samples the ranges"),
-    ("robust: {models: [{LL: 0.5 s}]}", r"robust\.models\[0\]\.LL: unknown parameter 'LL'.*did you mean 'L'\?"),
-    ("robust: {varations: {K: 20 %}}", r"unknown key 'varations'; did you mean 'variations'\?"),
-])
+@pytest.mark.parametrize(
+    ("robust", "message"),
+    [
+        (
+            "robust: {variations: {Kp: 20 %}}",
+            r"robust\.variations\.Kp: unknown parameter 'Kp' of a fopdt plant; did you mean 'K'\?",
+        ),
+        ("robust: {variations: {K: 150 %}}", r"between 0 % and 100 %"),
+        ("robust: {variations: {K: 0.2}}", r"expected a relative spread such as '20 %'"),
+        ("robust: {variations: {L: {range: [0.4 s, 0.2 s]}}}", r"robust\.variations\.L\.range: .*low < high"),
+        (
+            "robust: {variations: {T: {range: [1 kg, 2 s]}}}",
+            r"robust\.variations\.T\.range\[0\]: .*mass, expected a time",
+        ),
+        ("robust: {variations: {K: {range: [-1, 2]}}}", r"K of the nominal's sign"),
+        ("robust: {variations: {K: {rnage: [1, 2]}}}", r"did you mean 'range'\?"),
+        ("robust: {variations: {K: 20 %}, objective: best}", r"robust\.objective: expected one of 'worst' or 'mean'"),
+        ("robust: {variations: {K: 20 %}, monte_carlo: {count: 0}}", r"robust\.monte_carlo\.count"),
+        ("robust: {variations: {K: 20 %}, models: {corners: false}}", r"at least one model besides the nominal"),
+        ("robust: {models: [{K: '+20 %'}], monte_carlo: {count: 3}}", r"Monte Carlo check samples the ranges"),
+        ("robust: {models: [{LL: 0.5 s}]}", r"robust\.models\[0\]\.LL: unknown parameter 'LL'.*did you mean 'L'\?"),
+        ("robust: {varations: {K: 20 %}}", r"unknown key 'varations'; did you mean 'variations'\?"),
+    ],
+)
 def test_bad_robust_sections_are_refused_at_their_key(robust, message):
     with pytest.raises(SpecError, match=message) as info:
         _spec(robust)
@@ -63,7 +72,8 @@ def test_bad_robust_sections_are_refused_at_their_key(robust, message):
 
 def test_robust_needs_a_plant_kind_with_named_parameters():
     text = FOPDT.format(robust="robust: {variations: {K: 20 %}}").replace(
-        "{fopdt: {K: 1, T: 1 s, L: 0.3 s}}", "{expression: 'exp(-0.3*s)/(s+1)'}")
+        "{fopdt: {K: 1, T: 1 s, L: 0.3 s}}", "{expression: 'exp(-0.3*s)/(s+1)'}"
+    )
     with pytest.raises(SpecError, match=r"robust variations need a plant of kind 'fopdt' or 'xytheta_stage'"):
         parse_spec(text, source="robust.yaml")
 
@@ -75,9 +85,14 @@ def _fopdt_values(plant) -> tuple[float, float, float]:
     return float(plant.dc_gain()[0, 0]), -1.0 / pole, float(plant.input_delay[0])
 
 
-@pytest.mark.parametrize(("variations", "corners"), [
-    ("{K: 20 %}", 2), ("{K: 20 %, T: 10 %}", 4), ("{K: 20 %, T: 10 %, L: {range: [0.2 s, 0.4 s]}}", 8),
-])
+@pytest.mark.parametrize(
+    ("variations", "corners"),
+    [
+        ("{K: 20 %}", 2),
+        ("{K: 20 %, T: 10 %}", 4),
+        ("{K: 20 %, T: 10 %, L: {range: [0.2 s, 0.4 s]}}", 8),
+    ],
+)
 def test_corners_are_all_two_to_the_k_combinations(variations, corners):
     problem = problem_from_spec(_spec(f"robust: {{variations: {variations}}}"))
     assert len(problem.models) == corners + 1 and problem.model_labels[0] == "nominal"
@@ -96,13 +111,15 @@ def test_random_models_are_seeded_reproducible_and_inside_the_ranges():
     other = [_fopdt_values(m) for m in problem_from_spec(_spec(text.replace("seed: 4", "seed: 5"))).models[1:]]
     assert len(first) == 6 and first == again and first != other
     for K, T, L in first:
-        assert 0.5 <= K <= 1.5 and T == pytest.approx(1.0) and 0.2 <= L <= 0.5
+        assert 0.5 <= K <= 1.5 and pytest.approx(1.0) == T and 0.2 <= L <= 0.5
 
 
 def test_monte_carlo_models_are_never_optimization_models():
     # the same seed for both: the Monte Carlo draws come from a separate random stream
-    text = ("robust: {variations: {K: 50 %}, models: {corners: false, random: 5, seed: 3}, "
-            "monte_carlo: {count: 12, seed: 3}}")
+    text = (
+        "robust: {variations: {K: 50 %}, models: {corners: false, random: 5, seed: 3}, "
+        "monte_carlo: {count: 12, seed: 3}}"
+    )
     problem = problem_from_spec(_spec(text))
     optimized = {round(_fopdt_values(m)[0], 12) for m in problem.models}
     checked = [round(_fopdt_values(m)[0], 12) for m in problem.robust.monte_carlo]
@@ -137,19 +154,26 @@ def test_stage_models_match_the_plant_built_from_the_changed_parameters():
     problem = problem_from_spec(parse_spec(STAGE, source="stage.yaml"))
     base = XYThetaParameters().replace(lever_x=0.002)
     changed = base.replace(
-        mass=base.mass * 1.2, stiffness_x=base.stiffness_x * 0.9, stiffness_y=base.stiffness_y * 0.9,
-        stiffness_theta=base.stiffness_theta * 0.9, force_constant_x=base.force_constant_x * 1.05,
-        force_constant_y=base.force_constant_y * 1.05, force_constant_theta=base.force_constant_theta * 1.05)
+        mass=base.mass * 1.2,
+        stiffness_x=base.stiffness_x * 0.9,
+        stiffness_y=base.stiffness_y * 0.9,
+        stiffness_theta=base.stiffness_theta * 0.9,
+        force_constant_x=base.force_constant_x * 1.05,
+        force_constant_y=base.force_constant_y * 1.05,
+        force_constant_theta=base.force_constant_theta * 1.05,
+    )
     lags = XYThetaLags(amplifier_time_constant=1e-4, computation_delay=(1.1e-4, 1.1e-4, 2.2e-4))
     expected = xytheta_plant(changed, lags=lags)
     omega = np.array([10.0, 300.0, 2000.0])
-    np.testing.assert_allclose(problem.models[1].frequency_response(omega), expected.frequency_response(omega),
-                               rtol=1e-9)
+    np.testing.assert_allclose(
+        problem.models[1].frequency_response(omega), expected.frequency_response(omega), rtol=1e-9
+    )
     np.testing.assert_allclose(problem.models[1].input_delay, (1.1e-4, 1.1e-4, 2.2e-4), rtol=1e-12)
-    other = xytheta_plant(base.replace(stiffness_theta=40.0),
-                          lags=XYThetaLags(amplifier_time_constant=1e-4, computation_delay=(1e-4, 1e-4, 2e-4)))
-    np.testing.assert_allclose(problem.models[2].frequency_response(omega), other.frequency_response(omega),
-                               rtol=1e-9)
+    other = xytheta_plant(
+        base.replace(stiffness_theta=40.0),
+        lags=XYThetaLags(amplifier_time_constant=1e-4, computation_delay=(1e-4, 1e-4, 2e-4)),
+    )
+    np.testing.assert_allclose(problem.models[2].frequency_response(omega), other.frequency_response(omega), rtol=1e-9)
 
 
 # ---------------------------------------------------------------------- independent closed loop
@@ -199,8 +223,7 @@ def test_the_robust_pi_meets_ms_on_both_corners_and_the_nominal_one_does_not(des
     # the verified robust table agrees: every model meets Ms, the worst is the K+50% corner
     ms_row = next(k for k, r in enumerate(robust.verdict.requirements) if r.name == "ms")
     assert robust.robust.worst_models[ms_row] == "K+50%"
-    assert robust.verdict.requirements[ms_row].measured == pytest.approx(_fopdt_ms(1.5, 1.0, 0.3, g.kp, g.ki),
-                                                                         rel=2e-3)
+    assert robust.verdict.requirements[ms_row].measured == pytest.approx(_fopdt_ms(1.5, 1.0, 0.3, g.kp, g.ki), rel=2e-3)
 
 
 @pytest.mark.slow
@@ -251,7 +274,9 @@ def test_result_json_summary_and_report_show_every_model(designs):
     assert rb["objective"] == "worst" and rb["met_on_all"] is True
     assert [m["label"] for m in rb["models"]] == ["nominal", "K-50%", "K+50%"]
     assert len(rb["worst_models"]) == len(data["requirements"])
-    assert rb["monte_carlo"]["count"] == 4 and rb["monte_carlo"]["fraction_met"] == result.robust.monte_carlo.fraction_met
+    assert (
+        rb["monte_carlo"]["count"] == 4 and rb["monte_carlo"]["fraction_met"] == result.robust.monte_carlo.fraction_met
+    )
     assert "robust" not in result_dict(designs["nominal"])  # single-model results unchanged
     text = summary_text(result)
     assert "robust design (worst-case objective) on 3 models" in text and "Monte Carlo check on 4 models" in text

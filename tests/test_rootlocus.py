@@ -179,7 +179,7 @@ def test_branches_are_continuous_and_start_at_poles():
 def test_default_gains_cover_the_crossing():
     locus = root_locus(NUM_3, DEN_3)
     assert locus.gains[0] == 0.0 and locus.gains[-1] > 6.0
-    assert 6.0 == pytest.approx(locus.gains[np.argmin(np.abs(locus.gains - 6.0))])
+    assert pytest.approx(locus.gains[np.argmin(np.abs(locus.gains - 6.0))]) == 6.0
     stable = locus.stable()
     assert stable[1] and not stable[-1]
 

@@ -47,7 +47,11 @@ Expect = Callable[[float, float, float], Settings]
 
 
 def amigo_pi(K: float, T: float, L: float) -> Settings:
-    return (0.15 / K + (0.35 - L * T / (L + T) ** 2) * T / (K * L), 0.35 * L + 13 * L * T**2 / (T**2 + 12 * L * T + 7 * L**2), None)
+    return (
+        0.15 / K + (0.35 - L * T / (L + T) ** 2) * T / (K * L),
+        0.35 * L + 13 * L * T**2 / (T**2 + 12 * L * T + 7 * L**2),
+        None,
+    )
 
 
 def amigo_pid(K: float, T: float, L: float) -> Settings:
@@ -92,7 +96,9 @@ FOPDT_EXPECTED: dict[tuple[str, str], Expect] = {
     # IMC with the default lambda = max(0.8 L, 0.1 T).
     ("imc", "pi"): lambda K, T, L: (T / (K * (max(0.8 * L, 0.1 * T) + L)), T, None),
     ("imc", "pid"): lambda K, T, L: (
-        (2 * T + L) / (K * (2 * max(0.8 * L, 0.1 * T) + L)), T + L / 2, T * L / (2 * T + L)
+        (2 * T + L) / (K * (2 * max(0.8 * L, 0.1 * T) + L)),
+        T + L / 2,
+        T * L / (2 * T + L),
     ),
 }
 
@@ -217,7 +223,9 @@ def test_simc_and_imc_closed_loop_time_constant(tau_c: float) -> None:
     simc = tune_fopdt(LAG, "simc", structure="pi", tau_c=tau_c)
     assert (simc.kp, simc.ti) == pytest.approx((T / (K * (tau_c + L)), min(T, 4 * (tau_c + L))), rel=1e-12)
     imc = tune_fopdt(LAG, "imc", tau_c=tau_c)
-    assert (imc.kp, imc.ti, imc.td) == pytest.approx(((2 * T + L) / (K * (2 * tau_c + L)), T + L / 2, T * L / (2 * T + L)), rel=1e-12)
+    assert (imc.kp, imc.ti, imc.td) == pytest.approx(
+        ((2 * T + L) / (K * (2 * tau_c + L)), T + L / 2, T * L / (2 * T + L)), rel=1e-12
+    )
     assert simc.model["tau_c"] == imc.model["tau_c"] == tau_c
 
 
@@ -289,23 +297,52 @@ PLANT = Plant.from_tf([2.0], [1.0, 1.0], 0.2)
     [
         (lambda: tune(PLANT, "zn-stp"), NotApplicableError, "unknown tuning rule 'zn-stp'. Did you mean 'zn-step'"),
         (lambda: tune(PLANT, "amigo", structure="pd"), NotApplicableError, "structures it supports are pi, pid"),
-        (lambda: tune(PLANT, "simc", structure="pi", tauc=1.0), NotApplicableError, "no option 'tauc'. Did you mean 'tau_c'"),
+        (
+            lambda: tune(PLANT, "simc", structure="pi", tauc=1.0),
+            NotApplicableError,
+            "no option 'tauc'. Did you mean 'tau_c'",
+        ),
         (lambda: tune(PLANT, "zn-step", variant="zn1934"), NotApplicableError, "variants are zn1942, textbook, thesis"),
         (lambda: tune(PLANT, "zn-step", structure="pidd"), NotApplicableError, "unknown controller structure"),
         (lambda: tune(Plant.from_tf([1.0], [1.0, 1.0, 0.0]), "zn-step"), NotApplicableError, "integrates"),
-        (lambda: tune(Plant.from_tf([1.0], [0.3, 0.5, 100.0]), "zn-ultimate"), NotApplicableError, "ultimate gain is infinite"),
-        (lambda: tune(Plant.from_tf([1.0], [1.0, 1.0]), "zn-step"), NotApplicableError, "L = 0 outside the zn-step range L > 0"),
+        (
+            lambda: tune(Plant.from_tf([1.0], [0.3, 0.5, 100.0]), "zn-ultimate"),
+            NotApplicableError,
+            "ultimate gain is infinite",
+        ),
+        (
+            lambda: tune(Plant.from_tf([1.0], [1.0, 1.0]), "zn-step"),
+            NotApplicableError,
+            "L = 0 outside the zn-step range L > 0",
+        ),
         (lambda: tune_fopdt(FOPDT(1.0, 1.0, 4.0), "cohen-coon", structure="pd"), NotApplicableError, "Td = -"),
         (lambda: tune_fopdt(LAG, "simc", structure="pi", tau_c=-1.0), NotApplicableError, "tau_c must be a positive"),
         (lambda: tune(PLANT, "rootlocus", structure="pi", overshoot=5), NotApplicableError, "missing settling_time"),
         (lambda: tune(PLANT, "zn-step", filter_ratio=0.0), NotApplicableError, "filter_ratio"),
         (lambda: tune(PLANT, "zn-step", identification="eyeball"), NotApplicableError, "unknown identification method"),
         (lambda: tune(LAG, "zn-step"), PlantError, "tune_fopdt"),
-        (lambda: tune(Plant(np.eye(2) * -1, np.eye(2), np.eye(2), np.zeros((2, 2))), "zn-step"), PlantError, "subsystem"),
+        (
+            lambda: tune(Plant(np.eye(2) * -1, np.eye(2), np.eye(2), np.zeros((2, 2))), "zn-step"),
+            PlantError,
+            "subsystem",
+        ),
     ],
     ids=[
-        "unknown-rule", "structure", "option", "variant", "bad-structure", "integrating", "msd", "no-dead-time",
-        "cohen-coon-pd", "tau-c", "rootlocus-spec", "filter", "identification", "fopdt-to-tune", "mimo",
+        "unknown-rule",
+        "structure",
+        "option",
+        "variant",
+        "bad-structure",
+        "integrating",
+        "msd",
+        "no-dead-time",
+        "cohen-coon-pd",
+        "tau-c",
+        "rootlocus-spec",
+        "filter",
+        "identification",
+        "fopdt-to-tune",
+        "mimo",
     ],
 )
 def test_errors(call, error: type[Exception], match: str) -> None:
@@ -315,8 +352,19 @@ def test_errors(call, error: type[Exception], match: str) -> None:
 
 def test_rule_table_contents() -> None:
     assert rule_ids() == [
-        "zn-step", "zn-ultimate", "chr-setpoint-0", "chr-setpoint-20", "chr-load-0", "chr-load-20",
-        "cohen-coon", "amigo", "simc", "imc", "tyreus-luyben", "zn-frequency", "rootlocus",
+        "zn-step",
+        "zn-ultimate",
+        "chr-setpoint-0",
+        "chr-setpoint-20",
+        "chr-load-0",
+        "chr-load-20",
+        "cohen-coon",
+        "amigo",
+        "simc",
+        "imc",
+        "tyreus-luyben",
+        "zn-frequency",
+        "rootlocus",
     ]
     assert get_rule("zn-step").variant == "zn1942"
     assert get_rule("zn-ultimate").variant == "classic"
@@ -337,8 +385,16 @@ def test_applicable_rules() -> None:
     assert applicable_rules(integrating, "p") == ["zn-ultimate", "rootlocus"]
     fopdt = applicable_rules(PLANT, "pid")
     assert fopdt == [
-        "zn-step", "zn-ultimate", "chr-setpoint-0", "chr-setpoint-20", "chr-load-0", "chr-load-20",
-        "cohen-coon", "amigo", "imc", "tyreus-luyben",
+        "zn-step",
+        "zn-ultimate",
+        "chr-setpoint-0",
+        "chr-setpoint-20",
+        "chr-load-0",
+        "chr-load-20",
+        "cohen-coon",
+        "amigo",
+        "imc",
+        "tyreus-luyben",
     ]
     assert "simc" in applicable_rules(PLANT, "pi") and "zn-frequency" in applicable_rules(PLANT, "pi")
     assert "zn-ultimate" not in applicable_rules(Plant.from_tf([1.0], [0.3, 0.5, 100.0]), "p")
@@ -364,7 +420,10 @@ def test_rules_on_one_plant_identify_its_model_once(monkeypatch):
     monkeypatch.setattr(rules_module, "identify_plant_fopdt", counted_identify)
     monkeypatch.setattr(rules_module, "ultimate_point", counted_ultimate)
     lag3 = Plant.from_tf([1.0], np.poly([-1.0, -2.0, -4.0]))
-    first = {rule: tune(lag3, rule, structure="pi") for rule in ("zn-step", "chr-setpoint-0", "amigo", "zn-ultimate", "tyreus-luyben")}
+    first = {
+        rule: tune(lag3, rule, structure="pi")
+        for rule in ("zn-step", "chr-setpoint-0", "amigo", "zn-ultimate", "tyreus-luyben")
+    }
     assert counts == {"fopdt": 1, "ultimate": 1}
     # the same numbers in a new plant object share the entry; other numbers or another method do not
     again = tune(Plant.from_tf([1.0], np.poly([-1.0, -2.0, -4.0])), "zn-step", structure="pi")

@@ -16,16 +16,28 @@ from pidsynth.synthesis.nlp.scaling import make_scaling
 def _problem(*loops: LoopConfig) -> Problem:
     n = len(loops)
     plant = Plant(-np.eye(n), np.eye(n), np.eye(n), np.zeros((n, n)))
-    return Problem(plant=plant, loops=loops, scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
-                   requirements=(), objective=Objective(), horizon=10.0, dt=0.1)
+    return Problem(
+        plant=plant,
+        loops=loops,
+        scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
+        requirements=(),
+        objective=Objective(),
+        horizon=10.0,
+        dt=0.1,
+    )
 
 
 def test_the_reference_is_theta_zero_and_theta_scales_each_gain():
     problem = _problem(LoopConfig("a", 0, 0, "pid"), LoopConfig("b", 1, 1, "pi"))
     reference = [problem.loops[0].gains(kp=2.0, ki=0.5, kd=0.1), problem.loops[1].gains(kp=-1.0, ki=-0.2)]
     scaling = make_scaling(problem, reference)
-    assert [e[:3] for e in scaling.entries] == [(0, "kp", 1.0), (0, "ki", 1.0), (0, "kd", 1.0),
-                                                (1, "kp", -1.0), (1, "ki", -1.0)]
+    assert [e[:3] for e in scaling.entries] == [
+        (0, "kp", 1.0),
+        (0, "ki", 1.0),
+        (0, "kd", 1.0),
+        (1, "kp", -1.0),
+        (1, "ki", -1.0),
+    ]
     np.testing.assert_allclose(scaling.theta(reference), 0.0, atol=1e-15)
     doubled = scaling.gains_numeric(np.full(scaling.size, math.log(2.0)), problem)
     assert (doubled[0].kp, doubled[0].ki, doubled[0].kd) == pytest.approx((4.0, 1.0, 0.2))

@@ -39,8 +39,9 @@ from pidsynth.synthesis.nlp.solver import SynthesisNLP
 from pidsynth.verification.simulate import closed_loop_poles
 
 HAS_TIME_LIMIT = "time_limit" in inspect.signature(synthesis.synthesize).parameters
-needs_time_limit = pytest.mark.skipif(not HAS_TIME_LIMIT, reason="synthesize() has no time_limit yet "
-                                                                   "(patch J-synthesize-time-limit)")
+needs_time_limit = pytest.mark.skipif(
+    not HAS_TIME_LIMIT, reason="synthesize() has no time_limit yet (patch J-synthesize-time-limit)"
+)
 
 SPEC = """\
 plant: {{expression: "{plant}"}}
@@ -63,7 +64,10 @@ def _problem(plant: Plant | None = None, **solver: object) -> Problem:
         plant=plant if plant is not None else Plant.from_tf([1.0], [1.0, 2.0, 1.0]),
         loops=(LoopConfig("y", 0, 0, "pi"),),
         scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
-        requirements=(SensitivityPeak(1.6),), objective=Objective(), horizon=8.0, dt=0.02,
+        requirements=(SensitivityPeak(1.6),),
+        objective=Objective(),
+        horizon=8.0,
+        dt=0.02,
         solver=SolverOptions(start_rules=("simc", "amigo"), **solver),  # type: ignore[arg-type]
         verification=VerificationOptions(frequency_points=300, oversample=2),
     )
@@ -88,8 +92,9 @@ def test_one_iteration_ends_with_a_verified_point_and_ipopt_status():
     assert result.solver.iterations <= 2 * len(result.solver.starts_tried)
     # the verdict is the verifier's: stable exactly when the closed-loop poles say so
     assert result.verdict.stable == _stable(result.problem, result.gains)
-    assert result.status == ("solver_failed" if not result.verdict.stable
-                             else "met" if result.verdict.met else "not_met")
+    assert result.status == (
+        "solver_failed" if not result.verdict.stable else "met" if result.verdict.met else "not_met"
+    )
     assert exit_code(result) == {"met": 0, "not_met": 1}.get(result.status, 3)
 
 
@@ -149,12 +154,15 @@ def test_time_limit_option_writes_status_time_limit(tmp_path, limit):
     assert data["loops"][0]["kp"] > 0 and err == ""
 
 
-@pytest.mark.parametrize("limit, message", [
-    ("soon", r"--time-limit: expected a number"),
-    ("-5s", r"--time-limit: expected a positive time"),
-    ("0s", r"--time-limit: expected a positive time"),
-    ("30 parsecs", r"--time-limit: unknown unit"),
-])
+@pytest.mark.parametrize(
+    "limit, message",
+    [
+        ("soon", r"--time-limit: expected a number"),
+        ("-5s", r"--time-limit: expected a positive time"),
+        ("0s", r"--time-limit: expected a positive time"),
+        ("30 parsecs", r"--time-limit: unknown unit"),
+    ],
+)
 def test_a_bad_time_limit_is_bad_input(tmp_path, limit, message):
     import re
 
@@ -189,15 +197,16 @@ def test_an_invalid_number_status_keeps_the_verified_point(monkeypatch):
     result = synthesis.synthesize(_problem())
     assert result.solver.status == "Invalid_Number_Detected"
     assert result.verdict.stable == _stable(result.problem, result.gains)
-    assert result.status == ("solver_failed" if not result.verdict.stable
-                             else "met" if result.verdict.met else "not_met")
+    assert result.status == (
+        "solver_failed" if not result.verdict.stable else "met" if result.verdict.met else "not_met"
+    )
 
 
 def test_an_invalid_number_status_through_the_cli(monkeypatch, tmp_path):
     _patched_solve(monkeypatch, lambda k, run: _invalid_number(run()))
     spec = tmp_path / "spec.yaml"
     spec.write_text(SPEC.format(plant="1/(s+1)^2", iterations=100), encoding="utf-8")
-    code, err = _cli(["run", str(spec), "--out", str(tmp_path / "out"), "--quiet"])
+    code, _err = _cli(["run", str(spec), "--out", str(tmp_path / "out"), "--quiet"])
     data = json.loads((tmp_path / "out" / "result.json").read_text())
     assert data["solver"]["status"] == "Invalid_Number_Detected"
     assert code == {"met": 0, "not_met": 1}.get(data["status"], 3)
@@ -213,8 +222,9 @@ def _nan_iterate(solve_self, problem):
 HAS_START_RECOVERY = hasattr(synthesis, "_baseline_result")
 
 
-needs_recovery = pytest.mark.skipif(not HAS_START_RECOVERY, reason="synthesize() stops at the first failing "
-                                                                  "start (patch J-synthesize-time-limit)")
+needs_recovery = pytest.mark.skipif(
+    not HAS_START_RECOVERY, reason="synthesize() stops at the first failing start (patch J-synthesize-time-limit)"
+)
 
 
 @needs_recovery

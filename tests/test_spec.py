@@ -157,11 +157,13 @@ def test_full_spec_round_trips_through_yaml():
 
 
 def test_units_are_kept_for_specs_built_in_python():
-    spec = Spec.model_validate({
-        "plant": {"expression": "1/(s+1)", "output_units": ["um"], "input_units": ["A"]},
-        "scenarios": [{"size": "10 um"}, {"type": "load_step", "input": 0, "size": "250 mA"}],
-        "requirements": [{"type": "peak_control", "limit": "1500 mA"}],
-    })
+    spec = Spec.model_validate(
+        {
+            "plant": {"expression": "1/(s+1)", "output_units": ["um"], "input_units": ["A"]},
+            "scenarios": [{"size": "10 um"}, {"type": "load_step", "input": 0, "size": "250 mA"}],
+            "requirements": [{"type": "peak_control", "limit": "1500 mA"}],
+        }
+    )
     resolved = resolve(spec)
     assert [sc.size for sc in resolved.scenarios] == [pytest.approx(10.0), pytest.approx(0.25)]
     assert resolved.requirements[0].limit == pytest.approx(1.5)
@@ -195,12 +197,24 @@ def test_minimal_spec_defaults():
     assert spec.controller.method == "tustin" and spec.controller.prewarp is None and spec.controller.loops is None
     assert spec.scenarios is None and spec.horizon is None and spec.requirements == ()
     assert (spec.objective.type, spec.objective.scenarios, spec.objective.loops, spec.objective.effort_weight) == (
-        "iae", None, None, 0.0)
+        "iae",
+        None,
+        None,
+        0.0,
+    )
     assert (spec.start.rules, spec.start.multistart, spec.start.seed) == ("all", 0, 0)
-    assert (spec.solver.max_iterations, spec.solver.time_limit, spec.solver.tolerance,
-            spec.solver.frequency_points, spec.solver.compile) == (300, 60.0, 1e-8, 120, "auto")
+    assert (
+        spec.solver.max_iterations,
+        spec.solver.time_limit,
+        spec.solver.tolerance,
+        spec.solver.frequency_points,
+        spec.solver.compile,
+    ) == (300, 60.0, 1e-8, 120, "auto")
     assert (spec.verification.frequency_points, spec.verification.oversample, spec.verification.tolerance) == (
-        4000, 8, 1e-3)
+        4000,
+        8,
+        1e-3,
+    )
     assert spec.outputs.export == ("json",) and spec.outputs.report is True
     resolved = resolve(spec)
     assert [(lp.name, lp.output, lp.input, lp.spec.structure) for lp in resolved.loops] == [("y", 0, 0, "pid")]
@@ -209,8 +223,10 @@ def test_minimal_spec_defaults():
 
 
 def test_requirement_defaults_by_type():
-    spec = parse_spec(SISO + "requirements:\n  - {type: settling_time, limit: 1 s}\n  - {type: rise_time, limit: 1}\n"
-                             "  - {type: phase_margin, limit: 60}\n  - {type: peak_control, limit: 3}\n")
+    spec = parse_spec(
+        SISO + "requirements:\n  - {type: settling_time, limit: 1 s}\n  - {type: rise_time, limit: 1}\n"
+        "  - {type: phase_margin, limit: 60}\n  - {type: peak_control, limit: 3}\n"
+    )
     settling, rise, pm, peak = spec.requirements
     assert settling.band == pytest.approx(0.02) and settling.levels is None
     assert rise.levels == pytest.approx((0.1, 0.9)) and rise.band is None
@@ -228,61 +244,353 @@ def test_spec_is_frozen():
 # (yaml text, line, marker on that line whose first character is the expected column
 #  (None: column 1), field path ("" for none), message regex)
 BAD_SPECS = [
-    pytest.param(SISO + "sample_time: abc\n", 3, "abc", "sample_time", r"expected a number with a time unit", id="not-a-time"),
-    pytest.param(SISO + "sample_time: [1, 2]\n", 3, "[1", "sample_time", r"expected a time .* found a list", id="list-for-time"),
+    pytest.param(
+        SISO + "sample_time: abc\n", 3, "abc", "sample_time", r"expected a number with a time unit", id="not-a-time"
+    ),
+    pytest.param(
+        SISO + "sample_time: [1, 2]\n", 3, "[1", "sample_time", r"expected a time .* found a list", id="list-for-time"
+    ),
     pytest.param(SISO + "sample_time: true\n", 3, "true", "sample_time", r"found the boolean true", id="bool-for-time"),
-    pytest.param(SISO + "sampel_time: 1 ms\n", 3, None, "sampel_time", r"unknown key 'sampel_time'; did you mean 'sample_time'\?", id="unknown-key"),
-    pytest.param(SISO + "controller:\n  lops: []\n", 4, "lops", "controller.lops", r"did you mean 'loops'\?", id="unknown-nested-key"),
-    pytest.param("name: demo\nsample_time: 1 ms\n", 1, None, "plant", r"required key 'plant' is missing", id="missing-plant"),
-    pytest.param("plant:\n  fopdt: {K: 2}\n", 2, "fopdt", "plant.fopdt.T", r"required key 'T' is missing", id="missing-key"),
-    pytest.param(SISO + "  fopdt: {K: 2, T: 1}\n", 3, "fopdt", "plant.fopdt", r"two plant kinds, 'expression' and 'fopdt'", id="two-plant-kinds"),
-    pytest.param("plant:\n  inputs: [u]\n", 1, None, "plant", r"exactly one plant kind .* found none", id="no-plant-kind"),
-    pytest.param(SISO + "sample_time: 5 parsecs\n", 3, "5 parsecs", "sample_time", r"unknown unit 'parsecs'", id="bad-unit"),
-    pytest.param(SISO + "sample_time: 20 kg\n", 3, "20 kg", "sample_time", r"'kg' is a mass, expected a time", id="wrong-dimension"),
-    pytest.param("plant:\n  fopdt: {K: 2, T: -1 s}\n", 2, "-1 s", "plant.fopdt.T", r"expected a time > 0 s, found '-1 s'", id="negative-time-constant"),
+    pytest.param(
+        SISO + "sampel_time: 1 ms\n",
+        3,
+        None,
+        "sampel_time",
+        r"unknown key 'sampel_time'; did you mean 'sample_time'\?",
+        id="unknown-key",
+    ),
+    pytest.param(
+        SISO + "controller:\n  lops: []\n",
+        4,
+        "lops",
+        "controller.lops",
+        r"did you mean 'loops'\?",
+        id="unknown-nested-key",
+    ),
+    pytest.param(
+        "name: demo\nsample_time: 1 ms\n", 1, None, "plant", r"required key 'plant' is missing", id="missing-plant"
+    ),
+    pytest.param(
+        "plant:\n  fopdt: {K: 2}\n", 2, "fopdt", "plant.fopdt.T", r"required key 'T' is missing", id="missing-key"
+    ),
+    pytest.param(
+        SISO + "  fopdt: {K: 2, T: 1}\n",
+        3,
+        "fopdt",
+        "plant.fopdt",
+        r"two plant kinds, 'expression' and 'fopdt'",
+        id="two-plant-kinds",
+    ),
+    pytest.param(
+        "plant:\n  inputs: [u]\n", 1, None, "plant", r"exactly one plant kind .* found none", id="no-plant-kind"
+    ),
+    pytest.param(
+        SISO + "sample_time: 5 parsecs\n", 3, "5 parsecs", "sample_time", r"unknown unit 'parsecs'", id="bad-unit"
+    ),
+    pytest.param(
+        SISO + "sample_time: 20 kg\n",
+        3,
+        "20 kg",
+        "sample_time",
+        r"'kg' is a mass, expected a time",
+        id="wrong-dimension",
+    ),
+    pytest.param(
+        "plant:\n  fopdt: {K: 2, T: -1 s}\n",
+        2,
+        "-1 s",
+        "plant.fopdt.T",
+        r"expected a time > 0 s, found '-1 s'",
+        id="negative-time-constant",
+    ),
     pytest.param("plant:\n  fopdt: {K: 2, T: .nan}\n", 2, ".nan", "plant.fopdt.T", r"finite", id="nan"),
-    pytest.param("plant:\n  expression: \"2*exp(-0.2*s)/(s+q)\"\n", 2, "q)", "plant.expression", r"unknown identifier 'q'", id="bad-expression"),
-    pytest.param("plant:\n  expression: 2*exp(-0.2*s)/((s+1)\n", 2, "((", "plant.expression", r"\(", id="unbalanced-expression-plain"),
-    pytest.param("plant:\n  xytheta_stage:\n    allocation: [[1, 0], [0, 1]]\n", 3, "[[", "plant.xytheta_stage.allocation", r"3x3 allocation matrix .* found 2x2", id="allocation-2x2"),
-    pytest.param("plant:\n  xytheta_stage:\n    allocation: [[1, 0, 0], [0, 1], [0, 0, 1]]\n", 3, "[0, 1]", "plant.xytheta_stage.allocation[1]", r"needs 3 entries", id="allocation-ragged"),
-    pytest.param(SISO + "controller:\n  loops:\n    - output: z\n", 5, "z", "controller.loops[0].output", r"no output named 'z'; the outputs are y", id="missing-output"),
-    pytest.param(SISO + "controller:\n  loops:\n    - {output: 3}\n", 5, "3", "controller.loops[0].output", r"output index 3 is out of range", id="output-index"),
-    pytest.param(SISO + "controller:\n  loops:\n    - {name: a, output: 0}\n    - {name: a, output: 0}\n", 6, "a,", "controller.loops[1].name", r"duplicate loop name 'a'", id="duplicate-loop"),
-    pytest.param(SISO + "requirements:\n  - {type: overshoot, limit: 5 %, loops: [x]}\n", 4, "x]", "requirements[0].loops[0]", r"no loop named 'x'; the loops are y", id="unknown-loop"),
-    pytest.param(SISO + "requirements:\n  - {type: overshot, limit: 5 %}\n", 4, "overshot", "requirements[0].type", r"did you mean 'overshoot'\?", id="unknown-requirement"),
-    pytest.param(SISO + "requirements:\n  - {type: overshoot}\n", 4, "{", "requirements[0].limit", r"required key 'limit' is missing", id="missing-limit"),
-    pytest.param(SISO + "requirements:\n  - {type: overshoot, limit: 5}\n", 4, "5}", "requirements[0].limit", r"would mean 500 %", id="percent-without-sign"),
-    pytest.param(SISO + "requirements:\n  - {type: stability}\n", 4, "{", "requirements[0].min_decay_rate", r"min_decay_rate", id="stability-needs-rate"),
-    pytest.param(SISO + "requirements:\n  - {type: gain_margin, limit: 0.5}\n", 4, "0.5", "requirements[0].limit", r"gain margin >= 1", id="gain-margin-below-one"),
-    pytest.param(SISO + "requirements:\n  - {type: ms, limit: 1.5, scenarios: [step-y]}\n", 4, "[step", "requirements[0].scenarios", r"time-domain requirements only", id="scenarios-on-ms"),
+    pytest.param(
+        'plant:\n  expression: "2*exp(-0.2*s)/(s+q)"\n',
+        2,
+        "q)",
+        "plant.expression",
+        r"unknown identifier 'q'",
+        id="bad-expression",
+    ),
+    pytest.param(
+        "plant:\n  expression: 2*exp(-0.2*s)/((s+1)\n",
+        2,
+        "((",
+        "plant.expression",
+        r"\(",
+        id="unbalanced-expression-plain",
+    ),
+    pytest.param(
+        "plant:\n  xytheta_stage:\n    allocation: [[1, 0], [0, 1]]\n",
+        3,
+        "[[",
+        "plant.xytheta_stage.allocation",
+        r"3x3 allocation matrix .* found 2x2",
+        id="allocation-2x2",
+    ),
+    pytest.param(
+        "plant:\n  xytheta_stage:\n    allocation: [[1, 0, 0], [0, 1], [0, 0, 1]]\n",
+        3,
+        "[0, 1]",
+        "plant.xytheta_stage.allocation[1]",
+        r"needs 3 entries",
+        id="allocation-ragged",
+    ),
+    pytest.param(
+        SISO + "controller:\n  loops:\n    - output: z\n",
+        5,
+        "z",
+        "controller.loops[0].output",
+        r"no output named 'z'; the outputs are y",
+        id="missing-output",
+    ),
+    pytest.param(
+        SISO + "controller:\n  loops:\n    - {output: 3}\n",
+        5,
+        "3",
+        "controller.loops[0].output",
+        r"output index 3 is out of range",
+        id="output-index",
+    ),
+    pytest.param(
+        SISO + "controller:\n  loops:\n    - {name: a, output: 0}\n    - {name: a, output: 0}\n",
+        6,
+        "a,",
+        "controller.loops[1].name",
+        r"duplicate loop name 'a'",
+        id="duplicate-loop",
+    ),
+    pytest.param(
+        SISO + "requirements:\n  - {type: overshoot, limit: 5 %, loops: [x]}\n",
+        4,
+        "x]",
+        "requirements[0].loops[0]",
+        r"no loop named 'x'; the loops are y",
+        id="unknown-loop",
+    ),
+    pytest.param(
+        SISO + "requirements:\n  - {type: overshot, limit: 5 %}\n",
+        4,
+        "overshot",
+        "requirements[0].type",
+        r"did you mean 'overshoot'\?",
+        id="unknown-requirement",
+    ),
+    pytest.param(
+        SISO + "requirements:\n  - {type: overshoot}\n",
+        4,
+        "{",
+        "requirements[0].limit",
+        r"required key 'limit' is missing",
+        id="missing-limit",
+    ),
+    pytest.param(
+        SISO + "requirements:\n  - {type: overshoot, limit: 5}\n",
+        4,
+        "5}",
+        "requirements[0].limit",
+        r"would mean 500 %",
+        id="percent-without-sign",
+    ),
+    pytest.param(
+        SISO + "requirements:\n  - {type: stability}\n",
+        4,
+        "{",
+        "requirements[0].min_decay_rate",
+        r"min_decay_rate",
+        id="stability-needs-rate",
+    ),
+    pytest.param(
+        SISO + "requirements:\n  - {type: gain_margin, limit: 0.5}\n",
+        4,
+        "0.5",
+        "requirements[0].limit",
+        r"gain margin >= 1",
+        id="gain-margin-below-one",
+    ),
+    pytest.param(
+        SISO + "requirements:\n  - {type: ms, limit: 1.5, scenarios: [step-y]}\n",
+        4,
+        "[step",
+        "requirements[0].scenarios",
+        r"time-domain requirements only",
+        id="scenarios-on-ms",
+    ),
     pytest.param(SISO + "sample_time: [1\n", 4, None, "", r"YAML syntax error: expected ',' or ']'", id="yaml-syntax"),
     pytest.param(SISO + "sample_time:\t1 ms\n", 3, "\t", "", r"tab character; indent with spaces", id="tab"),
     pytest.param("plant:\n\texpression: 1/(s+1)\n", 2, None, "", r"tab character", id="tab-indent"),
-    pytest.param(SISO + "sample_time: 1 ms\nsample_time: 2 ms\n", 4, None, "sample_time", r"duplicate key 'sample_time' \(first given on line 3\)", id="duplicate-key"),
+    pytest.param(
+        SISO + "sample_time: 1 ms\nsample_time: 2 ms\n",
+        4,
+        None,
+        "sample_time",
+        r"duplicate key 'sample_time' \(first given on line 3\)",
+        id="duplicate-key",
+    ),
     pytest.param("", 1, None, "", r"the spec is empty", id="empty-file"),
     pytest.param("# just a comment\n", 1, None, "", r"the spec is empty", id="comment-only"),
-    pytest.param("- plant\n- sample_time\n", 1, None, "", r"must be a mapping of sections .* found a list of 2 items", id="top-level-list"),
+    pytest.param(
+        "- plant\n- sample_time\n",
+        1,
+        None,
+        "",
+        r"must be a mapping of sections .* found a list of 2 items",
+        id="top-level-list",
+    ),
     pytest.param("plant\n", 1, None, "", r"must be a mapping .* found the string 'plant'", id="top-level-string"),
     pytest.param(SISO + "schema: 2\n", 3, "2", "schema", r"expected schema 1", id="schema-version"),
-    pytest.param(SISO + "x: !!python/object/apply:os.system [echo hi]\n", 3, "!!python", "", r"unsupported YAML tag", id="python-tag"),
-    pytest.param(SISO + "controller: {loops: [{output: 0, structure: pi, fixed: {kd: 1}}]}\n", 3, "kd", "controller.loops[0].fixed.kd", r"'pi' loop has no kd", id="gain-not-in-structure"),
-    pytest.param(SISO + "controller: {loops: [{output: 0, derivative_filter: {time_constant: 1 ms, optimize: true}}]}\n", 3, "optimize", "controller.loops[0].derivative_filter.optimize", r"set by its ratio N; give 'ratio'", id="optimized-filter-with-time-constant"),
-    pytest.param(SISO + "controller: {loops: [{output: 0, derivative_filter: {ratio: 10, ratio_range: [2, 20]}}]}\n", 3, "ratio_range", "controller.loops[0].derivative_filter.ratio_range", r"add 'optimize: true'", id="ratio-range-without-optimize"),
-    pytest.param(SISO + "controller: {loops: [{output: 0, derivative_filter: {optimize: true, ratio_range: [20, 2]}}]}\n", 3, "[20", "controller.loops[0].derivative_filter.ratio_range", r"expected low <= high", id="ratio-range-reversed"),
-    pytest.param(SISO + "controller: {loops: [{output: 0, structure: pi, derivative_filter: {optimize: true}}]}\n", 3, "optimize", "controller.loops[0].derivative_filter.optimize", r"'pi' loop has no derivative term", id="optimized-filter-on-pi"),
-    pytest.param(SISO + "controller: {loops: [{output: 0, derivative_filter: {ratio: 60, optimize: true}}]}\n", 3, "60", "controller.loops[0].derivative_filter.ratio", r"start ratio within ratio_range \[2, 50\], found 60", id="start-ratio-outside-range"),
-    pytest.param(SISO + "controller: {loops: [{output: 0, derivative_filter: {optimize: true, ratio_range: [0, 20]}}]}\n", 3, "[0", "controller.loops[0].derivative_filter.ratio_range", r"0 < low < high < .inf, found \[0, 20\]", id="ratio-range-from-zero"),
-    pytest.param(SISO + "controller: {prewarp: 50 Hz}\n", 3, "50 Hz", "controller.prewarp", r"needs a sample_time", id="prewarp-continuous"),
-    pytest.param(SISO + "scenarios:\n  - {type: load_step, input: v}\n", 4, "v}", "scenarios[0].input", r"no input named 'v'", id="unknown-input"),
-    pytest.param(SISO + "start: {multistart: -1}\n", 3, "-1", "start.multistart", r"expected an integer >= 0, found -1", id="negative-integer"),
-    pytest.param(SISO + "solver: {compile: sometimes}\n", 3, "sometimes", "solver.compile", r"expected one of 'auto', 'never' or 'always', found 'sometimes'", id="compile-mode"),
-    pytest.param(SISO + "outputs:\n  export: [c]\n", 4, "[c]", "outputs.export", r"continuous-time design \(no sample_time\) has no recurrence to export", id="export-without-sample-time"),
-    pytest.param("plant:\n  xytheta_stage: {parameters: {mas: 1 kg}}\n", 2, "mas", "plant.xytheta_stage.parameters.mas", r"did you mean 'mass'\?", id="unknown-parameter"),
-    pytest.param("plant:\n  transfer_function: {num: [1, 2, 3], den: [1, 1]}\n", 2, "[1, 2", "plant.transfer_function.num", r"improper", id="improper-tf"),
-    pytest.param("plant:\n  xytheta_stage: {}\n  outputs: [a, b]\n", 3, "[a", "plant.outputs", r"expected 3 entries \(the plant has 3 outputs\), found 2", id="names-count"),
-    pytest.param(SISO + "start: {rules: [imc, zn-stepp]}\n", 3, "zn-stepp", "start.rules[1]", r"unknown rule 'zn-stepp'; did you mean 'zn-step'\?$", id="unknown-rule"),
-    pytest.param("plant:\n  xytheta_stage: {}\n  output_units: [um, um, um]\n", 3, "um]", "plant.output_units[2]", r"expected an angle unit", id="unit-of-wrong-dimension"),
-    pytest.param("plant:\n  expression: 1/(s+1)\n  output_units: [mm]\nscenarios:\n  - {size: 2 A}\n", 5, "2 A", "scenarios[0].size", r"expected a length for output 'y' \(in mm\), found '2 A' \(a current\)", id="size-of-wrong-dimension"),
+    pytest.param(
+        SISO + "x: !!python/object/apply:os.system [echo hi]\n",
+        3,
+        "!!python",
+        "",
+        r"unsupported YAML tag",
+        id="python-tag",
+    ),
+    pytest.param(
+        SISO + "controller: {loops: [{output: 0, structure: pi, fixed: {kd: 1}}]}\n",
+        3,
+        "kd",
+        "controller.loops[0].fixed.kd",
+        r"'pi' loop has no kd",
+        id="gain-not-in-structure",
+    ),
+    pytest.param(
+        SISO + "controller: {loops: [{output: 0, derivative_filter: {time_constant: 1 ms, optimize: true}}]}\n",
+        3,
+        "optimize",
+        "controller.loops[0].derivative_filter.optimize",
+        r"set by its ratio N; give 'ratio'",
+        id="optimized-filter-with-time-constant",
+    ),
+    pytest.param(
+        SISO + "controller: {loops: [{output: 0, derivative_filter: {ratio: 10, ratio_range: [2, 20]}}]}\n",
+        3,
+        "ratio_range",
+        "controller.loops[0].derivative_filter.ratio_range",
+        r"add 'optimize: true'",
+        id="ratio-range-without-optimize",
+    ),
+    pytest.param(
+        SISO + "controller: {loops: [{output: 0, derivative_filter: {optimize: true, ratio_range: [20, 2]}}]}\n",
+        3,
+        "[20",
+        "controller.loops[0].derivative_filter.ratio_range",
+        r"expected low <= high",
+        id="ratio-range-reversed",
+    ),
+    pytest.param(
+        SISO + "controller: {loops: [{output: 0, structure: pi, derivative_filter: {optimize: true}}]}\n",
+        3,
+        "optimize",
+        "controller.loops[0].derivative_filter.optimize",
+        r"'pi' loop has no derivative term",
+        id="optimized-filter-on-pi",
+    ),
+    pytest.param(
+        SISO + "controller: {loops: [{output: 0, derivative_filter: {ratio: 60, optimize: true}}]}\n",
+        3,
+        "60",
+        "controller.loops[0].derivative_filter.ratio",
+        r"start ratio within ratio_range \[2, 50\], found 60",
+        id="start-ratio-outside-range",
+    ),
+    pytest.param(
+        SISO + "controller: {loops: [{output: 0, derivative_filter: {optimize: true, ratio_range: [0, 20]}}]}\n",
+        3,
+        "[0",
+        "controller.loops[0].derivative_filter.ratio_range",
+        r"0 < low < high < .inf, found \[0, 20\]",
+        id="ratio-range-from-zero",
+    ),
+    pytest.param(
+        SISO + "controller: {prewarp: 50 Hz}\n",
+        3,
+        "50 Hz",
+        "controller.prewarp",
+        r"needs a sample_time",
+        id="prewarp-continuous",
+    ),
+    pytest.param(
+        SISO + "scenarios:\n  - {type: load_step, input: v}\n",
+        4,
+        "v}",
+        "scenarios[0].input",
+        r"no input named 'v'",
+        id="unknown-input",
+    ),
+    pytest.param(
+        SISO + "start: {multistart: -1}\n",
+        3,
+        "-1",
+        "start.multistart",
+        r"expected an integer >= 0, found -1",
+        id="negative-integer",
+    ),
+    pytest.param(
+        SISO + "solver: {compile: sometimes}\n",
+        3,
+        "sometimes",
+        "solver.compile",
+        r"expected one of 'auto', 'never' or 'always', found 'sometimes'",
+        id="compile-mode",
+    ),
+    pytest.param(
+        SISO + "outputs:\n  export: [c]\n",
+        4,
+        "[c]",
+        "outputs.export",
+        r"continuous-time design \(no sample_time\) has no recurrence to export",
+        id="export-without-sample-time",
+    ),
+    pytest.param(
+        "plant:\n  xytheta_stage: {parameters: {mas: 1 kg}}\n",
+        2,
+        "mas",
+        "plant.xytheta_stage.parameters.mas",
+        r"did you mean 'mass'\?",
+        id="unknown-parameter",
+    ),
+    pytest.param(
+        "plant:\n  transfer_function: {num: [1, 2, 3], den: [1, 1]}\n",
+        2,
+        "[1, 2",
+        "plant.transfer_function.num",
+        r"improper",
+        id="improper-tf",
+    ),
+    pytest.param(
+        "plant:\n  xytheta_stage: {}\n  outputs: [a, b]\n",
+        3,
+        "[a",
+        "plant.outputs",
+        r"expected 3 entries \(the plant has 3 outputs\), found 2",
+        id="names-count",
+    ),
+    pytest.param(
+        SISO + "start: {rules: [imc, zn-stepp]}\n",
+        3,
+        "zn-stepp",
+        "start.rules[1]",
+        r"unknown rule 'zn-stepp'; did you mean 'zn-step'\?$",
+        id="unknown-rule",
+    ),
+    pytest.param(
+        "plant:\n  xytheta_stage: {}\n  output_units: [um, um, um]\n",
+        3,
+        "um]",
+        "plant.output_units[2]",
+        r"expected an angle unit",
+        id="unit-of-wrong-dimension",
+    ),
+    pytest.param(
+        "plant:\n  expression: 1/(s+1)\n  output_units: [mm]\nscenarios:\n  - {size: 2 A}\n",
+        5,
+        "2 A",
+        "scenarios[0].size",
+        r"expected a length for output 'y' \(in mm\), found '2 A' \(a current\)",
+        id="size-of-wrong-dimension",
+    ),
 ]
 
 
@@ -303,7 +611,7 @@ def test_malformed_spec(text, line, marker, field, message):
     prefix = f"spec.yaml:{line}:{column}: " + (f"{field}: " if field else "")
     one_line = error.one_line()
     assert one_line.startswith(prefix), one_line
-    assert re.search(message, one_line[len(prefix):]), one_line
+    assert re.search(message, one_line[len(prefix) :]), one_line
     assert "\n" not in one_line
     assert (error.file, error.line, error.column, error.field) == ("spec.yaml", line, column, field or None)
 
@@ -382,11 +690,15 @@ def _response(plant, omega):
 PLANT_TABLE = [
     # (plant section, s -> closed-form G(s) including the delay)
     ('expression: "2*exp(-0.2*s)/(s+1)"', lambda s: 2 * np.exp(-0.2 * s) / (s + 1)),
-    ("transfer_function: {num: [4], den: [0.01, 0.17, 0.8, 1], delay: 50 ms}",
-     lambda s: 4 * np.exp(-0.05 * s) / ((0.1 * s + 1) * (0.2 * s + 1) * (0.5 * s + 1))),
+    (
+        "transfer_function: {num: [4], den: [0.01, 0.17, 0.8, 1], delay: 50 ms}",
+        lambda s: 4 * np.exp(-0.05 * s) / ((0.1 * s + 1) * (0.2 * s + 1) * (0.5 * s + 1)),
+    ),
     ("fopdt: {K: 2, T: 1 s, L: 200 ms}", lambda s: 2 * np.exp(-0.2 * s) / (s + 1)),
-    ("state_space: {A: [[0, 1], [-2, -3]], B: [[0], [1]], C: [[1, 0]], input_delay: 0.1}",
-     lambda s: np.exp(-0.1 * s) / (s**2 + 3 * s + 2)),
+    (
+        "state_space: {A: [[0, 1], [-2, -3]], B: [[0], [1]], C: [[1, 0]], input_delay: 0.1}",
+        lambda s: np.exp(-0.1 * s) / (s**2 + 3 * s + 2),
+    ),
 ]
 
 
@@ -398,8 +710,10 @@ def test_build_plant_kinds(section, formula):
 
 
 def test_build_plant_names_units_and_pade():
-    spec = parse_spec('plant:\n  expression: "exp(-0.1*s)/(s+1)"\n  inputs: [valve]\n  outputs: [level]\n'
-                      "  input_units: ['%']\n  output_units: [m]\n  pade_order: 2\nname: tank\n")
+    spec = parse_spec(
+        'plant:\n  expression: "exp(-0.1*s)/(s+1)"\n  inputs: [valve]\n  outputs: [level]\n'
+        "  input_units: ['%']\n  output_units: [m]\n  pade_order: 2\nname: tank\n"
+    )
     plant = build_plant(spec)
     assert plant.input_names == ("valve",) and plant.output_names == ("level",)
     assert plant.input_units == ("%",) and plant.output_units == ("m",)
@@ -433,24 +747,36 @@ def test_xytheta_default_matches_the_model():
 
 # ------------------------------------------------------------------------------ resolution
 def test_resolve_loops_by_index_and_default_input():
-    text = ("plant:\n  state_space: {A: [[-1, 0], [0, -2]], B: [[1, 0], [0, 1]], C: [[1, 0], [0, 1]]}\n"
-            "  inputs: [a, b]\n  outputs: [p, q]\ncontroller:\n  loops:\n    - {output: 1}\n"
-            "    - {name: first, output: p, input: a}\n")
+    text = (
+        "plant:\n  state_space: {A: [[-1, 0], [0, -2]], B: [[1, 0], [0, 1]], C: [[1, 0], [0, 1]]}\n"
+        "  inputs: [a, b]\n  outputs: [p, q]\ncontroller:\n  loops:\n    - {output: 1}\n"
+        "    - {name: first, output: p, input: a}\n"
+    )
     resolved = resolve(parse_spec(text))
     assert [(lp.name, lp.output, lp.input, lp.path) for lp in resolved.loops] == [
-        ("q", 1, 1, "controller.loops[0]"), ("first", 0, 0, "controller.loops[1]")]
+        ("q", 1, 1, "controller.loops[0]"),
+        ("first", 0, 0, "controller.loops[1]"),
+    ]
 
 
 def test_resolve_rejects_an_input_paired_twice():
-    text = ("plant:\n  state_space: {A: [[-1, 0], [0, -2]], B: [[1, 0], [0, 1]], C: [[1, 0], [0, 1]]}\n"
-            "controller:\n  loops:\n    - {output: 0, input: 0}\n    - {output: 1, input: 0}\n")
+    text = (
+        "plant:\n  state_space: {A: [[-1, 0], [0, -2]], B: [[1, 0], [0, 1]], C: [[1, 0], [0, 1]]}\n"
+        "controller:\n  loops:\n    - {output: 0, input: 0}\n    - {output: 1, input: 0}\n"
+    )
     with pytest.raises(SpecError, match=r"^spec.yaml:6:26: controller.loops\[1\].input: input 'u0' is already driven"):
         resolve(parse_spec(text, source="spec.yaml"))
 
 
 @pytest.mark.parametrize(
     ("output_unit", "size", "expected"),
-    [("um", "10 um", 10.0), ("mm", "10 um", 0.01), ("um", "2.5", 2.5), ("", "10 um", 1e-5), ("mrad", "1 deg", math.pi / 0.18)],
+    [
+        ("um", "10 um", 10.0),
+        ("mm", "10 um", 0.01),
+        ("um", "2.5", 2.5),
+        ("", "10 um", 1e-5),
+        ("mrad", "1 deg", math.pi / 0.18),
+    ],
 )
 def test_step_size_in_the_signal_unit(output_unit, size, expected):
     units = f"  output_units: ['{output_unit}']\n" if output_unit else ""

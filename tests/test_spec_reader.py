@@ -151,16 +151,26 @@ def test_parse_path_accepts_dotted_indices():
     assert parse_path("controller.loops.1.output") == ("controller", "loops", 1, "output")
 
 
-@given(st.lists(st.one_of(st.integers(0, 99), st.from_regex(r"[a-z_][a-z0-9_-]{0,8}", fullmatch=True)),
-                min_size=1, max_size=6).filter(lambda p: not isinstance(p[0], int)))
+@given(
+    st.lists(
+        st.one_of(st.integers(0, 99), st.from_regex(r"[a-z_][a-z0-9_-]{0,8}", fullmatch=True)), min_size=1, max_size=6
+    ).filter(lambda p: not isinstance(p[0], int))
+)
 def test_path_round_trip(path):
     assert parse_path(format_path(path)) == tuple(path)
 
 
 @pytest.mark.parametrize(
     ("value", "text"),
-    [(None, "null"), (True, "the boolean true"), (3, "the number 3"), ("ab", "the string 'ab'"),
-     ([1, 2], "a list of 2 items"), ({}, "an empty mapping"), ({"a": 1}, "a mapping (keys: a)")],
+    [
+        (None, "null"),
+        (True, "the boolean true"),
+        (3, "the number 3"),
+        ("ab", "the string 'ab'"),
+        ([1, 2], "a list of 2 items"),
+        ({}, "an empty mapping"),
+        ({"a": 1}, "a mapping (keys: a)"),
+    ],
 )
 def test_describe(value, text):
     assert describe(value) == text

@@ -45,8 +45,9 @@ def test_seed_problem_5(poly, stable):
 def test_seed_problem_5_root_facts():
     # the facts the chapters' errata state about the printed polynomials, checked independently
     np.testing.assert_allclose(np.sort(np.roots([1, 0.8, 0.17, 0.01]).real), [-0.5, -0.2, -0.1], atol=1e-9)
-    np.testing.assert_allclose(np.sort(np.roots([1, 1.4, 0.65, 0.112, 0.006]).real), [-0.6, -0.5, -0.2, -0.1],
-                               atol=1e-7)
+    np.testing.assert_allclose(
+        np.sort(np.roots([1, 1.4, 0.65, 0.112, 0.006]).real), [-0.6, -0.5, -0.2, -0.1], atol=1e-7
+    )
     assert max(abs(np.roots([1, 2.39, 2.036, 0.7555, 0.1169, 0.0059]))) == pytest.approx(0.990, abs=5e-4)
     assert min(np.roots([1, 11.4, 14.65, 6.612, 1.126, 0.06]).real) == pytest.approx(-10.0, abs=1e-6)
 
@@ -144,11 +145,11 @@ def test_seed_532_critical_gain_auxiliary_polynomial():
 @pytest.mark.parametrize(
     ("poly", "imaginary", "rhp"),
     [
-        ([1, 1, 1, 1], 2, 0),                      # (s+1)(s^2+1)
-        ([1, 0, 2, 0, 1], 4, 0),                   # (s^2+1)^2, nested auxiliary polynomials
-        ([1, 2, 8, 12, 20, 16, 16], 4, 0),         # (s^2+2s+2)(s^2+2)(s^2+4)... Ogata-style example
-        ([1, 0, -1, 0], 0, 1),                     # s(s-1)(s+1): origin root + symmetric pair
-        ([1, 0, 0, 0, -1], 2, 1),                  # s^4 - 1: +-1, +-j
+        ([1, 1, 1, 1], 2, 0),  # (s+1)(s^2+1)
+        ([1, 0, 2, 0, 1], 4, 0),  # (s^2+1)^2, nested auxiliary polynomials
+        ([1, 2, 8, 12, 20, 16, 16], 4, 0),  # (s^2+2s+2)(s^2+2)(s^2+4)... Ogata-style example
+        ([1, 0, -1, 0], 0, 1),  # s(s-1)(s+1): origin root + symmetric pair
+        ([1, 0, 0, 0, -1], 2, 1),  # s^4 - 1: +-1, +-j
     ],
 )
 def test_routh_auxiliary_cases(poly, imaginary, rhp):
@@ -187,8 +188,9 @@ def test_routh_and_jury_agree_with_roots(real_roots, pairs, gain):
 
 
 @pytest.mark.parametrize("func", [routh_table, jury_table, is_hurwitz, is_schur])
-@pytest.mark.parametrize(("poly", "match"), [([], "finite polynomial"), ([0, 0], "zero polynomial"),
-                                             ([1, np.nan], "finite polynomial")])
+@pytest.mark.parametrize(
+    ("poly", "match"), [([], "finite polynomial"), ([0, 0], "zero polynomial"), ([1, np.nan], "finite polynomial")]
+)
 def test_bad_polynomials(func, poly, match):
     with pytest.raises(ValueError, match=match):
         func(poly)

@@ -24,9 +24,13 @@ FOPDT = Plant.from_tf([1.0], [1.0, 1.0], delay=1.0)
 
 def _problem(bounds):
     return Problem(
-        plant=FOPDT, loops=(LoopConfig("y", 0, 0, "pi", bounds=bounds),),
+        plant=FOPDT,
+        loops=(LoopConfig("y", 0, 0, "pi", bounds=bounds),),
         scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
-        requirements=(Overshoot(0.2),), objective=Objective(), horizon=20.0, dt=0.05,
+        requirements=(Overshoot(0.2),),
+        objective=Objective(),
+        horizon=20.0,
+        dt=0.05,
         solver=SolverOptions(),
     )
 
@@ -39,10 +43,13 @@ def _spectral_radius(gains: PIDGains, dt: float) -> float:
     return float(np.max(np.abs(loop.poles())))
 
 
-@pytest.mark.parametrize(("bounds", "kp", "ki"), [
-    ({"kp": (0.05, 0.3)}, 1.9, 0.3),  # above the kp bound (stable at kp 1.9 too, with little room)
-    ({"ki": (0.4, 0.6)}, 0.3, 0.05),  # below the ki bound
-])
+@pytest.mark.parametrize(
+    ("bounds", "kp", "ki"),
+    [
+        ({"kp": (0.05, 0.3)}, 1.9, 0.3),  # above the kp bound (stable at kp 1.9 too, with little room)
+        ({"ki": (0.4, 0.6)}, 0.3, 0.05),  # below the ki bound
+    ],
+)
 def test_a_start_outside_the_bounds_is_clipped_into_them_and_stable(bounds, kp, ki):
     problem = _problem(bounds)
     start = stabilize_start(problem, StartPoint("rule", (PIDGains(kp=kp, ki=ki),), ()))
@@ -73,9 +80,14 @@ def test_a_bound_that_excludes_the_needed_sign_drops_the_start():
     """-e^-s/(s+1) needs kp < 0; 'kp: [0, 5]' leaves no start (it used to divide by a clipped kp of 0)."""
     plant = Plant.from_tf([-1.0], [1.0, 1.0], delay=1.0)
     problem = Problem(
-        plant=plant, loops=(LoopConfig("y", 0, 0, "pid", bounds={"kp": (0.0, 5.0)}),),
+        plant=plant,
+        loops=(LoopConfig("y", 0, 0, "pid", bounds={"kp": (0.0, 5.0)}),),
         scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
-        requirements=(Overshoot(0.2),), objective=Objective(), horizon=20.0, dt=0.05, solver=SolverOptions(),
+        requirements=(Overshoot(0.2),),
+        objective=Objective(),
+        horizon=20.0,
+        dt=0.05,
+        solver=SolverOptions(),
     )
     given = StartPoint("rule", (PIDGains(kp=-0.4, ki=-0.3, kd=-0.1, tf=0.025),), ())
     assert stabilize_start(problem, given) is None
@@ -84,9 +96,14 @@ def test_a_bound_that_excludes_the_needed_sign_drops_the_start():
 def test_the_conformed_gains_are_the_ones_returned():
     """A stable start whose gains the loop's filter rule changes comes back conformed (what was checked)."""
     problem = Problem(
-        plant=FOPDT, loops=(LoopConfig("y", 0, 0, "pid", filter_ratio=10.0),),
+        plant=FOPDT,
+        loops=(LoopConfig("y", 0, 0, "pid", filter_ratio=10.0),),
         scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
-        requirements=(Overshoot(0.2),), objective=Objective(), horizon=20.0, dt=0.05, solver=SolverOptions(),
+        requirements=(Overshoot(0.2),),
+        objective=Objective(),
+        horizon=20.0,
+        dt=0.05,
+        solver=SolverOptions(),
     )
     given = StartPoint("rule", (PIDGains(kp=0.4, ki=0.3, kd=0.1, tf=0.5),), ())  # N = 0.5, not 10
     start = stabilize_start(problem, given)
@@ -134,7 +151,7 @@ def test_pole_placement_on_the_stage_keeps_each_channel_loop_robust():
         w = float(note.split("pole placement at ")[1].split(" rad/s")[0])
         ms = _channel_ms(problem, loop, gains)
         if "none reached" in note:
-            assert w * 0.8 < 10.0 / problem.horizon <= w / 0.8 ** 13  # somewhere on the way down to the floor
+            assert w * 0.8 < 10.0 / problem.horizon <= w / 0.8**13  # somewhere on the way down to the floor
             assert ms < 2.5, loop.name
         else:
             assert ms <= PLACEMENT_MS * 1.01, loop.name  # (the start's own grid is coarser than this one)
@@ -145,11 +162,14 @@ def test_pole_placement_on_the_stage_keeps_each_channel_loop_robust():
             assert _channel_ms(problem, loop, _placed_gains(loop, b0, a1, a0, w / 0.8)) > PLACEMENT_MS * 0.99
 
 
-@pytest.mark.parametrize(("expression", "structure", "dt", "horizon"), [
-    ("(1-s)/(s+1)^2", "pi", 0.05, 20.0),  # at the placed 3 rad/s |S| < 1 everywhere, yet the loop is unstable
-    ("1/(s*(s+1))", "pi", 0.05, 30.0),
-    ("1/((s^2+0.1*s+1)*(0.1*s+1))", "pid", 0.05, 30.0),
-])
+@pytest.mark.parametrize(
+    ("expression", "structure", "dt", "horizon"),
+    [
+        ("(1-s)/(s+1)^2", "pi", 0.05, 20.0),  # at the placed 3 rad/s |S| < 1 everywhere, yet the loop is unstable
+        ("1/(s*(s+1))", "pi", 0.05, 30.0),
+        ("1/((s^2+0.1*s+1)*(0.1*s+1))", "pid", 0.05, 30.0),
+    ],
+)
 def test_pole_placement_on_siso_plants_is_stable_and_within_its_peak(expression, structure, dt, horizon):
     """Independently with python-control: the exported recurrence on the ZOH plant is stable, and the
     peak of |S| with the ZOH as a dt/2 delay is at most 2."""
@@ -157,9 +177,15 @@ def test_pole_placement_on_siso_plants_is_stable_and_within_its_peak(expression,
     from pidsynth.synthesis.starts import PLACEMENT_MS, pole_placement_gains
 
     plant = parse_plant(expression)
-    problem = Problem(plant=plant, loops=(LoopConfig("y", 0, 0, structure),),
-                      scenarios=(Scenario("step", "reference_step", 1.0, loop=0),), requirements=(),
-                      objective=Objective(), horizon=horizon, dt=dt)
+    problem = Problem(
+        plant=plant,
+        loops=(LoopConfig("y", 0, 0, structure),),
+        scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
+        requirements=(),
+        objective=Objective(),
+        horizon=horizon,
+        dt=dt,
+    )
     gains, note = pole_placement_gains(problem, problem.loops[0])
     assert "lowered from" in note, note
     num, den = (np.ravel(v) for v in plant.tf()[:2])

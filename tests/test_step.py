@@ -84,9 +84,7 @@ def test_matlab_example_crossings_match_exact_levels(matlab_case):
     ss = control.ss(control.tf(MATLAB_NUM, MATLAB_DEN))
 
     def step(tau):
-        return float(
-            (ss.C @ np.linalg.solve(ss.A, (scipy.linalg.expm(ss.A * tau) - np.eye(4)) @ ss.B))[0, 0]
-        )
+        return float((ss.C @ np.linalg.solve(ss.A, (scipy.linalg.expm(ss.A * tau) - np.eye(4)) @ ss.B))[0, 0])
 
     def first_crossing(level):
         k = int(np.flatnonzero(y >= level)[0])  # bracket from the samples, root from the exact response
@@ -104,21 +102,51 @@ def test_matlab_example_crossings_match_exact_levels(matlab_case):
 PYCONTROL_CASES = [
     pytest.param(
         ([-1, 1], [1, 1, 1]),
-        dict(rise_time=1.242, settling_time=9.110, settling_min=0.90, settling_max=1.208, overshoot=20.840,
-             undershoot=28.0, peak=1.208, peak_time=4.282, steady_state=1.0),
-        0.2513, id="siso_tf_kpos",
+        dict(
+            rise_time=1.242,
+            settling_time=9.110,
+            settling_min=0.90,
+            settling_max=1.208,
+            overshoot=20.840,
+            undershoot=28.0,
+            peak=1.208,
+            peak_time=4.282,
+            steady_state=1.0,
+        ),
+        0.2513,
+        id="siso_tf_kpos",
     ),
     pytest.param(
         ([1, -1], [1, 1, 1]),
-        dict(rise_time=1.242, settling_time=9.110, settling_min=-1.208, settling_max=-0.90, overshoot=20.840,
-             undershoot=28.0, peak=1.208, peak_time=4.282, steady_state=-1.0),
-        0.2513, id="siso_tf_kneg",
+        dict(
+            rise_time=1.242,
+            settling_time=9.110,
+            settling_min=-1.208,
+            settling_max=-0.90,
+            overshoot=20.840,
+            undershoot=28.0,
+            peak=1.208,
+            peak_time=4.282,
+            steady_state=-1.0,
+        ),
+        0.2513,
+        id="siso_tf_kneg",
     ),
     pytest.param(
         ([-1, 1], [1, 1]),
-        dict(rise_time=2.197, settling_time=4.605, settling_min=0.9, settling_max=1.0, overshoot=0.0,
-             undershoot=100.0, peak=1.0, peak_time=0.0, steady_state=1.0),
-        0.1382, id="siso_tf_asymptotic_from_neg1",
+        dict(
+            rise_time=2.197,
+            settling_time=4.605,
+            settling_min=0.9,
+            settling_max=1.0,
+            overshoot=0.0,
+            undershoot=100.0,
+            peak=1.0,
+            peak_time=0.0,
+            steady_state=1.0,
+        ),
+        0.1382,
+        id="siso_tf_asymptotic_from_neg1",
     ),
 ]
 
@@ -209,9 +237,15 @@ def test_sample_times_equal_python_control(num, den):
     ref = control.step_info(y, t)
     info = step_info(t, y, interpolate=False)
     mapping = {
-        "rise_time": "RiseTime", "settling_time": "SettlingTime", "settling_min": "SettlingMin",
-        "settling_max": "SettlingMax", "overshoot": "Overshoot", "undershoot": "Undershoot",
-        "peak": "Peak", "peak_time": "PeakTime", "steady_state": "SteadyStateValue",
+        "rise_time": "RiseTime",
+        "settling_time": "SettlingTime",
+        "settling_min": "SettlingMin",
+        "settling_max": "SettlingMax",
+        "overshoot": "Overshoot",
+        "undershoot": "Undershoot",
+        "peak": "Peak",
+        "peak_time": "PeakTime",
+        "steady_state": "SteadyStateValue",
     }
     for ours, theirs in mapping.items():
         assert getattr(info, ours) == pytest.approx(ref[theirs], rel=1e-12, abs=1e-12), ours

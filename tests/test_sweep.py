@@ -63,28 +63,43 @@ BAD_SWEEPS = [
     ("sweep: {horizon: [1]}\n", r":1:1: .*required key 'base' is missing"),
     ("base: base.yaml\nspecs: folder\nsweep: {horizon: [1]}\n", r":2:1: specs: give either 'base'"),
     ("base: base.yaml\n", r"required key 'sweep' is missing"),
-    ("base: base.yaml\nsweep:\n  requirements.foo.limit: [1.2]\n",
-     (r":3:3: sweep\.requirements\.foo\.limit: no item of requirements is named or typed 'foo'; "
-      r"the items are \[0\] \(ms\)")),
-    ("base: base.yaml\nsweep:\n  requirements[3].limit: [1.2]\n",
-     r":3:3: .*requirements has 1 item; expected an index 0\.\.0, found \[3\]"),
+    (
+        "base: base.yaml\nsweep:\n  requirements.foo.limit: [1.2]\n",
+        (
+            r":3:3: sweep\.requirements\.foo\.limit: no item of requirements is named or typed 'foo'; "
+            r"the items are \[0\] \(ms\)"
+        ),
+    ),
+    (
+        "base: base.yaml\nsweep:\n  requirements[3].limit: [1.2]\n",
+        r":3:3: .*requirements has 1 item; expected an index 0\.\.0, found \[3\]",
+    ),
     ("base: base.yaml\nsweep:\n  plant.fopdt.Q: [1]\n", r":3:3: .*unknown key 'Q'"),
     ("base: base.yaml\nsweep:\n  plant.fopdx.T: [1]\n", r"no key 'fopdx' under plant; did you mean 'fopdt'\?"),
     ("base: base.yaml\nsweep:\n  horizon.x: [1]\n", r"horizon is a value \(the number 15\.0\), it has no field 'x'"),
     ("base: base.yaml\nsweep:\n  horizon: {range: [1 s, 2 s]}\n", r":3:12: .*required key 'samples' is missing"),
-    ("base: base.yaml\nsweep:\n  horizon: {range: [1 s, 2 kg], samples: 2}\n",
-     r":3:26: .*both ends need the same kind of unit"),
+    (
+        "base: base.yaml\nsweep:\n  horizon: {range: [1 s, 2 kg], samples: 2}\n",
+        r":3:26: .*both ends need the same kind of unit",
+    ),
     ("base: base.yaml\nsweep:\n  horizon: {range: [3 s, 2 s], samples: 2}\n", r"low <= high"),
-    ("base: base.yaml\nsweep:\n  horizon: {range: [1 s, 2 s], sample: 2}\n", r"unknown key 'sample'; did you mean 'samples'"),
+    (
+        "base: base.yaml\nsweep:\n  horizon: {range: [1 s, 2 s], sample: 2}\n",
+        r"unknown key 'sample'; did you mean 'samples'",
+    ),
     ("base: base.yaml\nsweep:\n  horizon: []\n", r":3:12: .*expected at least one value"),
     ("base: base.yaml\nsweep:\n  horizon: 5\n", r"expected a list of values or \{range"),
-    ("base: base.yaml\nsweep:\n  horizon: [5, 6]\n  plant.fopdt.T: [1, 2, 3]\nmode: zip\n",
-     r":4:3: .*zip mode pairs the i-th values: plant\.fopdt\.T has 3 values but horizon has 2"),
+    (
+        "base: base.yaml\nsweep:\n  horizon: [5, 6]\n  plant.fopdt.T: [1, 2, 3]\nmode: zip\n",
+        r":4:3: .*zip mode pairs the i-th values: plant\.fopdt\.T has 3 values but horizon has 2",
+    ),
     ("base: base.yaml\nsweep: {horizon: [5]}\nmode: random\n", r"random mode needs its samples"),
     ("base: base.yaml\nsweep: {horizon: [5]}\nmode: grit\n", r"did you mean 'grid'"),
     ("base: base.yaml\nsweep: {horizon: [5]}\nmode: {random: {seed: 1}}\n", r"required key 'samples' is missing"),
-    ("base: base.yaml\nsweep:\n  horizon: {range: [1, 2], samples: 3}\nmode: {random: {samples: 4}}\n",
-     r"in random mode a range is sampled uniformly"),
+    (
+        "base: base.yaml\nsweep:\n  horizon: {range: [1, 2], samples: 3}\nmode: {random: {samples: 4}}\n",
+        r"in random mode a range is sampled uniformly",
+    ),
     ("base: missing.yaml\nsweep: {horizon: [5]}\n", r"missing\.yaml: no such file"),
     ("specs: nowhere\n", r":1:8: specs: expected a folder of spec files"),
     ("base: base.yaml\nsweep: {horizon: [5]}\nreport: {pareto: [[objective]]}\n", r"expected a pair \[x, y\]"),
@@ -104,14 +119,19 @@ def test_bad_sweep_files_are_refused_with_position(tmp_path, text, message):
 def test_ambiguous_requirement_type_names_both_items(tmp_path):
     base = BASE.replace("  - {type: ms, limit: 1.4}\n", "  - {type: ms, limit: 1.4}\n  - {type: ms, limit: 1.6}\n")
     path = _write(tmp_path, "base: base.yaml\nsweep:\n  requirements.ms.limit: [1.2]\n", base)
-    with pytest.raises(SpecError, match=r"requirements\.ms is ambiguous: 2 items have type 'ms' "
-                                        r"\(requirements\[0\], requirements\[1\]\)"):
+    with pytest.raises(
+        SpecError,
+        match=r"requirements\.ms is ambiguous: 2 items have type 'ms' "
+        r"\(requirements\[0\], requirements\[1\]\)",
+    ):
         load_sweep(path)
 
 
 def test_locate_field_by_index_name_and_type():
-    data = {"requirements": [{"type": "ms", "limit": 1.4}, {"type": "overshoot", "name": "os", "limit": 0.05}],
-            "controller": {"loops": [{"name": "x"}, {"name": "y"}]}}
+    data = {
+        "requirements": [{"type": "ms", "limit": 1.4}, {"type": "overshoot", "name": "os", "limit": 0.05}],
+        "controller": {"loops": [{"name": "x"}, {"name": "y"}]},
+    }
     assert locate_field(data, "requirements[1].limit") == ("requirements", 1, "limit")
     assert locate_field(data, "requirements.ms.limit") == ("requirements", 0, "limit")
     assert locate_field(data, "requirements.os.limit") == ("requirements", 1, "limit")
@@ -126,12 +146,15 @@ def _limits(points):
 
 
 def test_grid_is_the_cartesian_product_first_key_slowest(tmp_path):
-    path = _write(tmp_path, """\
+    path = _write(
+        tmp_path,
+        """\
         base: base.yaml
         sweep:
           requirements.ms.limit: [1.3, 1.6, 2.0]
           horizon: [10 s, 12 s]
-        """)
+        """,
+    )
     points = expand_sweep(load_sweep(path))
     assert len(points) == 6
     assert [p.values["requirements.ms.limit"] for p in points] == [1.3, 1.3, 1.6, 1.6, 2.0, 2.0]
@@ -141,26 +164,35 @@ def test_grid_is_the_cartesian_product_first_key_slowest(tmp_path):
 
 
 def test_zip_pairs_the_values(tmp_path):
-    path = _write(tmp_path, """\
+    path = _write(
+        tmp_path,
+        """\
         base: base.yaml
         sweep:
           requirements.ms.limit: [1.3, 1.6, 2.0]
           horizon: [10, 11, 12]
         mode: zip
-        """)
+        """,
+    )
     points = expand_sweep(load_sweep(path))
     assert [(p.values["requirements.ms.limit"], p.values["horizon"]) for p in points] == [
-        (1.3, 10), (1.6, 11), (2.0, 12)]
+        (1.3, 10),
+        (1.6, 11),
+        (2.0, 12),
+    ]
     assert [json.loads(p.text)["horizon"] for p in points] == [10.0, 11.0, 12.0]
 
 
 def test_ranges_with_units_and_scales_give_si_values(tmp_path):
-    path = _write(tmp_path, """\
+    path = _write(
+        tmp_path,
+        """\
         base: base.yaml
         sweep:
           plant.fopdt.T: {range: [500 ms, 1.5 s], samples: 3}
           requirements.ms.limit: {range: [1.2, 1.8], samples: 4}
-        """)
+        """,
+    )
     points = expand_sweep(load_sweep(path))
     assert len(points) == 12
     from pidsynth.spec import parse_spec
@@ -171,19 +203,25 @@ def test_ranges_with_units_and_scales_give_si_values(tmp_path):
 
     path = _write(tmp_path, "base: base.yaml\nsweep:\n  horizon: {range: [1, 100], samples: 3, scale: log}\n")
     assert [json.loads(p.text)["horizon"] for p in expand_sweep(load_sweep(path))] == pytest.approx(
-        [1.0, 10.0, 100.0], rel=1e-12)
+        [1.0, 10.0, 100.0], rel=1e-12
+    )
 
 
 def test_values_follow_spec_conventions_degrees_and_decibels(tmp_path):
-    base = BASE.replace("  - {type: ms, limit: 1.4}\n",
-                        "  - {type: phase_margin, limit: 45}\n  - {type: gain_margin, limit: 6 dB}\n")
-    path = _write(tmp_path, """\
+    base = BASE.replace(
+        "  - {type: ms, limit: 1.4}\n", "  - {type: phase_margin, limit: 45}\n  - {type: gain_margin, limit: 6 dB}\n"
+    )
+    path = _write(
+        tmp_path,
+        """\
         base: base.yaml
         sweep:
           requirements.phase_margin.limit: [40, 60 deg]
           requirements.gain_margin.limit: {range: [6 dB, 12 dB], samples: 2}
         mode: zip
-        """, base)
+        """,
+        base,
+    )
     from pidsynth.spec import parse_spec
 
     specs = [parse_spec(p.text) for p in expand_sweep(load_sweep(path))]
@@ -236,7 +274,11 @@ def test_folder_of_specs_runs_each_spec_with_each_point(tmp_path):
     path.write_text("specs: specs\nsweep:\n  requirements.ms.limit: [1.3, 1.6]\n", encoding="utf-8")
     points = expand_sweep(load_sweep(path))
     assert [(p.base, p.values["requirements.ms.limit"]) for p in points] == [
-        ("specs/a.yaml", 1.3), ("specs/a.yaml", 1.6), ("specs/b.yaml", 1.3), ("specs/b.yaml", 1.6)]
+        ("specs/a.yaml", 1.3),
+        ("specs/a.yaml", 1.6),
+        ("specs/b.yaml", 1.3),
+        ("specs/b.yaml", 1.6),
+    ]
 
 
 @pytest.mark.parametrize("name, count", [("ms_tradeoff.sweep.yaml", 6), ("delay_spread.sweep.yaml", 8)])
@@ -249,14 +291,17 @@ def test_example_sweeps_load_and_expand(name, count):
 
 
 # ------------------------------------------------------------------------------ Pareto
-@pytest.mark.parametrize("xs, ys, max_x, max_y, front", [
-    # (3, 4) is dominated by (2, 3); equal points do not dominate each other
-    ([1, 2, 3, 4, 2], [5, 3, 4, 1, 3], False, False, [True, True, False, True, True]),
-    # larger y is better: (1, 5) dominates everything with x >= 1 and y <= 5 except itself
-    ([1, 2, 3, 4, 2], [5, 3, 4, 1, 3], False, True, [True, False, False, False, False]),
-    ([0.0], [0.0], False, False, [True]),
-    ([1, 1], [2, 1], False, False, [False, True]),
-])
+@pytest.mark.parametrize(
+    "xs, ys, max_x, max_y, front",
+    [
+        # (3, 4) is dominated by (2, 3); equal points do not dominate each other
+        ([1, 2, 3, 4, 2], [5, 3, 4, 1, 3], False, False, [True, True, False, True, True]),
+        # larger y is better: (1, 5) dominates everything with x >= 1 and y <= 5 except itself
+        ([1, 2, 3, 4, 2], [5, 3, 4, 1, 3], False, True, [True, False, False, False, False]),
+        ([0.0], [0.0], False, False, [True]),
+        ([1, 1], [2, 1], False, False, [False, True]),
+    ],
+)
 def test_pareto_mask(xs, ys, max_x, max_y, front):
     assert pareto_mask(xs, ys, maximize_x=max_x, maximize_y=max_y) == front
 
@@ -330,8 +375,15 @@ def test_csv_has_one_row_per_point_in_a_stable_column_order(siso):
     rows = read_csv(out / "sweep.csv")
     assert [r["point"] for r in rows] == ["0", "1", "2"]
     header = list(rows[0])
-    assert header[:7] == ["point", "spec", "spec_hash", "requirements.ms.limit", "status", "objective_type",
-                          "objective"]
+    assert header[:7] == [
+        "point",
+        "spec",
+        "spec_hash",
+        "requirements.ms.limit",
+        "status",
+        "objective_type",
+        "objective",
+    ]
     assert header[-3:] == ["solve_time_s", "time_s", "error"]
     assert header.index("ms") < header.index("ms.met") < header.index("ms.limit") < header.index("gain.y.kp")
     assert "rule.amigo.objective" in header and "rule.amigo.ms" in header
@@ -422,7 +474,7 @@ def test_warm_start_starts_each_point_from_the_previous_design(tmp_path, monkeyp
     _cold, cold_result, _out, _lines = siso
     assert [p.spec_hash for p in result.points] == [p.spec_hash for p in cold_result.points]
     for point, limit in zip(result.points, (1.3, 1.6, 2.0)):
-        (ms,) = [r for r in point.requirements if r.key == "ms"]
+        (_ms,) = [r for r in point.requirements if r.key == "ms"]
         assert point.status == "met" and _independent_ms(point.gains[0]) <= limit * (1 + 2e-3)
 
 

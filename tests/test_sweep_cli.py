@@ -27,7 +27,6 @@ start:
 """
 
 
-
 def _sweep_file(folder, sweep: str):
     (folder / "base.yaml").write_text(BASE, encoding="utf-8")
     path = folder / "ms.sweep.yaml"
@@ -39,8 +38,10 @@ def _sweep_file(folder, sweep: str):
 def with_failure(tmp_path_factory):
     """A three-point sweep on a 2-process pool: Ms <= 0.5 is not a valid limit, 1.6 and 2.0 run."""
     folder = tmp_path_factory.mktemp("cli")
-    path = _sweep_file(folder, "base: base.yaml\nsweep:\n  requirements.ms.limit: [0.5, 1.6, 2.0]\n"
-                               "report: {pareto: [[ms, objective]]}\n")
+    path = _sweep_file(
+        folder,
+        "base: base.yaml\nsweep:\n  requirements.ms.limit: [0.5, 1.6, 2.0]\nreport: {pareto: [[ms, objective]]}\n",
+    )
     import contextlib
     import io
 
@@ -99,10 +100,13 @@ def test_rerun_resumes_and_still_exits_1_for_the_invalid_point(with_failure, cap
     assert [r["status"] for r in read_csv(out / "sweep.csv")] == ["failed", "met", "met"]
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--scheduler", "nowhere"], r"--scheduler: expected 'local' or a Dask scheduler address"),
-    (["--workers", "0"], r"--workers: expected at least 1 worker, found 0"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--scheduler", "nowhere"], r"--scheduler: expected 'local' or a Dask scheduler address"),
+        (["--workers", "0"], r"--workers: expected at least 1 worker, found 0"),
+    ],
+)
 def test_bad_options_exit_2(tmp_path, capsys, args, message):
     path = _sweep_file(tmp_path, "base: base.yaml\nsweep:\n  requirements.ms.limit: [1.6]\n")
     assert main(["sweep", str(path), "--out", str(tmp_path / "out"), *args]) == 2
@@ -114,8 +118,11 @@ def test_bad_sweep_file_exits_2_with_one_positioned_line(tmp_path, capsys):
     assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1
-    assert re.match(r".*ms\.sweep\.yaml:3:3: sweep\.requirements\.mss\.limit: no item of requirements is named "
-                    r"or typed 'mss'", err)
+    assert re.match(
+        r".*ms\.sweep\.yaml:3:3: sweep\.requirements\.mss\.limit: no item of requirements is named "
+        r"or typed 'mss'",
+        err,
+    )
     assert not (tmp_path / "out").exists()
 
 

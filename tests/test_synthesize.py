@@ -28,9 +28,13 @@ FOPDT = Plant.from_tf([1.0], [1.0, 1.0], delay=1.0)  # AMIGO test batch G1 with 
 
 def _siso(requirements, structure="pi", rules=("amigo", "chr-setpoint-0")):
     return Problem(
-        plant=FOPDT, loops=(LoopConfig("y", 0, 0, structure),),
+        plant=FOPDT,
+        loops=(LoopConfig("y", 0, 0, structure),),
         scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
-        requirements=requirements, objective=Objective(), horizon=20.0, dt=0.05,
+        requirements=requirements,
+        objective=Objective(),
+        horizon=20.0,
+        dt=0.05,
         solver=SolverOptions(start_rules=rules),
     )
 
@@ -40,7 +44,8 @@ def _independent_ms(problem, gains):
     import control
 
     g = control.sample_system(control.tf([1.0], [1.0, 1.0]), problem.dt, "zoh") * control.tf(
-        [1], [1] + [0] * 20, problem.dt)  # 1 s = 20 samples of dead time
+        [1], [1] + [0] * 20, problem.dt
+    )  # 1 s = 20 samples of dead time
     rec = discretize_pid(gains, problem.dt, problem.method)
     c = control.tf(list(rec.by), list(rec.a), problem.dt)
     w = np.linspace(1e-4, np.pi / problem.dt, 200_001)
@@ -90,14 +95,21 @@ def test_coupled_two_by_two_meets_a_coupling_limit():
     """Two first-order channels with 40 % cross-coupling; the other output stays within 25 % of the step."""
     A = np.diag([-1.0, -2.0])
     B = np.array([[1.0, 0.4], [0.8, 2.0]])
-    plant = Plant(A, B, np.eye(2), np.zeros((2, 2)), input_delay=(0.1, 0.1), input_names=("u1", "u2"),
-                  output_names=("y1", "y2"))
+    plant = Plant(
+        A, B, np.eye(2), np.zeros((2, 2)), input_delay=(0.1, 0.1), input_names=("u1", "u2"), output_names=("y1", "y2")
+    )
     loops = (LoopConfig("a", 0, 0, "pi"), LoopConfig("b", 1, 1, "pi"))
     scenarios = (Scenario("step-a", "reference_step", 1.0, loop=0), Scenario("step-b", "reference_step", 1.0, loop=1))
-    problem = Problem(plant=plant, loops=loops, scenarios=scenarios,
-                      requirements=(Overshoot(0.1), Coupling(0.25), SensitivityPeak(1.8)),
-                      objective=Objective(), horizon=8.0, dt=0.02,
-                      solver=SolverOptions(start_rules=("amigo",)))
+    problem = Problem(
+        plant=plant,
+        loops=loops,
+        scenarios=scenarios,
+        requirements=(Overshoot(0.1), Coupling(0.25), SensitivityPeak(1.8)),
+        objective=Objective(),
+        horizon=8.0,
+        dt=0.02,
+        solver=SolverOptions(start_rules=("amigo",)),
+    )
     result = synthesize(problem)
     assert result.status == "met"
     recs = [discretize_pid(g, problem.dt) for g in result.gains]
@@ -112,8 +124,13 @@ def test_coupled_two_by_two_meets_a_coupling_limit():
     for k in range(2):
         from pidsynth.verification.simulate import loop_gains
 
-        m = stability_margins(LoopResponse(evaluate=lambda w, k=k: loop_gains(problem, list(result.gains), w)[k],
-                                           dt=problem.dt, omega_range=(1e-3, np.pi / problem.dt)))
+        m = stability_margins(
+            LoopResponse(
+                evaluate=lambda w, k=k: loop_gains(problem, list(result.gains), w)[k],
+                dt=problem.dt,
+                omega_range=(1e-3, np.pi / problem.dt),
+            )
+        )
         assert m.ms <= 1.8 * (1 + 1e-6)
 
 
@@ -122,10 +139,16 @@ def test_continuous_time_design_without_sample_time():
     import control
 
     plant = Plant.from_tf([1.0], [1.0, 3.0, 3.0, 1.0])  # 1/(s+1)^3, AMIGO batch G4 with n = 3
-    problem = Problem(plant=plant, loops=(LoopConfig("y", 0, 0, "pi"),),
-                      scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
-                      requirements=(Overshoot(0.05), SensitivityPeak(1.5)), objective=Objective(),
-                      horizon=30.0, dt=None, solver=SolverOptions(start_rules=("amigo",)))
+    problem = Problem(
+        plant=plant,
+        loops=(LoopConfig("y", 0, 0, "pi"),),
+        scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
+        requirements=(Overshoot(0.05), SensitivityPeak(1.5)),
+        objective=Objective(),
+        horizon=30.0,
+        dt=None,
+        solver=SolverOptions(start_rules=("amigo",)),
+    )
     result = synthesize(problem)
     assert result.status == "met"
     g = result.gains[0]
@@ -187,16 +210,21 @@ def test_start_gains_need_one_gain_set_per_loop(feasible):
         dataclasses.replace(feasible.problem, start_gains=feasible.gains * 2)
 
 
-@pytest.mark.parametrize("gains, expected", [
-    ("{output: 0, structure: pi, gains: {kp: 0.3, ki: 0.2}}", (0.3, 0.2)),
-    ("{output: 0, structure: pi}", None),
-])
+@pytest.mark.parametrize(
+    "gains, expected",
+    [
+        ("{output: 0, structure: pi, gains: {kp: 0.3, ki: 0.2}}", (0.3, 0.2)),
+        ("{output: 0, structure: pi}", None),
+    ],
+)
 def test_stored_gains_of_a_spec_become_the_start(gains, expected):
     from pidsynth.pipeline import problem_from_spec
     from pidsynth.spec import parse_spec
 
-    spec = parse_spec(f"plant: {{fopdt: {{K: 1, T: 1 s, L: 1 s}}}}\nsample_time: 50 ms\n"
-                      f"controller: {{loops: [{gains}]}}\n", source="s.yaml")
+    spec = parse_spec(
+        f"plant: {{fopdt: {{K: 1, T: 1 s, L: 1 s}}}}\nsample_time: 50 ms\ncontroller: {{loops: [{gains}]}}\n",
+        source="s.yaml",
+    )
     start = problem_from_spec(spec).start_gains
     assert (None if start is None else (start[0].kp, start[0].ki)) == expected
 
@@ -210,9 +238,15 @@ def _filter_problem(optimized: bool, **loop) -> Problem:
 
     plant = Plant.from_control(control.tf([1.0], [1.0, 2.0, 1.0])).series_input_lag(0.1)
     loops = (LoopConfig("l", 0, 0, "pid", filter_ratio=10.0, filter_optimized=optimized, **loop),)
-    return Problem(plant=plant, loops=loops, scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
-                   requirements=(SensitivityPeak(1.6), Overshoot(0.05)), objective=Objective(), horizon=10.0,
-                   dt=0.02)
+    return Problem(
+        plant=plant,
+        loops=loops,
+        scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
+        requirements=(SensitivityPeak(1.6), Overshoot(0.05)),
+        objective=Objective(),
+        horizon=10.0,
+        dt=0.02,
+    )
 
 
 @pytest.mark.parametrize("ratio_range", [(2.0, 50.0), (5.0, 20.0)])
@@ -233,11 +267,14 @@ def test_an_optimized_filter_ratio_is_no_worse_than_the_fixed_one(ratio_range):
     assert abs(ratio - 10.0) > 0.1  # N moved: the filter was a variable
 
 
-@pytest.mark.parametrize(("loop", "message"), [
-    ({"filter_time_constant": 0.01}, r"needs a start ratio N, not a fixed time constant"),
-    ({"filter_ratio_range": (20.0, 2.0)}, r"0 < low < high < inf, found \[20.0, 2.0\]"),
-    ({"filter_ratio_range": (20.0, 50.0)}, r"start filter ratio 10.0 is outside its range \[20.0, 50.0\]"),
-])
+@pytest.mark.parametrize(
+    ("loop", "message"),
+    [
+        ({"filter_time_constant": 0.01}, r"needs a start ratio N, not a fixed time constant"),
+        ({"filter_ratio_range": (20.0, 2.0)}, r"0 < low < high < inf, found \[20.0, 2.0\]"),
+        ({"filter_ratio_range": (20.0, 50.0)}, r"start filter ratio 10.0 is outside its range \[20.0, 50.0\]"),
+    ],
+)
 def test_optimized_filter_settings_are_checked(loop, message):
     with pytest.raises(ValueError, match=message):
         LoopConfig("l", 0, 0, "pid", filter_ratio=10.0, filter_optimized=True, **loop)
@@ -247,8 +284,10 @@ def test_spec_optimized_filter_reaches_the_loop():
     from pidsynth.pipeline import problem_from_spec
     from pidsynth.spec import parse_spec
 
-    text = ('plant: {expression: "1/(s+1)^2"}\nsample_time: 20 ms\n'
-            "controller: {loops: [{output: 0, derivative_filter: {ratio: 8, optimize: true, ratio_range: [4, 16]}}]}\n")
+    text = (
+        'plant: {expression: "1/(s+1)^2"}\nsample_time: 20 ms\n'
+        "controller: {loops: [{output: 0, derivative_filter: {ratio: 8, optimize: true, ratio_range: [4, 16]}}]}\n"
+    )
     loop = problem_from_spec(parse_spec(text, source="spec.yaml")).loops[0]
     assert (loop.filter_optimized, loop.filter_ratio, loop.filter_ratio_range) == (True, 8.0, (4.0, 16.0))
     assert loop.free_gains == ("kp", "ki", "kd", "n")
@@ -290,8 +329,9 @@ def test_the_load_disturbance_design_refuses_an_optimized_filter():
         tune_load_disturbance,
     )
 
-    problem = load_disturbance_problem(Plant.from_control(__import__("control").tf([1.0], [1.0, 1.0])).series_input_lag(0.5),
-                                       structure="pid", ms=1.4)
+    problem = load_disturbance_problem(
+        Plant.from_control(__import__("control").tf([1.0], [1.0, 1.0])).series_input_lag(0.5), structure="pid", ms=1.4
+    )
     optimized = replace(problem, loops=(replace(problem.loops[0], filter_optimized=True),))
     with pytest.raises(ValueError, match="optimizes its derivative filter; the load-disturbance design holds"):
         tune_load_disturbance(optimized)
@@ -336,7 +376,8 @@ def test_grid_refinement_adds_the_crossover_of_a_failed_phase_margin():
     verdict, ev = verify_gains(problem, gains)
     assert not verdict.met
     g = control.sample_system(control.tf([1.0], [1.0, 1.0]), problem.dt, "zoh") * control.tf(
-        [1], [1] + [0] * 20, problem.dt)  # 1 s = 20 samples of dead time
+        [1], [1] + [0] * 20, problem.dt
+    )  # 1 s = 20 samples of dead time
     rec = discretize_pid(gains[0], problem.dt, problem.method)
     _, pm, _, wc = control.margin(g * control.tf(list(rec.by), list(rec.a), problem.dt))
     assert pm < 70.0

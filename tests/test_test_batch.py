@@ -25,8 +25,18 @@ def _closed_form(family: str, v: float, w: np.ndarray) -> np.ndarray:
     }[family]()
 
 
-CASES = [("G1", 0.02), ("G1", 1000.0), ("G2", 0.3), ("G3", 0.005), ("G4", 8.0), ("G5", 0.9),
-         ("G6", 0.01), ("G6", 1.0), ("G8", 1.1), ("G9", 0.1)]
+CASES = [
+    ("G1", 0.02),
+    ("G1", 1000.0),
+    ("G2", 0.3),
+    ("G3", 0.005),
+    ("G4", 8.0),
+    ("G5", 0.9),
+    ("G6", 0.01),
+    ("G6", 1.0),
+    ("G8", 1.1),
+    ("G9", 0.1),
+]
 
 
 @pytest.mark.parametrize(("family", "value"), CASES)
@@ -70,13 +80,16 @@ def test_members_are_stable_except_the_integrating_family() -> None:
             assert np.all(poles.real < 0)
 
 
-@pytest.mark.parametrize(("family", "value", "match"), [
-    ("G7", 1.0, "unknown test-batch family"),
-    ("G1", 0.0, "T must be a positive"),
-    ("G4", 2.5, "positive integer"),
-    ("G6", 1.5, r"L must be in \(0, 1\]"),
-    ("G8", -1.0, "a must be a positive"),
-])
+@pytest.mark.parametrize(
+    ("family", "value", "match"),
+    [
+        ("G7", 1.0, "unknown test-batch family"),
+        ("G1", 0.0, "T must be a positive"),
+        ("G4", 2.5, "positive integer"),
+        ("G6", 1.5, r"L must be in \(0, 1\]"),
+        ("G8", -1.0, "a must be a positive"),
+    ],
+)
 def test_bad_members_are_rejected(family: str, value: float, match: str) -> None:
     with pytest.raises(PlantError, match=match):
         batch_plant(family, value)

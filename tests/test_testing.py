@@ -93,28 +93,34 @@ def _gm_531() -> float:
     return 20 * math.log10(ct.margin(pid * plant)[0])
 
 
-@pytest.mark.parametrize(("spec", "name", "reference", "tol"), [
-    ("textbook_5_4_1_root_locus_p.pidsynth.yaml", "overshoot", _overshoot_541, 0.02),
-    ("textbook_5_4_1_root_locus_p.pidsynth.yaml", "settling_time", _settling_541, 0.15),
-    ("textbook_5_4_2_root_locus_pi.pidsynth.yaml", "overshoot", _overshoot_542, 0.05),
-    ("textbook_5_3_3_frequency_pid.pidsynth.yaml", "phase_margin", _pm_533, 0.05),
-    ("delay_process.pidsynth.yaml", "gain_margin", _gm_delay, 0.02),
-    ("delay_process.pidsynth.yaml", "phase_margin", _pm_delay, 0.05),
-    ("delay_process.pidsynth.yaml", "ms", _ms_delay, 0.002),
-    ("textbook_5_3_1_zn_step_pid.pidsynth.yaml", "gain_margin", _gm_531, 0.02),
-])
+@pytest.mark.parametrize(
+    ("spec", "name", "reference", "tol"),
+    [
+        ("textbook_5_4_1_root_locus_p.pidsynth.yaml", "overshoot", _overshoot_541, 0.02),
+        ("textbook_5_4_1_root_locus_p.pidsynth.yaml", "settling_time", _settling_541, 0.15),
+        ("textbook_5_4_2_root_locus_pi.pidsynth.yaml", "overshoot", _overshoot_542, 0.05),
+        ("textbook_5_3_3_frequency_pid.pidsynth.yaml", "phase_margin", _pm_533, 0.05),
+        ("delay_process.pidsynth.yaml", "gain_margin", _gm_delay, 0.02),
+        ("delay_process.pidsynth.yaml", "phase_margin", _pm_delay, 0.05),
+        ("delay_process.pidsynth.yaml", "ms", _ms_delay, 0.002),
+        ("textbook_5_3_1_zn_step_pid.pidsynth.yaml", "gain_margin", _gm_531, 0.02),
+    ],
+)
 def test_check_measures_what_python_control_measures(spec, name, reference, tol):
     assert _measured(spec, name) == pytest.approx(reference(), abs=tol)
 
 
-@pytest.mark.parametrize(("spec", "met", "failing"), [
-    ("textbook_5_4_1_root_locus_p.pidsynth.yaml", True, set()),
-    # the textbook chapter admits ~14.8 % overshoot; python-control gives a 5 % settling time of 1.07 s > 1 s
-    ("textbook_5_4_2_root_locus_pi.pidsynth.yaml", False, {"overshoot", "settling_time"}),
-    ("textbook_5_3_2_zn_ultimate_pid.pidsynth.yaml", True, set()),
-    ("textbook_5_3_3_frequency_pid.pidsynth.yaml", True, set()),
-    ("delay_process.pidsynth.yaml", True, set()),
-])
+@pytest.mark.parametrize(
+    ("spec", "met", "failing"),
+    [
+        ("textbook_5_4_1_root_locus_p.pidsynth.yaml", True, set()),
+        # the textbook chapter admits ~14.8 % overshoot; python-control gives a 5 % settling time of 1.07 s > 1 s
+        ("textbook_5_4_2_root_locus_pi.pidsynth.yaml", False, {"overshoot", "settling_time"}),
+        ("textbook_5_3_2_zn_ultimate_pid.pidsynth.yaml", True, set()),
+        ("textbook_5_3_3_frequency_pid.pidsynth.yaml", True, set()),
+        ("delay_process.pidsynth.yaml", True, set()),
+    ],
+)
 def test_check_verdict_of_the_textbook_examples(spec, met, failing):
     verdict = check(EXAMPLES / spec)
     assert verdict.met is met
@@ -139,21 +145,51 @@ def test_assert_meets_passes_silently_when_met():
 
 
 def _row(**kw):
-    row = {"name": "overshoot", "loop": "x", "scenario": "step-x", "limit": 0.05, "measured": 0.072, "met": False,
-           "margin": -0.022, "hard": True, "unit": "%", "limit_display": 5.0, "measured_display": 7.2}
+    row = {
+        "name": "overshoot",
+        "loop": "x",
+        "scenario": "step-x",
+        "limit": 0.05,
+        "measured": 0.072,
+        "met": False,
+        "margin": -0.022,
+        "hard": True,
+        "unit": "%",
+        "limit_display": 5.0,
+        "measured_display": 7.2,
+    }
     row.update(kw)
     return row
 
 
 def test_assert_meets_on_a_result_json_reads_like_the_issue(tmp_path):
     path = tmp_path / "result.json"
-    path.write_text(json.dumps({"name": "stage", "requirements": [
-        _row(), _row(name="phase_margin", scenario=None, unit="deg", limit_display=35.0, measured_display=41.0,
-                     met=True, margin=0.1)]}))
-    with pytest.raises(AssertionError, match=r"1 of 2 hard requirements not met .*\n"
-                                             r"  x: overshoot 7\.2 % > limit 5 % \(scenario step-x\)$"):
+    path.write_text(
+        json.dumps(
+            {
+                "name": "stage",
+                "requirements": [
+                    _row(),
+                    _row(
+                        name="phase_margin",
+                        scenario=None,
+                        unit="deg",
+                        limit_display=35.0,
+                        measured_display=41.0,
+                        met=True,
+                        margin=0.1,
+                    ),
+                ],
+            }
+        )
+    )
+    with pytest.raises(
+        AssertionError,
+        match=r"1 of 2 hard requirements not met .*\n"
+        r"  x: overshoot 7\.2 % > limit 5 % \(scenario step-x\)$",
+    ):
         assert_meets(path)
-    with pytest.raises(AssertionError, match="x: overshoot 7.2 %"):
+    with pytest.raises(AssertionError, match=r"x: overshoot 7\.2 %"):
         assert_meets(tmp_path)  # the directory holding result.json
     passed = [f for f in findings(path) if f.met]
     assert describe_finding(passed[0]) == "x: phase_margin 41 deg >= limit 35 deg"
@@ -161,8 +197,12 @@ def test_assert_meets_on_a_result_json_reads_like_the_issue(tmp_path):
 
 
 def test_soft_failures_do_not_fail_but_are_mentioned():
-    rows = {"requirements": [_row(), _row(name="ms", scenario=None, unit="", hard=False, limit_display=1.4,
-                                          measured_display=1.6)]}
+    rows = {
+        "requirements": [
+            _row(),
+            _row(name="ms", scenario=None, unit="", hard=False, limit_display=1.4, measured_display=1.6),
+        ]
+    }
     with pytest.raises(AssertionError, match=r"(?s)1 of 1 hard.*1 soft requirement"):
         assert_meets(rows)
     assert_meets({"requirements": [rows["requirements"][1]]})
@@ -171,10 +211,14 @@ def test_soft_failures_do_not_fail_but_are_mentioned():
 def test_assert_meets_with_a_spec_reverifies_instead_of_trusting_the_file(tmp_path):
     # a result.json whose stored verdict says "met" but whose gains are the textbook chapter's 5.4.2 PI
     path = tmp_path / "result.json"
-    path.write_text(json.dumps({
-        "loops": [{"name": "y", "kp": 0.946, "ki": 3.4056, "kd": 0.0, "tf": 0.0, "b": 1.0, "c": 1.0}],
-        "requirements": [_row(met=True, measured_display=4.0)],
-    }))
+    path.write_text(
+        json.dumps(
+            {
+                "loops": [{"name": "y", "kp": 0.946, "ki": 3.4056, "kd": 0.0, "tf": 0.0, "b": 1.0, "c": 1.0}],
+                "requirements": [_row(met=True, measured_display=4.0)],
+            }
+        )
+    )
     assert_meets(path)
     with pytest.raises(AssertionError, match=r"y: overshoot 14\.\d+ % > limit 5 %"):
         assert_meets(path, spec=EXAMPLES / "textbook_5_4_2_root_locus_pi.pidsynth.yaml")
@@ -187,11 +231,14 @@ def test_describe_finding_lower_limit_and_unitless():
     assert describe_finding(f) == "all loops: stability -0.5 1/s < limit 0 1/s"
 
 
-@pytest.mark.parametrize(("value", "error", "match"), [
-    (42, TypeError, "expected a SynthesisResult"),
-    ({"loops": []}, ValueError, "'requirements' list"),
-    ("no-such-dir/result.json", FileNotFoundError, "cannot read the result"),
-])
+@pytest.mark.parametrize(
+    ("value", "error", "match"),
+    [
+        (42, TypeError, "expected a SynthesisResult"),
+        ({"loops": []}, ValueError, "'requirements' list"),
+        ("no-such-dir/result.json", FileNotFoundError, "cannot read the result"),
+    ],
+)
 def test_assert_meets_bad_input(value, error, match):
     with pytest.raises(error, match=match):
         assert_meets(value)
@@ -218,22 +265,31 @@ def _spec(tmp_path: Path, *, gains: str = "", check_key: str = "") -> Path:
 
 def test_check_result_names_a_result_json_next_to_the_spec(tmp_path):
     (tmp_path / "out").mkdir()
-    (tmp_path / "out" / "result.json").write_text(json.dumps({"loops": [
-        {"name": "y", "kp": 0.1, "ki": 0.0, "kd": 0.0, "tf": 0.0, "b": 1.0, "c": 1.0}]}))
+    (tmp_path / "out" / "result.json").write_text(
+        json.dumps({"loops": [{"name": "y", "kp": 0.1, "ki": 0.0, "kd": 0.0, "tf": 0.0, "b": 1.0, "c": 1.0}]})
+    )
     checked = check_design(_spec(tmp_path, check_key="check: {result: out/result.json}\n"))
     assert checked.source.endswith("result.json") and checked.gains[0].kp == 0.1
     overshoot = next(r for r in checked.verdict.requirements if r.name == "overshoot")
     assert 100 * overshoot.measured == pytest.approx(_overshoot_541(), abs=0.02)
 
 
-@pytest.mark.parametrize(("gains", "check_key", "result", "match"), [
-    ("", "", None, r"check mode needs a stored controller: loop\(s\) y have no 'gains'"),
-    (", gains: {kp: 0.1}", "check: {result: r.json}\n", {"loops": []}, "either 'check.result' or the loops' 'gains'"),
-    ("", "check: {result: missing.json}\n", None, r":9:\d+: check.result: cannot read .*missing.json"),
-    ("", "check: {result: r.json}\n", {"loops": [{"name": "x", "kp": 1}]}, "no gains for loop 'y' \\(it has x\\)"),
-    ("", "check: {result: r.json}\n", "{not json", "is not JSON"),
-    ("", "check: {results: r.json}\n", None, "unknown key 'results'"),
-])
+@pytest.mark.parametrize(
+    ("gains", "check_key", "result", "match"),
+    [
+        ("", "", None, r"check mode needs a stored controller: loop\(s\) y have no 'gains'"),
+        (
+            ", gains: {kp: 0.1}",
+            "check: {result: r.json}\n",
+            {"loops": []},
+            "either 'check.result' or the loops' 'gains'",
+        ),
+        ("", "check: {result: missing.json}\n", None, r":9:\d+: check.result: cannot read .*missing.json"),
+        ("", "check: {result: r.json}\n", {"loops": [{"name": "x", "kp": 1}]}, "no gains for loop 'y' \\(it has x\\)"),
+        ("", "check: {result: r.json}\n", "{not json", "is not JSON"),
+        ("", "check: {results: r.json}\n", None, "unknown key 'results'"),
+    ],
+)
 def test_check_errors(tmp_path, gains, check_key, result, match):
     if result is not None:
         (tmp_path / "r.json").write_text(result if isinstance(result, str) else json.dumps(result))

@@ -66,20 +66,33 @@ def _blocks():
     B = np.array([[1.0, 0.3, 0.0], [0.2, 1.0, 0.0], [0.0, 0.0, 1.0]])
     plant = Plant(-np.diag([1.0, 1.5, 2.0]), B, np.eye(3), np.zeros((3, 3)), input_delay=(0.1, 0.05, 0.1))
     loops = (LoopConfig("a", 0, 0, "pi"), LoopConfig("b", 1, 1, "pid"), LoopConfig("c", 2, 2, "pi"))
-    scenarios = (Scenario("step-a", "reference_step", 1.0, loop=0), Scenario("step-c", "reference_step", 2.0, loop=2),
-                 Scenario("load-b", "load_step", 0.5, input=1))
-    return Problem(plant=plant, loops=loops, scenarios=scenarios, requirements=(), objective=Objective(),
-                   horizon=3.0, dt=0.05)
+    scenarios = (
+        Scenario("step-a", "reference_step", 1.0, loop=0),
+        Scenario("step-c", "reference_step", 2.0, loop=2),
+        Scenario("load-b", "load_step", 0.5, input=1),
+    )
+    return Problem(
+        plant=plant, loops=loops, scenarios=scenarios, requirements=(), objective=Objective(), horizon=3.0, dt=0.05
+    )
 
 
 # problem -> gains to take as the scaling reference (theta = 0); the tests evaluate at theta = 0.1, -0.05, ...
 CASES = [
-    pytest.param(_stage, [PIDGains(kp=0.03, ki=5.0, kd=9e-5, tf=3e-4, b=0.7, c=0.0),
-                          PIDGains(kp=0.03, ki=5.0, kd=9e-5, tf=3e-4, b=0.7, c=0.0),
-                          PIDGains(kp=0.2, ki=70.0, kd=1e-3, tf=5e-4, b=0.7, c=0.0)], id="stage-3-pid"),
+    pytest.param(
+        _stage,
+        [
+            PIDGains(kp=0.03, ki=5.0, kd=9e-5, tf=3e-4, b=0.7, c=0.0),
+            PIDGains(kp=0.03, ki=5.0, kd=9e-5, tf=3e-4, b=0.7, c=0.0),
+            PIDGains(kp=0.2, ki=70.0, kd=1e-3, tf=5e-4, b=0.7, c=0.0),
+        ],
+        id="stage-3-pid",
+    ),
     pytest.param(_fopdt, [PIDGains(kp=0.6, ki=0.5)], id="fopdt-pi-delay"),
-    pytest.param(_blocks, [PIDGains(kp=0.8, ki=1.0), PIDGains(kp=1.0, ki=1.2, kd=0.05, tf=0.02),
-                           PIDGains(kp=0.7, ki=1.1)], id="block-coupled-sparse"),
+    pytest.param(
+        _blocks,
+        [PIDGains(kp=0.8, ki=1.0), PIDGains(kp=1.0, ki=1.2, kd=0.05, tf=0.02), PIDGains(kp=0.7, ki=1.1)],
+        id="block-coupled-sparse",
+    ),
     pytest.param(_continuous, [PIDGains(kp=5.0, ki=2.0, kd=0.5, tf=0.05, b=0.5)], id="continuous-pid"),
 ]
 
@@ -149,7 +162,7 @@ def test_trajectories_equal_the_verifiers_simulation(make, gains, mode):
     # the gains at theta0 as the NLP sees them (a derivative filter set by its ratio N included)
     reference = simulate_scenarios(problem, scaling.gains_numeric(theta0, problem), oversample=1)
     for name, (offset, ny, nu) in traj.layout.items():
-        block = y[offset: offset + (ny + nu) * traj.samples].reshape(traj.samples, ny + nu).T
+        block = y[offset : offset + (ny + nu) * traj.samples].reshape(traj.samples, ny + nu).T
         want_y, want_u = reference[name].y, reference[name].u
         assert np.max(np.abs(block[:ny] - want_y[:, : traj.samples])) <= 1e-9 * max(np.max(np.abs(want_y)), 1e-12)
         assert np.max(np.abs(block[ny:] - want_u[:, : traj.samples])) <= 1e-9 * max(np.max(np.abs(want_u)), 1e-12)
@@ -199,18 +212,22 @@ def test_a_failing_compiler_falls_back_with_its_reason(monkeypatch, tmp_path):
 
 def test_a_library_that_does_not_load_falls_back_and_always_says_why(monkeypatch, tmp_path):
     # "succeeds" and writes something that is no shared library
-    problem, scaling = _fake_compiler(monkeypatch, tmp_path,
-                                      'while [ "$1" != "-o" ]; do shift; done\necho junk > "$2"\nexit 0\n')
+    problem, scaling = _fake_compiler(
+        monkeypatch, tmp_path, 'while [ "$1" != "-o" ]; do shift; done\necho junk > "$2"\nexit 0\n'
+    )
     traj = build_trajectories(problem, scaling, "auto")
     assert not traj.compiled and "cannot load the compiled library" in traj.compile_note
     with pytest.raises(SolverError, match=r"cannot compile the simulation: cannot load the compiled library"):
         build_trajectories(problem, scaling, "always")
 
 
-@pytest.mark.parametrize(("cc", "expected"), [
-    ("no-such-compiler-xyz", "CC='no-such-compiler-xyz' is not a command on PATH"),
-    ("   ", None),  # blank: as if unset
-])
+@pytest.mark.parametrize(
+    ("cc", "expected"),
+    [
+        ("no-such-compiler-xyz", "CC='no-such-compiler-xyz' is not a command on PATH"),
+        ("   ", None),  # blank: as if unset
+    ],
+)
 def test_cc_is_honoured_or_named(monkeypatch, cc, expected):
     monkeypatch.setenv("CC", cc)
     found = trajectories._compiler()
@@ -232,10 +249,13 @@ def test_cc_with_arguments_compiles(monkeypatch):
     assert build_trajectories(problem, make_scaling(problem, BLOCK_GAINS), "always").compiled
 
 
-@pytest.mark.parametrize(("mode", "error", "match"), [
-    ("sometimes", SolverError, r"compile mode must be one of auto, never, always, found 'sometimes'"),
-    ("", SolverError, r"found ''"),
-])
+@pytest.mark.parametrize(
+    ("mode", "error", "match"),
+    [
+        ("sometimes", SolverError, r"compile mode must be one of auto, never, always, found 'sometimes'"),
+        ("", SolverError, r"found ''"),
+    ],
+)
 def test_bad_compile_mode(mode, error, match):
     problem = _fopdt()
     with pytest.raises(error, match=match):
@@ -250,8 +270,9 @@ def test_solver_options_refuse_a_bad_compile_mode():
 @needs_compiler
 def test_the_nlp_solves_alike_compiled_and_unrolled():
     """The same NLP either way: same rows at the start, and solutions that meet the same limits."""
-    base = problem_from_spec(parse_spec(FOPDT_PI + "requirements:\n  - {type: overshoot, limit: 5 %}\n"
-                                                   "  - {type: ms, limit: 1.6}\n"))
+    base = problem_from_spec(
+        parse_spec(FOPDT_PI + "requirements:\n  - {type: overshoot, limit: 5 %}\n  - {type: ms, limit: 1.6}\n")
+    )
     start = [PIDGains(kp=0.3, ki=0.2)]
     solutions, notes = [], []
     for mode in ("never", "always"):
@@ -271,8 +292,9 @@ def test_the_nlp_solves_alike_compiled_and_unrolled():
 @pytest.mark.parametrize("mode", MODES)
 def test_a_step_on_an_uncoupled_loop_moves_nothing_else(mode):
     problem = _blocks()
-    scaling = make_scaling(problem, [PIDGains(kp=0.8, ki=1.0), PIDGains(kp=1.0, ki=1.2, kd=0.05, tf=0.02),
-                                     PIDGains(kp=0.7, ki=1.1)])
+    scaling = make_scaling(
+        problem, [PIDGains(kp=0.8, ki=1.0), PIDGains(kp=1.0, ki=1.2, kd=0.05, tf=0.02), PIDGains(kp=0.7, ki=1.1)]
+    )
     traj = build_trajectories(problem, scaling, mode)
     y, jac = _values_and_jacobian(traj, _theta(scaling))
     offset, ny, nu = traj.layout["step-c"]
@@ -303,7 +325,7 @@ def test_the_compiled_jacobian_is_as_sparse_as_the_coupling():
     # of the block its step does not reach (step-c: loops a and b; step-a and load-b: loop c)
     for name, unreached in (("step-c", gains_ab), ("step-a", gains_c), ("load-b", gains_c)):
         offset, ny, nu = traj.layout[name]
-        block = structural[offset: offset + (ny + nu) * traj.samples]
+        block = structural[offset : offset + (ny + nu) * traj.samples]
         assert not block[:, unreached].any(), name
         assert block.any(), name
 

@@ -109,7 +109,11 @@ def test_zoh_sampled_plant_against_python_control(dt: float) -> None:
 
 def test_mimo_channel_is_used() -> None:
     plant = Plant(
-        np.diag([-1.0, -2.0]), np.eye(2), np.eye(2), np.zeros((2, 2)), input_delay=(0.0, 0.5),
+        np.diag([-1.0, -2.0]),
+        np.eye(2),
+        np.eye(2),
+        np.zeros((2, 2)),
+        input_delay=(0.0, 0.5),
     )
     w = brentq(lambda x: math.atan(x / 2.0) + 0.5 * x - math.pi, 1e-9, 2 * math.pi, xtol=1e-15)
     point = ultimate_point(plant, output=1, input=1)
@@ -120,7 +124,9 @@ def test_mimo_channel_is_used() -> None:
 def test_mass_spring_damper_with_amplifier_lag_gets_finite_point() -> None:
     axis = Plant.from_tf([1.0], [0.3, 0.5, 100.0])
     with_lag = axis.series_input_lag(0.002)
-    gm, _pm, _sm, wpc, _wgc, _wms = control.stability_margins(control.tf([1.0], np.polymul([0.3, 0.5, 100.0], [0.002, 1.0])))
+    gm, _pm, _sm, wpc, _wgc, _wms = control.stability_margins(
+        control.tf([1.0], np.polymul([0.3, 0.5, 100.0], [0.002, 1.0]))
+    )
     point = ultimate_point(with_lag)
     assert point.ku == pytest.approx(gm, rel=1e-6)
     assert point.wu == pytest.approx(wpc, rel=1e-6)
@@ -235,5 +241,5 @@ def test_relay_bad_arguments(kwargs: dict, match: str) -> None:
 
 
 def test_relay_needs_a_plan_when_the_phase_never_reaches_180() -> None:
-    with pytest.raises(NotApplicableError, match="ultimate gain is infinite.*dt= and duration="):
+    with pytest.raises(NotApplicableError, match=r"ultimate gain is infinite.*dt= and duration="):
         relay_experiment(Plant.from_tf([1.0], [0.3, 0.5, 100.0]))

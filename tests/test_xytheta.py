@@ -47,11 +47,13 @@ def seed_response(p: XYThetaParameters, s: np.ndarray, scale=(1e6, 1e6, 1e3)) ->
     c2, c1, c0 = kut * p.lever_theta / inertia, kux * p.lever_x / inertia, kuy * p.lever_y / inertia
     dx, dy, dt = s**2 + a3 * s + a2, s**2 + b3 * s + b2, s**2 + c4 * s + c3
     zero = np.zeros_like(s)
-    G = np.array([
-        [a1 / dx, zero, -a0 / dx],
-        [zero, b1 / dy, b0 / dy],
-        [c1 / dt, -c0 / dt, c2 / dt],
-    ])
+    G = np.array(
+        [
+            [a1 / dx, zero, -a0 / dx],
+            [zero, b1 / dy, b0 / dy],
+            [c1 / dt, -c0 / dt, c2 / dt],
+        ]
+    )
     return np.asarray(scale)[:, None, None] * G
 
 
@@ -68,11 +70,20 @@ def allocation_response(p: XYThetaParameters, allocation: np.ndarray, s: np.ndar
 def test_default_parameters_are_documented_values() -> None:
     p = XYThetaParameters()
     assert p.as_dict() == {
-        "mass": 0.4, "inertia": 2.5e-4,
-        "stiffness_x": 2.0e4, "stiffness_y": 2.2e4, "stiffness_theta": 36.0,
-        "damping_x": 2.5, "damping_y": 2.5, "damping_theta": 6e-3,
-        "force_constant_x": 3.0, "force_constant_y": 3.0, "force_constant_theta": 3.0,
-        "lever_x": 0.02, "lever_y": 0.02, "lever_theta": 0.025,
+        "mass": 0.4,
+        "inertia": 2.5e-4,
+        "stiffness_x": 2.0e4,
+        "stiffness_y": 2.2e4,
+        "stiffness_theta": 36.0,
+        "damping_x": 2.5,
+        "damping_y": 2.5,
+        "damping_theta": 6e-3,
+        "force_constant_x": 3.0,
+        "force_constant_y": 3.0,
+        "force_constant_theta": 3.0,
+        "lever_x": 0.02,
+        "lever_y": 0.02,
+        "lever_theta": 0.025,
     }
     # the ranges asked of a plausible stage: resonances 30–80 Hz, ζ 0.01–0.05
     for w in p.natural_frequencies().values():
@@ -130,9 +141,19 @@ def test_default_allocation_is_eqs_4_4_to_4_6() -> None:
 def test_transfer_function_coefficients_at_defaults() -> None:
     # hand arithmetic from the documented defaults
     expected = {
-        "a3": 12.5, "a2": 1e5, "a1": 7.5, "a0": math.sqrt(2) * 3 / 0.8,
-        "b3": 12.5, "b2": 1.1e5, "b1": 7.5, "b0": math.sqrt(2) * 3 / 0.8,
-        "c4": 24.0, "c3": 1.44e5, "c2": 300.0, "c1": 240.0, "c0": 240.0,
+        "a3": 12.5,
+        "a2": 1e5,
+        "a1": 7.5,
+        "a0": math.sqrt(2) * 3 / 0.8,
+        "b3": 12.5,
+        "b2": 1.1e5,
+        "b1": 7.5,
+        "b0": math.sqrt(2) * 3 / 0.8,
+        "c4": 24.0,
+        "c3": 1.44e5,
+        "c2": 300.0,
+        "c1": 240.0,
+        "c0": 240.0,
     }
     got = xytheta_transfer_functions()
     assert got.keys() == expected.keys()

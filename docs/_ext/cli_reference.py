@@ -32,7 +32,7 @@ __all__ = ["command", "mirror"]
 class _Argument(click.Argument):
     """A click argument with a help text (sphinx-click shows ``help`` when present)."""
 
-    def __init__(self, *args: Any, help: str | None = None, **kwargs: Any) -> None:  # noqa: A002
+    def __init__(self, *args: Any, help: str | None = None, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.help = help
 

@@ -160,8 +160,9 @@ def _from_validator(metadata: list[Any]) -> str | None:
         if name == "_quantity_validator":
             dimension = keywords.get("dimension", "quantity")
             unit = _si_unit(dimension)
-            text = dimension.replace("_", " ") + (f" (number in {unit} or string with a unit)" if unit
-                                                  else " (number or string with a unit)")
+            text = dimension.replace("_", " ") + (
+                f" (number in {unit} or string with a unit)" if unit else " (number or string with a unit)"
+            )
             bounds = _bounds(keywords, unit)
             return text + (f", {bounds}" if bounds else "")
         if name == "_number_validator":
@@ -224,7 +225,8 @@ def render_type(annotation: Any, models: set[type], metadata: list[Any] | None =
         key, value = typing.get_args(annotation)
         return f"mapping of {render_type(key, models)} to {render_type(value, models)}"
     return {float: "number", int: "integer", str: "string", bool: "boolean", Any: "any"}.get(
-        annotation, getattr(annotation, "__name__", str(annotation)))
+        annotation, getattr(annotation, "__name__", str(annotation))
+    )
 
 
 def render_default(info: Any) -> str:
@@ -251,7 +253,7 @@ def _yaml(value: Any) -> str:
         try:
             if value == type(value)():
                 return "its defaults"
-        except Exception:  # noqa: BLE001 -- a section that needs keys has no defaults of its own
+        except Exception:
             logger.debug("spec-reference: %s has no defaults of its own", type(value).__name__)
         data = {k: v for k, v in value.model_dump(by_alias=True).items() if v is not None}
         return "``" + _flow(data) + "``"
@@ -279,6 +281,7 @@ def _label(model: type) -> str:
 
 def _fix_roles(text: str, models: dict[str, type]) -> str:
     """Roles naming a schema model link to its section; other roles become literals."""
+
     def replace(match: re.Match[str]) -> str:
         tilde, shown, explicit = match.group(1), match.group(2).strip(), match.group(3)
         target = (explicit or shown).strip()
@@ -343,26 +346,42 @@ class SpecReference(SphinxDirective):
             if prose:
                 lines += [*_fix_roles(prose, known).splitlines(), ""]
             lines += [
-                ".. list-table::", "   :header-rows: 1", "   :widths: 15 30 15 8 32", "   :class: spec-fields", "",
-                "   * - Key", "     - Type", "     - Default", "     - Required", "     - Description",
+                ".. list-table::",
+                "   :header-rows: 1",
+                "   :widths: 15 30 15 8 32",
+                "   :class: spec-fields",
+                "",
+                "   * - Key",
+                "     - Type",
+                "     - Default",
+                "     - Required",
+                "     - Description",
             ]
             for name, info in model.model_fields.items():
                 key = _yaml_key(name, info)
                 description = info.description or attributes.get(name) or attributes.get(key) or ""
                 if not description:
                     undocumented.append(f"{model.__name__}.{key}")
-                description = _fix_roles(description, known) if description else (
-                    "— (see the text above)" if prose else "—")
-                cells = [f"``{key}``", render_type(info.annotation, linkable, list(info.metadata)), render_default(info),
-                         "yes" if info.is_required() else "no", description]
+                description = (
+                    _fix_roles(description, known) if description else ("— (see the text above)" if prose else "—")
+                )
+                cells = [
+                    f"``{key}``",
+                    render_type(info.annotation, linkable, list(info.metadata)),
+                    render_default(info),
+                    "yes" if info.is_required() else "no",
+                    description,
+                ]
                 for index, cell in enumerate(cells):
                     first, *rest = _cell(cell or " ")
                     lines.append(("   * - " if index == 0 else "     - ") + first)
                     lines += ["       " + line if line else "" for line in rest]
             lines.append("")
         if undocumented:
-            message = (f"spec-reference: {len(undocumented)} field(s) without a description "
-                       f"(listed anyway): {', '.join(undocumented)}")
+            message = (
+                f"spec-reference: {len(undocumented)} field(s) without a description "
+                f"(listed anyway): {', '.join(undocumented)}"
+            )
             if strict:
                 logger.warning(message, location=self.get_location())
             else:
@@ -380,8 +399,15 @@ class StageParameters(SphinxDirective):
         cls = _load(self.options.get("dataclass", "pidsynth:XYThetaParameters"))
         defaults = cls()
         lines = [
-            ".. list-table::", "   :header-rows: 1", "   :widths: 25 10 15 20 30", "",
-            "   * - Key", "     - Symbol", "     - Unit", "     - Default", "     - Meaning",
+            ".. list-table::",
+            "   :header-rows: 1",
+            "   :widths: 25 10 15 20 30",
+            "",
+            "   * - Key",
+            "     - Symbol",
+            "     - Unit",
+            "     - Default",
+            "     - Meaning",
         ]
         for item in dataclasses.fields(cls):
             if "unit" not in item.metadata:
@@ -390,9 +416,13 @@ class StageParameters(SphinxDirective):
             shown = "from the coil" if value is None else _number(value)
             if value is None:
                 shown += f" ({_number(getattr(defaults, item.name))})"
-            lines += [f"   * - ``{item.name}``", f"     - {item.metadata.get('symbol', '')}",
-                      f"     - {item.metadata['unit']}", f"     - {shown}",
-                      f"     - {item.metadata.get('description', '')}"]
+            lines += [
+                f"   * - ``{item.name}``",
+                f"     - {item.metadata.get('symbol', '')}",
+                f"     - {item.metadata['unit']}",
+                f"     - {shown}",
+                f"     - {item.metadata.get('description', '')}",
+            ]
         lines.append("")
         return self.parse_text_to_nodes("\n".join(lines))
 

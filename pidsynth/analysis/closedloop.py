@@ -321,7 +321,10 @@ def _check_pairing(pairing: Sequence[tuple[int, int]], p: int, m: int, count: in
 
 
 def _interconnect(
-    Ap: np.ndarray, Bp: np.ndarray, Cp: np.ndarray, Dp: np.ndarray,
+    Ap: np.ndarray,
+    Bp: np.ndarray,
+    Cp: np.ndarray,
+    Dp: np.ndarray,
     controllers: Sequence[ControllerRealization],
     pairs: tuple[tuple[int, int], ...],
     dt: float | None,
@@ -341,9 +344,9 @@ def _interconnect(
     offset = 0
     for i, c in enumerate(controllers):
         k = sizes[i]
-        Bcr[offset:offset + k, i] = c.B[:, 0]
-        Bcy[offset:offset + k, i] = c.B[:, 1]
-        Cc[i, offset:offset + k] = c.C[0]
+        Bcr[offset : offset + k, i] = c.B[:, 0]
+        Bcy[offset : offset + k, i] = c.B[:, 1]
+        Cc[i, offset : offset + k] = c.C[0]
         Dcr[i, i] = c.D[0, 0]
         Dcy[i, i] = c.D[0, 1]
         offset += k
@@ -376,10 +379,18 @@ def _interconnect(
     B_r = Br0 + Bu @ Ur + Bys @ Dyr
     B_d = Bu @ Ud + Bys @ Dyd
     return ClosedLoopSystem(
-        A=A, B_r=B_r, B_d=B_d,
-        C_y=Cy, D_yr=Dyr, D_yd=Dyd,
-        C_u=Ux, D_ur=Ur, D_ud=Ud - np.eye(m),
-        dt=dt, pairing=pairs, plant_states=n_p,
+        A=A,
+        B_r=B_r,
+        B_d=B_d,
+        C_y=Cy,
+        D_yr=Dyr,
+        D_yd=Dyd,
+        C_u=Ux,
+        D_ur=Ur,
+        D_ud=Ud - np.eye(m),
+        dt=dt,
+        pairing=pairs,
+        plant_states=n_p,
     )
 
 
@@ -400,7 +411,9 @@ def discrete_closed_loop(
         ``pairing[i] = (output_index, input_index)`` of loop ``i``.
     """
     if not isinstance(plant, DiscretePlant):
-        raise PlantError("discrete_closed_loop needs a DiscretePlant; use plant.discretize(dt) or continuous_closed_loop")
+        raise PlantError(
+            "discrete_closed_loop needs a DiscretePlant; use plant.discretize(dt) or continuous_closed_loop"
+        )
     pairs = _check_pairing(pairing, plant.noutputs, plant.ninputs, len(recurrences))
     for i, rec in enumerate(recurrences):
         if not math.isclose(rec.dt, plant.dt, rel_tol=1e-9):
@@ -427,7 +440,9 @@ def continuous_closed_loop(
         If a derivative has no filter (``tf = 0``).
     """
     if not isinstance(plant, Plant):
-        raise PlantError("continuous_closed_loop needs a continuous Plant; for a DiscretePlant use discrete_closed_loop")
+        raise PlantError(
+            "continuous_closed_loop needs a continuous Plant; for a DiscretePlant use discrete_closed_loop"
+        )
     if plant.has_delay:
         raise PlantError(
             f"plant {plant.name!r} has dead time, which a continuous state-space closed loop cannot hold; "
@@ -571,6 +586,7 @@ def loop_response_with_others_closed(
     freqs = [f for f in freqs if np.isfinite(f) and f > 1e-12] or [1.0]
     band = (10.0 ** (math.floor(math.log10(min(freqs))) - 2), 10.0 ** (math.ceil(math.log10(max(freqs))) + 2))
     if dt is None:
+
         def evaluate(w: np.ndarray) -> np.ndarray:
             flat = np.atleast_1d(w).ravel()
             G = plant.frequency_response(flat)

@@ -94,32 +94,47 @@ class LoopAnalysis:
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready mapping (see :func:`json_value` for inf and nan)."""
         m = self.margins
-        return json_value({
-            "margins": {
-                "gm": m.gm, "gm_db": m.gm_db, "pm": m.pm, "wcg": m.wcg, "wcp": m.wcp,
-                "ms": m.ms, "w_ms": m.w_ms, "mt": m.mt, "w_mt": m.w_mt, "delay_margin": m.delay_margin,
-            },
-            "open_loop_step": _step_dict(self.open_loop_step),
-            "open_loop_step_reason": self.open_loop_step_reason,
-            "closed_loop_step": _step_dict(self.closed_loop_step),
-            "closed_loop_step_reason": self.closed_loop_step_reason,
-            "closed_loop_poles": [[float(p.real), float(p.imag)] for p in self.closed_loop_poles],
-            "pole_plane": self.pole_plane,
-            "stable": self.stable,
-            "sample_time": self.sample_time,
-            "method": self.method,
-            "simulation": {"step": self.simulation_step, "horizon": self.horizon},
-        })
+        return json_value(
+            {
+                "margins": {
+                    "gm": m.gm,
+                    "gm_db": m.gm_db,
+                    "pm": m.pm,
+                    "wcg": m.wcg,
+                    "wcp": m.wcp,
+                    "ms": m.ms,
+                    "w_ms": m.w_ms,
+                    "mt": m.mt,
+                    "w_mt": m.w_mt,
+                    "delay_margin": m.delay_margin,
+                },
+                "open_loop_step": _step_dict(self.open_loop_step),
+                "open_loop_step_reason": self.open_loop_step_reason,
+                "closed_loop_step": _step_dict(self.closed_loop_step),
+                "closed_loop_step_reason": self.closed_loop_step_reason,
+                "closed_loop_poles": [[float(p.real), float(p.imag)] for p in self.closed_loop_poles],
+                "pole_plane": self.pole_plane,
+                "stable": self.stable,
+                "sample_time": self.sample_time,
+                "method": self.method,
+                "simulation": {"step": self.simulation_step, "horizon": self.horizon},
+            }
+        )
 
 
 def _step_dict(info: StepInfo | None) -> dict[str, Any] | None:
     if info is None:
         return None
     return {
-        "rise_time": info.rise_time, "settling_time": info.settling_time,
-        "overshoot": info.overshoot, "undershoot": info.undershoot,
-        "peak": info.peak, "peak_time": info.peak_time, "steady_state": info.steady_state,
-        "steady_state_error": info.steady_state_error, "settled": info.settled,
+        "rise_time": info.rise_time,
+        "settling_time": info.settling_time,
+        "overshoot": info.overshoot,
+        "undershoot": info.undershoot,
+        "peak": info.peak,
+        "peak_time": info.peak_time,
+        "steady_state": info.steady_state,
+        "steady_state_error": info.steady_state_error,
+        "settled": info.settled,
     }
 
 
@@ -155,19 +170,24 @@ def analyze_loop(
     """
     if not isinstance(plant, Plant) or not plant.is_siso:
         shape = f"{plant.noutputs}x{plant.ninputs}" if isinstance(plant, Plant) else type(plant).__name__
-        raise PlantError(f"the loop analysis needs a SISO plant, found {shape}; analyse one channel "
-                         "with plant.subsystem(output, input)")
+        raise PlantError(
+            f"the loop analysis needs a SISO plant, found {shape}; analyse one channel "
+            "with plant.subsystem(output, input)"
+        )
     controller = gains if gains is not None else PIDGains(kp=1.0)
     if controller.kd and controller.tf == 0 and (sample_time is None or method != "backward"):
-        raise NotApplicableError("the derivative has no filter (tf = 0), so the loop is improper; give tf "
-                                 "(e.g. tf = td/10) or, with a sample time, use method 'backward'")
+        raise NotApplicableError(
+            "the derivative has no filter (tf = 0), so the loop is improper; give tf "
+            "(e.g. tf = td/10) or, with a sample time, use method 'backward'"
+        )
     if sample_time is not None:
         _recurrence(controller, sample_time, method)  # refuse an impossible discretization up front
     margins = stability_margins(loop_response(plant, gains, dt=sample_time, method=method))
 
     if sample_time is not None:
-        closed = discrete_closed_loop(plant.discretize(sample_time), [_recurrence(controller, sample_time, method)],
-                                      [(0, 0)])
+        closed = discrete_closed_loop(
+            plant.discretize(sample_time), [_recurrence(controller, sample_time, method)], [(0, 0)]
+        )
         poles, plane, h = closed.poles(), "z", sample_time
         decay = _discrete_decay(poles, h)
     elif not plant.has_delay:
@@ -195,11 +215,18 @@ def analyze_loop(
         step = step_info(response.t, response.y[0], final_value=final, reference=1.0)
     open_step, open_reason = _open_loop_step(plant)
     return LoopAnalysis(
-        margins=margins, closed_loop_poles=np.asarray(poles, dtype=complex), pole_plane=plane, stable=stable,
-        closed_loop_step=step, closed_loop_step_reason=reason, open_loop_step=open_step,
-        open_loop_step_reason=open_reason, sample_time=sample_time,
+        margins=margins,
+        closed_loop_poles=np.asarray(poles, dtype=complex),
+        pole_plane=plane,
+        stable=stable,
+        closed_loop_step=step,
+        closed_loop_step_reason=reason,
+        open_loop_step=open_step,
+        open_loop_step_reason=open_reason,
+        sample_time=sample_time,
         method=method if sample_time is not None else ("tustin" if plant.has_delay else None),
-        simulation_step=h if stable else None, horizon=horizon,
+        simulation_step=h if stable else None,
+        horizon=horizon,
     )
 
 
@@ -243,7 +270,7 @@ def _grid(decay: float, s_poles: np.ndarray | None, h: float | None, plant: Plan
         step = horizon / samples
     else:
         step = h
-        samples = min(int(math.ceil(horizon / h)), _MAX_SAMPLES)
+        samples = min(math.ceil(horizon / h), _MAX_SAMPLES)
     t = np.arange(samples + 1) * step
     return t, float(t[-1]), step
 

@@ -155,8 +155,15 @@ class Margins:
     def as_dict(self) -> dict[str, object]:
         """JSON-friendly mapping."""
         return {
-            "gm": self.gm, "gm_db": self.gm_db, "pm": self.pm, "wcg": self.wcg, "wcp": self.wcp,
-            "ms": self.ms, "w_ms": self.w_ms, "mt": self.mt, "w_mt": self.w_mt,
+            "gm": self.gm,
+            "gm_db": self.gm_db,
+            "pm": self.pm,
+            "wcg": self.wcg,
+            "wcp": self.wcp,
+            "ms": self.ms,
+            "w_ms": self.w_ms,
+            "mt": self.mt,
+            "w_mt": self.w_mt,
             "delay_margin": self.delay_margin,
             "all_gain_crossovers": list(self.all_gain_crossovers),
             "all_phase_margins": list(self.all_phase_margins),
@@ -290,6 +297,7 @@ def loop_response(
         channel = plant if plant.is_siso else plant.subsystem(output, input)
         freqs = _characteristic_frequencies_continuous(channel)
         if dt is None:
+
             def evaluate_continuous(w: np.ndarray) -> np.ndarray:
                 flat = np.atleast_1d(w).ravel()
                 value = channel.frequency_response(flat)[0, 0]
@@ -301,7 +309,9 @@ def loop_response(
         sampled = channel
         sample_time = float(dt)
     rec = discretize_pid(gains, sample_time, method) if gains is not None else None
-    plant_response = sampled.frequency_response if isinstance(sampled, DiscretePlant) else zoh_response(sampled, sample_time)
+    plant_response = (
+        sampled.frequency_response if isinstance(sampled, DiscretePlant) else zoh_response(sampled, sample_time)
+    )
 
     def evaluate_discrete(w: np.ndarray) -> np.ndarray:
         flat = np.atleast_1d(w).ravel()
@@ -457,7 +467,9 @@ def _refine_peak(h: Callable[[float], float], w: np.ndarray, magnitude: np.ndarr
     return float(magnitude[k]), float(w[k])
 
 
-def _peak(h: Callable[[float], float], w: np.ndarray, magnitude: np.ndarray, candidates: int = 4) -> tuple[float, float]:
+def _peak(
+    h: Callable[[float], float], w: np.ndarray, magnitude: np.ndarray, candidates: int = 4
+) -> tuple[float, float]:
     # nan (undefined) never wins; +inf (L = -1 on the grid) always does
     finite = np.where(np.isnan(magnitude), -np.inf, magnitude)
     interior = np.flatnonzero((finite[1:-1] >= finite[:-2]) & (finite[1:-1] >= finite[2:])) + 1
@@ -583,8 +595,15 @@ def stability_margins(
     with np.errstate(divide="ignore"):
         gm_db = 20.0 * math.log10(gm) if gm > 0 else -math.inf
     return Margins(
-        gm=gm, gm_db=gm_db, pm=pm, wcg=wcg, wcp=wcp,
-        ms=peaks.ms, w_ms=peaks.w_ms, mt=peaks.mt, w_mt=peaks.w_mt,
+        gm=gm,
+        gm_db=gm_db,
+        pm=pm,
+        wcg=wcg,
+        wcp=wcp,
+        ms=peaks.ms,
+        w_ms=peaks.w_ms,
+        mt=peaks.mt,
+        w_mt=peaks.w_mt,
         delay_margin=delay_margin,
         all_gain_crossovers=tuple(float(v) for v in wc),
         all_phase_margins=tuple(float(v) for v in pms),

@@ -15,6 +15,7 @@ boundary does.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Literal
@@ -270,6 +271,7 @@ def _real_roots(poly: np.ndarray, tol: float = 1e-8) -> np.ndarray:
 
 def _imag_axis_crossings(n: np.ndarray, d: np.ndarray) -> list[tuple[float, float]]:
     """(omega >= 0, K > 0) with den(j w) + K num(j w) = 0."""
+
     # P(j w) as a polynomial in w with complex coefficients: c_k (j)^k
     def in_omega(p: np.ndarray) -> np.ndarray:
         deg = p.size - 1
@@ -373,7 +375,7 @@ def stable_gain_intervals(num: object, den: object, domain: Domain = "s") -> tup
     edges = sorted({c.gain for c in crossing_gains(n, d, domain)})
     bounds = [0.0] + edges + [math.inf]
     intervals: list[GainInterval] = []
-    for low, high in zip(bounds[:-1], bounds[1:]):
+    for low, high in itertools.pairwise(bounds):
         if math.isinf(high):
             probe = 2.0 * low + 1.0
         else:

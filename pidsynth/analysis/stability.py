@@ -108,7 +108,9 @@ class RouthTable:
     def is_stable(self) -> bool:
         """True when every root lies in the open left half-plane (Hurwitz)."""
         return (
-            self.sign_changes == 0 and self.imaginary_axis_roots == 0 and self.origin_roots == 0
+            self.sign_changes == 0
+            and self.imaginary_axis_roots == 0
+            and self.origin_roots == 0
             and not self.epsilon_rows
         )
 
@@ -200,7 +202,7 @@ def routh_table(coefficients: object, *, epsilon: float = 1e-9) -> RouthTable:
     imaginary = 0
     if auxiliaries:
         # every later auxiliary polynomial lies inside the first one's sub-array and divides it
-        rhp = _sign_changes(first[aux_starts[0]:])
+        rhp = _sign_changes(first[aux_starts[0] :])
         imaginary = (auxiliaries[0].size - 1) - 2 * rhp
     return RouthTable(
         coefficients=original,

@@ -210,10 +210,21 @@ def step_info(
     if not np.all(np.isfinite(y_arr)):
         first_bad = int(np.flatnonzero(~np.isfinite(y_arr))[0])
         return StepInfo(
-            nan, inf, inf, nan, inf, float(t_arr[first_bad]), nan if inferred else yf,
-            None if reference is None or inferred else error, nan, nan, False,
-            (f"the response is not finite from t = {t_arr[first_bad]:.6g} s on (diverging); "
-             "the closed loop is probably unstable",),
+            nan,
+            inf,
+            inf,
+            nan,
+            inf,
+            float(t_arr[first_bad]),
+            nan if inferred else yf,
+            None if reference is None or inferred else error,
+            nan,
+            nan,
+            False,
+            (
+                f"the response is not finite from t = {t_arr[first_bad]:.6g} s on (diverging); "
+                "the closed loop is probably unstable",
+            ),
         )
     if not math.isfinite(yf):
         raise ValueError(f"final_value must be finite, found {final_value!r}")
@@ -225,9 +236,21 @@ def step_info(
     peak_time = float(t_arr[peak_index])
     if amplitude == 0.0:
         return StepInfo(
-            nan, nan, nan, nan, peak, peak_time, yf, error, nan, nan, False,
-            ("the final value equals the initial value, so levels and percentages relative to the "
-             "step amplitude are undefined; measure the peak deviation instead",),
+            nan,
+            nan,
+            nan,
+            nan,
+            peak,
+            peak_time,
+            yf,
+            error,
+            nan,
+            nan,
+            False,
+            (
+                "the final value equals the initial value, so levels and percentages relative to the "
+                "step amplitude are undefined; measure the peak deviation instead",
+            ),
         )
 
     notes: list[str] = []
@@ -284,6 +307,16 @@ def step_info(
     overshoot = max(0.0, 100.0 * (float(signed.max()) - size) / size)
     undershoot = max(0.0, -100.0 * float(signed.min()) / size)
     return StepInfo(
-        float(rise_time), float(settling_time), overshoot, undershoot, peak, peak_time, yf, error,
-        settling_min, settling_max, settled, tuple(notes),
+        float(rise_time),
+        float(settling_time),
+        overshoot,
+        undershoot,
+        peak,
+        peak_time,
+        yf,
+        error,
+        settling_min,
+        settling_max,
+        settled,
+        tuple(notes),
     )

@@ -91,11 +91,23 @@ class AmigoRow:
             return {"kp": g.kp, "ki": g.ki, "kd": g.kd, "tf": g.tf}
 
         return {
-            "plant": self.plant, "family": self.family, "structure": self.structure,
-            "gains": gains(self.gains), "iae": _finite(self.iae), "ms": _finite(self.ms), "met": self.met,
-            "amigo": {"gains": gains(self.amigo_gains), "iae": _finite(self.amigo_iae), "ms": _finite(self.amigo_ms),
-                      "meets_ms": self.amigo_meets_ms, "model": self.amigo_model},
-            "no_worse_than_amigo": self.no_worse, "solve_time_s": self.solve_time_s, "start": self.start,
+            "plant": self.plant,
+            "family": self.family,
+            "structure": self.structure,
+            "gains": gains(self.gains),
+            "iae": _finite(self.iae),
+            "ms": _finite(self.ms),
+            "met": self.met,
+            "amigo": {
+                "gains": gains(self.amigo_gains),
+                "iae": _finite(self.amigo_iae),
+                "ms": _finite(self.amigo_ms),
+                "meets_ms": self.amigo_meets_ms,
+                "model": self.amigo_model,
+            },
+            "no_worse_than_amigo": self.no_worse,
+            "solve_time_s": self.solve_time_s,
+            "start": self.start,
         }
 
 
@@ -103,8 +115,13 @@ def _finite(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def amigo_gains(plant: Plant, structure: str | Structure, *, filter_ratio: float | None = None,
-                filter_time_constant: float | None = None) -> tuple[PIDGains, str]:
+def amigo_gains(
+    plant: Plant,
+    structure: str | Structure,
+    *,
+    filter_ratio: float | None = None,
+    filter_time_constant: float | None = None,
+) -> tuple[PIDGains, str]:
     """The AMIGO controller of a batch plant and the model it used.
 
     Stable plants: the rule ``amigo`` of :mod:`pidsynth.synthesis.classical.rules` on the FOPDT model it
@@ -177,11 +194,29 @@ def run_amigo_batch(
         a_iae, a_ms = _evaluate_amigo(design.result.problem, a_gains)
         meets = bool(math.isfinite(a_ms) and a_ms <= ms * (1 + 1e-6) and math.isfinite(a_iae))
         no_worse = bool(design.iae <= a_iae * (1 + IAE_TOLERANCE)) if meets else None
-        rows.append(AmigoRow(member.label, member.family, Structure(structure).value, design.gains, design.iae,
-                             design.ms, design.met, a_gains, a_iae, a_ms, meets, no_worse, elapsed, design.start,
-                             a_model))
-        say(f"[{k + 1}/{len(members)}] {member.label}: IAE {design.iae:.4g} (Ms {design.ms:.3f}), "
-            f"AMIGO {a_iae:.4g} (Ms {a_ms:.3f}), {elapsed:.1f} s")
+        rows.append(
+            AmigoRow(
+                member.label,
+                member.family,
+                Structure(structure).value,
+                design.gains,
+                design.iae,
+                design.ms,
+                design.met,
+                a_gains,
+                a_iae,
+                a_ms,
+                meets,
+                no_worse,
+                elapsed,
+                design.start,
+                a_model,
+            )
+        )
+        say(
+            f"[{k + 1}/{len(members)}] {member.label}: IAE {design.iae:.4g} (Ms {design.ms:.3f}), "
+            f"AMIGO {a_iae:.4g} (Ms {a_ms:.3f}), {elapsed:.1f} s"
+        )
     return tuple(rows)
 
 
@@ -192,8 +227,10 @@ def format_amigo_table(rows: Sequence[AmigoRow]) -> str:
     ``WORSE`` (should not happen), or ``AMIGO Ms>M`` where AMIGO violates the limit
     (both reported, not comparable).
     """
-    head = (f"{'plant':<13} {'ctrl':<4} {'kp':>9} {'ki':>9} {'kd':>9} {'IAE':>9} {'Ms':>6} "
-            f"{'AMIGO kp':>9} {'AMIGO ki':>9} {'AMIGO kd':>9} {'AMIGO IAE':>9} {'AMIGO Ms':>8} {'time s':>7}  verdict")
+    head = (
+        f"{'plant':<13} {'ctrl':<4} {'kp':>9} {'ki':>9} {'kd':>9} {'IAE':>9} {'Ms':>6} "
+        f"{'AMIGO kp':>9} {'AMIGO ki':>9} {'AMIGO kd':>9} {'AMIGO IAE':>9} {'AMIGO Ms':>8} {'time s':>7}  verdict"
+    )
     lines = [head, "-" * len(head)]
     for r in rows:
         if r.amigo_meets_ms:
@@ -205,7 +242,8 @@ def format_amigo_table(rows: Sequence[AmigoRow]) -> str:
         lines.append(
             f"{r.plant:<13} {r.structure:<4} {r.gains.kp:9.4g} {r.gains.ki:9.4g} {r.gains.kd:9.4g} {r.iae:9.4g} "
             f"{r.ms:6.3f} {r.amigo_gains.kp:9.4g} {r.amigo_gains.ki:9.4g} {r.amigo_gains.kd:9.4g} "
-            f"{r.amigo_iae:9.4g} {r.amigo_ms:8.3f} {r.solve_time_s:7.1f}  {verdict}")
+            f"{r.amigo_iae:9.4g} {r.amigo_ms:8.3f} {r.solve_time_s:7.1f}  {verdict}"
+        )
     met = sum(r.met for r in rows)
     comparable = [r for r in rows if r.amigo_meets_ms]
     better = [r for r in comparable if r.no_worse]
@@ -215,7 +253,8 @@ def format_amigo_table(rows: Sequence[AmigoRow]) -> str:
         f"{len(rows)} plants: optimum meets Ms on {met}; AMIGO meets Ms on {len(comparable)}, "
         f"the optimum is no worse on {len(better)} of those"
         + (f" (IAE ratio optimum/AMIGO median {np.median(ratios):.3f}, min {min(ratios):.3f})" if ratios else "")
-        + f"; AMIGO exceeds Ms on {len(rows) - len(comparable)}; total time {sum(r.solve_time_s for r in rows):.1f} s")
+        + f"; AMIGO exceeds Ms on {len(rows) - len(comparable)}; total time {sum(r.solve_time_s for r in rows):.1f} s"
+    )
     return "\n".join(lines) + "\n"
 
 
@@ -223,15 +262,57 @@ def rows_csv(rows: Sequence[AmigoRow]) -> str:
     """The rows as CSV text (a header line, then one line per plant)."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(["plant", "family", "structure", "kp", "ki", "kd", "tf", "iae", "ms", "met",
-                     "amigo_kp", "amigo_ki", "amigo_kd", "amigo_tf", "amigo_iae", "amigo_ms", "amigo_meets_ms",
-                     "no_worse_than_amigo", "solve_time_s", "start", "amigo_model"])
+    writer.writerow(
+        [
+            "plant",
+            "family",
+            "structure",
+            "kp",
+            "ki",
+            "kd",
+            "tf",
+            "iae",
+            "ms",
+            "met",
+            "amigo_kp",
+            "amigo_ki",
+            "amigo_kd",
+            "amigo_tf",
+            "amigo_iae",
+            "amigo_ms",
+            "amigo_meets_ms",
+            "no_worse_than_amigo",
+            "solve_time_s",
+            "start",
+            "amigo_model",
+        ]
+    )
     for r in rows:
-        writer.writerow([r.plant, r.family, r.structure, repr(r.gains.kp), repr(r.gains.ki), repr(r.gains.kd),
-                         repr(r.gains.tf), repr(r.iae), repr(r.ms), r.met, repr(r.amigo_gains.kp),
-                         repr(r.amigo_gains.ki), repr(r.amigo_gains.kd), repr(r.amigo_gains.tf), repr(r.amigo_iae),
-                         repr(r.amigo_ms), r.amigo_meets_ms, "" if r.no_worse is None else r.no_worse,
-                         f"{r.solve_time_s:.3f}", r.start, r.amigo_model])
+        writer.writerow(
+            [
+                r.plant,
+                r.family,
+                r.structure,
+                repr(r.gains.kp),
+                repr(r.gains.ki),
+                repr(r.gains.kd),
+                repr(r.gains.tf),
+                repr(r.iae),
+                repr(r.ms),
+                r.met,
+                repr(r.amigo_gains.kp),
+                repr(r.amigo_gains.ki),
+                repr(r.amigo_gains.kd),
+                repr(r.amigo_gains.tf),
+                repr(r.amigo_iae),
+                repr(r.amigo_ms),
+                r.amigo_meets_ms,
+                "" if r.no_worse is None else r.no_worse,
+                f"{r.solve_time_s:.3f}",
+                r.start,
+                r.amigo_model,
+            ]
+        )
     return buf.getvalue()
 
 

@@ -116,14 +116,28 @@ class ComparisonRow:
             return {"kp": g.kp, "ki": g.ki, "kd": g.kd, "tf": g.tf}
 
         return {
-            "plant": self.plant, "structure": self.structure, "ki_ratio": num(self.ki_ratio),
+            "plant": self.plant,
+            "structure": self.structure,
+            "ki_ratio": num(self.ki_ratio),
             "convex_filter_on_ratio": self.convex_on_ratio,
-            "convex": {"gains": gains(self.convex_gains), "iterations": self.convex_iterations,
-                       "time_s": self.convex_time_s, "ms": num(self.convex_ms), "iae": num(self.convex_iae),
-                       "met": self.convex_met},
-            "nlp": {"gains": gains(self.nlp_gains), "iterations": self.nlp_iterations, "solve_s": self.nlp_solve_s,
-                    "wall_s": self.nlp_wall_s, "ms": num(self.nlp_ms), "iae": num(self.nlp_iae), "met": self.nlp_met,
-                    "start": self.nlp_start},
+            "convex": {
+                "gains": gains(self.convex_gains),
+                "iterations": self.convex_iterations,
+                "time_s": self.convex_time_s,
+                "ms": num(self.convex_ms),
+                "iae": num(self.convex_iae),
+                "met": self.convex_met,
+            },
+            "nlp": {
+                "gains": gains(self.nlp_gains),
+                "iterations": self.nlp_iterations,
+                "solve_s": self.nlp_solve_s,
+                "wall_s": self.nlp_wall_s,
+                "ms": num(self.nlp_ms),
+                "iae": num(self.nlp_iae),
+                "met": self.nlp_met,
+                "start": self.nlp_start,
+            },
         }
 
 
@@ -140,15 +154,21 @@ def _horizon(plant: Plant) -> float:
         return 25.0 * (scale if scale > 0 else 1.0)
 
 
-def comparison_problem(plant: Plant, *, structure: str | Structure = "pi", ms: float = 1.4,
-                       name: str = "convex-vs-nlp") -> object:
+def comparison_problem(
+    plant: Plant, *, structure: str | Structure = "pi", ms: float = 1.4, name: str = "convex-vs-nlp"
+) -> object:
     """The shared problem: one loop, max ki, ``SensitivityPeak(ms)``, a unit load step at the input."""
     loop = LoopConfig("loop", 0, 0, Structure(structure), filter_ratio=FILTER_RATIO)
     return Problem(
-        plant=plant, loops=(loop,), scenarios=(Scenario(LOAD, "load_step", 1.0, input=0),),
-        requirements=(SensitivityPeak(float(ms)),), objective=Objective("max_integral_gain"),
-        horizon=_horizon(plant), solver=SolverOptions(start_rules=NLP_START_RULES),
-        verification=_verification(), name=name,
+        plant=plant,
+        loops=(loop,),
+        scenarios=(Scenario(LOAD, "load_step", 1.0, input=0),),
+        requirements=(SensitivityPeak(float(ms)),),
+        objective=Objective("max_integral_gain"),
+        horizon=_horizon(plant),
+        solver=SolverOptions(start_rules=NLP_START_RULES),
+        verification=_verification(),
+        name=name,
     )
 
 
@@ -161,8 +181,13 @@ def _measured(problem: object, gains: PIDGains) -> tuple[float, float, bool]:
     return float(ms), iae, verdict.met
 
 
-def compare_convex_nlp(plants: Sequence[object], *, structure: str | Structure = "pi", ms: float = 1.4,
-                       progress: Callable[[str], None] | None = None) -> tuple[ComparisonRow, ...]:
+def compare_convex_nlp(
+    plants: Sequence[object],
+    *,
+    structure: str | Structure = "pi",
+    ms: float = 1.4,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[ComparisonRow, ...]:
     """Solve every plant's problem by the convex design and by the NLP, and verify both.
 
     Parameters
@@ -192,29 +217,53 @@ def compare_convex_nlp(plants: Sequence[object], *, structure: str | Structure =
         wall = time.perf_counter() - t0
         n_gains = result.gains[0]
         n_ms, n_iae, n_met = _measured(problem, n_gains)
-        row = ComparisonRow(label, struct.value, design.gains, design.iterations, design.solve_time_s, c_ms, c_iae,
-                            c_met, n_gains, result.solver.iterations, result.solver.solve_time_s, wall, n_ms, n_iae,
-                            n_met, result.solver.start_point)
+        row = ComparisonRow(
+            label,
+            struct.value,
+            design.gains,
+            design.iterations,
+            design.solve_time_s,
+            c_ms,
+            c_iae,
+            c_met,
+            n_gains,
+            result.solver.iterations,
+            result.solver.solve_time_s,
+            wall,
+            n_ms,
+            n_iae,
+            n_met,
+            result.solver.start_point,
+        )
         rows.append(row)
-        say(f"[{k + 1}/{len(plants)}] {label}: convex ki {design.gains.ki:.4g} ({design.iterations} it, "
-            f"{design.solve_time_s:.2f} s), NLP ki {n_gains.ki:.4g} ({result.solver.iterations} it, {wall:.1f} s)")
+        say(
+            f"[{k + 1}/{len(plants)}] {label}: convex ki {design.gains.ki:.4g} ({design.iterations} it, "
+            f"{design.solve_time_s:.2f} s), NLP ki {n_gains.ki:.4g} ({result.solver.iterations} it, {wall:.1f} s)"
+        )
     return tuple(rows)
 
 
 def format_comparison_table(rows: Sequence[ComparisonRow]) -> str:
     """A plain-text table, one plant per line, and a summary line."""
-    head = (f"{'plant':<13} {'ctrl':<4} {'cvx ki':>9} {'cvx it':>6} {'cvx s':>6} {'cvx Ms':>6} {'cvx IAE':>8} "
-            f"{'NLP ki':>9} {'NLP it':>6} {'NLP s':>6} {'wall s':>6} {'NLP Ms':>6} {'NLP IAE':>8} {'ki c/n':>7}  verdict")
+    head = (
+        f"{'plant':<13} {'ctrl':<4} {'cvx ki':>9} {'cvx it':>6} {'cvx s':>6} {'cvx Ms':>6} {'cvx IAE':>8} "
+        f"{'NLP ki':>9} {'NLP it':>6} {'NLP s':>6} {'wall s':>6} {'NLP Ms':>6} {'NLP IAE':>8} {'ki c/n':>7}  verdict"
+    )
     lines = [head, "-" * len(head)]
     for r in rows:
-        verdict = ", ".join(part for part, bad in (("convex NOT MET", not r.convex_met), ("NLP NOT MET", not r.nlp_met))
-                            if bad) or "both met"
+        verdict = (
+            ", ".join(
+                part for part, bad in (("convex NOT MET", not r.convex_met), ("NLP NOT MET", not r.nlp_met)) if bad
+            )
+            or "both met"
+        )
         if not r.convex_on_ratio:
             verdict += f", convex tf {r.convex_gains.tf:.3g} s is not kd/(kp N)"
         lines.append(
             f"{r.plant:<13} {r.structure:<4} {r.convex_gains.ki:9.4g} {r.convex_iterations:6d} {r.convex_time_s:6.2f} "
             f"{r.convex_ms:6.3f} {r.convex_iae:8.4g} {r.nlp_gains.ki:9.4g} {r.nlp_iterations:6d} {r.nlp_solve_s:6.2f} "
-            f"{r.nlp_wall_s:6.1f} {r.nlp_ms:6.3f} {r.nlp_iae:8.4g} {r.ki_ratio:7.4f}  {verdict}")
+            f"{r.nlp_wall_s:6.1f} {r.nlp_ms:6.3f} {r.nlp_iae:8.4g} {r.ki_ratio:7.4f}  {verdict}"
+        )
     ratios = [r.ki_ratio for r in rows if math.isfinite(r.ki_ratio)]
     lines.append("")
     if rows:
@@ -222,7 +271,8 @@ def format_comparison_table(rows: Sequence[ComparisonRow]) -> str:
             f"{len(rows)} plants: convex meets Ms on {sum(r.convex_met for r in rows)}, NLP on "
             f"{sum(r.nlp_met for r in rows)}; ki convex/NLP median {np.median(ratios):.4f} "
             f"(min {min(ratios):.4f}, max {max(ratios):.4f}); time convex {sum(r.convex_time_s for r in rows):.1f} s, "
-            f"NLP {sum(r.nlp_solve_s for r in rows):.1f} s in IPOPT ({sum(r.nlp_wall_s for r in rows):.1f} s wall)")
+            f"NLP {sum(r.nlp_solve_s for r in rows):.1f} s in IPOPT ({sum(r.nlp_wall_s for r in rows):.1f} s wall)"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -230,17 +280,62 @@ def comparison_csv(rows: Sequence[ComparisonRow]) -> str:
     """The rows as CSV text (a header line, then one line per plant)."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(["plant", "structure", "convex_kp", "convex_ki", "convex_kd", "convex_tf", "convex_iterations",
-                     "convex_time_s", "convex_ms", "convex_iae", "convex_met", "nlp_kp", "nlp_ki", "nlp_kd", "nlp_tf",
-                     "nlp_iterations", "nlp_solve_s", "nlp_wall_s", "nlp_ms", "nlp_iae", "nlp_met", "nlp_start",
-                     "ki_ratio"])
+    writer.writerow(
+        [
+            "plant",
+            "structure",
+            "convex_kp",
+            "convex_ki",
+            "convex_kd",
+            "convex_tf",
+            "convex_iterations",
+            "convex_time_s",
+            "convex_ms",
+            "convex_iae",
+            "convex_met",
+            "nlp_kp",
+            "nlp_ki",
+            "nlp_kd",
+            "nlp_tf",
+            "nlp_iterations",
+            "nlp_solve_s",
+            "nlp_wall_s",
+            "nlp_ms",
+            "nlp_iae",
+            "nlp_met",
+            "nlp_start",
+            "ki_ratio",
+        ]
+    )
     for r in rows:
         c, n = r.convex_gains, r.nlp_gains
-        writer.writerow([r.plant, r.structure, repr(c.kp), repr(c.ki), repr(c.kd), repr(c.tf), r.convex_iterations,
-                         f"{r.convex_time_s:.4f}", repr(r.convex_ms), repr(r.convex_iae), r.convex_met,
-                         repr(n.kp), repr(n.ki), repr(n.kd), repr(n.tf), r.nlp_iterations, f"{r.nlp_solve_s:.4f}",
-                         f"{r.nlp_wall_s:.4f}", repr(r.nlp_ms), repr(r.nlp_iae), r.nlp_met, r.nlp_start,
-                         repr(r.ki_ratio)])
+        writer.writerow(
+            [
+                r.plant,
+                r.structure,
+                repr(c.kp),
+                repr(c.ki),
+                repr(c.kd),
+                repr(c.tf),
+                r.convex_iterations,
+                f"{r.convex_time_s:.4f}",
+                repr(r.convex_ms),
+                repr(r.convex_iae),
+                r.convex_met,
+                repr(n.kp),
+                repr(n.ki),
+                repr(n.kd),
+                repr(n.tf),
+                r.nlp_iterations,
+                f"{r.nlp_solve_s:.4f}",
+                f"{r.nlp_wall_s:.4f}",
+                repr(r.nlp_ms),
+                repr(r.nlp_iae),
+                r.nlp_met,
+                r.nlp_start,
+                repr(r.ki_ratio),
+            ]
+        )
     return buf.getvalue()
 
 

@@ -25,8 +25,7 @@ app.command("export")(export.export_command)
 app.command("init")(init.init)
 app.command("report")(report.report)
 
-batch_app = typer.Typer(help="Run a standard batch of problems and print the comparison table.",
-                        no_args_is_help=True)
+batch_app = typer.Typer(help="Run a standard batch of problems and print the comparison table.", no_args_is_help=True)
 batch_app.command("amigo")(batch_amigo.amigo)
 batch_app.command("convex")(batch_convex.convex)
 app.add_typer(batch_app, name="batch")

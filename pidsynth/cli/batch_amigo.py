@@ -25,8 +25,9 @@ def _members(text: str):
     for item in text.split(","):
         family, sep, value = item.strip().partition(":")
         if not sep:
-            raise typer.BadParameter(f"expected FAMILY:VALUE items such as G1:0.1, found {item.strip()!r}",
-                                     param_hint="--plants")
+            raise typer.BadParameter(
+                f"expected FAMILY:VALUE items such as G1:0.1, found {item.strip()!r}", param_hint="--plants"
+            )
         try:
             out.append(batch_plant(family.strip(), float(value)))
         except ValueError as exc:
@@ -38,10 +39,14 @@ def _members(text: str):
 def amigo(
     structure: Annotated[str, typer.Option("--structure", help="Controller structure: pi or pid.")] = "pi",
     ms: Annotated[float, typer.Option("--ms", help="Sensitivity-peak limit Ms (> 1).")] = 1.4,
-    subset: Annotated[bool, typer.Option("--subset", help="A representative handful of plants, not the whole batch.")] = False,
+    subset: Annotated[
+        bool, typer.Option("--subset", help="A representative handful of plants, not the whole batch.")
+    ] = False,
     out: Annotated[Path | None, typer.Option("--out", "-o", help="Write DIR/amigo.csv and DIR/amigo.json.")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress lines.")] = False,
-    plants: Annotated[str | None, typer.Option("--plants", hidden=True, help="FAMILY:VALUE,... instead of the batch.")] = None,
+    plants: Annotated[
+        str | None, typer.Option("--plants", hidden=True, help="FAMILY:VALUE,... instead of the batch.")
+    ] = None,
     grid: Annotated[int, typer.Option("--grid", hidden=True, help="Points per gain axis of the start grid.")] = 9,
 ) -> None:
     """Minimum IAE for a unit load step subject to Ms <= M on the Åström–Hägglund test batch, beside AMIGO.

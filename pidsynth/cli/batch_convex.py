@@ -24,12 +24,15 @@ def convex(
     structure: Annotated[str, typer.Option("--structure", help="Controller structure: pi or pid (N = 10).")] = "pi",
     ms: Annotated[float, typer.Option("--ms", help="Sensitivity-peak limit Ms.")] = 1.4,
     subset: Annotated[bool, typer.Option("--subset", help="Only the representative subset of the batch.")] = False,
-    family: Annotated[str | None, typer.Option("--family", help="Only these families, comma separated (G1,G6).")]
-    = None,
-    limit: Annotated[int | None, typer.Option("--limit", min=1, help="Only the first N plants of the selection.")]
-    = None,
-    out: Annotated[Path, typer.Option("--out", "-o", help="Output directory for convex.csv and convex.json.")]
-    = Path("pidsynth-batch"),
+    family: Annotated[
+        str | None, typer.Option("--family", help="Only these families, comma separated (G1,G6).")
+    ] = None,
+    limit: Annotated[
+        int | None, typer.Option("--limit", min=1, help="Only the first N plants of the selection.")
+    ] = None,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output directory for convex.csv and convex.json.")] = Path(
+        "pidsynth-batch"
+    ),
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress lines.")] = False,
 ) -> None:
     """Maximize ki subject to Ms by the convex design and by the NLP on every plant; verify and tabulate both.
@@ -46,8 +49,10 @@ def convex(
         wanted = {f.strip().upper() for f in family.split(",") if f.strip()}
         unknown = wanted - {p.family for p in amigo_test_batch()}
         if unknown:
-            raise SpecError(f"--family: unknown test-batch families {', '.join(sorted(unknown))}; "
-                            "expected some of G1, G2, G3, G4, G5, G6, G8, G9")
+            raise SpecError(
+                f"--family: unknown test-batch families {', '.join(sorted(unknown))}; "
+                "expected some of G1, G2, G3, G4, G5, G6, G8, G9"
+            )
         plants = tuple(p for p in plants if p.family in wanted)
     if not plants:
         raise SpecError("the selection holds no plant; drop --family or --subset")

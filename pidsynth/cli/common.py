@@ -38,8 +38,17 @@ import typer
 from pidsynth.errors import ExpressionError, PidsynthError, SolverError, SpecError
 
 __all__ = [
-    "EXIT_OK", "EXIT_NOT_MET", "EXIT_BAD_INPUT", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_TERMINATED",
-    "app", "main", "handle_errors", "error_line", "format_time",
+    "EXIT_OK",
+    "EXIT_NOT_MET",
+    "EXIT_BAD_INPUT",
+    "EXIT_INTERNAL",
+    "EXIT_INTERRUPTED",
+    "EXIT_TERMINATED",
+    "app",
+    "main",
+    "handle_errors",
+    "error_line",
+    "format_time",
 ]
 
 EXIT_OK = 0
@@ -74,8 +83,7 @@ def error_line(exc: BaseException) -> tuple[int, str]:
     if isinstance(exc, SpecError):
         return EXIT_BAD_INPUT, exc.one_line()
     if isinstance(exc, ExpressionError):
-        return EXIT_BAD_INPUT, (f"pidsynth: error: {exc.message} at character {exc.position + 1} "
-                                f"of {exc.expression!r}")
+        return EXIT_BAD_INPUT, (f"pidsynth: error: {exc.message} at character {exc.position + 1} of {exc.expression!r}")
     if isinstance(exc, PidsynthError) and isinstance(exc, ValueError):
         return EXIT_BAD_INPUT, f"pidsynth: error: {_first_line(exc)}"
     if isinstance(exc, OSError) and exc.filename is not None:
@@ -84,8 +92,7 @@ def error_line(exc: BaseException) -> tuple[int, str]:
         # the solver could not go on (e.g. no stable start within the gain bounds): said so, not as a bug
         return EXIT_INTERNAL, f"pidsynth: solver failure: {_first_line(exc)} (rerun with --debug for the traceback)"
     kind = "" if isinstance(exc, PidsynthError) else f"{type(exc).__name__}: "
-    return EXIT_INTERNAL, (f"pidsynth: internal error: {kind}{_first_line(exc)} "
-                           "(rerun with --debug for the traceback)")
+    return EXIT_INTERNAL, (f"pidsynth: internal error: {kind}{_first_line(exc)} (rerun with --debug for the traceback)")
 
 
 def _first_line(exc: BaseException) -> str:
@@ -103,6 +110,7 @@ def handle_errors(command: F) -> F:
 
     With ``--debug`` the traceback is printed first.
     """
+
     @functools.wraps(command)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
@@ -111,7 +119,7 @@ def handle_errors(command: F) -> F:
             raise
         except KeyboardInterrupt as exc:  # typer would turn it into a silent exit 130
             raise typer.Exit(_interrupted(exc)) from None
-        except Exception as exc:  # noqa: BLE001 -- the command line's last line of defence
+        except Exception as exc:
             if _is_parser_error(exc):
                 raise
             code, line = error_line(exc)
@@ -137,8 +145,9 @@ def _print_version(value: bool) -> None:
 @app.callback()
 def _root(
     debug: Annotated[bool, typer.Option("--debug", help="Show the traceback of an internal failure.")] = False,
-    version: Annotated[bool, typer.Option("--version", help="Print the version and exit.", is_eager=True,
-                                          callback=_print_version)] = False,
+    version: Annotated[
+        bool, typer.Option("--version", help="Print the version and exit.", is_eager=True, callback=_print_version)
+    ] = False,
 ) -> None:
     """Optimization-based PID synthesis for coupled multi-loop plants."""
     _DEBUG.set(debug)

@@ -43,28 +43,46 @@ def _loops_from_gains_spec(path: Path, options: object) -> list:
     for lp in resolved.loops:
         gains = lp.stored_gains
         if gains is None:
-            raise spec_error(spec, lp.path, f"loop {lp.name!r} stores no gains (controller.loops[].gains: {{kp, ki, kd}})")
-        loops.append(loop_from_gains(lp.name, gains, resolved.sample_time, spec.controller.method,
-                                     prewarp=spec.controller.prewarp, options=options))
+            raise spec_error(
+                spec, lp.path, f"loop {lp.name!r} stores no gains (controller.loops[].gains: {{kp, ki, kd}})"
+            )
+        loops.append(
+            loop_from_gains(
+                lp.name,
+                gains,
+                resolved.sample_time,
+                spec.controller.method,
+                prewarp=spec.controller.prewarp,
+                options=options,
+            )
+        )
     return loops
 
 
 @handle_errors
 def export_command(
-    result: Annotated[Path, typer.Argument(help="The result.json of a run, or a spec whose loops store gains.",
-                                           show_default=False, metavar="RESULT")],
-    target: Annotated[list[str], typer.Option("--target", "-t", help="c, st, python or json (repeatable).",
-                                              show_default=False)],
+    result: Annotated[
+        Path,
+        typer.Argument(
+            help="The result.json of a run, or a spec whose loops store gains.", show_default=False, metavar="RESULT"
+        ),
+    ],
+    target: Annotated[
+        list[str], typer.Option("--target", "-t", help="c, st, python or json (repeatable).", show_default=False)
+    ],
     out: Annotated[Path, typer.Option("--out", "-o", help="Directory for the generated files.", show_default=False)],
-    fixed_point: Annotated[str | None, typer.Option("--fixed-point", metavar="Qm.n",
-                                                    help="C: also a fixed-point version (Q15, Q31, Q7.24, ...).")] = None,
+    fixed_point: Annotated[
+        str | None,
+        typer.Option("--fixed-point", metavar="Qm.n", help="C: also a fixed-point version (Q15, Q31, Q7.24, ...)."),
+    ] = None,
     double: Annotated[bool, typer.Option("--double/--float", help="C floating-point precision.")] = True,
     u_min: Annotated[float, typer.Option(help="Lower output limit (plant input unit).")] = -math.inf,
     u_max: Annotated[float, typer.Option(help="Upper output limit (plant input unit).")] = math.inf,
     rate_limit: Annotated[float, typer.Option(help="Largest output change per second.")] = math.inf,
     anti_windup: Annotated[str, typer.Option(help="none, clamping or back_calculation.")] = "clamping",
-    tracking_time: Annotated[float | None, typer.Option(help="Back-calculation tracking time in s "
-                                                                "(default: the sample time).")] = None,
+    tracking_time: Annotated[
+        float | None, typer.Option(help="Back-calculation tracking time in s (default: the sample time).")
+    ] = None,
 ) -> int:
     """Export the discrete controllers of RESULT for a target (files go to --out)."""
     try:

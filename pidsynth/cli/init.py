@@ -17,7 +17,7 @@ from pidsynth.results import write_atomic
 DEFAULT_OUT = Path("spec.pidsynth.yaml")
 
 
-class StarterPlant(str, enum.Enum):
+class StarterPlant(enum.StrEnum):
     """The plant a starter spec begins with."""
 
     FOPDT = "fopdt"
@@ -167,8 +167,11 @@ outputs:
 """
 
 _BODIES = {StarterPlant.FOPDT: _FOPDT, StarterPlant.EXPRESSION: _EXPRESSION, StarterPlant.XYTHETA: _XYTHETA}
-_NAMES = {StarterPlant.FOPDT: "delay-process", StarterPlant.EXPRESSION: "third-order-process",
-          StarterPlant.XYTHETA: "xytheta-stage"}
+_NAMES = {
+    StarterPlant.FOPDT: "delay-process",
+    StarterPlant.EXPRESSION: "third-order-process",
+    StarterPlant.XYTHETA: "xytheta-stage",
+}
 
 
 def starter_spec(plant: StarterPlant | str = StarterPlant.FOPDT, out: str = str(DEFAULT_OUT)) -> str:
@@ -186,8 +189,9 @@ def starter_spec(plant: StarterPlant | str = StarterPlant.FOPDT, out: str = str(
 
 @handle_errors
 def init(
-    plant: Annotated[StarterPlant, typer.Option("--plant", "-p", help="The plant to start from.",
-                                                case_sensitive=False)] = StarterPlant.FOPDT,
+    plant: Annotated[
+        StarterPlant, typer.Option("--plant", "-p", help="The plant to start from.", case_sensitive=False)
+    ] = StarterPlant.FOPDT,
     out: Annotated[Path, typer.Option("--out", "-o", help="The spec file to write ('-': stdout).")] = DEFAULT_OUT,
     force: Annotated[bool, typer.Option("--force", "-f", help="Overwrite an existing file.")] = False,
 ) -> None:

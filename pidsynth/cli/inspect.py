@@ -59,23 +59,31 @@ def _parse_plant(text: str) -> Any:
     return parse_plant(text)
 
 
-
 # ------------------------------------------------------------------------------ validate
 @handle_errors
-def validate(spec: Annotated[Path, typer.Argument(help="The YAML spec file.", show_default=False, metavar="SPEC")]) -> None:
+def validate(
+    spec: Annotated[Path, typer.Argument(help="The YAML spec file.", show_default=False, metavar="SPEC")],
+) -> None:
     """Check a spec (schema, plant, names); print a summary or the first error."""
     resolved = resolve(load_spec(spec))
     plant = resolved.plant
-    parts = [f"{plant.ninputs} input{'s' if plant.ninputs != 1 else ''}",
-             f"{plant.noutputs} output{'s' if plant.noutputs != 1 else ''}",
-             f"{plant.nstates} state{'s' if plant.nstates != 1 else ''}"]
+    parts = [
+        f"{plant.ninputs} input{'s' if plant.ninputs != 1 else ''}",
+        f"{plant.noutputs} output{'s' if plant.noutputs != 1 else ''}",
+        f"{plant.nstates} state{'s' if plant.nstates != 1 else ''}",
+    ]
     if plant.has_delay:
         parts.append("dead time")
-    counts = [f"{len(resolved.loops)} loop{'s' if len(resolved.loops) != 1 else ''}",
-              f"{len(resolved.scenarios)} scenario{'s' if len(resolved.scenarios) != 1 else ''}",
-              f"{len(resolved.requirements)} requirement{'s' if len(resolved.requirements) != 1 else ''}"]
-    timing = (f"sample time {format_time(resolved.sample_time)}" if resolved.sample_time is not None
-              else "continuous-time design")
+    counts = [
+        f"{len(resolved.loops)} loop{'s' if len(resolved.loops) != 1 else ''}",
+        f"{len(resolved.scenarios)} scenario{'s' if len(resolved.scenarios) != 1 else ''}",
+        f"{len(resolved.requirements)} requirement{'s' if len(resolved.requirements) != 1 else ''}",
+    ]
+    timing = (
+        f"sample time {format_time(resolved.sample_time)}"
+        if resolved.sample_time is not None
+        else "continuous-time design"
+    )
     typer.echo(f"{spec}: ok (plant: {', '.join(parts)}; {', '.join(counts)}; {timing})")
 
 
@@ -90,11 +98,17 @@ def plant_command(
     plant = build_plant(loaded)
     data = {
         "name": plant.name,
-        "A": plant.A.tolist(), "B": plant.B.tolist(), "C": plant.C.tolist(), "D": plant.D.tolist(),
+        "A": plant.A.tolist(),
+        "B": plant.B.tolist(),
+        "C": plant.C.tolist(),
+        "D": plant.D.tolist(),
         "states": plant.nstates,
-        "inputs": list(plant.input_names), "outputs": list(plant.output_names),
-        "input_units": list(plant.input_units), "output_units": list(plant.output_units),
-        "input_delay": list(plant.input_delay), "output_delay": list(plant.output_delay),
+        "inputs": list(plant.input_names),
+        "outputs": list(plant.output_names),
+        "input_units": list(plant.input_units),
+        "output_units": list(plant.output_units),
+        "input_delay": list(plant.input_delay),
+        "output_delay": list(plant.output_delay),
         "delay_model": plant.delay_model,
         "sample_time": loaded.sample_time,
     }
@@ -103,9 +117,11 @@ def plant_command(
         return
 
     console = _console()
-    console.print(f"{plant.name}: {plant.ninputs} inputs, {plant.noutputs} outputs, "
-                  f"{plant.nstates} states; delays {plant.delay_model}; "
-                  + (f"sample time {format_time(loaded.sample_time)}" if loaded.sample_time else "continuous design"))
+    console.print(
+        f"{plant.name}: {plant.ninputs} inputs, {plant.noutputs} outputs, "
+        f"{plant.nstates} states; delays {plant.delay_model}; "
+        + (f"sample time {format_time(loaded.sample_time)}" if loaded.sample_time else "continuous design")
+    )
     table = Table("signal", "name", "unit", "dead time")
     for name, unit, delay in zip(plant.input_names, plant.input_units, plant.input_delay):
         table.add_row("input", name, unit or "-", format_time(delay))
@@ -120,41 +136,65 @@ def plant_command(
 # ------------------------------------------------------------------------------ tune
 @handle_errors
 def tune(
-    plant: Annotated[str, typer.Argument(help="A plant expression, e.g. '2*exp(-0.2*s)/(s+1)', or an FOPDT "
-                                              "triple 'fopdt:K=2,T=1,L=0.2'.", show_default=False,
-                                         metavar="PLANT")],
-    rule: Annotated[str, typer.Option("--rule", help="Rule id, e.g. zn-step, zn-ultimate, cohen-coon, simc, imc.",
-                                      show_default=False)],
+    plant: Annotated[
+        str,
+        typer.Argument(
+            help="A plant expression, e.g. '2*exp(-0.2*s)/(s+1)', or an FOPDT triple 'fopdt:K=2,T=1,L=0.2'.",
+            show_default=False,
+            metavar="PLANT",
+        ),
+    ],
+    rule: Annotated[
+        str,
+        typer.Option("--rule", help="Rule id, e.g. zn-step, zn-ultimate, cohen-coon, simc, imc.", show_default=False),
+    ],
     structure: Annotated[str, typer.Option(help="Controller structure: p, pi, pd or pid.")] = "pid",
-    variant: Annotated[str | None, typer.Option(help="A published variant of the rule (default: the rule's own).",
-                                                show_default=False)] = None,
+    variant: Annotated[
+        str | None, typer.Option(help="A published variant of the rule (default: the rule's own).", show_default=False)
+    ] = None,
     filter_ratio: Annotated[float, typer.Option(help="Derivative filter ratio N (tf = td/N).")] = 10.0,
     zeta: Annotated[float | None, typer.Option(help="Damping ratio (rootlocus).", show_default=False)] = None,
-    overshoot: Annotated[float | None, typer.Option(help="Overshoot in percent (rootlocus).",
-                                                    show_default=False)] = None,
-    settling_time: Annotated[float | None, typer.Option(help="Settling time in s (rootlocus).",
-                                                        show_default=False)] = None,
-    band: Annotated[float | None, typer.Option(help="Settling band in percent (rootlocus).",
-                                               show_default=False)] = None,
-    phase_margin: Annotated[float | None, typer.Option(help="Target phase margin in deg (zn-frequency).",
-                                                       show_default=False)] = None,
-    gain_margin: Annotated[float | None, typer.Option(help="Target gain margin in dB (zn-frequency).",
-                                                      show_default=False)] = None,
-    tau_c: Annotated[float | None, typer.Option(help="Closed-loop time constant in s (simc).",
-                                                show_default=False)] = None,
-    lambda_: Annotated[float | None, typer.Option("--lambda", help="IMC filter time constant in s (imc).",
-                                                  show_default=False)] = None,
-    identification: Annotated[str, typer.Option(help="FOPDT identification of a plant that is not FOPDT: "
-                                                     "tangent, tangent-63, two-point or least-squares.")] = "tangent",
+    overshoot: Annotated[
+        float | None, typer.Option(help="Overshoot in percent (rootlocus).", show_default=False)
+    ] = None,
+    settling_time: Annotated[
+        float | None, typer.Option(help="Settling time in s (rootlocus).", show_default=False)
+    ] = None,
+    band: Annotated[
+        float | None, typer.Option(help="Settling band in percent (rootlocus).", show_default=False)
+    ] = None,
+    phase_margin: Annotated[
+        float | None, typer.Option(help="Target phase margin in deg (zn-frequency).", show_default=False)
+    ] = None,
+    gain_margin: Annotated[
+        float | None, typer.Option(help="Target gain margin in dB (zn-frequency).", show_default=False)
+    ] = None,
+    tau_c: Annotated[
+        float | None, typer.Option(help="Closed-loop time constant in s (simc).", show_default=False)
+    ] = None,
+    lambda_: Annotated[
+        float | None, typer.Option("--lambda", help="IMC filter time constant in s (imc).", show_default=False)
+    ] = None,
+    identification: Annotated[
+        str,
+        typer.Option(
+            help="FOPDT identification of a plant that is not FOPDT: tangent, tangent-63, two-point or least-squares."
+        ),
+    ] = "tangent",
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
 ) -> None:
     """Tune one loop with a classical rule (Ziegler–Nichols, CHR, Cohen–Coon, SIMC, IMC, ...)."""
     if lambda_ is not None and rule != "imc":
-        raise NotApplicableError(f"--lambda is the IMC filter time constant (rule imc); rule {rule!r} does not use "
-                                 "it (for simc use --tau-c)")
+        raise NotApplicableError(
+            f"--lambda is the IMC filter time constant (rule imc); rule {rule!r} does not use it (for simc use --tau-c)"
+        )
     options = {
-        "zeta": zeta, "overshoot": overshoot, "settling_time": settling_time, "band": band,
-        "phase_margin": phase_margin, "gain_margin": gain_margin,
+        "zeta": zeta,
+        "overshoot": overshoot,
+        "settling_time": settling_time,
+        "band": band,
+        "phase_margin": phase_margin,
+        "gain_margin": gain_margin,
         "tau_c": lambda_ if lambda_ is not None else tau_c,
     }
     given = {key: value for key, value in options.items() if value is not None}
@@ -163,18 +203,32 @@ def tune(
         typer.echo(f"pidsynth: note: {note}", err=True)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)  # said once, above
-        result = tune_rule(_parse_plant(plant), rule, structure=structure, variant=variant,
-                           filter_ratio=filter_ratio, identification=identification, **given)
+        result = tune_rule(
+            _parse_plant(plant),
+            rule,
+            structure=structure,
+            variant=variant,
+            filter_ratio=filter_ratio,
+            identification=identification,
+            **given,
+        )
     gains = result.gains
     data = {
         "kp": gains.kp,
         "ki": gains.ki if gains.ki else None,
         "kd": gains.kd if gains.kd else None,
-        "ti": gains.ti, "td": gains.td,
+        "ti": gains.ti,
+        "td": gains.td,
         "tf": gains.tf if gains.kd else None,
-        "b": gains.b, "c": gains.c,
-        "rule": result.rule, "name": result.name, "variant": result.variant, "source": result.source,
-        "structure": str(result.structure), "model": dict(result.model), "warnings": list(result.warnings),
+        "b": gains.b,
+        "c": gains.c,
+        "rule": result.rule,
+        "name": result.name,
+        "variant": result.variant,
+        "source": result.source,
+        "structure": str(result.structure),
+        "model": dict(result.model),
+        "warnings": list(result.warnings),
     }
     if as_json:
         _echo_json(data)
@@ -195,15 +249,28 @@ def tune(
 # ------------------------------------------------------------------------------ analyze
 @handle_errors
 def analyze(
-    plant: Annotated[str, typer.Argument(help="A plant expression or an FOPDT triple 'fopdt:K=2,T=1,L=0.2'.",
-                                         show_default=False, metavar="PLANT")],
-    controller: Annotated[str | None, typer.Option(help="The controller, e.g. 'pid:kp=3,ti=0.4,td=0.1' or "
-                                                        "'pi:kp=1,ki=2' (default: C = 1).",
-                                                   show_default=False)] = None,
-    sample_time: Annotated[str | None, typer.Option(help="Analyse the sampled-data loop at this sample time "
-                                                         "(s, or e.g. '10 ms').", show_default=False)] = None,
-    method: Annotated[str, typer.Option(help="Controller discretization with --sample-time: tustin, backward, "
-                                             "forward, zoh or matched.")] = "tustin",
+    plant: Annotated[
+        str,
+        typer.Argument(
+            help="A plant expression or an FOPDT triple 'fopdt:K=2,T=1,L=0.2'.", show_default=False, metavar="PLANT"
+        ),
+    ],
+    controller: Annotated[
+        str | None,
+        typer.Option(
+            help="The controller, e.g. 'pid:kp=3,ti=0.4,td=0.1' or 'pi:kp=1,ki=2' (default: C = 1).", show_default=False
+        ),
+    ] = None,
+    sample_time: Annotated[
+        str | None,
+        typer.Option(
+            help="Analyse the sampled-data loop at this sample time (s, or e.g. '10 ms').", show_default=False
+        ),
+    ] = None,
+    method: Annotated[
+        str,
+        typer.Option(help="Controller discretization with --sample-time: tustin, backward, forward, zoh or matched."),
+    ] = "tustin",
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of tables.")] = False,
 ) -> None:
     """Margins, sensitivity peaks, closed-loop poles and step metrics of L = C·P.
@@ -218,8 +285,9 @@ def analyze(
     try:
         gains = parse_controller(controller) if controller is not None else None
     except ExpressionError as exc:
-        raise ExpressionError(f"--controller: {exc.message}", expression=exc.expression,
-                              position=exc.position) from None
+        raise ExpressionError(
+            f"--controller: {exc.message}", expression=exc.expression, position=exc.position
+        ) from None
     dt = _parse_time(sample_time, "--sample-time")
     result = analyze_loop(_parse_plant(plant), gains, sample_time=dt, method=method)
     data = result.as_dict()
@@ -239,19 +307,28 @@ def analyze(
     console.print(table)
     steps = Table("unit step", "closed loop", "open loop (plant)")
     closed, opened = result.closed_loop_step, result.open_loop_step
-    for label, key in (("rise time [s]", "rise_time"), ("settling time [s]", "settling_time"),
-                       ("overshoot [%]", "overshoot"), ("peak", "peak"), ("peak time [s]", "peak_time"),
-                       ("steady state", "steady_state")):
-        steps.add_row(label, _number(getattr(closed, key)) if closed else "-",
-                      _number(getattr(opened, key)) if opened else "-")
+    for label, key in (
+        ("rise time [s]", "rise_time"),
+        ("settling time [s]", "settling_time"),
+        ("overshoot [%]", "overshoot"),
+        ("peak", "peak"),
+        ("peak time [s]", "peak_time"),
+        ("steady state", "steady_state"),
+    ):
+        steps.add_row(
+            label, _number(getattr(closed, key)) if closed else "-", _number(getattr(opened, key)) if opened else "-"
+        )
     console.print(steps)
-    for label, reason in (("closed loop", result.closed_loop_step_reason),
-                          ("open loop", result.open_loop_step_reason)):
+    for label, reason in (("closed loop", result.closed_loop_step_reason), ("open loop", result.open_loop_step_reason)):
         if reason:
             console.print(f"{label}: {reason}")
     plane = {"s": "s-plane", "z": "z-plane", "s-from-fine-sampling": "s-plane, dominant roots"}[result.pole_plane]
-    poles = ", ".join(f"{p.real:.4g}{p.imag:+.4g}j" if abs(p.imag) > 0 else f"{p.real:.4g}"
-                      for p in sorted(result.closed_loop_poles, key=lambda p: -p.real)[:8])
+    poles = ", ".join(
+        f"{p.real:.4g}{p.imag:+.4g}j" if abs(p.imag) > 0 else f"{p.real:.4g}"
+        for p in sorted(result.closed_loop_poles, key=lambda p: -p.real)[:8]
+    )
     more = " ..." if result.closed_loop_poles.size > 8 else ""
-    console.print(f"closed loop {'stable' if result.stable else 'UNSTABLE'}; poles ({plane}): {poles}{more}",
-                  style=None if result.stable else "red")
+    console.print(
+        f"closed loop {'stable' if result.stable else 'UNSTABLE'}; poles ({plane}): {poles}{more}",
+        style=None if result.stable else "red",
+    )

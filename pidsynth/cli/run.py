@@ -60,15 +60,15 @@ def progress_printer(quiet: bool, *, console: object | None = None):
     if console is None:
         console = Console(stderr=True)
     if not console.is_terminal:  # type: ignore[attr-defined]
+
         def say(message: str) -> None:
             typer.echo(f"[{time.perf_counter() - start:6.2f} s] {message}", err=True)
 
         return say
 
-
-
-    bar = Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
-                   console=console, transient=True)  # type: ignore[arg-type]
+    bar = Progress(
+        SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console, transient=True
+    )  # type: ignore[arg-type]
     task = bar.add_task("reading the spec", total=None)
     state = {"live": False}
 
@@ -223,10 +223,15 @@ def run(
     out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("pidsynth-out"),
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress or summary.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print result.json to stdout.")] = False,
-    time_limit: Annotated[str | None, typer.Option(
-        "--time-limit", metavar="TIME",
-        help="Wall-clock limit of the whole synthesis, e.g. 30s or 2min; the best verified design so far "
-             "is written with status time_limit.")] = None,
+    time_limit: Annotated[
+        str | None,
+        typer.Option(
+            "--time-limit",
+            metavar="TIME",
+            help="Wall-clock limit of the whole synthesis, e.g. 30s or 2min; the best verified design so far "
+            "is written with status time_limit.",
+        ),
+    ] = None,
 ) -> None:
     """Synthesize, verify and write DIR/result.json and DIR/summary.txt.
 

@@ -30,8 +30,17 @@ import numpy as np
 from pidsynth.problem import Problem, Scenario, ScenarioKind
 
 __all__ = [
-    "BACKOFF", "BACKOFF_FREQUENCY", "CROSSOVER_BAND", "CROSSOVER_FADE", "Evaluation", "Instance", "Measurement",
-    "Requirement", "RequirementResult", "Response", "evaluate_requirements",
+    "BACKOFF",
+    "BACKOFF_FREQUENCY",
+    "CROSSOVER_BAND",
+    "CROSSOVER_FADE",
+    "Evaluation",
+    "Instance",
+    "Measurement",
+    "Requirement",
+    "RequirementResult",
+    "Response",
+    "evaluate_requirements",
 ]
 
 #: Time-domain limits are tightened by this fraction in the NLP: it sees the
@@ -241,17 +250,19 @@ def evaluate_requirements(
             claim = req.claim(claimed, inst) if claimed is not None else None
             v = req.violation(m.value)
             tol = tolerance * max(1.0, abs(req.limit))
-            results.append(RequirementResult(
-                requirement=req,
-                name=req.kind,
-                loop=problem.loops[inst.loop].name if inst.loop is not None else None,
-                scenario=inst.scenario,
-                limit=req.limit,
-                measured=m.value,
-                claimed=claim,
-                met=bool(v <= tol),
-                margin=-v,
-                detail=m.detail,
-                hard=req.hard,
-            ))
+            results.append(
+                RequirementResult(
+                    requirement=req,
+                    name=req.kind,
+                    loop=problem.loops[inst.loop].name if inst.loop is not None else None,
+                    scenario=inst.scenario,
+                    limit=req.limit,
+                    measured=m.value,
+                    claimed=claim,
+                    met=bool(v <= tol),
+                    margin=-v,
+                    detail=m.detail,
+                    hard=req.hard,
+                )
+            )
     return results

@@ -27,8 +27,13 @@ from pidsynth.constraints.base import (
 from pidsynth.problem import Problem
 
 __all__ = [
-    "ComplementarySensitivityPeak", "DiskRequirement", "FrequencyRequirement", "GainMargin", "PhaseMargin",
-    "SensitivityPeak", "Stability",
+    "ComplementarySensitivityPeak",
+    "DiskRequirement",
+    "FrequencyRequirement",
+    "GainMargin",
+    "PhaseMargin",
+    "SensitivityPeak",
+    "Stability",
 ]
 
 
@@ -122,7 +127,11 @@ class GainMargin(DiskRequirement):
         """The gain margin in dB (inf and -inf kept)."""
         if value is None:
             return None
-        return 20 * math.log10(value) if value > 0 and math.isfinite(value) else (math.inf if value == math.inf else -math.inf)
+        return (
+            20 * math.log10(value)
+            if value > 0 and math.isfinite(value)
+            else (math.inf if value == math.inf else -math.inf)
+        )
 
     def radius(self) -> float:
         """``1 - 1/GM``: the disk that excludes a gain of ``GM`` at the phase crossover."""
@@ -143,7 +152,10 @@ class GainMargin(DiskRequirement):
         m = self._margins(ev, inst.loop)
         if m is None:
             return Measurement(self.claimed_from_grid(ev, inst.loop), "lower bound from the disk condition")
-        return Measurement(float(m.gm), f"at {m.wcg:.4g} rad/s" if m.wcg and math.isfinite(m.wcg) else "no phase crossover")
+        return Measurement(
+            float(m.gm), f"at {m.wcg:.4g} rad/s" if m.wcg and math.isfinite(m.wcg) else "no phase crossover"
+        )
+
 
 @dataclass(frozen=True)
 class PhaseMargin(DiskRequirement):
@@ -207,8 +219,10 @@ class PhaseMargin(DiskRequirement):
         if m is None:
             return Measurement(self.claimed_from_grid(ev, inst.loop), "lower bound from the disk condition")
         pm = float(m.pm)
-        return Measurement(math.radians(pm) if math.isfinite(pm) else math.inf,
-                           f"at {m.wcp:.4g} rad/s" if m.wcp and math.isfinite(m.wcp) else "no gain crossover")
+        return Measurement(
+            math.radians(pm) if math.isfinite(pm) else math.inf,
+            f"at {m.wcp:.4g} rad/s" if m.wcp and math.isfinite(m.wcp) else "no gain crossover",
+        )
 
 
 @dataclass(frozen=True)
@@ -319,7 +333,7 @@ class Stability(Requirement):
             return None
         step = sym.step
         span = max(100 * sym.problem.horizon, (5.0 / self.limit) if self.limit > 0 else 0.0)
-        k = max(1, int(math.ceil(math.log2(span / step))))
+        k = max(1, math.ceil(math.log2(span / step)))
         m = sym.a_cl * math.exp(self.limit * step)
         for _ in range(k):
             m = ca.mtimes(m, m)

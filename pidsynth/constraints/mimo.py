@@ -108,8 +108,12 @@ def optimal_scaling(x: np.ndarray) -> tuple[float, np.ndarray]:
         rows, cols = da.sum(axis=1) + 1e-300, da.sum(axis=0) + 1e-300
         logd = logd + 0.5 * np.log(cols / rows)
     start = logd[1:] - logd[0]
-    res = minimize(value, start, method="Nelder-Mead",
-                   options={"xatol": 1e-7, "fatol": 1e-10, "maxiter": 400 * n, "maxfev": 800 * n})
+    res = minimize(
+        value,
+        start,
+        method="Nelder-Mead",
+        options={"xatol": 1e-7, "fatol": 1e-10, "maxiter": 400 * n, "maxfev": 800 * n},
+    )
     best = res.x if res.fun <= value(start) else start
     return float(math.exp(min(res.fun, value(start)))), np.concatenate([[0.0], best])
 
@@ -159,7 +163,11 @@ def _complex_matrix(sym: Any, k: int, at: str) -> list[list[Any]]:
         row = []
         for j in range(n):
             gij = complex(g[i, j])
-            entry = (ComplexPair(gij.real, gij.imag) * (ctrl[j] if at == "output" else ctrl[i])) if gij != 0 else ComplexPair(0.0, 0.0)
+            entry = (
+                (ComplexPair(gij.real, gij.imag) * (ctrl[j] if at == "output" else ctrl[i]))
+                if gij != 0
+                else ComplexPair(0.0, 0.0)
+            )
             if i == j:
                 entry = entry + ComplexPair(1.0, 0.0)
             row.append(entry)
@@ -367,8 +375,13 @@ class DiskMargin(Requirement):
         for k in range(len(sym.omega)):
             s = _inverse(_complex_matrix(sym, k, self.at))
             d = np.exp(scalings[k])
-            x = [[(s[i][j] - ComplexPair(0.5 if i == j else 0.0, 0.0)) * ComplexPair(float(d[i] / d[j]), 0.0) for j in range(n)]
-                 for i in range(n)]
+            x = [
+                [
+                    (s[i][j] - ComplexPair(0.5 if i == j else 0.0, 0.0)) * ComplexPair(float(d[i] / d[j]), 0.0)
+                    for j in range(n)
+                ]
+                for i in range(n)
+            ]
             rows += _norm_rows(x, bound)
         return ca.vertcat(*rows)
 
@@ -378,8 +391,9 @@ class DiskMargin(Requirement):
 
         n = sym.plant_loop.shape[0]
         parts = [ca.vertcat(c.re, c.im) for ctrl in sym.controller for c in ctrl]
-        values = np.asarray(ca.Function("ctrl0", [sym.theta], [ca.vertcat(*parts)])(np.zeros(sym.theta.shape[0])),
-                            dtype=float).ravel()
+        values = np.asarray(
+            ca.Function("ctrl0", [sym.theta], [ca.vertcat(*parts)])(np.zeros(sym.theta.shape[0])), dtype=float
+        ).ravel()
         pairs = values.reshape(len(sym.omega), n, 2)
         controllers = (pairs[..., 0] + 1j * pairs[..., 1]).T
         x = sensitivity_matrices(sym.plant_loop, controllers, at=self.at) - 0.5 * np.eye(n)[None]
@@ -411,7 +425,6 @@ def _refined_grid(omega: np.ndarray, k: int) -> np.ndarray:
     lo = omega[max(k - 1, 0)]
     hi = omega[min(k + 1, omega.size - 1)]
     return np.geomspace(lo, hi, _REFINE_POINTS) if hi > lo else np.array([omega[k]])
-
 
 
 __all__ = [

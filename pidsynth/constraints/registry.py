@@ -31,12 +31,26 @@ from pidsynth.errors import did_you_mean
 __all__ = ["REQUIREMENT_TYPES", "requirement_type"]
 
 #: requirement name (``Requirement.kind``) -> class, read-only; time domain, frequency domain, MIMO, stability
-REQUIREMENT_TYPES: MappingProxyType[str, type[Requirement]] = MappingProxyType({
-    cls.kind: cls
-    for cls in (Overshoot, RiseTime, SettlingTime, SteadyStateError, PeakControl, Coupling,
-                GainMargin, PhaseMargin, SensitivityPeak, ComplementarySensitivityPeak,
-                MimoSensitivityPeak, DiskMargin, Stability)
-})
+REQUIREMENT_TYPES: MappingProxyType[str, type[Requirement]] = MappingProxyType(
+    {
+        cls.kind: cls
+        for cls in (
+            Overshoot,
+            RiseTime,
+            SettlingTime,
+            SteadyStateError,
+            PeakControl,
+            Coupling,
+            GainMargin,
+            PhaseMargin,
+            SensitivityPeak,
+            ComplementarySensitivityPeak,
+            MimoSensitivityPeak,
+            DiskMargin,
+            Stability,
+        )
+    }
+)
 
 
 def requirement_type(kind: str) -> type[Requirement]:
@@ -50,5 +64,7 @@ def requirement_type(kind: str) -> type[Requirement]:
     try:
         return REQUIREMENT_TYPES[kind]
     except KeyError:
-        raise KeyError(f"unknown requirement {kind!r}{did_you_mean(kind, tuple(REQUIREMENT_TYPES))}; "
-                       f"expected one of {', '.join(REQUIREMENT_TYPES)}") from None
+        raise KeyError(
+            f"unknown requirement {kind!r}{did_you_mean(kind, tuple(REQUIREMENT_TYPES))}; "
+            f"expected one of {', '.join(REQUIREMENT_TYPES)}"
+        ) from None

@@ -15,7 +15,7 @@ __all__ = ["ComplexPair", "determinant", "principal_minor"]
 class ComplexPair:
     """A complex number as a pair of (symbolic) reals."""
 
-    __slots__ = ("re", "im")
+    __slots__ = ("im", "re")
 
     def __init__(self, re: Any, im: Any = 0.0) -> None:
         self.re, self.im = re, im
@@ -46,9 +46,11 @@ def determinant(m: list[list[ComplexPair]]) -> ComplexPair:
         return m[0][0] * m[1][1] - m[0][1] * m[1][0]
     if n == 3:
         a = m
-        return (a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
-                - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
-                + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]))
+        return (
+            a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
+            - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+            + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
+        )
     # I + K G is the identity plus a perturbation; elimination without pivoting
     # is well defined on the stable set where every leading minor is non-zero.
     a = [row[:] for row in m]

@@ -77,7 +77,7 @@ class RiseTime(Requirement):
     def constraints(self, sym: Any, inst: Instance) -> Any:
         """From the limit on, every sample stays above the upper level (sufficient, not exact)."""
         sc, out, size = _ref(sym.problem, inst)
-        k0 = int(math.ceil(self.limit / sym.step - 1e-9))
+        k0 = math.ceil(self.limit / sym.step - 1e-9)
         if k0 >= sym.samples:
             return None
         return self.levels[1] - sym.y[sc.name][out, k0:].T / size
@@ -109,7 +109,7 @@ class SettlingTime(Requirement):
         import casadi as ca
 
         sc, out, size = _ref(sym.problem, inst)
-        k0 = int(math.ceil(self.limit / sym.step - 1e-9))
+        k0 = math.ceil(self.limit / sym.step - 1e-9)
         if k0 >= sym.samples:
             return None
         yn = sym.y[sc.name][out, k0:].T / size
@@ -165,14 +165,21 @@ class PeakControl(Requirement):
 
     def instances(self, problem: Problem) -> list[Instance]:
         """Every scenario the requirement applies to, for each of its loops."""
-        return [Instance(i, sc.name) for i in self.loop_indices(problem) for sc in problem.scenarios if self._scenario_ok(sc)]
+        return [
+            Instance(i, sc.name)
+            for i in self.loop_indices(problem)
+            for sc in problem.scenarios
+            if self._scenario_ok(sc)
+        ]
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
         """Largest actuator magnitude of the loop's input over the scenario."""
         resp = ev.responses[inst.scenario]
         inp = ev.problem.loops[inst.loop].input
         k = int(np.argmax(np.abs(resp.u[inp])))
-        return Measurement(float(abs(resp.u[inp, k])), f"input {ev.problem.plant.input_names[inp]} at t = {resp.t[k]:.4g} s")
+        return Measurement(
+            float(abs(resp.u[inp, k])), f"input {ev.problem.plant.input_names[inp]} at t = {resp.t[k]:.4g} s"
+        )
 
     def constraints(self, sym: Any, inst: Instance) -> Any:
         """Every sample of the loop's input lies within ``±limit`` (backed off)."""

@@ -149,7 +149,9 @@ class Recurrence:
         return self.by
 
     def frequency_response(self, omega: npt.ArrayLike, *, path: str = "y") -> np.ndarray:
-        """Frequency response at ``z = exp(j omega dt)``: the one definition that analysis, verification and reports use.
+        """Frequency response at ``z = exp(j omega dt)``.
+
+        The one definition that analysis, verification and reports use.
 
         Parameters
         ----------
@@ -281,7 +283,7 @@ def recurrence_coefficients(
                 f"a derivative term without filter (tf = 0) cannot be discretized by {method.value}; "
                 "give a filter time constant tf > 0 (e.g. td/10) or use method 'backward'"
             )
-        if method is Method.FORWARD and not T < 2 * tf:
+        if method is Method.FORWARD and not 2 * tf > T:
             raise ValueError(
                 f"forward Euler makes the derivative filter unstable unless dt < 2*tf "
                 f"(dt = {T}, tf = {tf}); use tustin or backward, or a larger tf"
@@ -293,8 +295,13 @@ def recurrence_coefficients(
     p_part = _pmul(int_den, der_den)  # kp * den
     i_part = _pmul(int_num, der_den)
     d_part = _pmul(der_num, int_den)
-    by = _padd(_padd(_pscale(p_part, kp), _pscale(i_part, ki) if has_i else [0.0]), _pscale(d_part, kd) if has_d else [0.0])
-    br = _padd(_padd(_pscale(p_part, kp * b), _pscale(i_part, ki) if has_i else [0.0]), _pscale(d_part, kd * c) if has_d else [0.0])
+    by = _padd(
+        _padd(_pscale(p_part, kp), _pscale(i_part, ki) if has_i else [0.0]), _pscale(d_part, kd) if has_d else [0.0]
+    )
+    br = _padd(
+        _padd(_pscale(p_part, kp * b), _pscale(i_part, ki) if has_i else [0.0]),
+        _pscale(d_part, kd * c) if has_d else [0.0],
+    )
     length = len(den)
     by = (by + [0.0] * length)[:length]
     br = (br + [0.0] * length)[:length]
@@ -307,6 +314,7 @@ def _matched(kp, ki, kd, tf, b, c, T, ops, has_i, has_d):
         raise ValueError("the matched method needs a derivative filter tf > 0")
     if not all(isinstance(v, (int, float)) for v in (kp, ki, kd, tf, b, c)):
         raise ValueError("the matched method is available for numeric gains only")
+
     # Continuous numerator/denominator of each input path (r-path and y-path).
     def path(p_gain: float, d_gain: float) -> tuple[np.ndarray, np.ndarray]:
         den = np.array([1.0])
@@ -384,12 +392,24 @@ def discretize_pid(
     if prewarp is not None and Method(method) is not Method.TUSTIN:
         raise ValueError("pre-warping applies to the tustin method only")
     if prewarp is not None and not (0 < prewarp < math.pi / dt):
-        raise ValueError(f"the pre-warp frequency must lie in (0, pi/dt) = (0, {math.pi / dt:.6g}) rad/s, found {prewarp}")
+        raise ValueError(
+            f"the pre-warp frequency must lie in (0, pi/dt) = (0, {math.pi / dt:.6g}) rad/s, found {prewarp}"
+        )
     br, by, a = recurrence_coefficients(
-        gains.kp, gains.ki if gains.ki else 0, gains.kd if gains.kd else 0,
-        gains.tf, gains.b, gains.c, float(dt), method, prewarp=prewarp,
+        gains.kp,
+        gains.ki if gains.ki else 0,
+        gains.kd if gains.kd else 0,
+        gains.tf,
+        gains.b,
+        gains.c,
+        float(dt),
+        method,
+        prewarp=prewarp,
     )
     return Recurrence(
-        tuple(float(v) for v in br), tuple(float(v) for v in by), tuple(float(v) for v in a),
-        float(dt), Method(method).value,
+        tuple(float(v) for v in br),
+        tuple(float(v) for v in by),
+        tuple(float(v) for v in a),
+        float(dt),
+        Method(method).value,
     )

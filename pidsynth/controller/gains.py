@@ -154,6 +154,12 @@ class PIDGains:
     def as_dict(self) -> dict[str, float | None]:
         """JSON-friendly mapping with the ideal-form times too."""
         return {
-            "kp": self.kp, "ki": self.ki, "kd": self.kd, "tf": self.tf,
-            "ti": self.ti, "td": self.td, "b": self.b, "c": self.c,
+            "kp": self.kp,
+            "ki": self.ki,
+            "kd": self.kd,
+            "tf": self.tf,
+            "ti": self.ti,
+            "td": self.td,
+            "b": self.b,
+            "c": self.c,
         }

@@ -26,14 +26,18 @@ def parse_controller(text: str) -> PIDGains:
     ExpressionError
         With the position of the offending character.
     """
+
     def fail(message: str, position: int) -> ExpressionError:
         return ExpressionError(message, expression=text, position=max(0, min(position, len(text))))
 
     head, colon, body = text.partition(":")
     structure = head.strip().lower()
     if not colon or structure not in ("p", "pi", "pd", "pid"):
-        raise fail(f"expected a controller such as 'pid:kp=1,ki=2,kd=0.1' (structure p, pi, pd or pid first), "
-                   f"found {head.strip()!r}", 0)
+        raise fail(
+            f"expected a controller such as 'pid:kp=1,ki=2,kd=0.1' (structure p, pi, pd or pid first), "
+            f"found {head.strip()!r}",
+            0,
+        )
     values: dict[str, float] = {}
     offset = len(head) + 1
     for item in body.split(","):

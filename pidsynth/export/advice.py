@@ -77,9 +77,11 @@ class SampleTimeAdvice:
     def describe(self) -> str:
         lines = [f"sample time {self.dt:.6g} s (recommended <= {self.recommended_dt:.3g} s):"]
         for lp in self.loops:
-            lines.append(f"  {lp.loop}: wc = {lp.crossover:.4g} rad/s, wc*dt = {lp.normalized:.3g}, phase margin "
-                         f"{lp.phase_margin_continuous:.2f} deg continuous -> {lp.phase_margin_sampled:.2f} deg sampled "
-                         f"({lp.degradation:+.2f} deg lost)")
+            lines.append(
+                f"  {lp.loop}: wc = {lp.crossover:.4g} rad/s, wc*dt = {lp.normalized:.3g}, phase margin "
+                f"{lp.phase_margin_continuous:.2f} deg continuous -> {lp.phase_margin_sampled:.2f} deg sampled "
+                f"({lp.degradation:+.2f} deg lost)"
+            )
         lines += [f"  warning: {w}" for w in self.warnings]
         return "\n".join(lines)
 
@@ -91,8 +93,9 @@ def _margins(problem: Problem, gains: list[PIDGains], index: int):
     else:
         w_hi = math.pi / problem.dt * (1 - 1e-9)
     fr = plant_response(problem)
-    loop = LoopResponse(evaluate=lambda w: loop_gains(problem, gains, w, fr)[index], dt=problem.dt,
-                        omega_range=(w_lo, w_hi))
+    loop = LoopResponse(
+        evaluate=lambda w: loop_gains(problem, gains, w, fr)[index], dt=problem.dt, omega_range=(w_lo, w_hi)
+    )
     return stability_margins(loop)
 
 
@@ -117,9 +120,14 @@ def sample_time_advice(problem: Problem, gains: list[PIDGains] | tuple[PIDGains,
         rec = RECOMMENDED / wc if np.isfinite(wc) and wc > 0 else math.inf
         warning = None
         if norm > TOO_SLOW:
-            warning = (f"loop {lp.name}: the sample time {problem.dt:.4g} s is too slow for the crossover "
-                       f"{wc:.4g} rad/s (wc*dt = {norm:.2f} > {TOO_SLOW}); the hold alone costs "
-                       f"{math.degrees(norm / 2):.1f} deg of phase; sample at {rec:.3g} s or faster")
-        out.append(LoopAdvice(lp.name, float(wc), float(mc.pm), float(md.pm), float(mc.pm - md.pm), float(norm),
-                              float(rec), warning))
+            warning = (
+                f"loop {lp.name}: the sample time {problem.dt:.4g} s is too slow for the crossover "
+                f"{wc:.4g} rad/s (wc*dt = {norm:.2f} > {TOO_SLOW}); the hold alone costs "
+                f"{math.degrees(norm / 2):.1f} deg of phase; sample at {rec:.3g} s or faster"
+            )
+        out.append(
+            LoopAdvice(
+                lp.name, float(wc), float(mc.pm), float(md.pm), float(mc.pm - md.pm), float(norm), float(rec), warning
+            )
+        )
     return SampleTimeAdvice(float(problem.dt), tuple(out))

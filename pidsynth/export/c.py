@@ -42,9 +42,11 @@ def _state_struct(loop: ExportLoop, real: str) -> list[str]:
     nw = len(loop.feedback) - 1
     p = _prefix(loop)
     lines = [
-        (f"/* State of loop {loop.name}: drives {loop.input_name}"
-         f"{' [' + loop.input_unit + ']' if loop.input_unit else ''} from {loop.output_name}"
-         f"{' [' + loop.output_unit + ']' if loop.output_unit else ''}; dt = {loop.dt!r} s ({loop.method}). */"),
+        (
+            f"/* State of loop {loop.name}: drives {loop.input_name}"
+            f"{' [' + loop.input_unit + ']' if loop.input_unit else ''} from {loop.output_name}"
+            f"{' [' + loop.output_unit + ']' if loop.output_unit else ''}; dt = {loop.dt!r} s ({loop.method}). */"
+        ),
         "typedef struct {",
         f"    {real} r[{n}];  /* setpoint history, newest first */",
         f"    {real} y[{n}];  /* measurement history */",
@@ -89,7 +91,10 @@ def _step_source(loop: ExportLoop, precision: str) -> list[str]:
     n = len(loop.br)
     fb = loop.feedback
     nw = len(fb) - 1
-    lit = lambda v: _lit(v, precision)
+
+    def lit(v):
+        return _lit(v, precision)
+
     lines = [
         f"static const {real} {p}_br[{n}] = {{{', '.join(lit(v) for v in loop.br)}}};",
         f"static const {real} {p}_by[{n}] = {{{', '.join(lit(v) for v in loop.by)}}};",
@@ -159,8 +164,9 @@ def _step_source(loop: ExportLoop, precision: str) -> list[str]:
     return lines
 
 
-def render_c(loops: tuple[ExportLoop, ...] | list[ExportLoop], precision: str = "double",
-             basename: str = "pidsynth_controllers") -> CSources:
+def render_c(
+    loops: tuple[ExportLoop, ...] | list[ExportLoop], precision: str = "double", basename: str = "pidsynth_controllers"
+) -> CSources:
     """The C99 header and source of all loops.
 
     Parameters

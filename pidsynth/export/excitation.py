@@ -46,7 +46,7 @@ def standard_excitation(n: int = 400, scale: float = 1.0, *, modes: bool = True)
     u_manual = np.zeros(n)
     reset = np.zeros(n, bool)
     if modes:
-        manual[int(0.40 * n):int(0.45 * n)] = True
+        manual[int(0.40 * n) : int(0.45 * n)] = True
         u_manual[:] = 0.4 * scale
         reset[int(0.9 * n)] = True
     return Excitation(scale * r, scale * y, manual, u_manual, reset)

@@ -53,8 +53,10 @@ class QFormat:
 
     def __post_init__(self) -> None:
         if self.m < 0 or self.n < 1 or 1 + self.m + self.n > 32:
-            raise SpecError(f"a Qm.n format needs m >= 0, n >= 1 and 1 + m + n <= 32 bits, found Q{self.m}.{self.n}; "
-                            "try Q15, Q31 or e.g. Q7.24")
+            raise SpecError(
+                f"a Qm.n format needs m >= 0, n >= 1 and 1 + m + n <= 32 bits, found Q{self.m}.{self.n}; "
+                "try Q15, Q31 or e.g. Q7.24"
+            )
 
     @property
     def name(self) -> str:
@@ -62,7 +64,7 @@ class QFormat:
 
     @property
     def lsb(self) -> float:
-        return 2.0 ** -self.n
+        return 2.0**-self.n
 
     @property
     def q_max(self) -> int:
@@ -76,7 +78,7 @@ class QFormat:
         """The nearest representable integer (half away from zero), saturated."""
         if math.isinf(value):
             return self.q_max if value > 0 else self.q_min
-        q = _round_half_away(value * 2.0 ** self.n)
+        q = _round_half_away(value * 2.0**self.n)
         return min(max(q, self.q_min), self.q_max)
 
     def saturate(self, q: int) -> int:
@@ -137,20 +139,33 @@ def fix_loop(loop: ExportLoop, fmt: QFormat) -> FixedLoop:
     e = max(0, math.floor(math.log2(largest)) + 1) if largest > 0 else 0
     fc = 30 - e
     if fc < 1:
-        raise SpecError(f"loop {loop.name}: a coefficient of {largest:.3g} does not fit a 32-bit fixed-point "
-                        "coefficient; scale the signals (other units) or use the float export")
+        raise SpecError(
+            f"loop {loop.name}: a coefficient of {largest:.3g} does not fit a 32-bit fixed-point "
+            "coefficient; scale the signals (other units) or use the float export"
+        )
     if loop.integral and loop.anti_windup is AntiWindup.BACK_CALCULATION and loop.tracking_gain > 1.0:
-        raise SpecError(f"loop {loop.name}: fixed point needs a tracking time >= dt (found dt/Tt = "
-                        f"{loop.tracking_gain:.3g}); use a longer tracking time")
-    q = lambda c: _round_half_away(c * 2.0 ** fc)
+        raise SpecError(
+            f"loop {loop.name}: fixed point needs a tracking time >= dt (found dt/Tt = "
+            f"{loop.tracking_gain:.3g}); use a longer tracking time"
+        )
+
+    def q(c):
+        return _round_half_away(c * 2.0**fc)
+
     step = None
     if loop.rate_limit != math.inf:
         step = max(1, fmt.quantize(loop.rate_limit * loop.dt))
     return FixedLoop(
-        loop, fmt, fc, tuple(q(c) for c in loop.br), tuple(q(c) for c in loop.by),
+        loop,
+        fmt,
+        fc,
+        tuple(q(c) for c in loop.br),
+        tuple(q(c) for c in loop.by),
         tuple(q(c) for c in loop.feedback[1:]),
-        fmt.quantize(loop.u_min), fmt.quantize(loop.u_max), step,
-        _round_half_away(loop.tracking_gain * 2.0 ** GAIN_BITS),
+        fmt.quantize(loop.u_min),
+        fmt.quantize(loop.u_max),
+        step,
+        _round_half_away(loop.tracking_gain * 2.0**GAIN_BITS),
     )
 
 
@@ -165,7 +180,12 @@ def _limit(fl: FixedLoop, v: int, u_prev: int) -> int:
 
 
 def simulate_fixed(
-    fl: FixedLoop, r: object, y: object, *, manual: object | None = None, u_manual: object | None = None,
+    fl: FixedLoop,
+    r: object,
+    y: object,
+    *,
+    manual: object | None = None,
+    u_manual: object | None = None,
     reset: object | None = None,
 ) -> np.ndarray:
     """The integer outputs (in LSB of the Q format) for real input sequences, quantized on entry."""
@@ -271,15 +291,17 @@ class FixedPointReport:
     bound: float
 
     def describe(self) -> str:
-        return (f"loop {self.loop}: {self.format}, coefficients with {self.coefficient_bits} fractional bits; "
-                f"|u_fixed - u_float| <= {self.bound:.3g} over {self.steps} samples for |r| <= {self.r_range:g}, "
-                f"|y| <= {self.y_range:g} while no limit is active")
+        return (
+            f"loop {self.loop}: {self.format}, coefficients with {self.coefficient_bits} fractional bits; "
+            f"|u_fixed - u_float| <= {self.bound:.3g} over {self.steps} samples for |r| <= {self.r_range:g}, "
+            f"|y| <= {self.y_range:g} while no limit is active"
+        )
 
 
 def error_bound(fl: FixedLoop, r_range: float, y_range: float, steps: int) -> FixedPointReport:
     """The worst-case output error of the fixed-point loop against the reference (see the module docstring)."""
     loop = fl.loop
-    scale = 2.0 ** -fl.fc
+    scale = 2.0**-fl.fc
     e = fl.fmt.lsb
     br_q = [c * scale for c in fl.br]
     by_q = [c * scale for c in fl.by]
@@ -328,17 +350,25 @@ def _c_loop(fl: FixedLoop) -> tuple[list[str], list[str]]:
     ]
     if nw:
         hdr.append(f"    int32_t w[{nw}];")
-    hdr += ["    int32_t x;", "    int32_t u;", f"}} {p}_state;", "",
-            f"void {p}_reset({p}_state *s);",
-            f"/* r, y, u_manual and the result in {fl.fmt.name} integers */",
-            f"int32_t {p}_step({p}_state *s, int32_t r, int32_t y, int manual, int32_t u_manual);", ""]
+    hdr += [
+        "    int32_t x;",
+        "    int32_t u;",
+        f"}} {p}_state;",
+        "",
+        f"void {p}_reset({p}_state *s);",
+        f"/* r, y, u_manual and the result in {fl.fmt.name} integers */",
+        f"int32_t {p}_step({p}_state *s, int32_t r, int32_t y, int manual, int32_t u_manual);",
+        "",
+    ]
     lo, hi = f"{fl.fmt.q_min}LL", f"{fl.fmt.q_max}LL"
 
     def limit(src: str, indent: str) -> list[str]:
         lines = [f"{indent}u = {src};"]
         if fl.rate_step is not None:
-            lines += [f"{indent}if (u < (int64_t)s->u - {fl.rate_step}LL) u = (int64_t)s->u - {fl.rate_step}LL;",
-                      f"{indent}if (u > (int64_t)s->u + {fl.rate_step}LL) u = (int64_t)s->u + {fl.rate_step}LL;"]
+            lines += [
+                f"{indent}if (u < (int64_t)s->u - {fl.rate_step}LL) u = (int64_t)s->u - {fl.rate_step}LL;",
+                f"{indent}if (u > (int64_t)s->u + {fl.rate_step}LL) u = (int64_t)s->u + {fl.rate_step}LL;",
+            ]
         if fl.has_min:
             lines.append(f"{indent}if (u < {fl.u_min}LL) u = {fl.u_min}LL;")
         if fl.has_max:
@@ -352,21 +382,35 @@ def _c_loop(fl: FixedLoop) -> tuple[list[str], list[str]]:
     ]
     if nw:
         src.append(f"static const int32_t {p}_fb[{nw}] = {{{', '.join(f'{c}L' for c in fl.fb)}}};")
-    src += ["", f"void {p}_reset({p}_state *s)", "{", "    int j;",
-            f"    for (j = 0; j < {nb}; ++j) {{ s->r[j] = 0; s->y[j] = 0; }}"]
+    src += [
+        "",
+        f"void {p}_reset({p}_state *s)",
+        "{",
+        "    int j;",
+        f"    for (j = 0; j < {nb}; ++j) {{ s->r[j] = 0; s->y[j] = 0; }}",
+    ]
     if nw:
         src.append(f"    for (j = 0; j < {nw}; ++j) s->w[j] = 0;")
-    src += ["    s->x = 0;", "    s->u = 0;", "}", "",
-            f"int32_t {p}_step({p}_state *s, int32_t r, int32_t y, int manual, int32_t u_manual)", "{",
-            "    int j;", "    int64_t acc = 0;", "    int64_t v;", "    int64_t u;",
-            f"    for (j = {nb - 1}; j > 0; --j) {{ s->r[j] = s->r[j - 1]; s->y[j] = s->y[j - 1]; }}",
-            f"    s->r[0] = (int32_t)pidsynth_sat(r, {lo}, {hi});",
-            f"    s->y[0] = (int32_t)pidsynth_sat(y, {lo}, {hi});",
-            f"    u_manual = (int32_t)pidsynth_sat(u_manual, {lo}, {hi});",
-            f"    for (j = 0; j < {nb}; ++j) {{",
-            f"        acc += pidsynth_rshift((int64_t){p}_br[j] * s->r[j], {fl.fc});",
-            f"        acc -= pidsynth_rshift((int64_t){p}_by[j] * s->y[j], {fl.fc});",
-            "    }"]
+    src += [
+        "    s->x = 0;",
+        "    s->u = 0;",
+        "}",
+        "",
+        f"int32_t {p}_step({p}_state *s, int32_t r, int32_t y, int manual, int32_t u_manual)",
+        "{",
+        "    int j;",
+        "    int64_t acc = 0;",
+        "    int64_t v;",
+        "    int64_t u;",
+        f"    for (j = {nb - 1}; j > 0; --j) {{ s->r[j] = s->r[j - 1]; s->y[j] = s->y[j - 1]; }}",
+        f"    s->r[0] = (int32_t)pidsynth_sat(r, {lo}, {hi});",
+        f"    s->y[0] = (int32_t)pidsynth_sat(y, {lo}, {hi});",
+        f"    u_manual = (int32_t)pidsynth_sat(u_manual, {lo}, {hi});",
+        f"    for (j = 0; j < {nb}; ++j) {{",
+        f"        acc += pidsynth_rshift((int64_t){p}_br[j] * s->r[j], {fl.fc});",
+        f"        acc -= pidsynth_rshift((int64_t){p}_by[j] * s->y[j], {fl.fc});",
+        "    }",
+    ]
     if nw:
         src.append(f"    for (j = 0; j < {nw}; ++j) acc -= pidsynth_rshift((int64_t){p}_fb[j] * s->w[j], {fl.fc});")
     src.append(f"    acc = pidsynth_sat(acc, {lo}, {hi});")
@@ -382,10 +426,14 @@ def _c_loop(fl: FixedLoop) -> tuple[list[str], list[str]]:
                 conds.append(f"(v > {fl.u_max}LL && acc > 0)")
             if fl.has_min:
                 conds.append(f"(v < {fl.u_min}LL && acc < 0)")
-            src.append(f"        if (!({' || '.join(conds)})) s->x = (int32_t)v;" if conds else "        s->x = (int32_t)v;")
+            src.append(
+                f"        if (!({' || '.join(conds)})) s->x = (int32_t)v;" if conds else "        s->x = (int32_t)v;"
+            )
         elif mode is AntiWindup.BACK_CALCULATION:
-            src.append(f"        s->x = (int32_t)pidsynth_sat(v + pidsynth_rshift({fl.tracking_gain}LL * (u - v), "
-                       f"{GAIN_BITS}), {lo}, {hi});")
+            src.append(
+                f"        s->x = (int32_t)pidsynth_sat(v + pidsynth_rshift({fl.tracking_gain}LL * (u - v), "
+                f"{GAIN_BITS}), {lo}, {hi});"
+            )
         else:
             src.append("        s->x = (int32_t)v;")
         src.append("    }")
@@ -403,15 +451,20 @@ def _c_loop(fl: FixedLoop) -> tuple[list[str], list[str]]:
 
 
 def render_fixed_c(
-    loops: tuple[ExportLoop, ...] | list[ExportLoop], fmt: QFormat | str, *, r_range: float | None = None,
-    y_range: float | None = None, steps: int = 1000, basename: str = "pidsynth_controllers_fixed",
+    loops: tuple[ExportLoop, ...] | list[ExportLoop],
+    fmt: QFormat | str,
+    *,
+    r_range: float | None = None,
+    y_range: float | None = None,
+    steps: int = 1000,
+    basename: str = "pidsynth_controllers_fixed",
 ) -> FixedSources:
     """The fixed-point C99 header and source of all loops, with the error bound of each in the header.
 
     ``r_range``/``y_range`` default to the format's range ``2^m``.
     """
     fmt = parse_qformat(fmt) if isinstance(fmt, str) else fmt
-    full = 2.0 ** fmt.m
+    full = 2.0**fmt.m
     r_range = full if r_range is None else float(r_range)
     y_range = full if y_range is None else float(y_range)
     fixed = [fix_loop(lp, fmt) for lp in loops]
@@ -422,8 +475,15 @@ def render_fixed_c(
         " * Worst-case quantization error against the verified floating-point controller:",
         *[f" *   {rep.describe()}" for rep in reports],
         " */",
-        f"#ifndef {guard}", f"#define {guard}", "", "#include <stdint.h>", "",
-        "#ifdef __cplusplus", 'extern "C" {', "#endif", "",
+        f"#ifndef {guard}",
+        f"#define {guard}",
+        "",
+        "#include <stdint.h>",
+        "",
+        "#ifdef __cplusplus",
+        'extern "C" {',
+        "#endif",
+        "",
     ]
     source = [f'#include "{basename}.h"', "", _HELPERS]
     for fl in fixed:

@@ -61,12 +61,21 @@ def loops_from_json(text: str) -> tuple[ExportLoop, ...]:
     try:
         return tuple(
             ExportLoop(
-                name=row["name"], br=row["br"], by=row["by"], a=row["a"], dt=float(row["sample_time"]),
-                method=row["method"], u_min=decode_float(row["u_min"]), u_max=decode_float(row["u_max"]),
-                rate_limit=decode_float(row["rate_limit"]), anti_windup=row["anti_windup"],
+                name=row["name"],
+                br=row["br"],
+                by=row["by"],
+                a=row["a"],
+                dt=float(row["sample_time"]),
+                method=row["method"],
+                u_min=decode_float(row["u_min"]),
+                u_max=decode_float(row["u_max"]),
+                rate_limit=decode_float(row["rate_limit"]),
+                anti_windup=row["anti_windup"],
                 tracking_time=row["tracking_time"],
-                input_name=row["input"]["name"], input_unit=row["input"]["unit"],
-                output_name=row["output"]["name"], output_unit=row["output"]["unit"],
+                input_name=row["input"]["name"],
+                input_unit=row["input"]["unit"],
+                output_name=row["output"]["name"],
+                output_unit=row["output"]["unit"],
             )
             for row in doc["loops"]
         )

@@ -53,8 +53,10 @@ def loops_from_result(result: Any, options: ImplementationOptions | None = None)
         gains_rows = {row["name"]: row for row in data["loops"]}
         plant = data.get("plant", {})
         if dt is None or not discrete["loops"]:
-            raise SpecError("this result is a continuous-time design: there is no recurrence to export; "
-                            "give the spec a sample time (dt) and run it again")
+            raise SpecError(
+                "this result is a continuous-time design: there is no recurrence to export; "
+                "give the spec a sample time (dt) and run it again"
+            )
         loops = []
         for row in discrete["loops"]:
             gains = gains_rows.get(row["name"], {})
@@ -63,16 +65,33 @@ def loops_from_result(result: Any, options: ImplementationOptions | None = None)
             in_name = gains.get("input", "u")
             out_name = gains.get("output", "y")
             in_unit = plant.get("input_units", [""] * len(inputs))[inputs.index(in_name)] if in_name in inputs else ""
-            out_unit = plant.get("output_units", [""] * len(outputs))[outputs.index(out_name)] if out_name in outputs else ""
-            loops.append(ExportLoop(
-                name=row["name"], br=row["br"], by=row["by"], a=row["a"], dt=decode_float(dt), method=str(method),
-                u_min=options.u_min, u_max=options.u_max, rate_limit=options.rate_limit,
-                anti_windup=options.anti_windup, tracking_time=options.tracking_time,
-                input_name=in_name, output_name=out_name, input_unit=in_unit, output_unit=out_unit,
-            ))
+            out_unit = (
+                plant.get("output_units", [""] * len(outputs))[outputs.index(out_name)] if out_name in outputs else ""
+            )
+            loops.append(
+                ExportLoop(
+                    name=row["name"],
+                    br=row["br"],
+                    by=row["by"],
+                    a=row["a"],
+                    dt=decode_float(dt),
+                    method=str(method),
+                    u_min=options.u_min,
+                    u_max=options.u_max,
+                    rate_limit=options.rate_limit,
+                    anti_windup=options.anti_windup,
+                    tracking_time=options.tracking_time,
+                    input_name=in_name,
+                    output_name=out_name,
+                    input_unit=in_unit,
+                    output_unit=out_unit,
+                )
+            )
     except (KeyError, TypeError) as exc:
-        raise SpecError(f"expected a pidsynth result (schema 1) with 'discrete' and 'loops', but {exc!r} is "
-                        "missing or malformed; pass the result.json that 'pidsynth run' wrote") from exc
+        raise SpecError(
+            f"expected a pidsynth result (schema 1) with 'discrete' and 'loops', but {exc!r} is "
+            "missing or malformed; pass the result.json that 'pidsynth run' wrote"
+        ) from exc
     return tuple(loops)
 
 
@@ -98,6 +117,16 @@ def loop_from_gains(
         rec = discretize_pid(gains, dt, method, prewarp=prewarp)
     except ValueError as exc:
         raise SpecError(f"loop {name}: {exc}") from exc
-    return ExportLoop(name=name, br=rec.br, by=rec.by, a=rec.a, dt=rec.dt, method=rec.method,
-                      u_min=options.u_min, u_max=options.u_max, rate_limit=options.rate_limit,
-                      anti_windup=options.anti_windup, tracking_time=options.tracking_time)
+    return ExportLoop(
+        name=name,
+        br=rec.br,
+        by=rec.by,
+        a=rec.a,
+        dt=rec.dt,
+        method=rec.method,
+        u_min=options.u_min,
+        u_max=options.u_max,
+        rate_limit=options.rate_limit,
+        anti_windup=options.anti_windup,
+        tracking_time=options.tracking_time,
+    )

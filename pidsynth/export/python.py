@@ -31,8 +31,10 @@ def _class_source(loop: ExportLoop) -> str:
     unit_out = f" [{loop.output_unit}]" if loop.output_unit else ""
     lines = [
         f"class {class_name(loop)}:",
-        (f'    """Loop {loop.name}: drives {loop.input_name}{unit_in} from {loop.output_name}{unit_out}, '
-         f'dt = {loop.dt!r} s ({loop.method}).'),
+        (
+            f'    """Loop {loop.name}: drives {loop.input_name}{unit_in} from {loop.output_name}{unit_out}, '
+            f"dt = {loop.dt!r} s ({loop.method})."
+        ),
         "",
         "    Call step(r, y) once per sample; it returns the output u.",
         '    """',

@@ -113,8 +113,10 @@ class ExportLoop:
 
     def __post_init__(self) -> None:
         if not self.name or not all(ch.isalnum() or ch == "_" for ch in self.name) or not self.name.isascii():
-            raise SpecError(f"a loop name must be ASCII letters, digits and '_' to become an identifier, "
-                            f"found {self.name!r}; rename the loop")
+            raise SpecError(
+                f"a loop name must be ASCII letters, digits and '_' to become an identifier, "
+                f"found {self.name!r}; rename the loop"
+            )
         br = _finite_tuple(self.br, f"br of loop {self.name}")
         by = _finite_tuple(self.by, f"by of loop {self.name}")
         a = _finite_tuple(self.a, f"a of loop {self.name}")
@@ -123,7 +125,9 @@ class ExportLoop:
         if a[0] != 1.0:
             raise SpecError(f"loop {self.name}: the denominator must start with a_0 = 1, found {a[0]!r}")
         if not (math.isfinite(self.dt) and self.dt > 0):
-            raise SpecError(f"loop {self.name}: the sample time must be a positive number of seconds, found {self.dt!r}")
+            raise SpecError(
+                f"loop {self.name}: the sample time must be a positive number of seconds, found {self.dt!r}"
+            )
         if math.isnan(self.u_min) or math.isnan(self.u_max) or not self.u_min < self.u_max:
             raise SpecError(f"loop {self.name}: expected u_min < u_max, found {self.u_min} and {self.u_max}")
         if not self.rate_limit > 0:
@@ -131,8 +135,10 @@ class ExportLoop:
         try:
             mode = AntiWindup(self.anti_windup)
         except ValueError as exc:
-            raise SpecError(f"loop {self.name}: anti_windup must be one of "
-                            f"{', '.join(m.value for m in AntiWindup)}, found {self.anti_windup!r}") from exc
+            raise SpecError(
+                f"loop {self.name}: anti_windup must be one of "
+                f"{', '.join(m.value for m in AntiWindup)}, found {self.anti_windup!r}"
+            ) from exc
         if self.tracking_time is not None and not (math.isfinite(self.tracking_time) and self.tracking_time > 0):
             raise SpecError(f"loop {self.name}: the tracking time must be > 0 s, found {self.tracking_time!r}")
         object.__setattr__(self, "br", br)
@@ -294,8 +300,13 @@ def with_limits(
 ) -> ExportLoop:
     """A copy of ``loop`` with the given implementation features replaced (None: keep)."""
     changes: dict[str, object] = {}
-    for key, value in (("u_min", u_min), ("u_max", u_max), ("rate_limit", rate_limit),
-                       ("anti_windup", anti_windup), ("tracking_time", tracking_time)):
+    for key, value in (
+        ("u_min", u_min),
+        ("u_max", u_max),
+        ("rate_limit", rate_limit),
+        ("anti_windup", anti_windup),
+        ("tracking_time", tracking_time),
+    ):
         if value is not None:
             changes[key] = value
     return replace(loop, **changes)

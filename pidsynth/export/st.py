@@ -56,11 +56,18 @@ def _block(loop: ExportLoop) -> str:
     n = len(loop.br)
     fb = loop.feedback
     nw = len(fb) - 1
-    arr = lambda values: "[" + ", ".join(st_real(v) for v in values) + "]"
-    unit = lambda u: f" [{u}]" if u else ""
+
+    def arr(values):
+        return "[" + ", ".join(st_real(v) for v in values) + "]"
+
+    def unit(u):
+        return f" [{u}]" if u else ""
+
     lines = [
-        (f"(* Loop {loop.name}: drives {loop.input_name}{unit(loop.input_unit)} from "
-         f"{loop.output_name}{unit(loop.output_unit)}; call every {loop.dt!r} s ({loop.method}). *)"),
+        (
+            f"(* Loop {loop.name}: drives {loop.input_name}{unit(loop.input_unit)} from "
+            f"{loop.output_name}{unit(loop.output_unit)}; call every {loop.dt!r} s ({loop.method}). *)"
+        ),
         f"FUNCTION_BLOCK {block_name(loop)}",
         "VAR_INPUT",
         "    r : LREAL;         (* setpoint *)",
@@ -164,7 +171,9 @@ def _block(loop: ExportLoop) -> str:
 
 def render_st(loops: tuple[ExportLoop, ...] | list[ExportLoop]) -> str:
     """The Structured Text source with one FUNCTION_BLOCK per loop."""
-    header = ("(* PID controllers exported by pidsynth (IEC 61131-3 Structured Text).\n"
-              "   u_k = sum_j br_j r_(k-j) - sum_j by_j y_(k-j) - sum_(i>=1) a_i u_(k-i), run in the velocity\n"
-              "   form for loops with integral action, with output limits, rate limit and anti-windup. *)\n\n")
+    header = (
+        "(* PID controllers exported by pidsynth (IEC 61131-3 Structured Text).\n"
+        "   u_k = sum_j br_j r_(k-j) - sum_j by_j y_(k-j) - sum_(i>=1) a_i u_(k-i), run in the velocity\n"
+        "   form for loops with integral action, with output limits, rate limit and anti-windup. *)\n\n"
+    )
     return header + "\n".join(_block(lp) for lp in loops)

@@ -106,7 +106,7 @@ def _trim(poly: np.ndarray) -> np.ndarray:
     nonzero = np.flatnonzero(poly != 0)
     if nonzero.size == 0:
         return np.array([Fraction(0)], dtype=object)
-    return poly[nonzero[0]:]
+    return poly[nonzero[0] :]
 
 
 def _poly(*coefficients: Fraction) -> np.ndarray:
@@ -182,11 +182,12 @@ class _Parser:
             if poly.size - 1 > _MAX_DEGREE:
                 raise self.error(
                     f"the {what} reaches degree {poly.size - 1}, more than {_MAX_DEGREE}; "
-                    "such a model is not numerically usable", position)
+                    "such a model is not numerically usable",
+                    position,
+                )
             for c in poly:
                 if max(c.numerator.bit_length(), c.denominator.bit_length()) > _MAX_BITS:
-                    raise self.error(
-                        "the coefficients grow beyond double precision; rescale the expression", position)
+                    raise self.error("the coefficients grow beyond double precision; rescale the expression", position)
         return value
 
     # -- grammar
@@ -223,29 +224,34 @@ class _Parser:
             start = self.token.pos
             right = self.factor()
             if op.text == "*":
-                value = self.checked(_Value(
-                    _trim(np.polymul(value.num, right.num)),
-                    _trim(np.polymul(value.den, right.den)),
-                    value.delay + right.delay,
-                    right.origin if right.delay else value.origin,
-                ), op.pos)
+                value = self.checked(
+                    _Value(
+                        _trim(np.polymul(value.num, right.num)),
+                        _trim(np.polymul(value.den, right.den)),
+                        value.delay + right.delay,
+                        right.origin if right.delay else value.origin,
+                    ),
+                    op.pos,
+                )
             else:
                 if right.is_zero:
                     raise self.error("division by zero: the divisor is identically zero", start)
-                value = self.checked(_Value(
-                    _trim(np.polymul(value.num, right.den)),
-                    _trim(np.polymul(value.den, right.num)),
-                    value.delay - right.delay,
-                    op.pos if right.delay else value.origin,
-                ), op.pos)
+                value = self.checked(
+                    _Value(
+                        _trim(np.polymul(value.num, right.den)),
+                        _trim(np.polymul(value.den, right.num)),
+                        value.delay - right.delay,
+                        op.pos if right.delay else value.origin,
+                    ),
+                    op.pos,
+                )
         return value
 
     def factor(self) -> _Value:
         # every cycle of the recursive descent passes here: bound it before Python's stack is
         self.depth += 1
         if self.depth > _MAX_DEPTH:
-            raise self.error(f"the expression nests more than {_MAX_DEPTH} levels deep; simplify it",
-                             self.token.pos)
+            raise self.error(f"the expression nests more than {_MAX_DEPTH} levels deep; simplify it", self.token.pos)
         try:
             return self._factor()
         finally:
@@ -272,8 +278,7 @@ class _Parser:
         value = exponent.constant()
         if value.denominator != 1 or value < 0:
             raise self.error(
-                f"the exponent must be a non-negative integer, found {_show(value)}; "
-                "write 1/s^n for negative powers",
+                f"the exponent must be a non-negative integer, found {_show(value)}; write 1/s^n for negative powers",
                 start,
             )
         n = int(value)
@@ -311,9 +316,7 @@ class _Parser:
             if previous.kind == "(":
                 raise self.error("empty parentheses '()'", previous.pos)
             raise self.error(f"expected a number, s, exp(...) or '(' after {previous.text!r}, found ')'", token.pos)
-        raise self.error(
-            f"expected a number, s, exp(...) or '(' here, found the operator {token.text!r}", token.pos
-        )
+        raise self.error(f"expected a number, s, exp(...) or '(' here, found the operator {token.text!r}", token.pos)
 
     def _number(self, token: _Token) -> Fraction:
         """The exact value of a number literal, refusing what a double cannot hold."""
@@ -323,8 +326,9 @@ class _Parser:
         if not digits:
             return Fraction(0)
         if len(mantissa) > _MAX_DIGITS:
-            raise self.error(f"the number has more than {_MAX_DIGITS} digits; write it with an exponent "
-                             "(e.g. 1.5e-3)", token.pos)
+            raise self.error(
+                f"the number has more than {_MAX_DIGITS} digits; write it with an exponent (e.g. 1.5e-3)", token.pos
+            )
         power = exponent.lstrip("+-").lstrip("0")
         if len(power) > 3 or (exponent and abs(int(exponent)) > _MAX_DECIMAL_EXPONENT):
             what = "underflows" if exponent.startswith("-") else "overflows"
@@ -361,8 +365,10 @@ class _Parser:
             raise self.error(f"{word!r} is not a finite number; plant coefficients must be finite", token.pos)
         if self.token.kind == "(":
             raise self.error(f"unknown function {word!r}; only exp(-L*s) is available", token.pos)
-        hint = "; did you mean 's'?" if word == "S" else (
-            "; write exp(...) for the exponential" if word == "e" else "; the Laplace variable is 's'"
+        hint = (
+            "; did you mean 's'?"
+            if word == "S"
+            else ("; write exp(...) for the exponential" if word == "e" else "; the Laplace variable is 's'")
         )
         raise self.error(f"unknown identifier {word!r}{hint}", token.pos)
 
@@ -547,15 +553,15 @@ def parse_plant(
         raise ExpressionError(
             f"the plant expression has {len(text)} characters, more than {_MAX_LENGTH}; "
             "give a long model as transfer_function or state_space in the spec",
-            expression=text[:60] + "...", position=0,
+            expression=text[:60] + "...",
+            position=0,
         )
     value = _Parser(text).parse()
     if value.is_zero:
         raise ExpressionError("the transfer function is identically zero", expression=text, position=0)
     if value.delay < 0:
         raise ExpressionError(
-            f"the total dead time is negative ({_show(value.delay)} s): dividing by a delay makes the plant "
-            "non-causal",
+            f"the total dead time is negative ({_show(value.delay)} s): dividing by a delay makes the plant non-causal",
             expression=text,
             position=value.origin,
         )

@@ -96,9 +96,7 @@ def identify_fopdt(
     t_arr = np.asarray(t, dtype=float)
     y_arr = np.asarray(y, dtype=float)
     if t_arr.ndim != 1 or y_arr.shape != t_arr.shape:
-        raise PlantError(
-            f"t and y must be 1-D arrays of the same length, found shapes {t_arr.shape} and {y_arr.shape}"
-        )
+        raise PlantError(f"t and y must be 1-D arrays of the same length, found shapes {t_arr.shape} and {y_arr.shape}")
     if t_arr.size < 10:
         raise PlantError(f"a step response needs at least 10 samples, found {t_arr.size}")
     if not (np.all(np.isfinite(t_arr)) and np.all(np.isfinite(y_arr))):
@@ -112,8 +110,10 @@ def identify_fopdt(
     y_final = float(y_arr[-1])
     change = y_final - y0
     if abs(change) <= 1e-12 * max(1.0, float(np.max(np.abs(y_arr)))):
-        raise PlantError("the output does not change between the start and the end of the record: no step response to fit")
-    tail = y_arr[-max(2, t_arr.size // 20):]
+        raise PlantError(
+            "the output does not change between the start and the end of the record: no step response to fit"
+        )
+    tail = y_arr[-max(2, t_arr.size // 20) :]
     if float(np.max(tail) - np.min(tail)) > 0.01 * abs(change):
         raise PlantError(
             "the record has not settled: the last 5 % of the samples still move by more than "
@@ -183,9 +183,7 @@ def identify_plant_fopdt(
             "Stabilise the loop first or use a model-based design ('rootlocus')"
         )
     if siso.nstates == 0:
-        raise NotApplicableError(
-            "the plant is a static gain (no dynamics): an FOPDT model needs a time constant"
-        )
+        raise NotApplicableError("the plant is a static gain (no dynamics): an FOPDT model needs a time constant")
     if abs(float(siso.D[0, 0])) > 0:
         raise NotApplicableError(
             "the plant has direct feedthrough (D != 0): its output jumps at the step, which no FOPDT "
@@ -218,8 +216,8 @@ def identify_plant_fopdt(
 def _single_pole(plant: Plant) -> float | None:
     """The time constant when the channel is one pole and no zero (after cancellations)."""
     num, den = (np.asarray(v, dtype=float) for v in plant.tf())
-    num = num[np.flatnonzero(np.abs(num) > 1e-12 * np.max(np.abs(num)))[0]:]
-    den = den[np.flatnonzero(np.abs(den) > 1e-12 * np.max(np.abs(den)))[0]:]
+    num = num[np.flatnonzero(np.abs(num) > 1e-12 * np.max(np.abs(num)))[0] :]
+    den = den[np.flatnonzero(np.abs(den) > 1e-12 * np.max(np.abs(den)))[0] :]
     zeros = list(np.roots(num)) if num.size > 1 else []
     poles = list(np.roots(den))
     scale = max([1.0] + [abs(p) for p in poles])
@@ -373,6 +371,8 @@ def _least_squares(
     lower = np.array([-np.inf, 1e-9 * lag0, 0.0])
     upper = np.array([np.inf, np.inf, span])
     x0 = np.clip(np.array([gain, lag0, dead0]), lower, upper)
-    fit = least_squares(residual, x0, bounds=(lower, upper), x_scale=scale, xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=2000)
+    fit = least_squares(
+        residual, x0, bounds=(lower, upper), x_scale=scale, xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=2000
+    )
     K, T, L = (float(v) for v in fit.x)
     return K, T, L

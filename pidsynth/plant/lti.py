@@ -152,7 +152,9 @@ class Plant:
         return cls.from_tf(np.real(num), np.real(den), delay, **labels)
 
     @classmethod
-    def from_control(cls, system: object, input_delay: object = None, output_delay: object = None, **labels: object) -> Plant:
+    def from_control(
+        cls, system: object, input_delay: object = None, output_delay: object = None, **labels: object
+    ) -> Plant:
         """Wrap a continuous python-control ``StateSpace`` or ``TransferFunction``."""
         import control
 
@@ -160,7 +162,10 @@ class Plant:
             raise PlantError("expected a continuous-time system (dt = 0), found a discrete one")
         ss = control.ss(system)
         return cls(
-            ss.A, ss.B, ss.C, ss.D,
+            ss.A,
+            ss.B,
+            ss.C,
+            ss.D,
             input_delay=() if input_delay is None else input_delay,
             output_delay=() if output_delay is None else output_delay,
             **labels,
@@ -302,8 +307,12 @@ class Plant:
         A, B, C, D = _series_ss(_series_ss(inputs, (self.A, self.B, self.C, self.D)), outputs)
         return replace(
             self,
-            A=A, B=B, C=C, D=D,
-            input_delay=(0.0,) * self.ninputs, output_delay=(0.0,) * self.noutputs,
+            A=A,
+            B=B,
+            C=C,
+            D=D,
+            input_delay=(0.0,) * self.ninputs,
+            output_delay=(0.0,) * self.noutputs,
             delay_model=f"pade-{order}",
             tf_data=None,
         )
@@ -417,10 +426,17 @@ class DiscretePlant:
     def subsystem(self, output: int, input: int) -> DiscretePlant:
         """The SISO channel ``output <- input`` (all states kept)."""
         return DiscretePlant(
-            self.A, self.B[:, [input]], self.C[[output], :], self.D[[output], [input]].reshape(1, 1),
-            self.dt, (self.input_names[input],), (self.output_names[output],),
-            (self.input_units[input],), (self.output_units[output],),
-            f"{self.name}[{self.output_names[output]}<-{self.input_names[input]}]", self.delay_method,
+            self.A,
+            self.B[:, [input]],
+            self.C[[output], :],
+            self.D[[output], [input]].reshape(1, 1),
+            self.dt,
+            (self.input_names[input],),
+            (self.output_names[output],),
+            (self.input_units[input],),
+            (self.output_units[output],),
+            f"{self.name}[{self.output_names[output]}<-{self.input_names[input]}]",
+            self.delay_method,
         )
 
     def frequency_response(self, omega: object) -> np.ndarray:
@@ -474,9 +490,9 @@ def _resolvent_response(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarr
     out = np.empty((C.shape[0], B.shape[1], points.size), dtype=complex)
     size = max(1, min(_RESOLVENT_CHUNK, _RESOLVENT_ENTRIES // max(n * n, 1)))
     for start in range(0, points.size, size):
-        chunk = points[start:start + size]
+        chunk = points[start : start + size]
         X = np.linalg.solve(chunk[:, None, None] * eye - H, np.broadcast_to(Bh, (chunk.size, *Bh.shape)))
-        out[:, :, start:start + chunk.size] = np.moveaxis(Ch @ X + D, 0, -1)
+        out[:, :, start : start + chunk.size] = np.moveaxis(Ch @ X + D, 0, -1)
     return out
 
 
@@ -655,9 +671,17 @@ def _discretize(plant: Plant, dt: float) -> DiscretePlant:
     has_delay = np.any(in_delay > 0) or np.any(out_shift > 0)
     method = "exact: shift register + modified z-transform" if has_delay else "exact ZOH (no delay)"
     return DiscretePlant(
-        A, B, C, D, dt,
-        plant.input_names, plant.output_names, plant.input_units, plant.output_units,
-        plant.name, method,
+        A,
+        B,
+        C,
+        D,
+        dt,
+        plant.input_names,
+        plant.output_names,
+        plant.input_units,
+        plant.output_units,
+        plant.name,
+        method,
     )
 
 

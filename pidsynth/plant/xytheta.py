@@ -461,7 +461,10 @@ def _plant_from_matrices(
 ) -> Plant:
     A, B, C, D = (np.asarray(m.full(), dtype=float) for m in matrices)
     return Plant(
-        A, B, C, D,
+        A,
+        B,
+        C,
+        D,
         input_delay=lags.computation_delay,
         input_names=INPUT_NAMES,
         output_names=OUTPUT_NAMES,
@@ -630,9 +633,7 @@ def xytheta_symbolic(
     symbols = {n: ca.SX.sym(n) for n in names}
     values = {key: symbols.get(key, ca.SX(value)) for key, value in base.as_dict().items()}
     A, B, C, D = _assemble(values, _checked_allocation(allocation), lags, scale)
-    function = ca.Function(
-        "xytheta", [symbols[n] for n in names], [A, B, C, D], list(names), ["A", "B", "C", "D"]
-    )
+    function = ca.Function("xytheta", [symbols[n] for n in names], [A, B, C, D], list(names), ["A", "B", "C", "D"])
     return XYThetaSymbolic(names, symbols, A, B, C, D, function, base, lags, scale)
 
 

@@ -124,9 +124,16 @@ def _designs(result: SynthesisResult) -> list[Design]:
     """
     problem = result.problem
     opts = problem.verification
-    out = [Design(Trace("optimum", plots.OPTIMUM_COLOUR, optimum=True), tuple(result.gains),
-                  result.verdict.requirements, result.verdict.objective, result.verdict.stable,
-                  result.evaluation or evaluate_design(problem, list(result.gains)))]
+    out = [
+        Design(
+            Trace("optimum", plots.OPTIMUM_COLOUR, optimum=True),
+            tuple(result.gains),
+            result.verdict.requirements,
+            result.verdict.objective,
+            result.verdict.stable,
+            result.evaluation or evaluate_design(problem, list(result.gains)),
+        )
+    ]
     for k, b in enumerate(result.baselines):
         trace = Trace(b.rule + ("" if b.verdict.stable else " (unstable)"), plots.baseline_colour(k))
         note = ""
@@ -134,12 +141,19 @@ def _designs(result: SynthesisResult) -> list[Design]:
             with np.errstate(all="ignore"):
                 responses = simulate_scenarios(problem, list(b.gains), oversample=opts.oversample)
                 poles, dt = closed_loop_poles(problem, list(b.gains), oversample=opts.oversample)
-            ev = Evaluation(problem=problem, responses=responses, omega=np.empty(0),
-                            sensitivity=np.empty((len(problem.loops), 0)), poles=poles, dt=dt)
+            ev = Evaluation(
+                problem=problem,
+                responses=responses,
+                omega=np.empty(0),
+                sensitivity=np.empty((len(problem.loops), 0)),
+                poles=poles,
+                dt=dt,
+            )
         except (ValueError, RuntimeError, np.linalg.LinAlgError) as exc:
             ev, note = None, f"not drawn: {exc}"
-        out.append(Design(trace, tuple(b.gains), b.verdict.requirements, b.verdict.objective, b.verdict.stable, ev,
-                          note))
+        out.append(
+            Design(trace, tuple(b.gains), b.verdict.requirements, b.verdict.objective, b.verdict.stable, ev, note)
+        )
     return out
 
 
@@ -151,18 +165,29 @@ def _gain_rows(problem: Problem, designs: list[Design], result: SynthesisResult)
         improvement = None
         if k and math.isfinite(best) and math.isfinite(d.objective) and d.objective != 0:
             improvement = 100.0 * (d.objective - best) / abs(d.objective)
-        rows.append({
-            "label": d.trace.label, "colour": d.trace.colour, "optimum": d.trace.optimum,
-            "loops": [{"name": lp.name, "kp": format_number(g.kp, 5), "ki": format_number(g.ki, 5),
-                       "kd": format_number(g.kd, 5), "tf": format_number(g.tf, 3)}
-                      for lp, g in zip(problem.loops, d.gains)],
-            "objective": format_number(d.objective, 5),
-            "improvement": format_number(improvement, 3) if improvement is not None else "–",
-            "met": all(r.met for r in d.requirements if r.hard),
-            "stable": d.stable,
-            "source": base.source if base else "synthesis (verified)",
-            "notes": "; ".join(base.notes) if base else "",
-        })
+        rows.append(
+            {
+                "label": d.trace.label,
+                "colour": d.trace.colour,
+                "optimum": d.trace.optimum,
+                "loops": [
+                    {
+                        "name": lp.name,
+                        "kp": format_number(g.kp, 5),
+                        "ki": format_number(g.ki, 5),
+                        "kd": format_number(g.kd, 5),
+                        "tf": format_number(g.tf, 3),
+                    }
+                    for lp, g in zip(problem.loops, d.gains)
+                ],
+                "objective": format_number(d.objective, 5),
+                "improvement": format_number(improvement, 3) if improvement is not None else "–",
+                "met": all(r.met for r in d.requirements if r.hard),
+                "stable": d.stable,
+                "source": base.source if base else "synthesis (verified)",
+                "notes": "; ".join(base.notes) if base else "",
+            }
+        )
     return rows
 
 
@@ -179,8 +204,15 @@ def _comparison(designs: list[Design]) -> dict[str, Any]:
                 cells.append({"value": "–", "met": None})
             else:
                 cells.append({"value": format_number(r.requirement.to_display(r.measured)), "met": r.met})
-        rows.append({"name": ref.name, "loop": ref.loop or "all", "scenario": ref.scenario or "–",
-                     "limit": ref.requirement.describe_limit(), "cells": cells})
+        rows.append(
+            {
+                "name": ref.name,
+                "loop": ref.loop or "all",
+                "scenario": ref.scenario or "–",
+                "limit": ref.requirement.describe_limit(),
+                "cells": cells,
+            }
+        )
     return {"designs": [{"label": d.trace.label, "colour": d.trace.colour} for d in designs], "rows": rows}
 
 
@@ -201,24 +233,28 @@ def _time_figures(problem: Problem, designs: list[Design]) -> list[dict[str, str
     for sc in problem.scenarios:
         outputs = []
         for j in range(plant.noutputs):
-            series = [Series(d.trace, d.evaluation.responses[sc.name].t, d.evaluation.responses[sc.name].y[j])
-                      for d in drawn]
+            series = [
+                Series(d.trace, d.evaluation.responses[sc.name].t, d.evaluation.responses[sc.name].y[j]) for d in drawn
+            ]
             band = Band()
             loop = problem.loop_of_output(j)
             if sc.kind is ScenarioKind.REFERENCE and loop == sc.loop:
                 os_req = _limit_of(problem, Overshoot, loop, sc.name)
                 st_req = _limit_of(problem, SettlingTime, loop, sc.name)
-                band = Band(target=sc.size,
-                            overshoot_limit=sc.size * (1 + os_req.limit) if os_req else None,
-                            settling_band=abs(sc.size) * st_req.band if st_req else None,
-                            settling_time=st_req.limit if st_req else None)
+                band = Band(
+                    target=sc.size,
+                    overshoot_limit=sc.size * (1 + os_req.limit) if os_req else None,
+                    settling_band=abs(sc.size) * st_req.band if st_req else None,
+                    settling_time=st_req.limit if st_req else None,
+                )
             elif sc.kind is ScenarioKind.LOAD:
                 band = Band(target=0.0)
             outputs.append((_label(plant.output_names[j], plant.output_units[j]), series, band))
         actuators = []
         for i in range(plant.ninputs):
-            series = [Series(d.trace, d.evaluation.responses[sc.name].t, d.evaluation.responses[sc.name].u[i])
-                      for d in drawn]
+            series = [
+                Series(d.trace, d.evaluation.responses[sc.name].t, d.evaluation.responses[sc.name].u[i]) for d in drawn
+            ]
             limit = None
             for li, lp in enumerate(problem.loops):
                 if lp.input == i:
@@ -260,26 +296,37 @@ def _frequency(problem: Problem, designs: list[Design], omega: np.ndarray) -> di
         mt = _limit_of(problem, ComplementarySensitivityPeak, i, None)
         ms_limit = ms.limit if ms else None
         wc, pm, w180, gm = plots.crossings(w, curves[0].L)
-        loops.append({
-            "name": lp.name,
-            "bode": plots.plot_loop_bode(f"loop {lp.name}: L(jω) with the other loops closed", curves),
-            "nyquist": plots.plot_nyquist(f"loop {lp.name}: Nyquist", curves, ms_limit),
-            "sensitivity": plots.plot_sensitivities(f"loop {lp.name}: |S| and |T|", sens, ms_limit,
-                                                    mt.limit if mt else None, sigma),
-            "wc": format_number(wc), "pm": format_number(pm), "w180": format_number(w180),
-            "gm_db": format_number(20 * math.log10(gm) if gm else None),
-        })
-    return {"loops": loops, "mimo": sigma is not None,
-            "plot_grid": f"{w.size} of the verifier's {omega.size} frequencies, "
-                         f"{format_number(float(omega[0]))} to {format_number(float(omega[-1]))} rad/s"}
+        loops.append(
+            {
+                "name": lp.name,
+                "bode": plots.plot_loop_bode(f"loop {lp.name}: L(jω) with the other loops closed", curves),
+                "nyquist": plots.plot_nyquist(f"loop {lp.name}: Nyquist", curves, ms_limit),
+                "sensitivity": plots.plot_sensitivities(
+                    f"loop {lp.name}: |S| and |T|", sens, ms_limit, mt.limit if mt else None, sigma
+                ),
+                "wc": format_number(wc),
+                "pm": format_number(pm),
+                "w180": format_number(w180),
+                "gm_db": format_number(20 * math.log10(gm) if gm else None),
+            }
+        )
+    return {
+        "loops": loops,
+        "mimo": sigma is not None,
+        "plot_grid": f"{w.size} of the verifier's {omega.size} frequencies, "
+        f"{format_number(float(omega[0]))} to {format_number(float(omega[-1]))} rad/s",
+    }
 
 
 # ---------------------------------------------------------------------- poles
 def _poles(problem: Problem, designs: list[Design]) -> dict[str, Any]:
     opt = designs[0].evaluation
     discrete = opt is not None and opt.dt is not None
-    sets = [(d.trace, np.asarray(d.evaluation.poles)) for d in designs
-            if d.evaluation is not None and d.evaluation.poles is not None]
+    sets = [
+        (d.trace, np.asarray(d.evaluation.poles))
+        for d in designs
+        if d.evaluation is not None and d.evaluation.poles is not None
+    ]
     locus = None
     # each locus point is one eigenvalue problem of the closed loop: skip it for long delay chains
     small = opt is not None and opt.poles is not None and np.asarray(opt.poles).size <= _LOCUS_MAX_POLES
@@ -302,7 +349,8 @@ def _poles(problem: Problem, designs: list[Design]) -> dict[str, Any]:
     listed = sorted(poles, key=lambda p: -abs(p) if discrete else -p.real)[:12]
     return {
         "svg": plots.plot_poles(title, sets, discrete=discrete, locus=locus),
-        "discrete": discrete, "locus": locus is not None,
+        "discrete": discrete,
+        "locus": locus is not None,
         "locus_skipped": len(problem.loops) == 1 and locus is None,
         "count": int(poles.size),
         "radius": format_number(radius, 6) if radius is not None else None,
@@ -332,23 +380,35 @@ def _plant(problem: Problem, omega: np.ndarray) -> dict[str, Any]:
             rga = None
     poles = sorted(plant.poles(), key=lambda p: (abs(p), p.imag))
     return {
-        "name": plant.name, "states": plant.nstates, "delay_model": plant.delay_model,
-        "inputs": [{"name": n, "unit": u or "–", "delay": format_number(d)}
-                   for n, u, d in zip(plant.input_names, plant.input_units, plant.input_delay)],
-        "outputs": [{"name": n, "unit": u or "–", "delay": format_number(d)}
-                    for n, u, d in zip(plant.output_names, plant.output_units, plant.output_delay)],
+        "name": plant.name,
+        "states": plant.nstates,
+        "delay_model": plant.delay_model,
+        "inputs": [
+            {"name": n, "unit": u or "–", "delay": format_number(d)}
+            for n, u, d in zip(plant.input_names, plant.input_units, plant.input_delay)
+        ],
+        "outputs": [
+            {"name": n, "unit": u or "–", "delay": format_number(d)}
+            for n, u, d in zip(plant.output_names, plant.output_units, plant.output_delay)
+        ],
         "dc": [[format_number(v) for v in row] for row in dc],
         "rga": [[format_number(v, 3) for v in row] for row in rga] if rga is not None else None,
-        "input_names": list(plant.input_names), "output_names": list(plant.output_names),
+        "input_names": list(plant.input_names),
+        "output_names": list(plant.output_names),
         "poles": [_complex(p) for p in poles],
-        "pairing": [{"loop": lp.name, "output": plant.output_names[lp.output], "input": plant.input_names[lp.input]}
-                    for lp in problem.loops],
-        "bode": plots.plot_plant_bode("plant |G_ij(jω)| (continuous, exact delays)", w, G,
-                                      plant.output_names, plant.input_names),
-        "parameters": [{"name": n, "value": format_number(v, 6), "unit": u or "–"}
-                       for n, v, u in problem.plant_parameters],
+        "pairing": [
+            {"loop": lp.name, "output": plant.output_names[lp.output], "input": plant.input_names[lp.input]}
+            for lp in problem.loops
+        ],
+        "bode": plots.plot_plant_bode(
+            "plant |G_ij(jω)| (continuous, exact delays)", w, G, plant.output_names, plant.input_names
+        ),
+        "parameters": [
+            {"name": n, "value": format_number(v, 6), "unit": u or "–"} for n, v, u in problem.plant_parameters
+        ],
         "allocation": [[format_number(v) for v in row] for row in problem.allocation]
-        if problem.allocation is not None else None,
+        if problem.allocation is not None
+        else None,
     }
 
 
@@ -370,19 +430,35 @@ def _controllers(result: SynthesisResult) -> dict[str, Any]:
     recs = result.recurrences()
     loops = []
     for lp, g, rec in zip(problem.loops, result.gains, recs):
-        terms = " ".join(t for t in (
-            _sum_terms(rec.br, "r"), _sum_terms(rec.by, "y", negate=True), _sum_terms(rec.a, "u", start=1, negate=True),
-        ) if t)
+        terms = " ".join(
+            t
+            for t in (
+                _sum_terms(rec.br, "r"),
+                _sum_terms(rec.by, "y", negate=True),
+                _sum_terms(rec.a, "u", start=1, negate=True),
+            )
+            if t
+        )
         terms = terms.removeprefix("+ ")
-        loops.append({
-            "name": lp.name, "structure": lp.structure.value,
-            "kp": format_number(g.kp, 6), "ki": format_number(g.ki, 6), "kd": format_number(g.kd, 6),
-            "tf": format_number(g.tf, 6), "ti": format_number(g.ti, 6), "td": format_number(g.td, 6),
-            "b": format_number(g.b), "c": format_number(g.c),
-            "equation": terms, "one_dof": rec.is_one_dof,
-            "br": [format_number(v, 12) for v in rec.br], "by": [format_number(v, 12) for v in rec.by],
-            "a": [format_number(v, 12) for v in rec.a],
-        })
+        loops.append(
+            {
+                "name": lp.name,
+                "structure": lp.structure.value,
+                "kp": format_number(g.kp, 6),
+                "ki": format_number(g.ki, 6),
+                "kd": format_number(g.kd, 6),
+                "tf": format_number(g.tf, 6),
+                "ti": format_number(g.ti, 6),
+                "td": format_number(g.td, 6),
+                "b": format_number(g.b),
+                "c": format_number(g.c),
+                "equation": terms,
+                "one_dof": rec.is_one_dof,
+                "br": [format_number(v, 12) for v in rec.br],
+                "by": [format_number(v, 12) for v in rec.by],
+                "a": [format_number(v, 12) for v in rec.a],
+            }
+        )
     code = []
     try:
         exported = loops_from_result(result)
@@ -395,7 +471,8 @@ def _controllers(result: SynthesisResult) -> dict[str, Any]:
     except (ValueError, RuntimeError) as exc:
         code = [{"name": "no generated code", "text": str(exc)}]
     return {
-        "loops": loops, "code": code,
+        "loops": loops,
+        "code": code,
         "dt": format_number(recs[0].dt, 6) if recs else "–",
         "continuous": problem.dt is None,
         "method": recs[0].method if recs else "–",
@@ -407,10 +484,15 @@ def _controllers(result: SynthesisResult) -> dict[str, Any]:
 def _solver(result: SynthesisResult) -> dict[str, Any]:
     s = result.solver
     return {
-        "status": s.status, "iterations": s.iterations,
-        "solve_time": format_number(s.solve_time_s, 3), "build_time": format_number(s.build_time_s, 3),
-        "start_point": s.start_point, "starts_tried": list(s.starts_tried), "grid_rounds": s.grid_rounds,
-        "conflicting": list(s.conflicting), "elastic": s.elastic,
+        "status": s.status,
+        "iterations": s.iterations,
+        "solve_time": format_number(s.solve_time_s, 3),
+        "build_time": format_number(s.build_time_s, 3),
+        "start_point": s.start_point,
+        "starts_tried": list(s.starts_tried),
+        "grid_rounds": s.grid_rounds,
+        "conflicting": list(s.conflicting),
+        "elastic": s.elastic,
         "discrepancies": list(result.discrepancies),
         "history_svg": plots.plot_convergence("convergence of the winning solve", s.history) if s.history else None,
     }
@@ -424,17 +506,36 @@ def _robust(result: SynthesisResult) -> dict[str, Any] | None:
     models = []
     for m in rb.models:
         failed = sorted({f"{r.name} [{r.loop}]" if r.loop else r.name for r in m.verdict.failed() if r.hard})
-        models.append({"label": m.label, "met": m.verdict.met, "failed": failed,
-                       "objective": format_number(m.verdict.objective, 6),
-                       "requirements": [requirement_row(r) for r in m.verdict.requirements]})
+        models.append(
+            {
+                "label": m.label,
+                "met": m.verdict.met,
+                "failed": failed,
+                "objective": format_number(m.verdict.objective, 6),
+                "requirements": [requirement_row(r) for r in m.verdict.requirements],
+            }
+        )
     mc = rb.monte_carlo
     monte_carlo = None
     if mc is not None:
         monte_carlo = {
-            "count": mc.count, "seed": mc.seed, "met": mc.met, "percent": format_number(100 * mc.fraction_met, 4),
-            "worst": [{"name": w.name, "loop": w.loop or "all", "scenario": w.scenario or "–",
-                       "limit": format_number(w.limit_display), "measured": format_number(w.measured_display),
-                       "unit": w.unit, "model": w.model, "met": w.met} for w in mc.worst],
+            "count": mc.count,
+            "seed": mc.seed,
+            "met": mc.met,
+            "percent": format_number(100 * mc.fraction_met, 4),
+            "worst": [
+                {
+                    "name": w.name,
+                    "loop": w.loop or "all",
+                    "scenario": w.scenario or "–",
+                    "limit": format_number(w.limit_display),
+                    "measured": format_number(w.measured_display),
+                    "unit": w.unit,
+                    "model": w.model,
+                    "met": w.met,
+                }
+                for w in mc.worst
+            ],
         }
     return {"objective": rb.objective, "models": models, "monte_carlo": monte_carlo}
 
@@ -479,7 +580,8 @@ def render_html(context: dict[str, Any]) -> str:
         loader=jinja2.PackageLoader("pidsynth.reports", "templates"),
         autoescape=jinja2.select_autoescape(["html", "j2"]),
         undefined=jinja2.StrictUndefined,
-        trim_blocks=True, lstrip_blocks=True,
+        trim_blocks=True,
+        lstrip_blocks=True,
     )
     return env.get_template("report.html.j2").render(**context)
 

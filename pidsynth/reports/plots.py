@@ -19,8 +19,24 @@ import numpy as np
 
 OPTIMUM_COLOUR = "#1b4f9c"
 # rule colours, chosen to stay apart from the optimum's blue and from each other
-BASELINE_COLOURS = ("#d6604d", "#4daf4a", "#ff9f1c", "#984ea3", "#a6761d", "#e7298a", "#17becf", "#8c8c8c",
-                    "#bcbd22", "#66c2a5", "#7570b3", "#fb9a99", "#1b9e77", "#c51b7d", "#b15928", "#6a3d9a")
+BASELINE_COLOURS = (
+    "#d6604d",
+    "#4daf4a",
+    "#ff9f1c",
+    "#984ea3",
+    "#a6761d",
+    "#e7298a",
+    "#17becf",
+    "#8c8c8c",
+    "#bcbd22",
+    "#66c2a5",
+    "#7570b3",
+    "#fb9a99",
+    "#1b9e77",
+    "#c51b7d",
+    "#b15928",
+    "#6a3d9a",
+)
 LIMIT_COLOUR = "#b2182b"
 _MAX_POINTS = 1500
 
@@ -80,8 +96,14 @@ def figure(rows: int = 1, cols: int = 1, *, width: float = 9.0, height: float = 
 
     fig = Figure(figsize=(width, height))
     axes = fig.subplots(rows, cols, squeeze=False, sharex=sharex)
-    fig.subplots_adjust(left=0.8 / width, right=1 - 0.15 / width, bottom=0.5 / height, top=1 - 0.45 / height,
-                        wspace=0.32 if cols > 1 else 0.2, hspace=0.55 if rows > 1 else 0.2)
+    fig.subplots_adjust(
+        left=0.8 / width,
+        right=1 - 0.15 / width,
+        bottom=0.5 / height,
+        top=1 - 0.45 / height,
+        wspace=0.32 if cols > 1 else 0.2,
+        hspace=0.55 if rows > 1 else 0.2,
+    )
     return fig, axes
 
 
@@ -126,8 +148,9 @@ def _thin(*arrays: np.ndarray, keep: int | None = None) -> tuple[np.ndarray, ...
     n = arrays[0].size
     if n <= _MAX_POINTS:
         return arrays
-    idx = np.unique(np.concatenate([np.linspace(0, n - 1, _MAX_POINTS).astype(int),
-                                    [keep] if keep is not None else []]).astype(int))
+    idx = np.unique(
+        np.concatenate([np.linspace(0, n - 1, _MAX_POINTS).astype(int), [keep] if keep is not None else []]).astype(int)
+    )
     return tuple(a[..., idx] for a in arrays)
 
 
@@ -156,8 +179,15 @@ def _figure_legend(fig: object, axes: Sequence[object], *, height: float, ncol: 
         return
     total = height + _LEGEND_ROOM
     fig.subplots_adjust(bottom=(0.5 + _LEGEND_ROOM) / total)  # type: ignore[attr-defined]
-    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), ncol), fontsize=7,  # type: ignore[attr-defined]
-               frameon=False, bbox_to_anchor=(0.5, 0.0))
+    fig.legend(
+        handles,
+        labels,
+        loc="lower center",
+        ncol=min(len(labels), ncol),
+        fontsize=7,  # type: ignore[attr-defined]
+        frameon=False,
+        bbox_to_anchor=(0.5, 0.0),
+    )
 
 
 def _legend(ax: object, **kw: object) -> None:
@@ -201,8 +231,9 @@ def plot_step_responses(
             limits = [limit, -limit] if limit is not None else []
             _draw_signals(axes[r, 1], label, series, limits)
             for value in limits:
-                axes[r, 1].axhline(value, color=LIMIT_COLOUR, linestyle="--", linewidth=0.9,
-                                   label="|u| limit" if value > 0 else None)
+                axes[r, 1].axhline(
+                    value, color=LIMIT_COLOUR, linestyle="--", linewidth=0.9, label="|u| limit" if value > 0 else None
+                )
         else:
             axes[r, 1].set_visible(False)
     for c in range(2):
@@ -247,12 +278,24 @@ def _draw_band(ax: object, band: Band, series: Sequence[Series]) -> None:
     t_end = max((float(np.asarray(s.t)[-1]) for s in series), default=1.0)
     ax.axhline(band.target, color="#444444", linestyle=":", linewidth=1.0, label="target")  # type: ignore[attr-defined]
     if band.overshoot_limit is not None:
-        ax.axhline(band.overshoot_limit, color=LIMIT_COLOUR, linestyle="--", linewidth=0.9,  # type: ignore[attr-defined]
-                   label="overshoot limit")
+        ax.axhline(
+            band.overshoot_limit,
+            color=LIMIT_COLOUR,
+            linestyle="--",
+            linewidth=0.9,  # type: ignore[attr-defined]
+            label="overshoot limit",
+        )
     if band.settling_band is not None and band.settling_time is not None:
         start = min(band.settling_time, t_end)
-        ax.fill_between([start, t_end], band.target - band.settling_band, band.target + band.settling_band,  # type: ignore[attr-defined]
-                        color="#2ca25f", alpha=0.18, linewidth=0, label="settling band")
+        ax.fill_between(
+            [start, t_end],
+            band.target - band.settling_band,
+            band.target + band.settling_band,  # type: ignore[attr-defined]
+            color="#2ca25f",
+            alpha=0.18,
+            linewidth=0,
+            label="settling band",
+        )
         ax.axvline(band.settling_time, color="#2ca25f", linestyle="--", linewidth=0.9)  # type: ignore[attr-defined]
 
 
@@ -315,14 +358,26 @@ def plot_loop_bode(title: str, curves: Sequence[LoopCurves]) -> str:
         wc, pm, w180, gm = crossings(np.asarray(opt.omega), np.asarray(opt.L))
         if wc is not None and pm is not None:
             ph_ax.axvline(wc, color=OPTIMUM_COLOUR, linewidth=0.8, linestyle="--")
-            ph_ax.annotate(f"PM {pm:.1f}°", (wc, -180.0 + pm), fontsize=7, color=OPTIMUM_COLOUR,
-                           xytext=(4, 4), textcoords="offset points")
+            ph_ax.annotate(
+                f"PM {pm:.1f}°",
+                (wc, -180.0 + pm),
+                fontsize=7,
+                color=OPTIMUM_COLOUR,
+                xytext=(4, 4),
+                textcoords="offset points",
+            )
             ph_ax.plot([wc, wc], [-180.0, -180.0 + pm], color=OPTIMUM_COLOUR, linewidth=2.2)
         if w180 is not None and gm is not None:
             mag_ax.axvline(w180, color=OPTIMUM_COLOUR, linewidth=0.8, linestyle="--")
             mag_ax.plot([w180, w180], [-20 * math.log10(gm), 0.0], color=OPTIMUM_COLOUR, linewidth=2.2)
-            mag_ax.annotate(f"GM {20 * math.log10(gm):.1f} dB", (w180, -20 * math.log10(gm)), fontsize=7,
-                            color=OPTIMUM_COLOUR, xytext=(4, -10), textcoords="offset points")
+            mag_ax.annotate(
+                f"GM {20 * math.log10(gm):.1f} dB",
+                (w180, -20 * math.log10(gm)),
+                fontsize=7,
+                color=OPTIMUM_COLOUR,
+                xytext=(4, -10),
+                textcoords="offset points",
+            )
     span = _finite_range([20 * np.log10(np.abs(opt.L[np.abs(opt.L) > 0]))] if opt is not None else [], pad=0.1)
     if span is not None:
         mag_ax.set_ylim(max(span[0], -120.0), min(span[1], 120.0))
@@ -352,8 +407,14 @@ def plot_nyquist(title: str, curves: Sequence[LoopCurves], ms_limit: float | Non
     if ms_limit is not None and ms_limit > 0:
         theta = np.linspace(0, 2 * math.pi, 200)
         r = 1.0 / ms_limit
-        ax.plot(-1 + r * np.cos(theta), r * np.sin(theta), color=LIMIT_COLOUR, linestyle="--", linewidth=1.0,
-                label=f"Ms = {ms_limit:g} circle")
+        ax.plot(
+            -1 + r * np.cos(theta),
+            r * np.sin(theta),
+            color=LIMIT_COLOUR,
+            linestyle="--",
+            linewidth=1.0,
+            label=f"Ms = {ms_limit:g} circle",
+        )
     ax.set_xlim(-3.0, 1.5)
     ax.set_ylim(-2.5, 2.0)
     ax.set_aspect("equal", adjustable="box")
@@ -375,8 +436,13 @@ class SensitivityCurves:
     T: np.ndarray
 
 
-def plot_sensitivities(title: str, curves: Sequence[SensitivityCurves], ms: float | None, mt: float | None,
-                       sigma_max: tuple[np.ndarray, np.ndarray] | None = None) -> str:
+def plot_sensitivities(
+    title: str,
+    curves: Sequence[SensitivityCurves],
+    ms: float | None,
+    mt: float | None,
+    sigma_max: tuple[np.ndarray, np.ndarray] | None = None,
+) -> str:
     """|S| and |T| of one loop against the Ms and Mt limits (and the MIMO σ_max(S_O) if given)."""
     fig, axes = figure(1, 2, width=9.0, height=3.0, sharex=True)
     fig.suptitle(title, fontsize=10)
@@ -389,11 +455,15 @@ def plot_sensitivities(title: str, curves: Sequence[SensitivityCurves], ms: floa
                 ax.plot(w, 20 * np.log10(v), label=c.trace.label if c.trace.optimum else None, **c.trace.style)
         if which == "S" and sigma_max is not None:
             w, v = _thin(*sigma_max)
-            ax.plot(w, 20 * np.log10(v), color="#333333", linestyle="-.", linewidth=1.0,
-                        label="σmax(S_O), optimum")
+            ax.plot(w, 20 * np.log10(v), color="#333333", linestyle="-.", linewidth=1.0, label="σmax(S_O), optimum")
         if limit is not None:
-            ax.axhline(20 * math.log10(limit), color=LIMIT_COLOUR, linestyle="--", linewidth=1.0,
-                       label=f"{name} limit {limit:g}")
+            ax.axhline(
+                20 * math.log10(limit),
+                color=LIMIT_COLOUR,
+                linestyle="--",
+                linewidth=1.0,
+                label=f"{name} limit {limit:g}",
+            )
         _log_x(ax)
         ax.set_ylabel(f"|{which}| [dB]", fontsize=8)
         ax.set_xlabel("frequency ω [rad/s]")
@@ -405,8 +475,13 @@ def plot_sensitivities(title: str, curves: Sequence[SensitivityCurves], ms: floa
 
 
 # ---------------------------------------------------------------------- poles
-def plot_poles(title: str, poles: Sequence[tuple[Trace, np.ndarray]], *, discrete: bool,
-               locus: tuple[np.ndarray, np.ndarray] | None = None) -> str:
+def plot_poles(
+    title: str,
+    poles: Sequence[tuple[Trace, np.ndarray]],
+    *,
+    discrete: bool,
+    locus: tuple[np.ndarray, np.ndarray] | None = None,
+) -> str:
     """Closed-loop poles (z-plane with the unit circle when ``discrete``), and optionally a root locus.
 
     ``locus`` is ``(gain factors, poles)`` with poles shaped (factors, n):
@@ -418,14 +493,31 @@ def plot_poles(title: str, poles: Sequence[tuple[Trace, np.ndarray]], *, discret
     if locus is not None:
         _, branch = locus
         flat = branch.ravel()
-        ax.plot(flat.real, flat.imag, linestyle="none", marker=".", markersize=1.5, color="#9ecae1",
-                label="root locus (controller × k)", zorder=1)
+        ax.plot(
+            flat.real,
+            flat.imag,
+            linestyle="none",
+            marker=".",
+            markersize=1.5,
+            color="#9ecae1",
+            label="root locus (controller × k)",
+            zorder=1,
+        )
     markers = "xo^sdv<>p*"
     for k, (trace, z) in enumerate(poles):
         z = np.asarray(z)
-        ax.plot(z.real, z.imag, linestyle="none", marker="x" if trace.optimum else markers[(k % 9) + 1],
-                markersize=7 if trace.optimum else 4, color=trace.colour, alpha=1.0 if trace.optimum else 0.6,
-                markerfacecolor="none", label=trace.label, zorder=3 if trace.optimum else 2)
+        ax.plot(
+            z.real,
+            z.imag,
+            linestyle="none",
+            marker="x" if trace.optimum else markers[(k % 9) + 1],
+            markersize=7 if trace.optimum else 4,
+            color=trace.colour,
+            alpha=1.0 if trace.optimum else 0.6,
+            markerfacecolor="none",
+            label=trace.label,
+            zorder=3 if trace.optimum else 2,
+        )
     if discrete:
         theta = np.linspace(0, 2 * math.pi, 400)
         ax.plot(np.cos(theta), np.sin(theta), color="#444444", linewidth=0.9, label="unit circle")
@@ -482,8 +574,9 @@ def plot_convergence(title: str, history: Sequence[tuple[int, float, float]]) ->
         axes[0, 0].set_yscale("log")
     axes[0, 0].set_ylabel("objective", fontsize=8)
     positive = np.where(inf > 0, inf, np.nan)
-    axes[0, 1].semilogy(it, positive, color=LIMIT_COLOUR, marker=".", markersize=3, linewidth=1.2,
-                        label="constraint violation")
+    axes[0, 1].semilogy(
+        it, positive, color=LIMIT_COLOUR, marker=".", markersize=3, linewidth=1.2, label="constraint violation"
+    )
     axes[0, 1].set_ylabel("infeasibility", fontsize=8)
     for ax in axes.ravel():
         ax.set_xlabel("iteration")

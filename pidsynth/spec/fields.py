@@ -29,8 +29,20 @@ from pidsynth.units import parse_quantity
 
 # Dimensions tried, in order, when a value may carry any unit (step sizes, current limits).
 _DIMENSIONS = (
-    "ratio", "time", "frequency", "length", "angle", "mass", "inertia", "stiffness",
-    "torsional_stiffness", "damping", "torsional_damping", "force_constant", "current", "force",
+    "ratio",
+    "time",
+    "frequency",
+    "length",
+    "angle",
+    "mass",
+    "inertia",
+    "stiffness",
+    "torsional_stiffness",
+    "damping",
+    "torsional_damping",
+    "force_constant",
+    "current",
+    "force",
 )
 
 
@@ -41,9 +53,7 @@ def issue(subpath: tuple[str | int, ...], message: str, *, at_key: bool = False)
     validator's location, so the message points at, e.g., one matrix element
     or the second of two conflicting keys (``at_key``: at the key, not its value).
     """
-    return PydanticCustomError(
-        "spec", "{message}", {"message": message, "subpath": tuple(subpath), "at_key": at_key}
-    )
+    return PydanticCustomError("spec", "{message}", {"message": message, "subpath": tuple(subpath), "at_key": at_key})
 
 
 def _one_of(options: Sequence[str]) -> str:
@@ -103,12 +113,20 @@ def _bounds_text(gt: float | None, ge: float | None, lt: float | None, le: float
 
 
 def _check_bounds(
-    value: float, raw: Any, what: str, unit: str,
-    gt: float | None, ge: float | None, lt: float | None, le: float | None,
+    value: float,
+    raw: Any,
+    what: str,
+    unit: str,
+    gt: float | None,
+    ge: float | None,
+    lt: float | None,
+    le: float | None,
 ) -> float:
     ok = (
-        (gt is None or value > gt) and (ge is None or value >= ge)
-        and (lt is None or value < lt) and (le is None or value <= le)
+        (gt is None or value > gt)
+        and (ge is None or value >= ge)
+        and (lt is None or value < lt)
+        and (le is None or value <= le)
     )
     if not ok:
         raise ValueError(f"expected {what} {_bounds_text(gt, ge, lt, le, unit)}, found {_show(raw)}")
@@ -150,15 +168,18 @@ def _number_validator(value: Any, *, gt=None, ge=None, lt=None, le=None, allow_i
 def Number(*, gt=None, ge=None, lt=None, le=None, allow_inf=False, nullable=False) -> Any:
     """A plain number field (optionally bounded; ``nullable`` accepts null)."""
     kind = float | None if nullable else float
-    return Annotated[kind, BeforeValidator(partial(
-        _number_validator, gt=gt, ge=ge, lt=lt, le=le, allow_inf=allow_inf, nullable=nullable))]
+    return Annotated[
+        kind,
+        BeforeValidator(partial(_number_validator, gt=gt, ge=ge, lt=lt, le=le, allow_inf=allow_inf, nullable=nullable)),
+    ]
 
 
 def to_quantity(value: Any, dimension: str) -> float:
     """SI value of a quantity (see :func:`pidsynth.units.parse_quantity`), with spec wording."""
     if value is None:
-        raise ValueError(f"expected a {dimension} (a number in SI units or a string like "
-                         f"{_unit_example(dimension)!r}), found null")
+        raise ValueError(
+            f"expected a {dimension} (a number in SI units or a string like {_unit_example(dimension)!r}), found null"
+        )
     if isinstance(value, (list, dict, tuple)):
         raise ValueError(f"expected a {dimension} such as {_unit_example(dimension)!r}, found {describe(value)}")
     if isinstance(value, float) and math.isnan(value):
@@ -175,16 +196,31 @@ def article(word: str) -> str:
 
 def _unit_example(dimension: str) -> str:
     return {
-        "time": "20 ms", "frequency": "50 Hz", "length": "10 um", "angle": "45 deg",
-        "ratio": "5 %", "current": "2 A", "mass": "0.4 kg",
+        "time": "20 ms",
+        "frequency": "50 Hz",
+        "length": "10 um",
+        "angle": "45 deg",
+        "ratio": "5 %",
+        "current": "2 A",
+        "mass": "0.4 kg",
     }.get(dimension, "1")
 
 
 #: The SI unit symbol of each dimension, as :func:`pidsynth.units.parse_quantity` spells it.
 SI_UNITS = {
-    "time": "s", "frequency": "rad/s", "length": "m", "angle": "rad", "mass": "kg", "inertia": "kg*m^2",
-    "stiffness": "N/m", "torsional_stiffness": "N*m/rad", "damping": "N*s/m", "torsional_damping": "N*m*s/rad",
-    "force_constant": "N/A", "current": "A", "force": "N",
+    "time": "s",
+    "frequency": "rad/s",
+    "length": "m",
+    "angle": "rad",
+    "mass": "kg",
+    "inertia": "kg*m^2",
+    "stiffness": "N/m",
+    "torsional_stiffness": "N*m/rad",
+    "damping": "N*s/m",
+    "torsional_damping": "N*m*s/rad",
+    "force_constant": "N/A",
+    "current": "A",
+    "force": "N",
 }
 
 
@@ -192,15 +228,20 @@ def _quantity_validator(value: Any, *, dimension: str, gt=None, ge=None, lt=None
     if value is None and nullable:
         return None
     number = to_quantity(value, dimension)
-    return _check_bounds(number, value, f"{article(dimension)} {dimension}", SI_UNITS.get(dimension, ""),
-                         gt, ge, lt, le)
+    return _check_bounds(
+        number, value, f"{article(dimension)} {dimension}", SI_UNITS.get(dimension, ""), gt, ge, lt, le
+    )
 
 
 def Quantity(dimension: str, *, gt=None, ge=None, lt=None, le=None, nullable=False) -> Any:
     """A quantity field stored in SI (bounds are in SI too)."""
     kind = float | None if nullable else float
-    return Annotated[kind, BeforeValidator(partial(
-        _quantity_validator, dimension=dimension, gt=gt, ge=ge, lt=lt, le=le, nullable=nullable))]
+    return Annotated[
+        kind,
+        BeforeValidator(
+            partial(_quantity_validator, dimension=dimension, gt=gt, ge=ge, lt=lt, le=le, nullable=nullable)
+        ),
+    ]
 
 
 def any_quantity(value: Any) -> tuple[float, str | None]:
@@ -222,8 +263,9 @@ def any_quantity(value: Any) -> tuple[float, str | None]:
                 errors.append(str(exc))
         if errors and errors[0].startswith("unknown unit"):
             unit = stripped.split(maxsplit=1)[-1] if " " in stripped else stripped
-            raise ValueError(f"unknown unit {unit!r} in {value!r}; expected a number with a unit "
-                             "such as '10 um', '2 A' or '5 %'")
+            raise ValueError(
+                f"unknown unit {unit!r} in {value!r}; expected a number with a unit such as '10 um', '2 A' or '5 %'"
+            )
         raise ValueError(errors[0] if errors else f"expected a number with a unit, found {value!r}")
     return to_number(value), None
 
@@ -231,8 +273,10 @@ def any_quantity(value: Any) -> tuple[float, str | None]:
 def _integer_validator(value: Any, *, ge=None, le=None, nullable=False):
     if value is None and nullable:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or (
-        isinstance(value, float) and not value.is_integer()
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float))
+        or (isinstance(value, float) and not value.is_integer())
     ):
         raise ValueError(f"expected an integer, found {describe(value)}")
     number = int(value)
@@ -259,7 +303,11 @@ def name_validator(value: Any, *, nullable=False, what="a name"):
     if value is None and nullable:
         return None
     if not isinstance(value, str) or not value.strip():
-        hint = "; quote it to use a number as a name" if isinstance(value, (int, float)) and not isinstance(value, bool) else ""
+        hint = (
+            "; quote it to use a number as a name"
+            if isinstance(value, (int, float)) and not isinstance(value, bool)
+            else ""
+        )
         raise ValueError(f"expected {what} (a non-empty string), found {describe(value)}{hint}")
     return value.strip()
 
@@ -305,8 +353,15 @@ def Reference(what: str, *, nullable=False) -> Any:
     return Annotated[kind, BeforeValidator(partial(reference_validator, what=what, nullable=nullable))]
 
 
-def list_of(item: Callable[[Any], Any], value: Any, *, what: str, min_length: int = 0,
-            unique: bool = False, scalar_ok: bool = False) -> tuple[Any, ...]:
+def list_of(
+    item: Callable[[Any], Any],
+    value: Any,
+    *,
+    what: str,
+    min_length: int = 0,
+    unique: bool = False,
+    scalar_ok: bool = False,
+) -> tuple[Any, ...]:
     """Validate a list item by item, pointing at the offending item.
 
     ``scalar_ok`` accepts a single item for a one-element list (``export: json``).
@@ -351,7 +406,8 @@ def matrix(value: Any, *, name: str) -> tuple[tuple[float, ...], ...]:
             except ValueError as exc:
                 raise issue((i, j), f"{name}[{i}][{j}]: {exc}") from None
         if rows and len(converted) != len(rows[0]):
-            raise issue((i,), f"every row of {name} needs {len(rows[0])} entries like row 0, "
-                              f"row {i} has {len(converted)}")
+            raise issue(
+                (i,), f"every row of {name} needs {len(rows[0])} entries like row 0, row {i} has {len(converted)}"
+            )
         rows.append(tuple(converted))
     return tuple(rows)

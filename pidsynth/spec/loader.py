@@ -18,6 +18,7 @@ from pidsynth.spec.reader import (
     FieldPath,
     YamlDocument,
     describe,
+    has_child,
     read_yaml,
     read_yaml_file,
 )
@@ -96,10 +97,7 @@ def _data_path(data: Any, loc: tuple[Any, ...], *, missing: bool) -> FieldPath:
     path: list[str | int] = []
     node = data
     for i, element in enumerate(loc):
-        if isinstance(node, dict) and element in node:
-            path.append(element)
-            node = node[element]
-        elif isinstance(node, list) and isinstance(element, int) and 0 <= element < len(node):
+        if has_child(node, element):
             path.append(element)
             node = node[element]
         elif missing and i == len(loc) - 1:

@@ -51,8 +51,9 @@ if TYPE_CHECKING:
 PLANT_KINDS = ("expression", "transfer_function", "fopdt", "state_space", "xytheta_stage")
 
 _Names = Annotated[tuple[str, ...], BeforeValidator(partial(list_of, name_validator, what="names", unique=True))]
-_Units = Annotated[tuple[str, ...], BeforeValidator(partial(
-    list_of, partial(name_validator, what="a unit label"), what="unit labels"))]
+_Units = Annotated[
+    tuple[str, ...], BeforeValidator(partial(list_of, partial(name_validator, what="a unit label"), what="unit labels"))
+]
 _Matrix = Annotated[tuple[tuple[float, ...], ...], BeforeValidator(partial(matrix, name="the matrix"))]
 
 
@@ -86,12 +87,14 @@ class TransferFunctionSpec(Section):
         Dead time, s (default 0).
     """
 
-    num: Annotated[tuple[float, ...], BeforeValidator(partial(list_of, to_number, what="coefficients",
-                                                                min_length=1, scalar_ok=True))] = Field(
-        description="numerator coefficients, highest power first")
-    den: Annotated[tuple[float, ...], BeforeValidator(partial(list_of, to_number, what="coefficients",
-                                                                min_length=1, scalar_ok=True))] = Field(
-        description="denominator coefficients, highest power first")
+    num: Annotated[
+        tuple[float, ...],
+        BeforeValidator(partial(list_of, to_number, what="coefficients", min_length=1, scalar_ok=True)),
+    ] = Field(description="numerator coefficients, highest power first")
+    den: Annotated[
+        tuple[float, ...],
+        BeforeValidator(partial(list_of, to_number, what="coefficients", min_length=1, scalar_ok=True)),
+    ] = Field(description="denominator coefficients, highest power first")
     delay: Quantity("time", ge=0.0) = 0.0
 
     @model_validator(mode="after")
@@ -105,11 +108,17 @@ class TransferFunctionSpec(Section):
         if not den:
             raise issue(("den",), "expected a denominator with a non-zero coefficient, found all zeros")
         if not num:
-            raise issue(("num",), "the transfer function is identically zero (every numerator coefficient "
-                                  "is 0): the plant would not respond; check the gain")
+            raise issue(
+                ("num",),
+                "the transfer function is identically zero (every numerator coefficient "
+                "is 0): the plant would not respond; check the gain",
+            )
         if len(num) > len(den):
-            raise issue(("num",), f"the transfer function is improper (numerator degree {len(num) - 1} > "
-                                  f"denominator degree {len(den) - 1}); a physical plant needs a proper model")
+            raise issue(
+                ("num",),
+                f"the transfer function is improper (numerator degree {len(num) - 1} > "
+                f"denominator degree {len(den) - 1}); a physical plant needs a proper model",
+            )
         return self
 
 
@@ -160,8 +169,11 @@ class StateSpaceSpec(Section):
     def _shapes(self) -> StateSpaceSpec:
         n = len(self.A)
         if n == 0:
-            raise issue(("A",), "expected at least one state, found an empty A; a static gain is "
-                                "transfer_function: {num: [K], den: [1]}")
+            raise issue(
+                ("A",),
+                "expected at least one state, found an empty A; a static gain is "
+                "transfer_function: {num: [K], den: [1]}",
+            )
         if any(len(row) != n for row in self.A):
             raise issue(("A",), f"expected a square A, found {n} rows of {len(self.A[0])} entries")
         m = len(self.B[0]) if self.B else 0
@@ -171,16 +183,22 @@ class StateSpaceSpec(Section):
         if self.C and len(self.C[0]) != n:
             raise issue(("C",), f"expected C with {n} columns (one per state, like A), found {len(self.C[0])}")
         if self.D is not None and (len(self.D) != p or (len(self.D[0]) if self.D else 0) != m):
-            raise issue(("D",), f"expected D of shape {p}x{m} (outputs x inputs), "
-                                f"found {len(self.D)}x{len(self.D[0]) if self.D else 0}")
+            raise issue(
+                ("D",),
+                f"expected D of shape {p}x{m} (outputs x inputs), "
+                f"found {len(self.D)}x{len(self.D[0]) if self.D else 0}",
+            )
         if m == 0 or p == 0:
-            raise issue(("B",) if m == 0 else ("C",), "expected at least one input (a column of B) and one "
-                                                      "output (a row of C)")
-        if not any(any(row) for row in self.B) or not any(any(row) for row in self.C):
-            if self.D is None or not any(any(row) for row in self.D):
-                raise issue(("B",) if not any(any(row) for row in self.B) else ("C",),
-                            "the plant is identically zero (B or C is all zeros and D is zero): it would not "
-                            "respond; check the matrices")
+            raise issue(
+                ("B",) if m == 0 else ("C",), "expected at least one input (a column of B) and one output (a row of C)"
+            )
+        no_path = not any(any(row) for row in self.B) or not any(any(row) for row in self.C)
+        if no_path and (self.D is None or not any(any(row) for row in self.D)):
+            raise issue(
+                ("B",) if not any(any(row) for row in self.B) else ("C",),
+                "the plant is identically zero (B or C is all zeros and D is zero): it would not "
+                "respond; check the matrices",
+            )
         for key, count, what in (("input_delay", m, "inputs"), ("output_delay", p, "outputs")):
             given = getattr(self, key)
             if len(given) not in (0, 1, count):
@@ -238,8 +256,7 @@ def _parameters(value: Any) -> dict[str, Any]:
 
 def _coil(value: Any, key: str, winding: type) -> Any:
     if not isinstance(value, dict):
-        raise issue((key,), f"expected a mapping with turns, wire_length and flux_density (T), "
-                            f"found {describe(value)}")
+        raise issue((key,), f"expected a mapping with turns, wire_length and flux_density (T), found {describe(value)}")
     numbers = {}
     for name, dimension in _COIL_KEYS.items():
         if name not in value:
@@ -252,8 +269,7 @@ def _coil(value: Any, key: str, winding: type) -> Any:
             raise issue((key, name), f"expected a positive {name.replace('_', ' ')}, found {value[name]!r}")
     for name in value:
         if name not in _COIL_KEYS:
-            raise issue((key, name), f"unknown key {name!r}{did_you_mean(str(name), list(_COIL_KEYS))}",
-                        at_key=True)
+            raise issue((key, name), f"unknown key {name!r}{did_you_mean(str(name), list(_COIL_KEYS))}", at_key=True)
     return winding(**numbers)
 
 
@@ -280,8 +296,11 @@ class XYThetaStageSpec(Section):
     @classmethod
     def _three_by_three(cls, value: tuple[tuple[float, ...], ...] | None) -> Any:
         if value is not None and (len(value) != 3 or len(value[0]) != 3):
-            raise issue((), f"expected a 3x3 allocation matrix (three rows of three numbers), "
-                            f"found {len(value)}x{len(value[0]) if value else 0}")
+            raise issue(
+                (),
+                f"expected a 3x3 allocation matrix (three rows of three numbers), "
+                f"found {len(value)}x{len(value[0]) if value else 0}",
+            )
         return value
 
 
@@ -319,11 +338,11 @@ class PlantSpec(Section):
     def _one_kind(self) -> PlantSpec:
         given = [kind for kind in PLANT_KINDS if getattr(self, kind) is not None]
         if not given:
-            raise issue((), f"expected exactly one plant kind ({', '.join(PLANT_KINDS)}), found none",
-                        at_key=True)
+            raise issue((), f"expected exactly one plant kind ({', '.join(PLANT_KINDS)}), found none", at_key=True)
         if len(given) > 1:
-            raise issue((given[1],), f"found two plant kinds, {given[0]!r} and {given[1]!r}; give exactly one",
-                        at_key=True)
+            raise issue(
+                (given[1],), f"found two plant kinds, {given[0]!r} and {given[1]!r}; give exactly one", at_key=True
+            )
         return self
 
     @property
@@ -374,9 +393,10 @@ def _expression_plant(spec: Spec) -> Plant:
         where = spec.document.column_in_string(path, exc.position) if spec.document is not None else None
         message = f"{exc.message} (character {exc.position + 1} of {text!r})"
         if where is None:
-                    raise spec_error(spec, path, message) from exc
-        raise SpecError(message, file=spec.source, line=where.line, column=where.column,
-                        field=format_path(path)) from exc
+            raise spec_error(spec, path, message) from exc
+        raise SpecError(
+            message, file=spec.source, line=where.line, column=where.column, field=format_path(path)
+        ) from exc
 
 
 def _state_space_plant(spec: Spec) -> Plant:
@@ -404,15 +424,18 @@ def _xytheta_plant(spec: Spec) -> Plant:
         wanted = ("length", "length", "angle")
         factors = [_unit_factor(spec, ("plant", "output_units", i), unit, wanted[i]) for i, unit in enumerate(units)]
         scale = (1.0 / factors[0], 1.0 / factors[1], 1.0 / factors[2])
-    plant = xytheta_plant(parameters, allocation=stage.allocation, lags=lags, output_scale=scale,
-                          name=spec.name or "xytheta-stage")
+    plant = xytheta_plant(
+        parameters, allocation=stage.allocation, lags=lags, output_scale=scale, name=spec.name or "xytheta-stage"
+    )
     if spec.plant.input_units is not None:
         units_in = spec.plant.input_units
         if len(units_in) != 3:
-            raise spec_error(spec, "plant.input_units", f"expected 3 unit labels (u_x, u_y, u_theta), found "
-                                                        f"{len(units_in)}")
-        factors = np.array([_unit_factor(spec, ("plant", "input_units", j), unit, "current")
-                            for j, unit in enumerate(units_in)])
+            raise spec_error(
+                spec, "plant.input_units", f"expected 3 unit labels (u_x, u_y, u_theta), found {len(units_in)}"
+            )
+        factors = np.array(
+            [_unit_factor(spec, ("plant", "input_units", j), unit, "current") for j, unit in enumerate(units_in)]
+        )
         plant = replace(plant, B=plant.B * factors[None, :], D=plant.D * factors[None, :], input_units=units_in)
     if units is not None:
         plant = replace(plant, output_units=units)
@@ -438,16 +461,22 @@ def _apply_labels(spec: Spec, plant: Plant) -> Plant:
     section = spec.plant
     changes: dict[str, Any] = {}
     for key, count, what in (
-        ("inputs", plant.ninputs, "input"), ("outputs", plant.noutputs, "output"),
-        ("input_units", plant.ninputs, "input"), ("output_units", plant.noutputs, "output"),
+        ("inputs", plant.ninputs, "input"),
+        ("outputs", plant.noutputs, "output"),
+        ("input_units", plant.ninputs, "input"),
+        ("output_units", plant.noutputs, "output"),
     ):
         given = getattr(section, key)
         if given is None:
             continue
         if len(given) != count:
-            raise spec_error(spec, ("plant", key), f"expected {count} entr{'y' if count == 1 else 'ies'} "
-                                                    f"(the plant has {count} {what}{'s' if count != 1 else ''}), "
-                                                    f"found {len(given)}")
+            raise spec_error(
+                spec,
+                ("plant", key),
+                f"expected {count} entr{'y' if count == 1 else 'ies'} "
+                f"(the plant has {count} {what}{'s' if count != 1 else ''}), "
+                f"found {len(given)}",
+            )
         attribute = {"inputs": "input_names", "outputs": "output_names"}.get(key, key)
         changes[attribute] = tuple(given)
     if spec.name:

@@ -130,8 +130,7 @@ class YamlDocument:
         return Position(where.line, where.column + offset + index)
 
 
-def spec_error(spec: Any, field_path: str | Iterable[PathElement], message: str, *,
-               at_key: bool = False) -> SpecError:
+def spec_error(spec: Any, field_path: str | Iterable[PathElement], message: str, *, at_key: bool = False) -> SpecError:
     """A :class:`SpecError` pointing at a field of a loaded spec (for checks after loading).
 
     ``spec`` is a :class:`~pidsynth.spec.Spec`. The position is the field's
@@ -192,11 +191,16 @@ def parse_path(path: str | Iterable[PathElement]) -> FieldPath:
     return tuple(result)
 
 
+def has_child(node: Any, element: str | int) -> bool:
+    """Whether ``node[element]`` exists in plain YAML data (a key of a mapping, an index of a list)."""
+    if isinstance(node, dict):
+        return element in node
+    return isinstance(node, list) and isinstance(element, int) and 0 <= element < len(node)
+
+
 def _get(data: Any, path: FieldPath) -> Any:
     for element in path:
-        if isinstance(data, dict) and element in data:
-            data = data[element]
-        elif isinstance(data, list) and isinstance(element, int) and 0 <= element < len(data):
+        if has_child(data, element):
             data = data[element]
         else:
             return None
@@ -240,8 +244,12 @@ def read_yaml(text: str, *, source: str = "<string>") -> YamlDocument:
         not a mapping.
     """
     if len(text) > _MAX_CHARACTERS:
-        raise SpecError(f"the spec has {len(text)} characters, more than {_MAX_CHARACTERS}; "
-                        "is this the right file?", file=source, line=1, column=1)
+        raise SpecError(
+            f"the spec has {len(text)} characters, more than {_MAX_CHARACTERS}; is this the right file?",
+            file=source,
+            line=1,
+            column=1,
+        )
     yaml = ruamel.yaml.YAML(typ="rt")
     try:
         # the event stream is flat: check the nesting before the (recursive) composer sees it
@@ -256,7 +264,9 @@ def read_yaml(text: str, *, source: str = "<string>") -> YamlDocument:
     if root is None:
         raise SpecError(
             "the spec is empty; expected a mapping with at least a 'plant' section",
-            file=source, line=1, column=1,
+            file=source,
+            line=1,
+            column=1,
         )
     builder = _Builder(source)
     data = builder.convert(root, ())
@@ -264,8 +274,7 @@ def read_yaml(text: str, *, source: str = "<string>") -> YamlDocument:
     if not isinstance(data, dict):
         raise document.error(
             (),
-            f"the spec must be a mapping of sections (plant, controller, requirements, ...), "
-            f"found {describe(data)}",
+            f"the spec must be a mapping of sections (plant, controller, requirements, ...), found {describe(data)}",
         )
     return document
 
@@ -279,7 +288,9 @@ def _check_depth(events: Iterable[Any], source: str) -> None:
                 mark = event.start_mark
                 raise SpecError(
                     f"lists and mappings nest more than {_MAX_DEPTH} levels deep; a spec needs only a few",
-                    file=source, line=mark.line + 1, column=mark.column + 1,
+                    file=source,
+                    line=mark.line + 1,
+                    column=mark.column + 1,
                 )
         elif isinstance(event, CollectionEndEvent):
             depth -= 1
@@ -323,7 +334,10 @@ class _Builder:
     def fail(self, node: Any, message: str, path: FieldPath = ()) -> SpecError:
         mark = node.start_mark
         return SpecError(
-            message, file=self.source, line=mark.line + 1, column=mark.column + 1,
+            message,
+            file=self.source,
+            line=mark.line + 1,
+            column=mark.column + 1,
             field=format_path(path) or None,
         )
 
@@ -372,8 +386,7 @@ class _Builder:
             if key in result:
                 raise self.fail(
                     key_node,
-                    f"duplicate key {key!r} (first given on line {first_line[key]}); "
-                    "each key may appear only once",
+                    f"duplicate key {key!r} (first given on line {first_line[key]}); each key may appear only once",
                     path + (key,),
                 )
             first_line[key] = key_node.start_mark.line + 1
@@ -384,7 +397,7 @@ class _Builder:
         value: str = node.value
         if not tag.startswith(_CORE):
             raise self.fail(node, f"unsupported YAML tag {tag!r}; specs use plain values only")
-        kind = tag[len(_CORE):]
+        kind = tag[len(_CORE) :]
         if kind in ("str", "timestamp"):
             # YAML 1.1 timestamps have no meaning in a spec: keep the text.
             return value
@@ -435,7 +448,7 @@ def _position(node: Any) -> Position:
 
 
 def _short(tag: str) -> str:
-    return "!!" + tag[len(_CORE):] if tag.startswith(_CORE) else tag
+    return "!!" + tag[len(_CORE) :] if tag.startswith(_CORE) else tag
 
 
 def describe(value: Any) -> str:

@@ -18,7 +18,7 @@ from pidsynth.errors import did_you_mean
 from pidsynth.plant.lti import Plant
 from pidsynth.spec.fields import SI_UNITS, any_quantity, article
 from pidsynth.spec.plant import build_plant
-from pidsynth.spec.reader import FieldPath, format_path, spec_error
+from pidsynth.spec.reader import FieldPath, format_path, has_child, spec_error
 from pidsynth.spec.schema import LoopSpec, RequirementSpec, Spec
 from pidsynth.synthesis.classical.rules import rule_ids
 
@@ -176,12 +176,17 @@ def resolve(spec: Spec) -> ResolvedSpec:
     plant = build_plant(spec)
     loops = _resolve_loops(spec, plant)
     scenarios = _resolve_scenarios(spec, plant, loops)
-    requirements = tuple(_resolve_requirement(spec, plant, loops, scenarios, i)
-                         for i in range(len(spec.requirements)))
+    requirements = tuple(_resolve_requirement(spec, plant, loops, scenarios, i) for i in range(len(spec.requirements)))
     weights, objective_loops = _resolve_objective(spec, loops, scenarios)
     return ResolvedSpec(
-        spec=spec, plant=plant, sample_time=spec.sample_time, loops=loops, scenarios=scenarios,
-        requirements=requirements, objective_weights=weights, objective_loops=objective_loops,
+        spec=spec,
+        plant=plant,
+        sample_time=spec.sample_time,
+        loops=loops,
+        scenarios=scenarios,
+        requirements=requirements,
+        objective_weights=weights,
+        objective_loops=objective_loops,
         start_rules=_resolve_rules(spec),
     )
 
@@ -190,8 +195,12 @@ def _lookup(spec: Spec, path: FieldPath, reference: str | int, names: tuple[str,
     if isinstance(reference, int):
         if reference < len(names):
             return reference
-        raise spec_error(spec, path, f"{what} index {reference} is out of range; there "
-                                     f"{'is' if len(names) == 1 else 'are'} {len(names)} ({', '.join(names)})")
+        raise spec_error(
+            spec,
+            path,
+            f"{what} index {reference} is out of range; there "
+            f"{'is' if len(names) == 1 else 'are'} {len(names)} ({', '.join(names)})",
+        )
     if reference in names:
         return names.index(reference)
     hint = did_you_mean(reference, names)
@@ -202,34 +211,52 @@ def _resolve_loops(spec: Spec, plant: Plant) -> tuple[ResolvedLoop, ...]:
     given = spec.controller.loops
     if given is None:
         if plant.ninputs < plant.noutputs:
-            raise spec_error(spec, "controller", f"the default loops pair output i with input i, but the plant has "
-                                                 f"{plant.noutputs} outputs and {plant.ninputs} inputs; list "
-                                                 f"controller.loops")
-        return tuple(ResolvedLoop(name, i, i, LoopSpec(output=i), "controller")
-                     for i, name in enumerate(plant.output_names))
+            raise spec_error(
+                spec,
+                "controller",
+                f"the default loops pair output i with input i, but the plant has "
+                f"{plant.noutputs} outputs and {plant.ninputs} inputs; list "
+                f"controller.loops",
+            )
+        return tuple(
+            ResolvedLoop(name, i, i, LoopSpec(output=i), "controller") for i, name in enumerate(plant.output_names)
+        )
     result: list[ResolvedLoop] = []
     for index, loop in enumerate(given):
         base = ("controller", "loops", index)
         output = _lookup(spec, base + ("output",), loop.output, plant.output_names, "output")
         if loop.input is None:
             if output >= plant.ninputs:
-                raise spec_error(spec, base + ("output",), f"no 'input' given and the plant has no input {output} "
-                                                          f"to pair with output {output}; add input: ...")
+                raise spec_error(
+                    spec,
+                    base + ("output",),
+                    f"no 'input' given and the plant has no input {output} "
+                    f"to pair with output {output}; add input: ...",
+                )
             inp = output
         else:
             inp = _lookup(spec, base + ("input",), loop.input, plant.input_names, "input")
         name = loop.name or plant.output_names[output]
         for other in result:
             if other.name == name:
-                raise spec_error(spec, base + ("name" if loop.name else "output",),
-                                 f"loop name {name!r} is used twice (also {other.path}); give each loop a unique name")
+                raise spec_error(
+                    spec,
+                    base + ("name" if loop.name else "output",),
+                    f"loop name {name!r} is used twice (also {other.path}); give each loop a unique name",
+                )
             if other.output == output:
-                raise spec_error(spec, base + ("output",), f"output {plant.output_names[output]!r} is already "
-                                                          f"measured by loop {other.name!r}; one loop per output")
+                raise spec_error(
+                    spec,
+                    base + ("output",),
+                    f"output {plant.output_names[output]!r} is already "
+                    f"measured by loop {other.name!r}; one loop per output",
+                )
             if other.input == inp:
-                raise spec_error(spec, base + ("input" if loop.input is not None else "output",),
-                                 f"input {plant.input_names[inp]!r} is already driven by loop {other.name!r}; "
-                                 f"one loop per input")
+                raise spec_error(
+                    spec,
+                    base + ("input" if loop.input is not None else "output",),
+                    f"input {plant.input_names[inp]!r} is already driven by loop {other.name!r}; one loop per input",
+                )
         result.append(ResolvedLoop(name, output, inp, loop, format_path(base)))
     return tuple(result)
 
@@ -241,13 +268,21 @@ def _signal_size(spec: Spec, path: FieldPath, value: float, dimension: str | Non
     try:
         factor, unit_dimension = any_quantity(f"1 {unit}")
     except ValueError:
-        raise spec_error(spec, path, f"{_written(spec, path, value, dimension)} has a unit but {what} is "
-                                     f"labelled {unit!r}, which is not a known unit; write a bare number "
-                                     f"in {unit}") from None
+        raise spec_error(
+            spec,
+            path,
+            f"{_written(spec, path, value, dimension)} has a unit but {what} is "
+            f"labelled {unit!r}, which is not a known unit; write a bare number "
+            f"in {unit}",
+        ) from None
     if unit_dimension != dimension:
-        raise spec_error(spec, path, f"expected {article(unit_dimension)} {unit_dimension} for {what} (in {unit}), "
-                                     f"found {_written(spec, path, value, dimension)} "
-                                     f"({article(dimension)} {dimension})")
+        raise spec_error(
+            spec,
+            path,
+            f"expected {article(unit_dimension)} {unit_dimension} for {what} (in {unit}), "
+            f"found {_written(spec, path, value, dimension)} "
+            f"({article(dimension)} {dimension})",
+        )
     return value / factor
 
 
@@ -262,9 +297,7 @@ def _raw(spec: Spec, path: FieldPath) -> Any:
         return None
     node: Any = document.data
     for element in path:
-        if isinstance(node, dict) and element in node:
-            node = node[element]
-        elif isinstance(node, list) and isinstance(element, int) and element < len(node):
+        if has_child(node, element):
             node = node[element]
         else:
             return None
@@ -273,8 +306,10 @@ def _raw(spec: Spec, path: FieldPath) -> Any:
 
 def _resolve_scenarios(spec: Spec, plant: Plant, loops: tuple[ResolvedLoop, ...]) -> tuple[ResolvedScenario, ...]:
     if spec.scenarios is None:
-        return tuple(ResolvedScenario(f"step-{lp.name}", "reference_step", 1.0, i, None, "scenarios")
-                     for i, lp in enumerate(loops))
+        return tuple(
+            ResolvedScenario(f"step-{lp.name}", "reference_step", 1.0, i, None, "scenarios")
+            for i, lp in enumerate(loops)
+        )
     loop_names = tuple(lp.name for lp in loops)
     result: list[ResolvedScenario] = []
     for index, scenario in enumerate(spec.scenarios):
@@ -282,35 +317,55 @@ def _resolve_scenarios(spec: Spec, plant: Plant, loops: tuple[ResolvedLoop, ...]
         if scenario.type == "reference_step":
             if scenario.loop is None:
                 if len(loops) != 1:
-                    raise spec_error(spec, base + ("loop",), f"required key 'loop' is missing: the spec has "
-                                                            f"{len(loops)} loops ({', '.join(loop_names)}); name one")
+                    raise spec_error(
+                        spec,
+                        base + ("loop",),
+                        f"required key 'loop' is missing: the spec has "
+                        f"{len(loops)} loops ({', '.join(loop_names)}); name one",
+                    )
                 loop = 0
             else:
                 loop = _lookup(spec, base + ("loop",), scenario.loop, loop_names, "loop")
             output = loops[loop].output
-            size = _signal_size(spec, base + ("size",), scenario.size, scenario.size_dimension,
-                                plant.output_units[output],
-                                f"output {plant.output_names[output]!r}")
+            size = _signal_size(
+                spec,
+                base + ("size",),
+                scenario.size,
+                scenario.size_dimension,
+                plant.output_units[output],
+                f"output {plant.output_names[output]!r}",
+            )
             name = scenario.name or f"step-{loop_names[loop]}"
             entry = ResolvedScenario(name, scenario.type, size, loop, None, format_path(base))
         else:
             inp = _lookup(spec, base + ("input",), scenario.input, plant.input_names, "input")
-            size = _signal_size(spec, base + ("size",), scenario.size, scenario.size_dimension,
-                                plant.input_units[inp],
-                                f"input {plant.input_names[inp]!r}")
+            size = _signal_size(
+                spec,
+                base + ("size",),
+                scenario.size,
+                scenario.size_dimension,
+                plant.input_units[inp],
+                f"input {plant.input_names[inp]!r}",
+            )
             name = scenario.name or f"load-{plant.input_names[inp]}"
             entry = ResolvedScenario(name, scenario.type, size, None, inp, format_path(base))
         for other in result:
             if other.name == entry.name:
-                raise spec_error(spec, base + (("name",) if scenario.name else ()),
-                                 f"scenario name {entry.name!r} is used twice (also {other.path}); "
-                                 f"give the scenarios unique names")
+                raise spec_error(
+                    spec,
+                    base + (("name",) if scenario.name else ()),
+                    f"scenario name {entry.name!r} is used twice (also {other.path}); give the scenarios unique names",
+                )
         result.append(entry)
     return tuple(result)
 
 
 def _resolve_requirement(
-    spec: Spec, plant: Plant, loops: tuple[ResolvedLoop, ...], scenarios: tuple[ResolvedScenario, ...], index: int,
+    spec: Spec,
+    plant: Plant,
+    loops: tuple[ResolvedLoop, ...],
+    scenarios: tuple[ResolvedScenario, ...],
+    index: int,
 ) -> ResolvedRequirement:
     requirement = spec.requirements[index]
     base = ("requirements", index)
@@ -333,11 +388,20 @@ def _resolve_requirement(
         loop_indices = tuple(driven[i] for i in inputs)
         units = {plant.input_units[i] for i in inputs}
         if len(units) > 1 and requirement.limit_dimension is not None:
-            raise spec_error(spec, base + ("limit",), f"the inputs have different units ({', '.join(sorted(units))}); "
-                                                      f"give one peak_control requirement per unit")
-        limit = _signal_size(spec, base + ("limit",), limit, requirement.limit_dimension,
-                             next(iter(units)) if units else "",
-                             f"input {plant.input_names[inputs[0]]!r}" if inputs else "the inputs")
+            raise spec_error(
+                spec,
+                base + ("limit",),
+                f"the inputs have different units ({', '.join(sorted(units))}); "
+                f"give one peak_control requirement per unit",
+            )
+        limit = _signal_size(
+            spec,
+            base + ("limit",),
+            limit,
+            requirement.limit_dimension,
+            next(iter(units)) if units else "",
+            f"input {plant.input_names[inputs[0]]!r}" if inputs else "the inputs",
+        )
     elif requirement.loops == "all":
         loop_indices = tuple(range(len(loops)))
     else:
@@ -350,18 +414,25 @@ def _resolve_requirement(
     if requirement.scenarios is not None:
         raw = _raw(spec, base + ("scenarios",))
         for j, name in enumerate(requirement.scenarios):
-            _lookup(spec, base + ("scenarios", j) if isinstance(raw, list) else base + ("scenarios",),
-                    name, names, "scenario")
+            _lookup(
+                spec,
+                base + ("scenarios", j) if isinstance(raw, list) else base + ("scenarios",),
+                name,
+                names,
+                "scenario",
+            )
     return ResolvedRequirement(requirement, limit, loop_indices, inputs, requirement.scenarios, format_path(base))
 
 
 def _resolve_objective(
-    spec: Spec, loops: tuple[ResolvedLoop, ...], scenarios: tuple[ResolvedScenario, ...],
+    spec: Spec,
+    loops: tuple[ResolvedLoop, ...],
+    scenarios: tuple[ResolvedScenario, ...],
 ) -> tuple[dict[str, float], tuple[int, ...] | None]:
     objective = spec.objective
     names = tuple(sc.name for sc in scenarios)
     if objective.scenarios is None:
-        weights = {name: 1.0 for name in names}
+        weights = dict.fromkeys(names, 1.0)
     else:
         raw = _raw(spec, ("objective", "scenarios"))
         for j, name in enumerate(objective.scenarios):
@@ -373,8 +444,13 @@ def _resolve_objective(
         loop_names = tuple(lp.name for lp in loops)
         raw = _raw(spec, ("objective", "loops"))
         objective_loops = tuple(
-            _lookup(spec, ("objective", "loops", j) if isinstance(raw, list) else ("objective", "loops"),
-                    name, loop_names, "loop")
+            _lookup(
+                spec,
+                ("objective", "loops", j) if isinstance(raw, list) else ("objective", "loops"),
+                name,
+                loop_names,
+                "loop",
+            )
             for j, name in enumerate(objective.loops)
         )
     return weights, objective_loops

@@ -78,10 +78,14 @@ def _variation(value: Any) -> dict[str, Any]:
             return {"range": tuple(pair)}
         extra = sorted(str(k) for k in keys - {"relative", "range"})
         hint = did_you_mean(extra[0], ["relative", "range"]) if extra else ""
-        raise issue((extra[0],) if extra else (), f"expected exactly one of the keys 'relative' or 'range', "
-                                                   f"found {sorted(map(str, keys))}{hint}", at_key=bool(extra))
-    raise issue((), f"expected a relative spread such as '20 %' or {{range: [low, high]}} with units, "
-                    f"found {describe(value)}")
+        raise issue(
+            (extra[0],) if extra else (),
+            f"expected exactly one of the keys 'relative' or 'range', found {sorted(map(str, keys))}{hint}",
+            at_key=bool(extra),
+        )
+    raise issue(
+        (), f"expected a relative spread such as '20 %' or {{range: [low, high]}} with units, found {describe(value)}"
+    )
 
 
 def _relative(value: Any, path: tuple) -> float:
@@ -206,29 +210,39 @@ def _catalog(spec: Spec) -> dict[str, _Parameter]:
     kind = spec.plant.kind
     if kind == "fopdt":
         f = spec.plant.fopdt
-        return {name: _Parameter((name,), dim, "s" if dim == "time" else "", (float(getattr(f, name)),))
-                for name, dim in _FOPDT.items()}
+        return {
+            name: _Parameter((name,), dim, "s" if dim == "time" else "", (float(getattr(f, name)),))
+            for name, dim in _FOPDT.items()
+        }
     if kind == "xytheta_stage":
         stage = spec.plant.xytheta_stage
         params = XYThetaParameters().replace(**stage.parameters) if stage.parameters else XYThetaParameters()
         values = params.as_dict()
         units = XYThetaParameters.units()
-        out = {name: _Parameter((name,), dim, units[name], (values[name],))
-               for name, dim in XYThetaParameters.dimensions().items()}
+        out = {
+            name: _Parameter((name,), dim, units[name], (values[name],))
+            for name, dim in XYThetaParameters.dimensions().items()
+        }
         for group, members in _STAGE_GROUPS.items():
             out[group] = _Parameter(members, None, "", tuple(values[m] for m in members))
         for lag, dim in _STAGE_LAGS.items():
             out[lag] = _Parameter((lag,), dim, "s", tuple(getattr(stage.lags, lag)))
         return out
-    raise issue(("robust",), f"robust variations need a plant of kind 'fopdt' or 'xytheta_stage' (named "
-                             f"physical parameters), found {kind!r}; write the models as one of those kinds",
-                at_key=True)
+    raise issue(
+        ("robust",),
+        f"robust variations need a plant of kind 'fopdt' or 'xytheta_stage' (named "
+        f"physical parameters), found {kind!r}; write the models as one of those kinds",
+        at_key=True,
+    )
 
 
 def _absolute(raw: Any, parameter: _Parameter, name: str, path: tuple) -> float:
     if parameter.dimension is None:
-        raise issue(path, f"{name!r} groups parameters of different units; give it a relative spread "
-                          f"such as '10 %', or vary its members one by one ({', '.join(parameter.members)})")
+        raise issue(
+            path,
+            f"{name!r} groups parameters of different units; give it a relative spread "
+            f"such as '10 %', or vary its members one by one ({', '.join(parameter.members)})",
+        )
     try:
         value = to_quantity(raw, parameter.dimension)
     except ValueError as exc:
@@ -261,8 +275,10 @@ def resolve_variations(spec: Spec) -> tuple[Variation, ...]:
             continue
         low, high = (_absolute(v, parameter, name, (*path, "range", i)) for i, v in enumerate(raw["range"]))
         if not low < high:
-            raise issue((*path, "range"), f"expected a range [low, high] with low < high, found "
-                                          f"[{low:g}, {high:g}] {parameter.unit}".rstrip())
+            raise issue(
+                (*path, "range"),
+                f"expected a range [low, high] with low < high, found [{low:g}, {high:g}] {parameter.unit}".rstrip(),
+            )
         out.append(Variation(name, parameter.members, False, low, high, parameter.unit))
     return tuple(out)
 
@@ -325,8 +341,12 @@ def sample_models(spec: Spec) -> tuple[list[ModelSample], list[ModelSample]]:
     models = robust.models
     if isinstance(models, ModelsSpec):
         if not variations:
-            raise issue(("robust", "variations"), "expected parameter variations to sample the models from "
-                                                  "(or give the models as a list of parameter sets)", at_key=True)
+            raise issue(
+                ("robust", "variations"),
+                "expected parameter variations to sample the models from "
+                "(or give the models as a list of parameter sets)",
+                at_key=True,
+            )
         chosen = []
         if models.corners:
             for corner in itertools.product(*[(v.low, v.high) for v in variations]):
@@ -337,19 +357,30 @@ def sample_models(spec: Spec) -> tuple[list[ModelSample], list[ModelSample]]:
     else:
         chosen = _explicit(spec, _catalog(spec))
     if not chosen:
-        raise issue(("robust", "models"), "expected at least one model besides the nominal: set corners: true "
-                                          "or random: N", at_key=True)
+        raise issue(
+            ("robust", "models"),
+            "expected at least one model besides the nominal: set corners: true or random: N",
+            at_key=True,
+        )
     if len(chosen) + 1 > MAX_MODELS:
-        raise issue(("robust", "models"), f"{len(chosen) + 1} optimization models (nominal included) are more than "
-                                          f"{MAX_MODELS}; vary fewer parameters (2^k corners) or set corners: false "
-                                          f"and a number of random models", at_key=True)
+        raise issue(
+            ("robust", "models"),
+            f"{len(chosen) + 1} optimization models (nominal included) are more than "
+            f"{MAX_MODELS}; vary fewer parameters (2^k corners) or set corners: false "
+            f"and a number of random models",
+            at_key=True,
+        )
     monte_carlo: list[ModelSample] = []
     if robust.monte_carlo is not None:
         if not variations:
-            raise issue(("robust", "monte_carlo"), "a Monte Carlo check samples the ranges of 'variations'; "
-                                                   "give variations", at_key=True)
-        monte_carlo = _uniform(variations, np.random.default_rng([robust.monte_carlo.seed, 1]),
-                               robust.monte_carlo.count, "mc")
+            raise issue(
+                ("robust", "monte_carlo"),
+                "a Monte Carlo check samples the ranges of 'variations'; give variations",
+                at_key=True,
+            )
+        monte_carlo = _uniform(
+            variations, np.random.default_rng([robust.monte_carlo.seed, 1]), robust.monte_carlo.count, "mc"
+        )
     return _unique(chosen), monte_carlo
 
 
@@ -385,8 +416,7 @@ def model_spec(spec: Spec, sample: ModelSample) -> Spec:
                     lags[member] = tuple(b * x for b in base) if variation.relative else (x,)
                 else:
                     parameters[member] = nominal[member] * x if variation.relative else x
-        new_stage = stage.model_copy(update={"parameters": parameters,
-                                             "lags": stage.lags.model_copy(update=lags)})
+        new_stage = stage.model_copy(update={"parameters": parameters, "lags": stage.lags.model_copy(update=lags)})
         new_plant = plant.model_copy(update={"xytheta_stage": new_stage})
     copy = spec.model_copy(update={"plant": new_plant})
     return copy
@@ -408,8 +438,9 @@ def build_model_set(spec: Spec) -> ModelSet | None:
         chosen, monte_carlo = sample_models(spec)
     except PydanticCustomError as exc:
         ctx = exc.context or {}
-        raise spec_error(spec, ctx.get("subpath", ("robust",)), ctx.get("message", str(exc)),
-                         at_key=ctx.get("at_key", False)) from None
+        raise spec_error(
+            spec, ctx.get("subpath", ("robust",)), ctx.get("message", str(exc)), at_key=ctx.get("at_key", False)
+        ) from None
 
     def plants(samples: list[ModelSample]) -> tuple[Plant, ...]:
         out = []
@@ -417,12 +448,19 @@ def build_model_set(spec: Spec) -> ModelSet | None:
             try:
                 out.append(build_plant(model_spec(spec, s)))
             except SpecError as exc:
-                raise spec_error(spec, ("robust",), f"model {s.label}: {exc.message if hasattr(exc, 'message') else exc}",
-                                 at_key=True) from exc
+                raise spec_error(
+                    spec,
+                    ("robust",),
+                    f"model {s.label}: {exc.message if hasattr(exc, 'message') else exc}",
+                    at_key=True,
+                ) from exc
         return tuple(out)
 
     return ModelSet(
-        models=plants(chosen), labels=tuple(s.label for s in chosen), objective=spec.robust.objective,
-        monte_carlo=plants(monte_carlo), monte_carlo_labels=tuple(s.label for s in monte_carlo),
+        models=plants(chosen),
+        labels=tuple(s.label for s in chosen),
+        objective=spec.robust.objective,
+        monte_carlo=plants(monte_carlo),
+        monte_carlo_labels=tuple(s.label for s in monte_carlo),
         monte_carlo_seed=spec.robust.monte_carlo.seed if spec.robust.monte_carlo is not None else None,
     )

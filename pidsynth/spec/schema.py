@@ -46,7 +46,12 @@ from pidsynth.spec.reader import Position, YamlDocument, describe, parse_path
 from pidsynth.spec.robust import RobustSpec, sample_models
 
 TIME_DOMAIN_REQUIREMENTS = (
-    "overshoot", "rise_time", "settling_time", "steady_state_error", "peak_control", "coupling",
+    "overshoot",
+    "rise_time",
+    "settling_time",
+    "steady_state_error",
+    "peak_control",
+    "coupling",
 )
 FREQUENCY_DOMAIN_REQUIREMENTS = ("gain_margin", "phase_margin", "ms", "mt", "mimo_ms", "disk_margin")
 #: requirements on the full MIMO loop (see pidsynth.constraints.mimo)
@@ -75,7 +80,9 @@ class DerivativeFilterSpec(Section):
     ratio: Number(gt=0.0, nullable=True) = None
     time_constant: Quantity("time", gt=0.0, nullable=True) = None
     optimize: Boolean = False
-    ratio_range: Annotated[tuple[float, float] | None, BeforeValidator(lambda v: None if v is None else _pair(v))] = None
+    ratio_range: Annotated[tuple[float, float] | None, BeforeValidator(lambda v: None if v is None else _pair(v))] = (
+        None
+    )
 
     @classmethod
     def complete(cls, data: dict[str, Any]) -> dict[str, Any]:
@@ -83,11 +90,13 @@ class DerivativeFilterSpec(Section):
         if "ratio" in data and "time_constant" in data:
             raise issue(("time_constant",), "give either 'ratio' or 'time_constant', not both", at_key=True)
         if data.get("optimize") is True and "time_constant" in data:
-            raise issue(("optimize",), "an optimized filter is set by its ratio N; give 'ratio' (the start) "
-                        "instead of 'time_constant'", at_key=True)
+            raise issue(
+                ("optimize",),
+                "an optimized filter is set by its ratio N; give 'ratio' (the start) instead of 'time_constant'",
+                at_key=True,
+            )
         if data.get("ratio_range") is not None and data.get("optimize") is not True:
-            raise issue(("ratio_range",), "'ratio_range' bounds an optimized filter; add 'optimize: true'",
-                        at_key=True)
+            raise issue(("ratio_range",), "'ratio_range' bounds an optimized filter; add 'optimize: true'", at_key=True)
         if "time_constant" not in data and "ratio" not in data:
             data["ratio"] = 10.0
         return data
@@ -199,14 +208,19 @@ class LoopSpec(Section):
             for gain in GAINS:
                 value = getattr(values, gain)
                 if value not in (None, 0.0) and not present[gain]:
-                    raise issue((section, gain), f"a {self.structure!r} loop has no {gain}; "
-                                                 f"remove it or use structure 'pid'", at_key=True)
+                    raise issue(
+                        (section, gain),
+                        f"a {self.structure!r} loop has no {gain}; remove it or use structure 'pid'",
+                        at_key=True,
+                    )
         if self.bounds is not None and self.fixed is not None:
             for gain in GAINS:
                 bound, value = getattr(self.bounds, gain), getattr(self.fixed, gain)
                 if bound is not None and value is not None and not bound[0] <= value <= bound[1]:
-                    raise issue(("fixed", gain), f"the fixed {gain} = {value:g} lies outside its bounds "
-                                                 f"[{bound[0]:g}, {bound[1]:g}]")
+                    raise issue(
+                        ("fixed", gain),
+                        f"the fixed {gain} = {value:g} lies outside its bounds [{bound[0]:g}, {bound[1]:g}]",
+                    )
         return self
 
 
@@ -242,8 +256,10 @@ class ControllerSpec(Section):
         for index, loop in enumerate(self.loops or ()):
             if loop.name is not None:
                 if loop.name in seen:
-                    raise issue(("loops", index, "name"),
-                                f"duplicate loop name {loop.name!r} (also loop {seen[loop.name]}); names must be unique")
+                    raise issue(
+                        ("loops", index, "name"),
+                        f"duplicate loop name {loop.name!r} (also loop {seen[loop.name]}); names must be unique",
+                    )
                 seen[loop.name] = index
         return self
 
@@ -306,8 +322,7 @@ class ScenarioSpec(Section):
         if self.type == "load_step" and self.loop is not None:
             raise issue(("loop",), "a load_step names the plant 'input' that is disturbed, not a loop", at_key=True)
         if self.type == "reference_step" and self.input is not None:
-            raise issue(("input",), "a reference_step names the 'loop' whose setpoint steps, not an input",
-                        at_key=True)
+            raise issue(("input",), "a reference_step names the 'loop' whose setpoint steps, not an input", at_key=True)
         if self.type == "load_step" and self.input is None:
             raise issue(("input",), "required key 'input' is missing (the plant input that gets the load step)")
         return self
@@ -326,8 +341,10 @@ def _limit(kind: str | None, value: Any) -> float | None:
     if kind in _RATIO_TYPES:
         number = to_quantity(value, "ratio")
         if not isinstance(value, str) and number > 1:
-            raise ValueError(f"expected a fraction (0.05) or a percentage ('5 %'), found {value}; a bare number "
-                             f"is a fraction, so {value} would mean {number * 100:g} %")
+            raise ValueError(
+                f"expected a fraction (0.05) or a percentage ('5 %'), found {value}; a bare number "
+                f"is a fraction, so {value} would mean {number * 100:g} %"
+            )
         if number < 0:
             raise ValueError(f"expected a {kind.replace('_', ' ')} limit >= 0, found {value!r}")
         return number
@@ -346,8 +363,11 @@ def _limit(kind: str | None, value: Any) -> float | None:
             raise ValueError(f"expected a {what} >= 1 (>= 0 dB), found {value!r}; write e.g. 2 or '6 dB'")
         return number
     if kind == "phase_margin":
-        number = math.radians(to_number(value)) if not isinstance(value, str) or _is_plain(value) else \
-            to_quantity(value, "angle")
+        number = (
+            math.radians(to_number(value))
+            if not isinstance(value, str) or _is_plain(value)
+            else to_quantity(value, "angle")
+        )
         if not 0 < number < math.pi:
             raise ValueError(f"expected a phase margin between 0 and 180 deg, found {value!r}")
         return number
@@ -495,8 +515,11 @@ class RequirementSpec(Section):
     def _inputs(cls, value: Any, info: Any) -> Any:
         if value is not None and info.data.get("type") not in (None, "peak_control"):
             raise ValueError("'inputs' applies to peak_control only; other requirements use 'loops'")
-        return None if value is None else _all_or_list(
-            value, what="inputs", item=partial(reference_validator, what="an input"))
+        return (
+            None
+            if value is None
+            else _all_or_list(value, what="inputs", item=partial(reference_validator, what="an input"))
+        )
 
     @field_validator("scenarios", mode="before")
     @classmethod
@@ -504,8 +527,9 @@ class RequirementSpec(Section):
         if value is None:
             return None
         if info.data.get("type") not in (None, *TIME_DOMAIN_REQUIREMENTS):
-            raise ValueError(f"'scenarios' applies to time-domain requirements only "
-                             f"({', '.join(TIME_DOMAIN_REQUIREMENTS)})")
+            raise ValueError(
+                f"'scenarios' applies to time-domain requirements only ({', '.join(TIME_DOMAIN_REQUIREMENTS)})"
+            )
         return list_of(name_validator, value, what="scenario names", min_length=1, unique=True, scalar_ok=True)
 
     @field_validator("band", mode="before")
@@ -536,8 +560,11 @@ class RequirementSpec(Section):
     def _limit_present(self) -> RequirementSpec:
         if self.type == "stability":
             if self.min_decay_rate is None:
-                raise issue(("min_decay_rate",), "required key 'min_decay_rate' is missing: a stability "
-                                                 "requirement needs the minimum decay rate in 1/s (0: just stable)")
+                raise issue(
+                    ("min_decay_rate",),
+                    "required key 'min_decay_rate' is missing: a stability "
+                    "requirement needs the minimum decay rate in 1/s (0: just stable)",
+                )
         else:
             if self.min_decay_rate is not None:
                 raise issue(("min_decay_rate",), "'min_decay_rate' applies to stability only", at_key=True)
@@ -580,7 +607,7 @@ def _objective_scenarios(value: Any) -> dict[str, float] | None:
             result[str(key)] = number
         return result
     names = list_of(name_validator, value, what="scenario names", min_length=1, unique=True)
-    return {name: 1.0 for name in names}
+    return dict.fromkeys(names, 1.0)
 
 
 class ObjectiveSpec(Section):
@@ -604,9 +631,16 @@ class ObjectiveSpec(Section):
 
     type: Choice("iae", "itae", "ise", "itse", "effort", "max_integral_gain") = "iae"
     scenarios: Annotated[dict[str, float] | None, BeforeValidator(_objective_scenarios)] = None
-    loops: Annotated[tuple[str, ...] | None, BeforeValidator(
-        lambda v: None if v is None else list_of(name_validator, v, what="loop names", min_length=1,
-                                                 unique=True, scalar_ok=True))] = None
+    loops: Annotated[
+        tuple[str, ...] | None,
+        BeforeValidator(
+            lambda v: (
+                None
+                if v is None
+                else list_of(name_validator, v, what="loop names", min_length=1, unique=True, scalar_ok=True)
+            )
+        ),
+    ] = None
     effort_weight: Number(ge=0.0) = 0.0
 
 
@@ -641,8 +675,8 @@ class SolverSpec(Section):
     ``max_iterations`` (300), ``time_limit`` (60 s), ``tolerance`` (1e-8), ``frequency_points``
     of the NLP's frequency constraints (120), and ``compile``: ``auto`` (the default: with two loops or more,
     the NLP's simulation and its gain sensitivities run as C compiled at build time when a C
-    compiler is found, about 1.5 s for the stage, once per problem and start in a process), ``never`` (CasADi's unrolled graph, no compiler
-    needed), ``always`` (compile, or fail when no compiler works)."""
+    compiler is found, about 1.5 s for the stage, once per problem and start in a process), ``never``
+    (CasADi's unrolled graph, no compiler needed), ``always`` (compile, or fail when no compiler works)."""
 
     method: Choice("nlp", "convex") = "nlp"
     max_iterations: Integer(ge=1, le=100_000) = 300
@@ -670,9 +704,14 @@ class OutputsSpec(Section):
     default export is skipped, and an explicit one is a spec error.
     """
 
-    export: Annotated[tuple[str, ...], BeforeValidator(partial(
-        list_of, partial(choice_validator, options=EXPORT_FORMATS), what="formats", unique=True,
-        scalar_ok=True))] = ("json",)
+    export: Annotated[
+        tuple[str, ...],
+        BeforeValidator(
+            partial(
+                list_of, partial(choice_validator, options=EXPORT_FORMATS), what="formats", unique=True, scalar_ok=True
+            )
+        ),
+    ] = ("json",)
     report: Boolean = True
 
 
@@ -732,14 +771,23 @@ class Spec(Section):
 
     schema_version: Annotated[int, BeforeValidator(_schema_version)] = Field(1, alias="schema")
     name: Name(nullable=True) = None
-    plant: PlantSpec = Field(description="the plant model, e.g. plant: {expression: \"2*exp(-0.2*s)/(s+1)\"}")
+    plant: PlantSpec = Field(description='the plant model, e.g. plant: {expression: "2*exp(-0.2*s)/(s+1)"}')
     sample_time: Quantity("time", gt=0.0, nullable=True) = None
     controller: ControllerSpec = ControllerSpec()
-    scenarios: Annotated[tuple[ScenarioSpec, ...], BeforeValidator(
-        lambda v: v if isinstance(v, (list, tuple)) else _not_a_list(v, "scenarios"))] | None = None
+    scenarios: (
+        Annotated[
+            tuple[ScenarioSpec, ...],
+            BeforeValidator(lambda v: v if isinstance(v, (list, tuple)) else _not_a_list(v, "scenarios")),
+        ]
+        | None
+    ) = None
     horizon: Quantity("time", gt=0.0, nullable=True) = None
-    requirements: Annotated[tuple[RequirementSpec, ...], BeforeValidator(
-        lambda v: () if v is None else v if isinstance(v, (list, tuple)) else _not_a_list(v, "requirements"))] = ()
+    requirements: Annotated[
+        tuple[RequirementSpec, ...],
+        BeforeValidator(
+            lambda v: () if v is None else v if isinstance(v, (list, tuple)) else _not_a_list(v, "requirements")
+        ),
+    ] = ()
     objective: ObjectiveSpec = ObjectiveSpec()
     start: StartSpec = StartSpec()
     solver: SolverSpec = SolverSpec()
@@ -756,51 +804,70 @@ class Spec(Section):
         for index, scenario in enumerate(self.scenarios or ()):
             if scenario.name is not None:
                 if scenario.name in seen:
-                    raise issue(("scenarios", index, "name"), f"duplicate scenario name {scenario.name!r} "
-                                                             f"(also scenario {seen[scenario.name]}); names must be unique")
+                    raise issue(
+                        ("scenarios", index, "name"),
+                        f"duplicate scenario name {scenario.name!r} "
+                        f"(also scenario {seen[scenario.name]}); names must be unique",
+                    )
                 seen[scenario.name] = index
         dt = self.sample_time
         if self.controller.prewarp is not None:
             if dt is None:
                 raise issue(("controller", "prewarp"), "pre-warping needs a sample_time (discrete controller)")
             if not self.controller.prewarp < math.pi / dt:
-                raise issue(("controller", "prewarp"),
-                            f"expected a pre-warp frequency below the Nyquist frequency pi/dt = "
-                            f"{math.pi / dt:.6g} rad/s, found {self.controller.prewarp:.6g} rad/s")
+                raise issue(
+                    ("controller", "prewarp"),
+                    f"expected a pre-warp frequency below the Nyquist frequency pi/dt = "
+                    f"{math.pi / dt:.6g} rad/s, found {self.controller.prewarp:.6g} rad/s",
+                )
             if self.controller.method != "tustin":
-                raise issue(("controller", "prewarp"), f"pre-warping applies to method 'tustin' only, "
-                                                       f"not {self.controller.method!r}")
+                raise issue(
+                    ("controller", "prewarp"),
+                    f"pre-warping applies to method 'tustin' only, not {self.controller.method!r}",
+                )
         if self.robust is not None:
             sample_models(self)  # names and ranges against the plant kind; raises at the offending key
         if dt is None and self.outputs.export and "export" in self.outputs.model_fields_set:
             # (the default json export is skipped for such a design; an explicit request cannot be met)
-            raise issue(("outputs", "export"), "a continuous-time design (no sample_time) has no recurrence to "
-                                               "export; give the spec a sample_time, or set export: []")
+            raise issue(
+                ("outputs", "export"),
+                "a continuous-time design (no sample_time) has no recurrence to "
+                "export; give the spec a sample_time, or set export: []",
+            )
         if dt is not None and self.horizon is not None and self.horizon < 2 * dt:
-            raise issue(("horizon",), f"expected a horizon of at least two samples ({2 * dt:g} s), "
-                                      f"found {self.horizon:g} s")
+            raise issue(
+                ("horizon",), f"expected a horizon of at least two samples ({2 * dt:g} s), found {self.horizon:g} s"
+            )
         for index, loop in enumerate(self.controller.loops or ()):
             flt = loop.derivative_filter
             if not flt.optimize:
                 continue
             at = ("controller", "loops", index, "derivative_filter")
             if "d" not in loop.structure:
-                raise issue((*at, "optimize"), f"a {loop.structure!r} loop has no derivative term to filter; "
-                                               "remove 'optimize' or use structure pd or pid", at_key=True)
+                raise issue(
+                    (*at, "optimize"),
+                    f"a {loop.structure!r} loop has no derivative term to filter; "
+                    "remove 'optimize' or use structure pd or pid",
+                    at_key=True,
+                )
 
             low, high = flt.ratio_range or DEFAULT_FILTER_RATIO_RANGE
             if not (0 < low < high < math.inf):
                 raise issue((*at, "ratio_range"), f"expected 0 < low < high < .inf, found [{low:g}, {high:g}]")
             if not low <= (flt.ratio or 10.0) <= high:
-                raise issue((*at, "ratio"), f"expected the start ratio within ratio_range [{low:g}, {high:g}], "
-                                            f"found {flt.ratio:g}")
+                raise issue(
+                    (*at, "ratio"),
+                    f"expected the start ratio within ratio_range [{low:g}, {high:g}], found {flt.ratio:g}",
+                )
         if dt is not None and self.controller.method == "forward":
             for index, loop in enumerate(self.controller.loops or ()):
                 tf = loop.derivative_filter.time_constant
                 if "d" in loop.structure and tf is not None and not dt < 2 * tf:
-                    raise issue(("controller", "loops", index, "derivative_filter", "time_constant"),
-                                f"forward Euler makes this filter unstable: it needs sample_time < 2*tf "
-                                f"= {2 * tf:g} s; use method tustin or a larger time_constant")
+                    raise issue(
+                        ("controller", "loops", index, "derivative_filter", "time_constant"),
+                        f"forward Euler makes this filter unstable: it needs sample_time < 2*tf "
+                        f"= {2 * tf:g} s; use method tustin or a larger time_constant",
+                    )
         return self
 
     @property

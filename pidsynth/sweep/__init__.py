@@ -23,8 +23,25 @@ from pidsynth.sweep.schema import Axis, Sweep, load_sweep, locate_field
 from pidsynth.sweep.table import TIMING_COLUMNS, table_columns, table_rows
 
 __all__ = [
-    "TIMING_COLUMNS", "Axis", "BaselineValue", "LoopGains", "PointResult", "RequirementValue", "Sweep",
-    "SweepPoint", "SweepResult", "expand_sweep", "load_sweep", "locate_field", "pareto_mask", "read_done",
-    "render_sweep_report", "run_point", "run_sweep", "spec_hash", "table_columns", "table_rows",
+    "TIMING_COLUMNS",
+    "Axis",
+    "BaselineValue",
+    "LoopGains",
+    "PointResult",
+    "RequirementValue",
+    "Sweep",
+    "SweepPoint",
+    "SweepResult",
+    "expand_sweep",
+    "load_sweep",
+    "locate_field",
+    "pareto_mask",
+    "read_done",
+    "render_sweep_report",
+    "run_point",
+    "run_sweep",
+    "spec_hash",
+    "table_columns",
+    "table_rows",
     "write_sweep_report",
 ]

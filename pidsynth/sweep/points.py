@@ -176,15 +176,25 @@ def _requirement_values(problem: Any, rows: Any) -> tuple[RequirementValue, ...]
             key += f"/{r.loop}"
         if several_scenarios and r.scenario:
             key += f"/{r.scenario}"
-        values.append(RequirementValue(
-            key=key, name=r.name, type=req.kind, loop=r.loop, scenario=r.scenario, unit=req.unit,
-            limit=_number(req.to_display(r.limit)), measured=_number(req.to_display(r.measured)), met=bool(r.met),
-        ))
+        values.append(
+            RequirementValue(
+                key=key,
+                name=r.name,
+                type=req.kind,
+                loop=r.loop,
+                scenario=r.scenario,
+                unit=req.unit,
+                limit=_number(req.to_display(r.limit)),
+                measured=_number(req.to_display(r.measured)),
+                met=bool(r.met),
+            )
+        )
     return tuple(values)
 
 
-def run_point(spec: Any, *, index: int = 0, base: str = "", values: dict[str, Any] | None = None,
-              spec_hash: str | None = None) -> PointResult:
+def run_point(
+    spec: Any, *, index: int = 0, base: str = "", values: dict[str, Any] | None = None, spec_hash: str | None = None
+) -> PointResult:
     """Synthesize and verify one point's spec; never raises.
 
     Parameters
@@ -208,22 +218,44 @@ def run_point(spec: Any, *, index: int = 0, base: str = "", values: dict[str, An
         result = run_spec(spec)
         problem = result.problem
         baselines = tuple(
-            BaselineValue(rule=b.rule, objective=_number(b.verdict.objective), met=bool(b.verdict.met),
-                          requirements=_requirement_values(problem, b.verdict.requirements))
+            BaselineValue(
+                rule=b.rule,
+                objective=_number(b.verdict.objective),
+                met=bool(b.verdict.met),
+                requirements=_requirement_values(problem, b.verdict.requirements),
+            )
             for b in result.baselines
         )
-        gains = tuple(LoopGains(lp.name, float(g.kp), float(g.ki), float(g.kd), float(g.tf))
-                      for lp, g in zip(problem.loops, result.gains))
-        return PointResult(
-            index=index, base=base, values=values, spec_hash=digest, status=str(result.status),
-            objective=_number(result.verdict.objective), objective_type=problem.objective.kind.value,
-            requirements=_requirement_values(problem, result.verdict.requirements), baselines=baselines,
-            gains=gains, solve_time_s=_number(result.solver.solve_time_s),
-            time_s=time.perf_counter() - started, worker=worker,
+        gains = tuple(
+            LoopGains(lp.name, float(g.kp), float(g.ki), float(g.kd), float(g.tf))
+            for lp, g in zip(problem.loops, result.gains)
         )
-    except Exception as exc:  # noqa: BLE001 -- a failed point is recorded, the sweep goes on
-        return PointResult(index=index, base=base, values=values, spec_hash=digest, status="failed",
-                           time_s=time.perf_counter() - started, error=_error_text(exc), worker=worker)
+        return PointResult(
+            index=index,
+            base=base,
+            values=values,
+            spec_hash=digest,
+            status=str(result.status),
+            objective=_number(result.verdict.objective),
+            objective_type=problem.objective.kind.value,
+            requirements=_requirement_values(problem, result.verdict.requirements),
+            baselines=baselines,
+            gains=gains,
+            solve_time_s=_number(result.solver.solve_time_s),
+            time_s=time.perf_counter() - started,
+            worker=worker,
+        )
+    except Exception as exc:
+        return PointResult(
+            index=index,
+            base=base,
+            values=values,
+            spec_hash=digest,
+            status="failed",
+            time_s=time.perf_counter() - started,
+            error=_error_text(exc),
+            worker=worker,
+        )
 
 
 def _error_text(exc: BaseException) -> str:
@@ -239,9 +271,10 @@ def run_job(job: tuple[str, int, str, dict[str, Any], str]) -> PointResult:
     text, index, base, values, digest = job
     try:
         spec = parse_spec(text, source=f"{base} (point {index})")
-    except Exception as exc:  # noqa: BLE001
-        return PointResult(index=index, base=base, values=dict(values), spec_hash=digest, status="failed",
-                           error=_error_text(exc))
+    except Exception as exc:
+        return PointResult(
+            index=index, base=base, values=dict(values), spec_hash=digest, status="failed", error=_error_text(exc)
+        )
     return run_point(spec, index=index, base=base, values=values, spec_hash=digest)
 
 
@@ -251,38 +284,84 @@ def _decode(value: Any) -> float | None:
 
 
 def _requirement_dict(r: RequirementValue) -> dict[str, Any]:
-    return {"key": r.key, "name": r.name, "type": r.type, "loop": r.loop, "scenario": r.scenario, "unit": r.unit,
-            "limit": encode_float(r.limit), "measured": encode_float(r.measured), "met": r.met}
+    return {
+        "key": r.key,
+        "name": r.name,
+        "type": r.type,
+        "loop": r.loop,
+        "scenario": r.scenario,
+        "unit": r.unit,
+        "limit": encode_float(r.limit),
+        "measured": encode_float(r.measured),
+        "met": r.met,
+    }
 
 
 def _requirement_from(d: dict[str, Any]) -> RequirementValue:
-    return RequirementValue(key=d["key"], name=d["name"], type=d["type"], loop=d["loop"], scenario=d["scenario"],
-                            unit=d["unit"], limit=_decode(d["limit"]), measured=_decode(d["measured"]),
-                            met=bool(d["met"]))
+    return RequirementValue(
+        key=d["key"],
+        name=d["name"],
+        type=d["type"],
+        loop=d["loop"],
+        scenario=d["scenario"],
+        unit=d["unit"],
+        limit=_decode(d["limit"]),
+        measured=_decode(d["measured"]),
+        met=bool(d["met"]),
+    )
 
 
 def point_to_dict(point: PointResult) -> dict[str, Any]:
     """A JSON-ready record of a point (infinities as ``"inf"``)."""
     return {
-        "index": point.index, "base": point.base, "values": point.values, "spec_hash": point.spec_hash,
-        "status": point.status, "objective": encode_float(point.objective), "objective_type": point.objective_type,
+        "index": point.index,
+        "base": point.base,
+        "values": point.values,
+        "spec_hash": point.spec_hash,
+        "status": point.status,
+        "objective": encode_float(point.objective),
+        "objective_type": point.objective_type,
         "requirements": [_requirement_dict(r) for r in point.requirements],
-        "baselines": [{"rule": b.rule, "objective": encode_float(b.objective), "met": b.met,
-                       "requirements": [_requirement_dict(r) for r in b.requirements]} for b in point.baselines],
+        "baselines": [
+            {
+                "rule": b.rule,
+                "objective": encode_float(b.objective),
+                "met": b.met,
+                "requirements": [_requirement_dict(r) for r in b.requirements],
+            }
+            for b in point.baselines
+        ],
         "gains": [{"loop": g.loop, "kp": g.kp, "ki": g.ki, "kd": g.kd, "tf": g.tf} for g in point.gains],
-        "solve_time_s": point.solve_time_s, "time_s": point.time_s, "error": point.error, "worker": point.worker,
+        "solve_time_s": point.solve_time_s,
+        "time_s": point.time_s,
+        "error": point.error,
+        "worker": point.worker,
     }
 
 
 def point_from_dict(d: dict[str, Any]) -> PointResult:
     """The inverse of :func:`point_to_dict`."""
     return PointResult(
-        index=int(d["index"]), base=d["base"], values=dict(d["values"]), spec_hash=d["spec_hash"],
-        status=d["status"], objective=_decode(d["objective"]), objective_type=d.get("objective_type"),
+        index=int(d["index"]),
+        base=d["base"],
+        values=dict(d["values"]),
+        spec_hash=d["spec_hash"],
+        status=d["status"],
+        objective=_decode(d["objective"]),
+        objective_type=d.get("objective_type"),
         requirements=tuple(_requirement_from(r) for r in d["requirements"]),
-        baselines=tuple(BaselineValue(b["rule"], _decode(b["objective"]), bool(b["met"]),
-                                      tuple(_requirement_from(r) for r in b["requirements"]))
-                        for b in d["baselines"]),
+        baselines=tuple(
+            BaselineValue(
+                b["rule"],
+                _decode(b["objective"]),
+                bool(b["met"]),
+                tuple(_requirement_from(r) for r in b["requirements"]),
+            )
+            for b in d["baselines"]
+        ),
         gains=tuple(LoopGains(g["loop"], g["kp"], g["ki"], g["kd"], g["tf"]) for g in d["gains"]),
-        solve_time_s=d.get("solve_time_s"), time_s=d.get("time_s"), error=d.get("error"), worker=d.get("worker"),
+        solve_time_s=d.get("solve_time_s"),
+        time_s=d.get("time_s"),
+        error=d.get("error"),
+        worker=d.get("worker"),
     )

@@ -34,8 +34,9 @@ _DOMINATED = "#b8bec6"
 _MAX_DEFAULT_PAIRS = 4
 
 
-def pareto_mask(xs: Sequence[float], ys: Sequence[float], *, maximize_x: bool = False,
-                maximize_y: bool = False) -> list[bool]:
+def pareto_mask(
+    xs: Sequence[float], ys: Sequence[float], *, maximize_x: bool = False, maximize_y: bool = False
+) -> list[bool]:
     """Which points are non-dominated (no other point is at least as good in both and better in one).
 
     Parameters
@@ -81,8 +82,12 @@ def default_pairs(sweep: Sweep, points: Sequence[PointResult]) -> list[tuple[str
     swept_names = set()
     for (_label, spec), fields in zip(sweep.bases, sweep.fields):
         for field_path in fields:
-            if (len(field_path) >= 2 and field_path[0] == "requirements" and isinstance(field_path[1], int)
-                    and field_path[1] < len(spec.requirements)):
+            if (
+                len(field_path) >= 2
+                and field_path[0] == "requirements"
+                and isinstance(field_path[1], int)
+                and field_path[1] < len(spec.requirements)
+            ):
                 swept_names.add(spec.requirements[field_path[1]].label)
     by_name = {r.key: r.name for p in points for r in p.requirements}
     chosen = [k for k in keys if by_name.get(k) in swept_names]
@@ -106,30 +111,58 @@ def _pareto_figure(points: Sequence[PointResult], x: str, y: str) -> dict[str, A
     fig.subplots_adjust(bottom=1.3 / 4.4)
     rules = list(dict.fromkeys(b.rule for p in points for b in p.baselines))
     for j, rule in enumerate(rules):
-        pairs = [(baseline_metric(b, x), baseline_metric(b, y)) for p in finished for b in p.baselines
-                 if b.rule == rule]
+        pairs = [
+            (baseline_metric(b, x), baseline_metric(b, y)) for p in finished for b in p.baselines if b.rule == rule
+        ]
         pairs = [(a, b) for a, b in pairs if _finite(a) and _finite(b)]
         if pairs:
-            ax.scatter([a for a, _ in pairs], [b for _, b in pairs], marker="x", s=28, linewidths=1.1,
-                       color=baseline_colour(j), alpha=0.8, zorder=2, label=f"rule: {rule}")
+            ax.scatter(
+                [a for a, _ in pairs],
+                [b for _, b in pairs],
+                marker="x",
+                s=28,
+                linewidths=1.1,
+                color=baseline_colour(j),
+                alpha=0.8,
+                zorder=2,
+                label=f"rule: {rule}",
+            )
     dominated = [(a, b, p) for a, b, p, m in zip(xs, ys, finished, mask) if not m]
     front = sorted(((a, b, p) for a, b, p, m in zip(xs, ys, finished, mask) if m), key=lambda t: t[0])
     if dominated:
-        ax.scatter([a for a, _, _ in dominated], [b for _, b, _ in dominated], s=26, color=_DOMINATED, zorder=3,
-                   label="dominated")
+        ax.scatter(
+            [a for a, _, _ in dominated],
+            [b for _, b, _ in dominated],
+            s=26,
+            color=_DOMINATED,
+            zorder=3,
+            label="dominated",
+        )
     if front:
-        ax.plot([a for a, _, _ in front], [b for _, b, _ in front], color=OPTIMUM_COLOUR, linewidth=1.4,
-                zorder=4, label="Pareto front")
+        ax.plot(
+            [a for a, _, _ in front],
+            [b for _, b, _ in front],
+            color=OPTIMUM_COLOUR,
+            linewidth=1.4,
+            zorder=4,
+            label="Pareto front",
+        )
         met = [(a, b) for a, b, p in front if p.status == "met"]
         unmet = [(a, b) for a, b, p in front if p.status != "met"]
         if met:
             ax.scatter([a for a, _ in met], [b for _, b in met], s=34, color=OPTIMUM_COLOUR, zorder=5)
         if unmet:
-            ax.scatter([a for a, _ in unmet], [b for _, b in unmet], s=34, facecolors="none",
-                       edgecolors=OPTIMUM_COLOUR, zorder=5, label="not met")
+            ax.scatter(
+                [a for a, _ in unmet],
+                [b for _, b in unmet],
+                s=34,
+                facecolors="none",
+                edgecolors=OPTIMUM_COLOUR,
+                zorder=5,
+                label="not met",
+            )
     for a, b, p in front:
-        ax.annotate(str(p.index), (a, b), textcoords="offset points", xytext=(4, 4), fontsize=7,
-                    color=OPTIMUM_COLOUR)
+        ax.annotate(str(p.index), (a, b), textcoords="offset points", xytext=(4, 4), fontsize=7, color=OPTIMUM_COLOUR)
 
     def label(key: str, maximize: bool) -> str:
         unit = _unit(points, key)
@@ -142,8 +175,7 @@ def _pareto_figure(points: Sequence[PointResult], x: str, y: str) -> dict[str, A
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=4, fontsize=7, frameon=False)
     title = f"{y} against {x}"
     svg = to_svg(fig, title)
-    return {"x": x, "y": y, "title": title, "svg": svg, "front": [p.index for _, _, p in front],
-            "shown": len(finished)}
+    return {"x": x, "y": y, "title": title, "svg": svg, "front": [p.index for _, _, p in front], "shown": len(finished)}
 
 
 def _stylesheet() -> str:
@@ -173,7 +205,8 @@ _TEMPLATE = """<!DOCTYPE html>
   <p class="muted">pidsynth {{ version }} · {{ points | length }} point{{ "s" if points | length != 1 }} ({{ mode }})
     · {{ finished }} with a verified design, {{ met }} meeting every requirement, {{ failed }} failed.
     Every value is re-measured by the independent verifier of each run.</p>
-  <nav aria-label="sections"><ol><li><a href="#pareto">1. Pareto fronts</a></li><li><a href="#points">2. All points</a></li></ol></nav>
+  <nav aria-label="sections"><ol><li><a href="#pareto">1. Pareto fronts</a></li>
+    <li><a href="#points">2. All points</a></li></ol></nav>
 </header>
 <section id="pareto">
 <h2>1. Pareto fronts</h2>
@@ -192,14 +225,16 @@ _TEMPLATE = """<!DOCTYPE html>
 <h2>2. All points</h2>
 <div class="wide"><table class="points">
 <thead><tr><th>point</th>{% if several_bases %}<th>spec</th>{% endif %}{% for s in swept %}<th>{{ s }}</th>{% endfor %}
-<th>status</th><th>objective{% if objective_kind %} ({{ objective_kind }}){% endif %}</th>{% for k in keys %}<th>{{ k.key }}{% if k.unit %} [{{ k.unit }}]{% endif %}</th>{% endfor %}
+<th>status</th><th>objective{% if objective_kind %} ({{ objective_kind }}){% endif %}</th>
+{% for k in keys %}<th>{{ k.key }}{% if k.unit %} [{{ k.unit }}]{% endif %}</th>{% endfor %}
 <th>solve time [s]</th><th>error</th></tr></thead>
 <tbody>
 {% for row in rows %}
 <tr class="{{ 'failrow' if row.failed else '' }}" data-point="{{ row.index }}">
 <td class="num">{{ row.index }}</td>{% if several_bases %}<td>{{ row.base }}</td>{% endif %}
 {% for v in row.swept %}<td class="num">{{ v }}</td>{% endfor %}
-<td class="{{ 'pass' if row.status == 'met' else 'fail' }}">{{ row.status }}</td><td class="num">{{ row.objective }}</td>
+<td class="{{ 'pass' if row.status == 'met' else 'fail' }}">{{ row.status }}</td>
+<td class="num">{{ row.objective }}</td>
 {% for c in row.cells %}<td class="num {{ c.cls }}">{{ c.text }}</td>{% endfor %}
 <td class="num">{{ row.solve_time }}</td><td class="muted">{{ row.error }}</td></tr>
 {% endfor %}
@@ -216,7 +251,6 @@ def render_sweep_report(sweep: Sweep, points: Sequence[PointResult]) -> str:
     """The sweep report as one self-contained HTML document."""
     import jinja2
 
-
     pairs = list(sweep.pareto) or default_pairs(sweep, points)
     figures = [_pareto_figure(points, x, y) for x, y in pairs]
     keys = []
@@ -230,24 +264,44 @@ def render_sweep_report(sweep: Sweep, points: Sequence[PointResult]) -> str:
         cells = []
         for k in keys:
             r = by_key.get(k["key"])
-            cells.append({"text": format_number(r.measured) if r else "–",
-                          "cls": "" if r is None else ("cell-pass" if r.met else "cell-fail")})
-        rows.append({
-            "index": p.index, "base": p.base, "swept": [str(p.values.get(a.path, "")) for a in sweep.axes],
-            "status": p.status, "objective": format_number(p.objective), "cells": cells,
-            "solve_time": format_number(p.solve_time_s, 3), "error": p.error or "", "failed": not p.finished,
-        })
+            cells.append(
+                {
+                    "text": format_number(r.measured) if r else "–",
+                    "cls": "" if r is None else ("cell-pass" if r.met else "cell-fail"),
+                }
+            )
+        rows.append(
+            {
+                "index": p.index,
+                "base": p.base,
+                "swept": [str(p.values.get(a.path, "")) for a in sweep.axes],
+                "status": p.status,
+                "objective": format_number(p.objective),
+                "cells": cells,
+                "solve_time": format_number(p.solve_time_s, 3),
+                "error": p.error or "",
+                "failed": not p.finished,
+            }
+        )
     try:
         version = package_version("pidsynth")
-    except Exception:  # noqa: BLE001 -- not installed: the report still renders
+    except Exception:
         version = ""
-    env = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined, trim_blocks=True,
-                             lstrip_blocks=True)
+    env = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True)
     return env.from_string(_TEMPLATE).render(
-        title=f"pidsynth sweep: {sweep.name}", version=version, css=_stylesheet(), mode=sweep.mode,
-        points=points, finished=sum(p.finished for p in points), met=sum(p.status == "met" for p in points),
-        failed=sum(not p.finished for p in points), figures=figures, swept=[a.path for a in sweep.axes],
-        several_bases=len(sweep.bases) > 1, keys=keys, rows=rows,
+        title=f"pidsynth sweep: {sweep.name}",
+        version=version,
+        css=_stylesheet(),
+        mode=sweep.mode,
+        points=points,
+        finished=sum(p.finished for p in points),
+        met=sum(p.status == "met" for p in points),
+        failed=sum(not p.finished for p in points),
+        figures=figures,
+        swept=[a.path for a in sweep.axes],
+        several_bases=len(sweep.bases) > 1,
+        keys=keys,
+        rows=rows,
         objective_kind="/".join(sorted({p.objective_type for p in points if p.objective_type})),
     )
 

@@ -130,7 +130,7 @@ def _pool(jobs: list[tuple], workers: int) -> Iterator[PointResult]:
     # otherwise start a thread per core (measured: no speed-up at all with 2 workers on 2 cores). A
     # spawned worker reads its environment at start-up, which happens during the submits below.
     saved = {key: os.environ.get(key) for key in _BLAS_THREADS}
-    os.environ.update({key: "1" for key in _BLAS_THREADS})
+    os.environ.update(dict.fromkeys(_BLAS_THREADS, "1"))
     try:
         with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
             futures = [pool.submit(run_job, job) for job in jobs]
@@ -157,8 +157,7 @@ def _dask(jobs: list[tuple], scheduler: str, workers: int) -> Iterator[PointResu
 
     cluster = None
     if scheduler == "local":
-        cluster = LocalCluster(n_workers=max(workers, 1), threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+        cluster = LocalCluster(n_workers=max(workers, 1), threads_per_worker=1, processes=True, dashboard_address=None)
         client = Client(cluster)
     else:
         client = Client(scheduler, timeout="30s")
@@ -174,8 +173,9 @@ def _dask(jobs: list[tuple], scheduler: str, workers: int) -> Iterator[PointResu
 
 def _engine(jobs: list[tuple], workers: int, scheduler: str | None) -> Iterable[PointResult]:
     if scheduler is not None and scheduler != "local" and "://" not in scheduler:
-        raise NotApplicableError(f"--scheduler: expected 'local' or a Dask scheduler address such as "
-                                 f"tcp://HOST:8786, found {scheduler!r}")
+        raise NotApplicableError(
+            f"--scheduler: expected 'local' or a Dask scheduler address such as tcp://HOST:8786, found {scheduler!r}"
+        )
     if workers < 1:
         raise NotApplicableError(f"--workers: expected at least 1 worker, found {workers}")
     if not jobs:
@@ -188,12 +188,21 @@ def _engine(jobs: list[tuple], workers: int, scheduler: str | None) -> Iterable[
 
 
 def _save(out_dir: Path, point: PointResult) -> None:
-    write_atomic(out_dir / "points" / f"{point.spec_hash}.json",
-                 json.dumps(point_to_dict(point), indent=1, allow_nan=False) + "\n")
+    write_atomic(
+        out_dir / "points" / f"{point.spec_hash}.json",
+        json.dumps(point_to_dict(point), indent=1, allow_nan=False) + "\n",
+    )
 
 
-def run_sweep(sweep: Sweep, out_dir: str | Path, *, workers: int = 1, scheduler: str | None = None,
-              progress: Progress | None = None, report: bool = True) -> SweepResult:
+def run_sweep(
+    sweep: Sweep,
+    out_dir: str | Path,
+    *,
+    workers: int = 1,
+    scheduler: str | None = None,
+    progress: Progress | None = None,
+    report: bool = True,
+) -> SweepResult:
     """Run every point not yet done in ``out_dir`` and write the table and report.
 
     Parameters
@@ -227,11 +236,18 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, *, workers: int = 1, scheduler:
     skipped = 0
     for point in points:
         if point.error is not None:
-            results[point.index] = PointResult(index=point.index, base=point.base, values=point.values,
-                                               spec_hash=point.spec_hash, status="failed", error=point.error)
+            results[point.index] = PointResult(
+                index=point.index,
+                base=point.base,
+                values=point.values,
+                spec_hash=point.spec_hash,
+                status="failed",
+                error=point.error,
+            )
         elif point.spec_hash in done:
-            results[point.index] = replace(done[point.spec_hash], index=point.index, base=point.base,
-                                           values=point.values)
+            results[point.index] = replace(
+                done[point.spec_hash], index=point.index, base=point.base, values=point.values
+            )
             skipped += 1
         else:
             jobs_by_hash.setdefault(point.spec_hash, []).append(point)
@@ -253,8 +269,9 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, *, workers: int = 1, scheduler:
             count += 1
             objective = f", objective {result.objective:.6g}" if result.objective is not None else ""
             error = f": {result.error}" if result.error else ""
-            say(f"[{count}/{total}] point {twin.index}: {result.status}{objective} in {result.time_s or 0:.2f} s"
-                f"{error}")
+            say(
+                f"[{count}/{total}] point {twin.index}: {result.status}{objective} in {result.time_s or 0:.2f} s{error}"
+            )
     ordered = tuple(results[i] for i in sorted(results))
     swept = [axis.path for axis in sweep.axes]
     columns = table_columns(ordered, swept)

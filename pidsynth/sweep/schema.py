@@ -168,8 +168,11 @@ def _axis(path: str, value: Any) -> Axis:
         raise issue(("range",), f"expected [low, high], found {describe(ends)}")
     (low, dim_low), (high, dim_high) = _range_end(ends[0], 0), _range_end(ends[1], 1)
     if dim_low != dim_high:
-        raise issue(("range", 1), f"both ends need the same kind of unit: {ends[0]!r} is "
-                                  f"{dim_low or 'a bare number'}, {ends[1]!r} is {dim_high or 'a bare number'}")
+        raise issue(
+            ("range", 1),
+            f"both ends need the same kind of unit: {ends[0]!r} is "
+            f"{dim_low or 'a bare number'}, {ends[1]!r} is {dim_high or 'a bare number'}",
+        )
     if not (math.isfinite(low) and math.isfinite(high)) or not low <= high:
         raise issue(("range",), f"expected finite ends with low <= high, found [{ends[0]}, {ends[1]}]")
     samples = value.get("samples")
@@ -193,8 +196,11 @@ def _axes(value: Any) -> dict[str, Axis]:
     if value is None:
         return {}
     if not isinstance(value, dict):
-        raise issue((), f"expected a mapping of field paths to values, e.g. "
-                        f"'requirements.ms.limit: [1.2, 1.4]', found {describe(value)}")
+        raise issue(
+            (),
+            f"expected a mapping of field paths to values, e.g. "
+            f"'requirements.ms.limit: [1.2, 1.4]', found {describe(value)}",
+        )
     result = {}
     for key, axis in value.items():
         try:
@@ -221,8 +227,12 @@ class RandomSampling:
 
 
 def _whole(value: Any, key: str, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or (
-            isinstance(value, float) and not value.is_integer()) or value < low:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float))
+        or (isinstance(value, float) and not value.is_integer())
+        or value < low
+    ):
         raise issue(("random", key), f"expected a whole number >= {low}, found {describe(value)}")
     return int(value)
 
@@ -240,15 +250,19 @@ def _mode(value: Any) -> Any:
         raise issue((), f"expected {choices}, found {describe(value)}")
     for key in value:
         if key != "random":
-            raise issue((key,), f"unknown key {key!r}{did_you_mean(str(key), ['random'])}; expected {choices}",
-                        at_key=True)
+            raise issue(
+                (key,), f"unknown key {key!r}{did_you_mean(str(key), ['random'])}; expected {choices}", at_key=True
+            )
     inner = value.get("random")
     if not isinstance(inner, dict):
         raise issue(("random",), f"expected {{samples: n, seed: s}}, found {describe(inner)}")
     for key in inner:
         if key not in ("samples", "seed"):
-            raise issue(("random", key), f"unknown key {key!r}{did_you_mean(str(key), ['samples', 'seed'])}; "
-                                         "expected samples, seed", at_key=True)
+            raise issue(
+                ("random", key),
+                f"unknown key {key!r}{did_you_mean(str(key), ['samples', 'seed'])}; expected samples, seed",
+                at_key=True,
+            )
     if "samples" not in inner:
         raise issue(("random",), "required key 'samples' is missing (the number of random points)")
     return RandomSampling(_whole(inner["samples"], "samples", 1), _whole(inner.get("seed", 0), "seed", 0))
@@ -259,10 +273,15 @@ def _pairs(value: Any) -> tuple[tuple[str, str], ...]:
         raise issue((), f"expected a list of [x, y] pairs, e.g. [[objective, ms]], found {describe(value)}")
     pairs = []
     for index, pair in enumerate(value):
-        if (not isinstance(pair, (list, tuple)) or len(pair) != 2
-                or not all(isinstance(v, str) and v.strip() for v in pair)):
-            raise issue((index,), f"expected a pair [x, y] of metric names (objective or a requirement "
-                                  f"name), found {describe(pair)}")
+        if (
+            not isinstance(pair, (list, tuple))
+            or len(pair) != 2
+            or not all(isinstance(v, str) and v.strip() for v in pair)
+        ):
+            raise issue(
+                (index,),
+                f"expected a pair [x, y] of metric names (objective or a requirement name), found {describe(pair)}",
+            )
         pairs.append((pair[0].strip(), pair[1].strip()))
     return tuple(pairs)
 
@@ -295,18 +314,27 @@ class SweepFile(Section):
     def _consistent(self) -> SweepFile:
         if (self.base is None) == (self.specs is None):
             key = "specs" if self.base is not None else "base"
-            raise issue((key,), "give either 'base' (one spec file) or 'specs' (a folder of specs), not both"
-                        if self.base is not None else "required key 'base' is missing (the spec file to sweep; "
-                        "or 'specs' for a folder of specs)", at_key=self.base is not None)
+            raise issue(
+                (key,),
+                "give either 'base' (one spec file) or 'specs' (a folder of specs), not both"
+                if self.base is not None
+                else "required key 'base' is missing (the spec file to sweep; or 'specs' for a folder of specs)",
+                at_key=self.base is not None,
+            )
         if self.base is not None and not self.sweep:
-            raise issue(("sweep",), "required key 'sweep' is missing: which fields to sweep, e.g. "
-                                    "'requirements.ms.limit: [1.2, 1.4]'")
+            raise issue(
+                ("sweep",),
+                "required key 'sweep' is missing: which fields to sweep, e.g. 'requirements.ms.limit: [1.2, 1.4]'",
+            )
         random = isinstance(self.mode, RandomSampling)
         for key, axis in self.sweep.items():
             if axis.is_range and random and axis.samples is not None:
-                raise issue(("sweep", key, "samples"), "in random mode a range is sampled uniformly; the number "
-                                                       "of points is mode.random.samples -- remove 'samples'",
-                            at_key=True)
+                raise issue(
+                    ("sweep", key, "samples"),
+                    "in random mode a range is sampled uniformly; the number "
+                    "of points is mode.random.samples -- remove 'samples'",
+                    at_key=True,
+                )
             if axis.is_range and not random and axis.samples is None:
                 raise issue(("sweep", key), "required key 'samples' is missing (how many values of the range)")
         if self.mode == "zip" and self.sweep:
@@ -314,9 +342,13 @@ class SweepFile(Section):
             first = next(iter(lengths))
             for key, length in lengths.items():
                 if length != lengths[first]:
-                    raise issue(("sweep", key), f"zip mode pairs the i-th values: {key} has {length} values but "
-                                                f"{first} has {lengths[first]}; give every key the same number "
-                                                f"or use mode grid", at_key=True)
+                    raise issue(
+                        ("sweep", key),
+                        f"zip mode pairs the i-th values: {key} has {length} values but "
+                        f"{first} has {lengths[first]}; give every key the same number "
+                        f"or use mode grid",
+                        at_key=True,
+                    )
         return self
 
 
@@ -386,8 +418,9 @@ def load_sweep(path: str | Path) -> Sweep:
     else:
         directory = folder / model.specs
         if not directory.is_dir():
-            raise document.error(("specs",), f"expected a folder of spec files, found no folder {model.specs!r} "
-                                             f"next to the sweep file")
+            raise document.error(
+                ("specs",), f"expected a folder of spec files, found no folder {model.specs!r} next to the sweep file"
+            )
         files = sorted(p for p in directory.iterdir() if p.suffix in (".yaml", ".yml") and p.is_file())
         if not files:
             raise document.error(("specs",), f"the folder {model.specs!r} holds no .yaml spec file")
@@ -405,16 +438,22 @@ def load_sweep(path: str | Path) -> Sweep:
     _check_keys_exist(document, model, bases, fields)
     random = model.mode if isinstance(model.mode, RandomSampling) else None
     return Sweep(
-        source=document.source, name=model.name or Path(document.source).stem.removesuffix(".sweep"),
-        bases=tuple(bases), axes=tuple(model.sweep.values()), fields=tuple(fields),
+        source=document.source,
+        name=model.name or Path(document.source).stem.removesuffix(".sweep"),
+        bases=tuple(bases),
+        axes=tuple(model.sweep.values()),
+        fields=tuple(fields),
         mode="random" if random else str(model.mode),
-        samples=random.samples if random else None, seed=random.seed if random else None,
-        pareto=model.report.pareto, warm_start=bool(model.warm_start),
+        samples=random.samples if random else None,
+        seed=random.seed if random else None,
+        pareto=model.report.pareto,
+        warm_start=bool(model.warm_start),
     )
 
 
-def _check_keys_exist(document: YamlDocument, model: SweepFile, bases: list[tuple[str, Any]],
-                      fields: list[tuple[FieldPath, ...]]) -> None:
+def _check_keys_exist(
+    document: YamlDocument, model: SweepFile, bases: list[tuple[str, Any]], fields: list[tuple[FieldPath, ...]]
+) -> None:
     """A new last key must be one the spec accepts: a dry run with each axis' first value."""
     for (label, spec), located in zip(bases, fields):
         for axis, field_path in zip(model.sweep.values(), located):
@@ -445,23 +484,25 @@ def locate_field(data: Any, path: str) -> FieldPath:
         last = depth == len(elements) - 1
         if isinstance(node, dict):
             if isinstance(element, int):
-                raise ValueError(  # noqa: TRY004 -- a wrong path is bad input (SpecError), not a type error
-                    f"{here} is a mapping, not a list; use a key ({_keys(node)}), not [{element}]")
+                raise ValueError(f"{here} is a mapping, not a list; use a key ({_keys(node)}), not [{element}]")
             if element not in node and not last:
-                raise ValueError(f"no key {element!r} under {here}{did_you_mean(element, list(node))}; "
-                                 f"the keys there are {_keys(node)}")
+                raise ValueError(
+                    f"no key {element!r} under {here}{did_you_mean(element, list(node))}; "
+                    f"the keys there are {_keys(node)}"
+                )
             concrete.append(element)
             node = node.get(element)
         elif isinstance(node, list):
             index = element if isinstance(element, int) else _find_item(node, element, here)
             if not 0 <= index < len(node):
-                raise ValueError(f"{here} has {len(node)} item{'s' if len(node) != 1 else ''}; "
-                                 f"expected an index 0..{len(node) - 1}, found [{index}]")
+                raise ValueError(
+                    f"{here} has {len(node)} item{'s' if len(node) != 1 else ''}; "
+                    f"expected an index 0..{len(node) - 1}, found [{index}]"
+                )
             concrete.append(index)
             node = node[index]
         else:
-            raise ValueError(  # noqa: TRY004 -- as above
-                f"{here} is a value ({describe(node)}), it has no field {element!r}")
+            raise ValueError(f"{here} is a value ({describe(node)}), it has no field {element!r}")
     return tuple(concrete)
 
 
@@ -477,8 +518,10 @@ def _find_item(items: list[Any], word: str, here: str) -> int:
             return matches[0]
         if len(matches) > 1:
             listed = ", ".join(f"{here}[{i}]" for i in matches)
-            raise ValueError(f"{here}.{word} is ambiguous: {len(matches)} items have {key} {word!r} ({listed}); "
-                             f"give them names or use an index")
+            raise ValueError(
+                f"{here}.{word} is ambiguous: {len(matches)} items have {key} {word!r} ({listed}); "
+                f"give them names or use an index"
+            )
     choices = []
     for i, item in enumerate(items):
         label = item.get("name") or item.get("type") if isinstance(item, dict) else None

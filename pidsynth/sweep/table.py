@@ -54,8 +54,10 @@ def table_columns(points: Sequence[PointResult], swept: Sequence[str]) -> list[s
     requirements = _unique([r.key for p in ordered for r in p.requirements])
     loops = _unique([g.loop for p in ordered for g in p.gains])
     rules = _unique([b.rule for p in ordered for b in p.baselines])
-    rule_keys = {rule: _unique([r.key for p in ordered for b in p.baselines if b.rule == rule
-                                for r in b.requirements]) for rule in rules}
+    rule_keys = {
+        rule: _unique([r.key for p in ordered for b in p.baselines if b.rule == rule for r in b.requirements])
+        for rule in rules
+    }
     columns = ["point", "spec", "spec_hash", *swept, "status", "objective_type", "objective"]
     for key in requirements:
         columns += [key, f"{key}.met", f"{key}.limit"]
@@ -67,9 +69,15 @@ def table_columns(points: Sequence[PointResult], swept: Sequence[str]) -> list[s
 
 
 def _row(point: PointResult) -> dict[str, Any]:
-    row: dict[str, Any] = {"point": point.index, "spec": point.base, "spec_hash": point.spec_hash,
-                           **point.values, "status": point.status, "objective_type": point.objective_type,
-                           "objective": point.objective}
+    row: dict[str, Any] = {
+        "point": point.index,
+        "spec": point.base,
+        "spec_hash": point.spec_hash,
+        **point.values,
+        "status": point.status,
+        "objective_type": point.objective_type,
+        "objective": point.objective,
+    }
     for r in point.requirements:
         row[r.key], row[f"{r.key}.met"], row[f"{r.key}.limit"] = r.measured, r.met, r.limit
     for g in point.gains:

@@ -73,8 +73,16 @@ from pidsynth.verification.simulate import (
     verification_grid,
 )
 
-__all__ = ["LoadDisturbanceDesign", "LoadResponse", "amigo_integrating", "default_horizon", "integrating_model",
-           "load_disturbance_problem", "load_response", "tune_load_disturbance"]
+__all__ = [
+    "LoadDisturbanceDesign",
+    "LoadResponse",
+    "amigo_integrating",
+    "default_horizon",
+    "integrating_model",
+    "load_disturbance_problem",
+    "load_response",
+    "tune_load_disturbance",
+]
 
 LOAD_SCENARIO = "load"
 _FFT_POINTS = 2**14
@@ -149,20 +157,26 @@ def load_disturbance_problem(
         requirements ``ms`` (``mt``) and stability.
     """
     if not plant.is_siso:
-        raise PlantError(f"the load-disturbance design is for SISO plants; this one has {plant.noutputs} outputs and "
-                         f"{plant.ninputs} inputs (use plant.subsystem(output, input))")
+        raise PlantError(
+            f"the load-disturbance design is for SISO plants; this one has {plant.noutputs} outputs and "
+            f"{plant.ninputs} inputs (use plant.subsystem(output, input))"
+        )
     try:
         structure = Structure(structure)
     except ValueError as exc:
         raise ValueError(f"structure must be 'pi' or 'pid', found {structure!r}") from exc
     if structure not in (Structure.PI, Structure.PID):
-        raise ValueError(f"structure must be 'pi' or 'pid' (integral action removes the load error), found {structure.value!r}")
+        raise ValueError(
+            f"structure must be 'pi' or 'pid' (integral action removes the load error), found {structure.value!r}"
+        )
     if not (isinstance(ms, (int, float)) and ms > 1):
         raise ValueError(f"ms must be a number > 1 (e.g. 1.4), found {ms!r}")
     if mt is not None and not (isinstance(mt, (int, float)) and mt >= 1):
         raise ValueError(f"mt must be a number >= 1 (e.g. 1.3) or None, found {mt!r}")
     if structure is Structure.PI and (filter_time_constant is not None or filter_ratio is not None):
-        raise ValueError("a derivative filter (filter_time_constant, filter_ratio) is only meaningful for structure 'pid'")
+        raise ValueError(
+            "a derivative filter (filter_time_constant, filter_ratio) is only meaningful for structure 'pid'"
+        )
     if filter_time_constant is not None and filter_ratio is not None:
         raise ValueError("give either filter_time_constant (s) or filter_ratio (N), not both")
     if structure is Structure.PID and filter_time_constant is None and filter_ratio is None:
@@ -180,8 +194,19 @@ def load_disturbance_problem(
         objective=Objective(ObjectiveKind.IAE),
         horizon=float(horizon) if horizon is not None else default_horizon(plant),
         dt=dt,
-        solver=SolverOptions(start_rules=("amigo", "simc", "imc", "chr-load-0", "chr-load-20", "zn-step",
-                                          "zn-ultimate", "cohen-coon", "tyreus-luyben")),
+        solver=SolverOptions(
+            start_rules=(
+                "amigo",
+                "simc",
+                "imc",
+                "chr-load-0",
+                "chr-load-20",
+                "zn-step",
+                "zn-ultimate",
+                "cohen-coon",
+                "tyreus-luyben",
+            )
+        ),
         name=name,
     )
 
@@ -262,8 +287,15 @@ class _Evaluator:
         half = self.n // 2
         settled = bool(math.isfinite(peak) and peak > 0 and np.max(np.abs(y[half:])) <= _SETTLED * peak)
         s, t = self.sensitivities(gains)
-        return LoadResponse(np.arange(self.n) * self.h, y, float(np.sum(np.abs(y)) * self.h), float(np.sum(y) * self.h),
-                            float(np.max(np.abs(s))), float(np.max(np.abs(t))), settled)
+        return LoadResponse(
+            np.arange(self.n) * self.h,
+            y,
+            float(np.sum(np.abs(y)) * self.h),
+            float(np.sum(y) * self.h),
+            float(np.max(np.abs(s))),
+            float(np.max(np.abs(t))),
+            settled,
+        )
 
     def sensitivities(self, gains: PIDGains, w: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         if w is None:
@@ -302,8 +334,9 @@ def integrating_model(plant: Plant) -> tuple[float, float]:
     return float(h0), float(plant.total_delay() - slope / h0)
 
 
-def amigo_integrating(plant: Plant, structure: str | Structure, *, filter_ratio: float = 10.0
-                      ) -> tuple[PIDGains, float, float]:
+def amigo_integrating(
+    plant: Plant, structure: str | Structure, *, filter_ratio: float = 10.0
+) -> tuple[PIDGains, float, float]:
     """The AMIGO controller of an integrating plant, with the ``(Kv, L)`` of :func:`integrating_model`.
 
     PI ``kp = 0.35/(Kv L)``, ``Ti = 13.4 L``; PID ``kp = 0.45/(Kv L)``, ``Ti = 8 L``, ``Td = 0.5 L``
@@ -368,8 +401,10 @@ class _Search:
         self.ev = evaluator
         self.loop = problem.loops[0]
         if self.loop.filter_optimized:
-            raise ValueError(f"loop {self.loop.name} optimizes its derivative filter; the load-disturbance design "
-                             "holds the filter fixed (give a ratio or time constant without 'optimize')")
+            raise ValueError(
+                f"loop {self.loop.name} optimizes its derivative filter; the load-disturbance design "
+                "holds the filter fixed (give a ratio or time constant without 'optimize')"
+            )
         self.names = self.loop.free_gains
         self.sign = sign
         ms_req, mt_req = _limits(problem)
@@ -407,10 +442,14 @@ class _Search:
         return bool(np.min(self.constraints(x)) >= -1e-9)
 
     def local(self, name: str, x0: np.ndarray) -> _Local:
-        res = minimize(self.objective, x0, method="SLSQP",
-                       constraints=[{"type": "ineq", "fun": self.constraints}],
-                       bounds=[(v - 7.0, v + 7.0) for v in x0],
-                       options={"maxiter": 200, "ftol": 1e-10})
+        res = minimize(
+            self.objective,
+            x0,
+            method="SLSQP",
+            constraints=[{"type": "ineq", "fun": self.constraints}],
+            bounds=[(v - 7.0, v + 7.0) for v in x0],
+            options={"maxiter": 200, "ftol": 1e-10},
+        )
         x = np.asarray(res.x, dtype=float)
         value = self.objective(x) if self.feasible(x) else math.inf
         if value >= _PENALTY:  # not settled within the horizon (or unstable): no candidate
@@ -532,9 +571,20 @@ def tune_load_disturbance(
     """
     say = progress or (lambda _msg: None)
     t0 = time.perf_counter()
-    problem = plant if isinstance(plant, Problem) else load_disturbance_problem(
-        plant, structure=structure, ms=ms, mt=mt, filter_time_constant=filter_time_constant,
-        filter_ratio=filter_ratio, dt=dt, horizon=horizon)
+    problem = (
+        plant
+        if isinstance(plant, Problem)
+        else load_disturbance_problem(
+            plant,
+            structure=structure,
+            ms=ms,
+            mt=mt,
+            filter_time_constant=filter_time_constant,
+            filter_ratio=filter_ratio,
+            dt=dt,
+            horizon=horizon,
+        )
+    )
     if len(problem.loops) != 1 or not problem.loops[0].structure.has_integral:
         raise ValueError("tune_load_disturbance needs a one-loop problem with integral action (PI or PID)")
     starts = classical_starts(problem)
@@ -554,8 +604,9 @@ def tune_load_disturbance(
         named = [(st.name, search.x_of(st.gains[0])) for st in starts]
         named = [(n, x) for n, x in named if x is not None]
         if not named:
-            raise SolverError("no classical rule gives gains of the plant's sign to start from; "
-                              "check the plant's sign and units")
+            raise SolverError(
+                "no classical rule gives gains of the plant's sign to start from; check the plant's sign and units"
+            )
         ref = search.objective(named[0][1]) * search.scale
         search.scale = ref if math.isfinite(ref) and 0 < ref < _PENALTY else 1.0
         centre = dict(named).get("amigo", named[0][1])
@@ -585,9 +636,11 @@ def tune_load_disturbance(
             break
         if _attempt == 3:
             if not ranked:
-                raise SolverError("no local search from the rules or the grid reached a stable design meeting Ms "
-                                  f"whose load response settles within {problem.horizon:.4g} s; try a larger ms "
-                                  f"than {_limits(problem)[0]:g} or a longer horizon")
+                raise SolverError(
+                    "no local search from the rules or the grid reached a stable design meeting Ms "
+                    f"whose load response settles within {problem.horizon:.4g} s; try a larger ms "
+                    f"than {_limits(problem)[0]:g} or a longer horizon"
+                )
             break
         problem = replace(problem, horizon=2 * problem.horizon)
         say(f"load response not settled within the horizon: horizon doubled to {problem.horizon:.4g} s")
@@ -609,14 +662,28 @@ def tune_load_disturbance(
             base.append(Baseline(st.name, st.gains, b_verdict, st.notes, st.source))
     elapsed = time.perf_counter() - t0
     status = SynthesisStatus.from_verdict(verdict)
-    report = SolverReport(status="direct search (SLSQP from rules and a log grid)", iterations=iterations,
-                          solve_time_s=elapsed, build_time_s=0.0, start_point=loc.start, starts_tried=tuple(tried),
-                          history=())
+    report = SolverReport(
+        status="direct search (SLSQP from rules and a log grid)",
+        iterations=iterations,
+        solve_time_s=elapsed,
+        build_time_s=0.0,
+        start_point=loc.start,
+        starts_tried=tuple(tried),
+        history=(),
+    )
     result = SynthesisResult(problem, status, (gains,), verdict, report, tuple(base), (), evaluation)
     measured = {r.name: r.measured for r in verdict.requirements}
     mt_value = measured.get("mt")
     if mt_value is None:
         mt_value = float(np.max(np.abs(1.0 - evaluation.sensitivity[0])))
-    return LoadDisturbanceDesign(gains=gains, iae=verdict.objective, ms=measured["ms"], mt=float(mt_value),
-                                 met=verdict.met, start=loc.start, starts_tried=tuple(tried), solve_time_s=elapsed,
-                                 result=result)
+    return LoadDisturbanceDesign(
+        gains=gains,
+        iae=verdict.objective,
+        ms=measured["ms"],
+        mt=float(mt_value),
+        met=verdict.met,
+        start=loc.start,
+        starts_tried=tuple(tried),
+        solve_time_s=elapsed,
+        result=result,
+    )

@@ -136,15 +136,22 @@ def pole_placement_gains(problem: Problem, loop: LoopConfig) -> tuple[PIDGains, 
             break
     passed = [t for t in tried if t[2] and t[3] <= PLACEMENT_MS]
     stable_tries = [t for t in tried if t[2]]
-    w, gains, stable, ms = passed[0] if passed else (min(stable_tries, key=lambda t: t[3]) if stable_tries else tried[0])
+    w, gains, stable, ms = (
+        passed[0] if passed else (min(stable_tries, key=lambda t: t[3]) if stable_tries else tried[0])
+    )
     note = f"pole placement at {w:.4g} rad/s (zeta 0.7) on a second-order model"
     if passed and w < placed:
         note += f", lowered from {placed:.4g} rad/s for Ms <= {PLACEMENT_MS:g} on the full channel"
     elif not passed and stable:
-        note += (f" (from {placed:.4g} rad/s down to {floor:.4g}, none reached Ms <= {PLACEMENT_MS:g} on the full channel; "
-                 f"this one has the lowest, {ms:.3g})")
+        note += (
+            f" (from {placed:.4g} rad/s down to {floor:.4g}, none reached Ms <= {PLACEMENT_MS:g} on the full channel; "
+            f"this one has the lowest, {ms:.3g})"
+        )
     elif not passed:
-        note += f" (the loop on the full channel is unstable at every bandwidth from {placed:.4g} down to {floor:.4g} rad/s)"
+        note += (
+            " (the loop on the full channel is unstable at every bandwidth"
+            f" from {placed:.4g} down to {floor:.4g} rad/s)"
+        )
     return gains, note
 
 
@@ -153,10 +160,17 @@ class _ChannelLoop:
 
     def __init__(self, problem: Problem, loop: LoopConfig, top: float) -> None:
         channel = problem.plant.subsystem(loop.output, loop.input)
-        self.problem = Problem(plant=channel, loops=(replace(loop, output=0, input=0),),
-                               scenarios=(Scenario("step", "reference_step", 1.0, loop=0),), requirements=(),
-                               objective=Objective(), horizon=problem.horizon, dt=problem.dt, method=problem.method,
-                               prewarp=problem.prewarp)
+        self.problem = Problem(
+            plant=channel,
+            loops=(replace(loop, output=0, input=0),),
+            scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
+            requirements=(),
+            objective=Objective(),
+            horizon=problem.horizon,
+            dt=problem.dt,
+            method=problem.method,
+            prewarp=problem.prewarp,
+        )
         full = loop_channel(problem, loop)
         self.omega = np.logspace(math.log10(1.0 / problem.horizon), math.log10(top), 800)
         self.response = full.frequency_response(self.omega)[0, 0]
@@ -206,7 +220,9 @@ def classical_starts(problem: Problem) -> list[StartPoint]:
     uses pole placement, noted in :attr:`StartPoint.notes`.
     """
     rules = problem.solver.start_rules
-    wanted = [r for r in (rules if rules is not None else rule_ids()) if r != POLE_PLACEMENT and r not in _TARGETED_RULES]
+    wanted = [
+        r for r in (rules if rules is not None else rule_ids()) if r != POLE_PLACEMENT and r not in _TARGETED_RULES
+    ]
     fallback = [pole_placement_gains(problem, lp) for lp in problem.loops]
     starts = []
     for rule in wanted:
@@ -227,9 +243,14 @@ def classical_starts(problem: Problem) -> list[StartPoint]:
         if applied:
             starts.append(StartPoint(rule, tuple(gains), tuple(n for n in notes if n), source))
     if rules is None or POLE_PLACEMENT in rules or not starts:
-        starts.append(StartPoint(POLE_PLACEMENT, tuple(g for g, _ in fallback),
-                                 tuple(f"{lp.name}: {note}" for lp, (_, note) in zip(problem.loops, fallback)),
-                                 "analytic pole placement (pidsynth)"))
+        starts.append(
+            StartPoint(
+                POLE_PLACEMENT,
+                tuple(g for g, _ in fallback),
+                tuple(f"{lp.name}: {note}" for lp, (_, note) in zip(problem.loops, fallback)),
+                "analytic pole placement (pidsynth)",
+            )
+        )
     return starts
 
 
@@ -275,11 +296,17 @@ def stabilize_start(problem: Problem, start: StartPoint, *, max_halvings: int = 
     if any(g is None for g in inside):
         return None  # a bound excludes the sign of the start's gains
     gains: list[PIDGains] = [g for g in inside if g is not None]
-    clipped = [f"{lp.name} {', '.join(names)}" for lp, g in zip(problem.loops, start.gains)
-               if (names := lp.outside_bounds(g))]
+    clipped = [
+        f"{lp.name} {', '.join(names)}" for lp, g in zip(problem.loops, start.gains) if (names := lp.outside_bounds(g))
+    ]
     if clipped:
-        start = StartPoint(start.name, tuple(gains), (*start.notes, f"clipped into the gain bounds: {'; '.join(clipped)}"),
-                           start.source, start.variant)
+        start = StartPoint(
+            start.name,
+            tuple(gains),
+            (*start.notes, f"clipped into the gain bounds: {'; '.join(clipped)}"),
+            start.source,
+            start.variant,
+        )
     elif gains != list(start.gains):
         start = replace(start, gains=tuple(gains))  # (the conformed gains are the ones checked, and solved from)
     level = instability(problem, gains)
@@ -294,8 +321,9 @@ def stabilize_start(problem: Problem, start: StartPoint, *, max_halvings: int = 
             for move in moves:
                 trial = list(gains)
                 # kp and kd scale together, so tf = kd/(kp N) keeps an optimized loop's N
-                moved = problem.loops[i].within_bounds(replace(g, kp=g.kp * move[0], ki=g.ki * move[1],
-                                                               kd=g.kd * move[2]))
+                moved = problem.loops[i].within_bounds(
+                    replace(g, kp=g.kp * move[0], ki=g.ki * move[1], kd=g.kd * move[2])
+                )
                 if moved is None:
                     continue
                 trial[i] = moved
@@ -307,8 +335,13 @@ def stabilize_start(problem: Problem, start: StartPoint, *, max_halvings: int = 
         level, gains = best
         if level < 0:
             detuned = ", ".join(_detuning(lp.name, a, b) for lp, a, b in zip(problem.loops, initial, gains) if a != b)
-            return StartPoint(start.name, tuple(gains), (*start.notes, f"detuned for MIMO stability: {detuned}"),
-                              start.source, start.variant)
+            return StartPoint(
+                start.name,
+                tuple(gains),
+                (*start.notes, f"detuned for MIMO stability: {detuned}"),
+                start.source,
+                start.variant,
+            )
     return None
 
 

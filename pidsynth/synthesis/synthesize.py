@@ -49,8 +49,9 @@ class Candidate:
 
 
 # ---------------------------------------------------------------------- main entry
-def synthesize(problem: Problem, *, progress: Progress | None = None,
-               time_limit: float | None = None) -> SynthesisResult:
+def synthesize(
+    problem: Problem, *, progress: Progress | None = None, time_limit: float | None = None
+) -> SynthesisResult:
     """Tune all loops of ``problem`` at once and verify the result.
 
     Parameters
@@ -93,14 +94,16 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
             say(f"convex start: {convex.notes[0]}")
     given = None
     if problem.start_gains is not None:
-        given = stabilize_start(problem, StartPoint("stored", tuple(problem.start_gains),
-                                                    ("the given (stored) gains",)))
+        given = stabilize_start(
+            problem, StartPoint("stored", tuple(problem.start_gains), ("the given (stored) gains",))
+        )
         if given is not None:
             stable_starts.append(given)
     if not stable_starts:
         # the loops whose bounds clipped some start (bounds on absent or fixed gains clip nothing)
-        bounded = [lp.name for i, lp in enumerate(problem.loops)
-                   if any(lp.outside_bounds(st.gains[i]) for st in starts)]
+        bounded = [
+            lp.name for i, lp in enumerate(problem.loops) if any(lp.outside_bounds(st.gains[i]) for st in starts)
+        ]
         if bounded:
             raise SolverError(
                 "no starting point gives a stable closed loop within the gain bounds of loop "
@@ -118,8 +121,10 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
     # (IPOPT on the hard problem from the same starts often stops in its restoration phase.)
     nlp = SynthesisNLP(problem, list(stable_starts[0].gains), elastic=True)
     build_time = nlp.build_time_s
-    say(f"NLP built: {nlp.scaling.size} variables, {nlp.ng} pointwise constraints ({build_time:.2f} s; "
-        f"{nlp.simulation_note})")
+    say(
+        f"NLP built: {nlp.scaling.size} variables, {nlp.ng} pointwise constraints ({build_time:.2f} s; "
+        f"{nlp.simulation_note})"
+    )
 
     ranked = _rank_starts(nlp, stable_starts)
     chosen = ranked[: _DEFAULT_STARTS + max(problem.solver.multistart, 0)]
@@ -142,7 +147,8 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
         except (RuntimeError, ValueError, ArithmeticError) as exc:
             # one start's failure (an IPOPT or evaluation error) must not lose the others
             tried.append(st.name)
-            say(f"start {st.name}: failed ({type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc).strip() else ''})")
+            first_line = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+            say(f"start {st.name}: failed ({type(exc).__name__}: {first_line})")
             continue
         tried.append(st.name)
         solve_time += sol.solve_time_s
@@ -155,8 +161,9 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
     if not candidates:
         if timed_out:
             return _baseline_result(problem, baselines, say, t_start)
-        raise SolverError(f"the solver failed from every start ({', '.join(tried)}); rerun with --debug, "
-                          "or simplify the requirements")
+        raise SolverError(
+            f"the solver failed from every start ({', '.join(tried)}); rerun with --debug, or simplify the requirements"
+        )
     best = _best(candidates)
     # Frequency constraints hold on the NLP grid; where the dense grid finds a
     # violation between grid points, add those frequencies and solve again.
@@ -167,8 +174,15 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
         extra = _peak_frequencies(problem, best.evaluation, best.verdict)
         if problem.robust is not None:
             # the violation may be on any model: add every model's sensitivity peaks
-            extra = np.concatenate([extra, *(_peak_frequencies(pm, evaluate_design(pm, best.solution.gains), best.verdict)
-                                             for pm in best.nlp.model_problems[1:])])
+            extra = np.concatenate(
+                [
+                    extra,
+                    *(
+                        _peak_frequencies(pm, evaluate_design(pm, best.solution.gains), best.verdict)
+                        for pm in best.nlp.model_problems[1:]
+                    ),
+                ]
+            )
         if extra.size == 0:
             break
         rounds += 1
@@ -197,20 +211,40 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
             say(f"every solve ended unstable; keeping the best stable start {st.name}")
     # requirements whose slack stayed positive and that the verifier confirms as not met
     failed = {(r.name, r.loop) for r in verdict.failed()}
-    conflicting = () if fallback is not None else tuple(sorted({
-        b.requirement.kind + (f"[{problem.loops[b.instance.loop].name}]" if b.instance.loop is not None else "")
-        for k, b in enumerate(used.blocks)
-        if sol.slacks.get(k, 0.0) > 1e-6 and b.requirement.hard
-        and (b.requirement.kind, problem.loops[b.instance.loop].name if b.instance.loop is not None else None) in failed
-    }))
+    conflicting = (
+        ()
+        if fallback is not None
+        else tuple(
+            sorted(
+                {
+                    b.requirement.kind
+                    + (f"[{problem.loops[b.instance.loop].name}]" if b.instance.loop is not None else "")
+                    for k, b in enumerate(used.blocks)
+                    if sol.slacks.get(k, 0.0) > 1e-6
+                    and b.requirement.hard
+                    and (
+                        b.requirement.kind,
+                        problem.loops[b.instance.loop].name if b.instance.loop is not None else None,
+                    )
+                    in failed
+                }
+            )
+        )
+    )
     status = SynthesisStatus.from_verdict(verdict)
     if timed_out and verdict.stable:
         status = SynthesisStatus.TIME_LIMIT
     report = SolverReport(
-        status=sol.status, iterations=iterations, solve_time_s=solve_time,
+        status=sol.status,
+        iterations=iterations,
+        solve_time_s=solve_time,
         build_time_s=build_time + sum(n.solver_build_time_s for n in {id(c.nlp): c.nlp for c in candidates}.values()),
-        start_point=st.name, starts_tried=tuple(tried), history=sol.history, elastic=bool(conflicting),
-        grid_rounds=rounds, conflicting=conflicting,
+        start_point=st.name,
+        starts_tried=tuple(tried),
+        history=sol.history,
+        elastic=bool(conflicting),
+        grid_rounds=rounds,
+        conflicting=conflicting,
     )
     robust = None
     if problem.robust is not None:
@@ -220,8 +254,9 @@ def synthesize(problem: Problem, *, progress: Progress | None = None,
             mc = robust.monte_carlo
             say(f"Monte Carlo check: {mc.met} of {mc.count} sampled models meet every requirement")
     say(f"done in {time.perf_counter() - t_start:.2f} s: {status}")
-    return SynthesisResult(problem, status, gains, verdict, report, tuple(baselines),
-                           discrepancies(problem, verdict), ev, robust)
+    return SynthesisResult(
+        problem, status, gains, verdict, report, tuple(baselines), discrepancies(problem, verdict), ev, robust
+    )
 
 
 def _stable_fallback(problem: Problem, starts: list[StartPoint]) -> tuple[StartPoint, Verdict, Evaluation] | None:
@@ -249,18 +284,38 @@ def _baseline_result(problem: Problem, baselines: list[Baseline], say: Progress,
     Only a baseline within every loop's gain bounds can be the result (a
     baseline is the rule's own gains, unclipped).
     """
-    stable = [b for b in baselines if b.verdict.stable
-              and not any(lp.outside_bounds(g) for lp, g in zip(problem.loops, b.gains))]
+    stable = [
+        b
+        for b in baselines
+        if b.verdict.stable and not any(lp.outside_bounds(g) for lp, g in zip(problem.loops, b.gains))
+    ]
     if not stable:
-        raise SolverError("the time limit ran out before the solver ran, and no classical baseline gives a "
-                          "stable closed loop within the gain bounds; raise --time-limit")
+        raise SolverError(
+            "the time limit ran out before the solver ran, and no classical baseline gives a "
+            "stable closed loop within the gain bounds; raise --time-limit"
+        )
     b = min(stable, key=lambda b: verdict_rank(b.verdict))
     verdict, ev = verify_gains(problem, list(b.gains))
-    report = SolverReport(status="time_limit", iterations=0, solve_time_s=0.0, build_time_s=0.0,
-                          start_point=b.rule, starts_tried=(), history=())
+    report = SolverReport(
+        status="time_limit",
+        iterations=0,
+        solve_time_s=0.0,
+        build_time_s=0.0,
+        start_point=b.rule,
+        starts_tried=(),
+        history=(),
+    )
     say(f"done in {time.perf_counter() - t_start:.2f} s: time_limit (best classical baseline {b.rule})")
-    return SynthesisResult(problem=problem, status=SynthesisStatus.TIME_LIMIT, gains=tuple(b.gains), verdict=verdict,
-                           solver=report, baselines=tuple(baselines), discrepancies=(), evaluation=ev)
+    return SynthesisResult(
+        problem=problem,
+        status=SynthesisStatus.TIME_LIMIT,
+        gains=tuple(b.gains),
+        verdict=verdict,
+        solver=report,
+        baselines=tuple(baselines),
+        discrepancies=(),
+        evaluation=ev,
+    )
 
 
 def _rank_starts(nlp: SynthesisNLP, starts: list[StartPoint]) -> list[StartPoint]:
@@ -292,8 +347,9 @@ def _random_starts(problem: Problem, nlp: SynthesisNLP, base: StartPoint, count:
     for _ in range(count):
         pert = theta + rng.normal(scale=0.5, size=theta.size)
         # (numbered among the kept ones: random-1 ... random-n, with no gaps where one was dropped)
-        start = StartPoint(f"random-{len(out) + 1}", tuple(nlp.scaling.gains_numeric(pert, problem)),
-                           (f"perturbed {base.name}",))
+        start = StartPoint(
+            f"random-{len(out) + 1}", tuple(nlp.scaling.gains_numeric(pert, problem)), (f"perturbed {base.name}",)
+        )
         # a perturbation of a barely stable start is often unstable, and the NLP needs a stable start
         stable = stabilize_start(problem, start)
         if stable is not None:
@@ -338,5 +394,3 @@ def _peak_frequencies(problem: Problem, ev: Evaluation, verdict: Verdict) -> np.
         if w is not None:
             extra.extend(v for v in w * (1 + 1e-3 * np.arange(-3, 4)) if v < top)
     return np.asarray(extra)
-
-

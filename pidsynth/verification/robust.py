@@ -138,8 +138,9 @@ def _severity(r: RequirementResult) -> tuple[bool, float]:
     return (r.met, margin / max(abs(r.limit), 1e-12))
 
 
-def combine_verdicts(verdicts: Sequence[Verdict], labels: Sequence[str],
-                     objective: RobustObjective | str = RobustObjective.WORST) -> tuple[Verdict, tuple[str, ...]]:
+def combine_verdicts(
+    verdicts: Sequence[Verdict], labels: Sequence[str], objective: RobustObjective | str = RobustObjective.WORST
+) -> tuple[Verdict, tuple[str, ...]]:
     """One verdict from the verdicts of several models of the same problem.
 
     Each row is the worst model's result of that requirement instance (its
@@ -174,8 +175,9 @@ def combine_verdicts(verdicts: Sequence[Verdict], labels: Sequence[str],
     return Verdict(tuple(combined), value, all(v.stable for v in verdicts)), tuple(worst)
 
 
-def verify_models(problem: Problem, gains: list[PIDGains],
-                  claimed: Evaluation | Sequence[Evaluation | None] | None = None) -> RobustCheck:
+def verify_models(
+    problem: Problem, gains: list[PIDGains], claimed: Evaluation | Sequence[Evaluation | None] | None = None
+) -> RobustCheck:
     """Verify ``gains`` on every optimization model of ``problem`` (see the module docstring).
 
     ``claimed`` is the solver's view per model (a sequence aligned with
@@ -203,8 +205,22 @@ def _worst_cases(verdicts: Sequence[Verdict], labels: Sequence[str]) -> tuple[Wo
     for k in range(len(verdicts[0].requirements)):
         r, label = min(((v.requirements[k], lb) for v, lb in zip(verdicts, labels)), key=lambda it: _severity(it[0]))
         req = r.requirement
-        out.append(WorstCase(r.name, r.loop, r.scenario, r.limit, r.measured, r.margin, r.met, r.hard, label,
-                             req.unit, req.to_display(r.measured), req.to_display(r.limit)))
+        out.append(
+            WorstCase(
+                r.name,
+                r.loop,
+                r.scenario,
+                r.limit,
+                r.measured,
+                r.margin,
+                r.met,
+                r.hard,
+                label,
+                req.unit,
+                req.to_display(r.measured),
+                req.to_display(r.limit),
+            )
+        )
     return tuple(out)
 
 
@@ -224,12 +240,14 @@ def robust_report(problem: Problem, gains: list[PIDGains], checked: RobustCheck 
     if problem.robust is None:
         return None
     checked = checked or verify_models(problem, gains)
-    return RobustReport(problem.robust.objective.value, checked.models, checked.worst_models,
-                        monte_carlo_check(problem, gains))
+    return RobustReport(
+        problem.robust.objective.value, checked.models, checked.worst_models, monte_carlo_check(problem, gains)
+    )
 
 
-def verify_gains(problem: Problem, gains: list[PIDGains],
-                 claimed: Evaluation | Sequence[Evaluation | None] | None = None) -> tuple[Verdict, Evaluation]:
+def verify_gains(
+    problem: Problem, gains: list[PIDGains], claimed: Evaluation | Sequence[Evaluation | None] | None = None
+) -> tuple[Verdict, Evaluation]:
     """Verified requirement table and objective of one gain set.
 
     On a robust problem every requirement is verified on every optimization

@@ -64,7 +64,7 @@ def simulate_scenarios(problem: Problem, gains: list[PIDGains], *, oversample: i
         raise PlantError("plants with direct feedthrough (D != 0) are not supported in closed-loop verification")
     A, B, C = plant_h.A, plant_h.B, plant_h.C
     m, p = plant_h.ninputs, plant_h.noutputs
-    n_ctrl = int(math.ceil(problem.horizon / ctrl_dt)) + 1
+    n_ctrl = math.ceil(problem.horizon / ctrl_dt) + 1
     n_fine = (n_ctrl - 1) * fine + 1
     t = np.arange(n_fine) * h
     out: dict[str, Response] = {}
@@ -73,10 +73,7 @@ def simulate_scenarios(problem: Problem, gains: list[PIDGains], *, oversample: i
         r, d, target = signals.r, signals.d, signals.target
         x = np.zeros(plant_h.nstates)
         # direct-form buffers of past r, y, u per loop (newest first)
-        hist = [
-            (np.zeros(len(rec.br)), np.zeros(len(rec.by)), np.zeros(max(len(rec.a) - 1, 0)))
-            for rec in recs
-        ]
+        hist = [(np.zeros(len(rec.br)), np.zeros(len(rec.by)), np.zeros(max(len(rec.a) - 1, 0))) for rec in recs]
         y_log = np.empty((p, n_fine))
         u_log = np.zeros((m, n_fine))
         u = np.zeros(m)
@@ -133,7 +130,9 @@ def verification_grid(problem: Problem, points: int) -> np.ndarray:
     return np.logspace(math.log10(w_lo), math.log10(w_hi), points)
 
 
-def closed_loop_poles(problem: Problem, gains: list[PIDGains], *, oversample: int = 8) -> tuple[np.ndarray, float | None]:
+def closed_loop_poles(
+    problem: Problem, gains: list[PIDGains], *, oversample: int = 8
+) -> tuple[np.ndarray, float | None]:
     """Poles of the full MIMO closed loop and the sample time they belong to (None: s-plane)."""
     if problem.dt is not None:
         plant_d = problem.plant.discretize(problem.dt)
@@ -171,5 +170,13 @@ def evaluate_design(problem: Problem, gains: list[PIDGains]) -> Evaluation:
         paired = np.array([[G[lo.output, li.input] for li in problem.loops] for lo in problem.loops])
         return paired, controller_responses(problem, gains, w)
 
-    return Evaluation(problem=problem, responses=responses, omega=omega, sensitivity=S,
-                      loop_gain=loop_gain, poles=poles, dt=pole_dt, mimo=mimo)
+    return Evaluation(
+        problem=problem,
+        responses=responses,
+        omega=omega,
+        sensitivity=S,
+        loop_gain=loop_gain,
+        poles=poles,
+        dt=pole_dt,
+        mimo=mimo,
+    )

@@ -49,8 +49,9 @@ def verdict_rank(verdict: Verdict) -> tuple:
     return (not verdict.stable, not verdict.met, verdict.total_violation if not verdict.met else 0.0, verdict.objective)
 
 
-def verify_single_model(problem: Problem, gains: list[PIDGains],
-                        claimed: Evaluation | None = None) -> tuple[Verdict, Evaluation]:
+def verify_single_model(
+    problem: Problem, gains: list[PIDGains], claimed: Evaluation | None = None
+) -> tuple[Verdict, Evaluation]:
     """Verified requirement table and objective of one gain set on ``problem.plant`` alone."""
     ev = evaluate_design(problem, gains)
     requirements = list(problem.requirements)
@@ -69,10 +70,11 @@ def discrepancies(problem: Problem, verdict: Verdict) -> tuple[str, ...]:
     for r in verdict.requirements:
         if r.claimed is None or not math.isfinite(r.claimed) or not math.isfinite(r.measured):
             continue
-        if isinstance(r.requirement, FrequencyRequirement) and r.requirement.kind in ("gain_margin", "phase_margin"):
-            # the solver's claim is a lower bound from its disk condition: only a verified value below it disagrees
-            if r.measured >= r.claimed * (1 - max(tol, 1e-3)):
-                continue
+        # a margin's claim is a lower bound from the solver's disk condition: only a verified value below it disagrees
+        kind = r.requirement.kind
+        is_margin = isinstance(r.requirement, FrequencyRequirement) and kind in ("gain_margin", "phase_margin")
+        if is_margin and r.measured >= r.claimed * (1 - max(tol, 1e-3)):
+            continue
         scale = max(abs(r.limit), abs(r.measured), 1e-12)
         if abs(r.claimed - r.measured) / scale > max(tol, 1e-3) * 10:
             where = f"{r.loop}" + (f", {r.scenario}" if r.scenario else "")

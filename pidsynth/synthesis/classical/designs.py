@@ -93,9 +93,15 @@ class FrequencyDesign:
 
     def as_dict(self) -> dict[str, object]:
         return {
-            "k": self.static_gain, "time_constants": list(self.time_constants), "delay": self.delay,
-            "K": self.loop_gain, "wc": self.crossover_frequency, "phase_margin": self.phase_margin,
-            "gain_margin_db": self.gain_margin, "w180": self.phase_crossover_frequency, "binding": self.binding,
+            "k": self.static_gain,
+            "time_constants": list(self.time_constants),
+            "delay": self.delay,
+            "K": self.loop_gain,
+            "wc": self.crossover_frequency,
+            "phase_margin": self.phase_margin,
+            "gain_margin_db": self.gain_margin,
+            "w180": self.phase_crossover_frequency,
+            "binding": self.binding,
         }
 
 
@@ -150,13 +156,18 @@ class RootLocusDesign:
 
     def as_dict(self) -> dict[str, object]:
         return {
-            "zeta": self.zeta, "wn": self.natural_frequency,
+            "zeta": self.zeta,
+            "wn": self.natural_frequency,
             "dominant_pole": [self.dominant_pole.real, self.dominant_pole.imag],
-            "K": self.locus_gain, "k": self.plant_gain, "zero": self.controller_zero,
+            "K": self.locus_gain,
+            "k": self.plant_gain,
+            "zero": self.controller_zero,
             "closed_loop_poles": [[p.real, p.imag] for p in self.closed_loop_poles],
             "predicted_overshoot": self.predicted_overshoot,
             "predicted_settling_time": self.predicted_settling_time,
-            "overshoot": self.overshoot, "settling_time": self.settling_time, "band": self.band,
+            "overshoot": self.overshoot,
+            "settling_time": self.settling_time,
+            "band": self.band,
         }
 
 
@@ -168,8 +179,8 @@ def _trimmed_tf(plant: Plant) -> tuple[np.ndarray, np.ndarray]:
     as (numerically) cancelling pairs that are not part of the channel's dynamics.
     """
     num, den = (np.asarray(v, dtype=float) for v in plant.tf())
-    num = num[np.flatnonzero(np.abs(num) > 1e-12 * np.max(np.abs(num)))[0]:] if np.any(num) else np.zeros(1)
-    den = den[np.flatnonzero(np.abs(den) > 1e-12 * np.max(np.abs(den)))[0]:]
+    num = num[np.flatnonzero(np.abs(num) > 1e-12 * np.max(np.abs(num)))[0] :] if np.any(num) else np.zeros(1)
+    den = den[np.flatnonzero(np.abs(den) > 1e-12 * np.max(np.abs(den)))[0] :]
     num, den = num / den[0], den / den[0]
     if num.size > 1 and den.size > 1:
         zeros, poles = list(np.roots(num)), list(np.roots(den))
@@ -387,11 +398,18 @@ def design_zn_frequency(
         )
     gains = PIDGains.from_ideal(kp, ti, td)
     return FrequencyDesign(
-        gains=gains, structure=kind, static_gain=k, time_constants=taus, delay=delay,
-        loop_gain=float(gain), crossover_frequency=math.nan if wc_final is None else float(wc_final),
-        phase_margin=float(pm), gain_margin=float(gm),
+        gains=gains,
+        structure=kind,
+        static_gain=k,
+        time_constants=taus,
+        delay=delay,
+        loop_gain=float(gain),
+        crossover_frequency=math.nan if wc_final is None else float(wc_final),
+        phase_margin=float(pm),
+        gain_margin=float(gm),
         phase_crossover_frequency=None if w180 is None else float(w180),
-        binding=binding, warnings=tuple(warnings),
+        binding=binding,
+        warnings=tuple(warnings),
     )
 
 
@@ -446,7 +464,8 @@ def _closed_loop_checks(poles: np.ndarray, dominant: complex, name: str) -> list
         )
     tol = 1e-6 * abs(dominant)
     slower = [
-        p for p in poles
+        p
+        for p in poles
         if p.real > dominant.real * (1 - 1e-6) and abs(p - dominant) > tol and abs(p - dominant.conjugate()) > tol
     ]
     if slower:
@@ -525,10 +544,20 @@ def design_p_damping(
     predicted_os = 100.0 * math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2))
     predicted_ts = _settling_constant(band) / (zeta * wn)
     return RootLocusDesign(
-        gains=PIDGains(kp=float(kp)), structure=Structure.P, zeta=float(zeta), natural_frequency=float(wn),
-        dominant_pole=complex(s_d), locus_gain=float(kp * model.k), plant_gain=model.k, controller_zero=None,
-        closed_loop_poles=tuple(complex(p) for p in poles), predicted_overshoot=predicted_os,
-        predicted_settling_time=predicted_ts, overshoot=overshoot, settling_time=settling, band=float(band),
+        gains=PIDGains(kp=float(kp)),
+        structure=Structure.P,
+        zeta=float(zeta),
+        natural_frequency=float(wn),
+        dominant_pole=complex(s_d),
+        locus_gain=float(kp * model.k),
+        plant_gain=model.k,
+        controller_zero=None,
+        closed_loop_poles=tuple(complex(p) for p in poles),
+        predicted_overshoot=predicted_os,
+        predicted_settling_time=predicted_ts,
+        overshoot=overshoot,
+        settling_time=settling,
+        band=float(band),
         warnings=tuple(warnings),
     )
 
@@ -634,9 +663,19 @@ def design_pi_root_locus(
             f"the simulated {band:g} % settling time {sim_ts:.3g} s exceeds the {settling_time:g} s asked; {note}"
         )
     return RootLocusDesign(
-        gains=PIDGains(kp=float(kp), ki=float(ki)), structure=Structure.PI, zeta=float(zeta),
-        natural_frequency=float(wn), dominant_pole=s_d, locus_gain=float(locus_gain), plant_gain=model.k,
-        controller_zero=float(-zero), closed_loop_poles=tuple(complex(p) for p in poles),
-        predicted_overshoot=predicted_os, predicted_settling_time=predicted_ts, overshoot=sim_os,
-        settling_time=sim_ts, band=float(band), warnings=tuple(warnings),
+        gains=PIDGains(kp=float(kp), ki=float(ki)),
+        structure=Structure.PI,
+        zeta=float(zeta),
+        natural_frequency=float(wn),
+        dominant_pole=s_d,
+        locus_gain=float(locus_gain),
+        plant_gain=model.k,
+        controller_zero=float(-zero),
+        closed_loop_poles=tuple(complex(p) for p in poles),
+        predicted_overshoot=predicted_os,
+        predicted_settling_time=predicted_ts,
+        overshoot=sim_os,
+        settling_time=sim_ts,
+        band=float(band),
+        warnings=tuple(warnings),
     )

@@ -143,7 +143,9 @@ def _closed_loop_time(options: Mapping[str, Any], default: float, rule: str, hin
     value = options.get("tau_c")
     if value is None:
         if not default > 0:
-            raise NotApplicableError(f"{rule}: the default closed-loop time constant {hint} is 0 for this model; pass tau_c (s)")
+            raise NotApplicableError(
+                f"{rule}: the default closed-loop time constant {hint} is 0 for this model; pass tau_c (s)"
+            )
         return default
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
         raise NotApplicableError(f"{rule}: tau_c must be a positive time in seconds, found {value!r}")
@@ -170,7 +172,9 @@ def imc_pid(model: FOPDT, options: Mapping[str, Any]) -> Setting:
     lam = _imc_lambda(model, options)
     T, L = model.T, model.L
     return Setting(
-        kp=(2.0 * T + L) / (model.K * (2.0 * lam + L)), ti=T + 0.5 * L, td=T * L / (2.0 * T + L),
+        kp=(2.0 * T + L) / (model.K * (2.0 * lam + L)),
+        ti=T + 0.5 * L,
+        td=T * L / (2.0 * T + L),
         design={"tau_c": lam},
     )
 
@@ -181,11 +185,18 @@ class ZNFrequencyFormula:
 
     def __call__(self, plant: Plant, options: Mapping[str, Any]) -> Setting:
         design = design_zn_frequency(
-            plant, self.structure,
+            plant,
+            self.structure,
             phase_margin=options.get("phase_margin", 45.0),
             gain_margin=options.get("gain_margin"),
         )
-        return Setting(kp=design.gains.kp, ti=design.gains.ti, td=design.gains.td, design=design.as_dict(), warnings=design.warnings)
+        return Setting(
+            kp=design.gains.kp,
+            ti=design.gains.ti,
+            td=design.gains.td,
+            design=design.as_dict(),
+            warnings=design.warnings,
+        )
 
 
 @dataclass(frozen=True)
@@ -210,7 +221,10 @@ class RootLocusFormula:
                     f"missing {', '.join(missing)}"
                 )
             design = design_pi_root_locus(
-                plant, options["overshoot"], options["settling_time"], band,
+                plant,
+                options["overshoot"],
+                options["settling_time"],
+                band,
                 dominant_pole=options.get("dominant_pole"),
             )
         return Setting(kp=design.gains.kp, ti=design.gains.ti, design=design.as_dict(), warnings=design.warnings)

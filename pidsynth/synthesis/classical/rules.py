@@ -221,16 +221,20 @@ class TuningResult:
 
     def as_dict(self) -> dict[str, Any]:
         return {
-            "rule": self.rule, "variant": self.variant, "name": self.name, "source": self.source,
-            "structure": self.structure.value, "gains": self.gains.as_dict(), "model": dict(self.model),
+            "rule": self.rule,
+            "variant": self.variant,
+            "name": self.name,
+            "source": self.source,
+            "structure": self.structure.value,
+            "gains": self.gains.as_dict(),
+            "model": dict(self.model),
             "warnings": list(self.warnings),
         }
 
 
 # ---------------------------------------------------------------------- the table
 _ZN1942 = (
-    'J. G. Ziegler and N. B. Nichols, "Optimum settings for automatic controllers", '
-    "Trans. ASME 64, 759–768 (1942)"
+    'J. G. Ziegler and N. B. Nichols, "Optimum settings for automatic controllers", Trans. ASME 64, 759–768 (1942)'
 )
 _THESIS = "the thesis chapter on the X–Y–θ flexure stage"
 _TEXTBOOK = "the discrete-time control textbook chapter after E. K. Boukas"
@@ -240,13 +244,20 @@ _CHR = (
     "T. Hägglund, PID Controllers: Theory, Design and Tuning, 2nd ed., ISA (1995)"
 )
 _NEEDS_DEAD_TIME = Applicability(
-    "L", low=0.0, strict=True, severity="error",
+    "L",
+    low=0.0,
+    strict=True,
+    severity="error",
     reason="the formulas divide by the dead time (a = K L/T = 0 gives an infinite gain); "
     "use simc or imc with tau_c, or zn-frequency",
 )
 _ZN_STEP_RANGE = Applicability(
-    "L/T", low=0.15, high=0.6,
-    reason="Ziegler–Nichols step-response settings are meant for 0.15 <= L/T <= 0.6 (the textbook chapter, Remark 5.3.1)",
+    "L/T",
+    low=0.15,
+    high=0.6,
+    reason=(
+        "Ziegler–Nichols step-response settings are meant for 0.15 <= L/T <= 0.6 (the textbook chapter, Remark 5.3.1)"
+    ),
 )
 
 _ZN_STEP_NOTES = (
@@ -262,9 +273,14 @@ _ult = UltimateCoefficients
 
 def _zn_step(variant: str, source: str, pi_ti: float, notes: str) -> TuningRule:
     return TuningRule(
-        id="zn-step", name="Ziegler–Nichols step response", source=source, variant=variant, needs="fopdt",
+        id="zn-step",
+        name="Ziegler–Nichols step response",
+        source=source,
+        variant=variant,
+        needs="fopdt",
         formulas={P: _row(1.0), PI: _row(0.9, (pi_ti, "L")), PID: _row(1.2, (2.0, "L"), (0.5, "L"))},
-        applicability=(_NEEDS_DEAD_TIME, _ZN_STEP_RANGE), notes=notes,
+        applicability=(_NEEDS_DEAD_TIME, _ZN_STEP_RANGE),
+        notes=notes,
     )
 
 
@@ -272,8 +288,13 @@ def _zn_ultimate(
     variant: str, source: str, pi: tuple[float, float], pid: tuple[float, float, float], notes: str
 ) -> TuningRule:
     return TuningRule(
-        id="zn-ultimate", name="Ziegler–Nichols ultimate gain", source=source, variant=variant, needs="ultimate",
-        formulas={P: _ult(0.5), PI: _ult(*pi), PID: _ult(*pid)}, notes=notes,
+        id="zn-ultimate",
+        name="Ziegler–Nichols ultimate gain",
+        source=source,
+        variant=variant,
+        needs="ultimate",
+        formulas={P: _ult(0.5), PI: _ult(*pi), PID: _ult(*pid)},
+        notes=notes,
     )
 
 
@@ -281,21 +302,35 @@ def _chr(
     rule_id: str, name: str, variant: str, source: str, rows: Mapping[Structure, FopdtCoefficients], notes: str
 ) -> TuningRule:
     return TuningRule(
-        id=rule_id, name=name, source=source, variant=variant, needs="fopdt", formulas=rows,
-        applicability=(_NEEDS_DEAD_TIME,), notes=notes,
+        id=rule_id,
+        name=name,
+        source=source,
+        variant=variant,
+        needs="fopdt",
+        formulas=rows,
+        applicability=(_NEEDS_DEAD_TIME,),
+        notes=notes,
     )
 
 
 # Chien–Hrones–Reswick, the commonly cited table (the corrected form of the thesis chapter's tables).
 _CHR_ROWS: dict[str, tuple[str, dict[Structure, FopdtCoefficients]]] = {
-    "chr-setpoint-0": ("set-point response, 0 % overshoot", {
-        P: _row(0.3), PI: _row(0.35, (1.2, "T")), PID: _row(0.6, (1.0, "T"), (0.5, "L"))}),
-    "chr-setpoint-20": ("set-point response, 20 % overshoot", {
-        P: _row(0.7), PI: _row(0.6, (1.0, "T")), PID: _row(0.95, (1.4, "T"), (0.47, "L"))}),
-    "chr-load-0": ("load-disturbance response, 0 % overshoot", {
-        P: _row(0.3), PI: _row(0.6, (4.0, "L")), PID: _row(0.95, (2.4, "L"), (0.42, "L"))}),
-    "chr-load-20": ("load-disturbance response, 20 % overshoot", {
-        P: _row(0.7), PI: _row(0.7, (2.3, "L")), PID: _row(1.2, (2.0, "L"), (0.42, "L"))}),
+    "chr-setpoint-0": (
+        "set-point response, 0 % overshoot",
+        {P: _row(0.3), PI: _row(0.35, (1.2, "T")), PID: _row(0.6, (1.0, "T"), (0.5, "L"))},
+    ),
+    "chr-setpoint-20": (
+        "set-point response, 20 % overshoot",
+        {P: _row(0.7), PI: _row(0.6, (1.0, "T")), PID: _row(0.95, (1.4, "T"), (0.47, "L"))},
+    ),
+    "chr-load-0": (
+        "load-disturbance response, 0 % overshoot",
+        {P: _row(0.3), PI: _row(0.6, (4.0, "L")), PID: _row(0.95, (2.4, "L"), (0.42, "L"))},
+    ),
+    "chr-load-20": (
+        "load-disturbance response, 20 % overshoot",
+        {P: _row(0.7), PI: _row(0.7, (2.3, "L")), PID: _row(1.2, (2.0, "L"), (0.42, "L"))},
+    ),
 }
 # What the thesis chapter's Tables 4-3 and 4-4 print, misprints included.
 _CHR_THESIS_ROWS: dict[str, dict[Structure, FopdtCoefficients]] = {
@@ -313,17 +348,29 @@ def _build_rules() -> dict[str, tuple[TuningRule, ...]]:
         _zn_step("textbook", f"{_TEXTBOOK}, Table 5.1 (PI Ti = 3.3 L)", 3.3, _ZN_STEP_NOTES),
         _zn_step("thesis", f"{_THESIS}, Table 4-2, step-response columns (PI Ti = 3 L)", 3.0, _ZN_STEP_NOTES),
     )
-    ultimate_notes = "Quarter-decay-ratio tuning from the stability limit of the P loop: fast but little robustness margin."
+    ultimate_notes = (
+        "Quarter-decay-ratio tuning from the stability limit of the P loop: fast but little robustness margin."
+    )
     rules["zn-ultimate"] = (
         _zn_ultimate(
-            "classic", f"{_ZN1942} (PI Ti = Tu/1.2, PID Ti = Tu/2, Td = Tu/8)",
-            (0.45, 1.0 / 1.2), (0.6, 0.5, 0.125), ultimate_notes,
+            "classic",
+            f"{_ZN1942} (PI Ti = Tu/1.2, PID Ti = Tu/2, Td = Tu/8)",
+            (0.45, 1.0 / 1.2),
+            (0.6, 0.5, 0.125),
+            ultimate_notes,
         ),
         _zn_ultimate(
-            "textbook", f"{_TEXTBOOK}, Table 5.2 (PI Ti = 0.83 Tu)", (0.45, 0.83), (0.6, 0.5, 0.125), ultimate_notes,
+            "textbook",
+            f"{_TEXTBOOK}, Table 5.2 (PI Ti = 0.83 Tu)",
+            (0.45, 0.83),
+            (0.6, 0.5, 0.125),
+            ultimate_notes,
         ),
         _zn_ultimate(
-            "thesis", f"{_THESIS}, Table 4-2, frequency-response columns", (0.4, 0.8), (0.6, 0.5, 0.12),
+            "thesis",
+            f"{_THESIS}, Table 4-2, frequency-response columns",
+            (0.4, 0.8),
+            (0.6, 0.5, 0.12),
             ultimate_notes,
         ),
     )
@@ -332,119 +379,161 @@ def _build_rules() -> dict[str, tuple[TuningRule, ...]]:
         rules[rule_id] = (
             _chr(rule_id, f"Chien–Hrones–Reswick, {case}", "chr1952", _CHR, rows, notes),
             _chr(
-                rule_id, f"Chien–Hrones–Reswick, {case} (the thesis chapter as printed)", "thesis-printed",
-                f"{_THESIS}, Tables 4-3 and 4-4 AS PRINTED, with their misprints", _CHR_THESIS_ROWS[rule_id],
+                rule_id,
+                f"Chien–Hrones–Reswick, {case} (the thesis chapter as printed)",
+                "thesis-printed",
+                f"{_THESIS}, Tables 4-3 and 4-4 AS PRINTED, with their misprints",
+                _CHR_THESIS_ROWS[rule_id],
                 notes + " MISPRINTED variant, kept only to reproduce the thesis chapter: its Td of the 20 % set-point "
                 "PID and the load-disturbance Ti/Td are multiples of T where the literature has L.",
             ),
         )
-    rules["cohen-coon"] = (TuningRule(
-        id="cohen-coon", name="Cohen–Coon", variant="cc1953",
-        source=(
-            'G. H. Cohen and G. A. Coon, "Theoretical consideration of retarded control", Trans. ASME 75, '
-            f"827–834 (1953); the table in terms of a and tau as in {_THESIS}, Table 4-5"
+    rules["cohen-coon"] = (
+        TuningRule(
+            id="cohen-coon",
+            name="Cohen–Coon",
+            variant="cc1953",
+            source=(
+                'G. H. Cohen and G. A. Coon, "Theoretical consideration of retarded control", Trans. ASME 75, '
+                f"827–834 (1953); the table in terms of a and tau as in {_THESIS}, Table 4-5"
+            ),
+            needs="fopdt",
+            formulas={
+                P: CohenCoonRow((1.0, 0.35)),
+                PI: CohenCoonRow((0.9, 0.92), ti=(3.3, -3.0, 1.0, 1.2)),
+                PD: CohenCoonRow((1.24, 0.13), td=(0.27, -0.36, 1.0, -0.87)),
+                PID: CohenCoonRow((1.35, 0.18), ti=(2.5, -2.0, 1.0, -0.39), td=(0.37, -0.37, 1.0, -0.81)),
+            },
+            applicability=(_NEEDS_DEAD_TIME,),
+            notes=(
+                "Quarter-decay-ratio design for FOPDT; aggressive for small tau. "
+                "The PD Td turns negative for tau > 0.75."
+            ),
         ),
-        needs="fopdt",
-        formulas={
-            P: CohenCoonRow((1.0, 0.35)),
-            PI: CohenCoonRow((0.9, 0.92), ti=(3.3, -3.0, 1.0, 1.2)),
-            PD: CohenCoonRow((1.24, 0.13), td=(0.27, -0.36, 1.0, -0.87)),
-            PID: CohenCoonRow((1.35, 0.18), ti=(2.5, -2.0, 1.0, -0.39), td=(0.37, -0.37, 1.0, -0.81)),
-        },
-        applicability=(_NEEDS_DEAD_TIME,),
-        notes="Quarter-decay-ratio design for FOPDT; aggressive for small tau. The PD Td turns negative for tau > 0.75.",
-    ),)
-    rules["amigo"] = (TuningRule(
-        id="amigo", name="AMIGO (Åström–Hägglund)", variant="ah2004",
-        source=(
-            'K. J. Åström and T. Hägglund, "Revisiting the Ziegler–Nichols step response method for PID '
-            'control", J. Process Control 14, 635–650 (2004); Advanced PID Control, ISA (2006), ch. 7'
+    )
+    rules["amigo"] = (
+        TuningRule(
+            id="amigo",
+            name="AMIGO (Åström–Hägglund)",
+            variant="ah2004",
+            source=(
+                'K. J. Åström and T. Hägglund, "Revisiting the Ziegler–Nichols step response method for PID '
+                'control", J. Process Control 14, 635–650 (2004); Advanced PID Control, ISA (2006), ch. 7'
+            ),
+            needs="fopdt",
+            formulas={PI: amigo_pi, PID: amigo_pid},
+            applicability=(_NEEDS_DEAD_TIME,),
+            options=(
+                RuleOption(
+                    "setpoint_weighting", "use the recommended setpoint weights (b, c) rather than b = c = 1", "True"
+                ),
+            ),
+            notes=(
+                "Robust (Ms about 1.4) FOPDT rules fitted to a test batch. Setpoint weights as the authors "
+                "recommend: b = 0 for tau <= 0.5, b = 1 for tau > 0.5, and c = 0 for PID (derivative on the "
+                "measurement). Pass setpoint_weighting=False for b = c = 1."
+            ),
         ),
-        needs="fopdt",
-        formulas={PI: amigo_pi, PID: amigo_pid},
-        applicability=(_NEEDS_DEAD_TIME,),
-        options=(RuleOption(
-            "setpoint_weighting", "use the recommended setpoint weights (b, c) rather than b = c = 1", "True"),),
-        notes=(
-            "Robust (Ms about 1.4) FOPDT rules fitted to a test batch. Setpoint weights as the authors "
-            "recommend: b = 0 for tau <= 0.5, b = 1 for tau > 0.5, and c = 0 for PID (derivative on the "
-            "measurement). Pass setpoint_weighting=False for b = c = 1."
+    )
+    rules["simc"] = (
+        TuningRule(
+            id="simc",
+            name="SIMC (Skogestad)",
+            variant="skogestad2003",
+            source=(
+                'S. Skogestad, "Simple analytic rules for model reduction and PID controller tuning", '
+                "J. Process Control 13, 291–309 (2003)"
+            ),
+            needs="fopdt",
+            formulas={PI: simc_pi},
+            options=(
+                RuleOption(
+                    "tau_c",
+                    "desired closed-loop time constant (s)",
+                    "L (Skogestad's recommendation for tight, robust control)",
+                ),
+            ),
+            notes=(
+                "Kp = T/(K (tau_c + L)), Ti = min(T, 4 (tau_c + L)); the min keeps load-disturbance rejection "
+                "for lag-dominant plants."
+            ),
         ),
-    ),)
-    rules["simc"] = (TuningRule(
-        id="simc", name="SIMC (Skogestad)", variant="skogestad2003",
-        source=(
-            'S. Skogestad, "Simple analytic rules for model reduction and PID controller tuning", '
-            "J. Process Control 13, 291–309 (2003)"
+    )
+    rules["imc"] = (
+        TuningRule(
+            id="imc",
+            name="IMC-PID (Rivera–Morari–Skogestad)",
+            variant="rivera1986",
+            source=(
+                'D. E. Rivera, M. Morari and S. Skogestad, "Internal model control. 4. PID controller design", '
+                "Ind. Eng. Chem. Process Des. Dev. 25, 252–265 (1986); FOPDT settings as tabulated by "
+                'I.-L. Chien and P. S. Fruehauf, "Consider IMC tuning to improve controller performance", '
+                "Chem. Eng. Prog. 86(10), 33–41 (1990)"
+            ),
+            needs="fopdt",
+            formulas={PI: imc_pi, PID: imc_pid},
+            options=(RuleOption("tau_c", "IMC filter time constant lambda (s)", "max(0.8 L, 0.1 T)"),),
+            notes=(
+                "IMC with filter 1/(lambda s + 1). PI from the first-order Taylor approximation "
+                "exp(-L s) ~ 1 - L s: Kp = T/(K (lambda + L)), Ti = T. PID from the 1/1 Padé approximation: "
+                "Kp = (2T + L)/(K (2 lambda + L)), Ti = T + L/2, Td = T L/(2T + L). The default lambda is the "
+                "smallest Rivera et al. recommend (lambda > 0.8 L) and at least 0.1 T."
+            ),
         ),
-        needs="fopdt",
-        formulas={PI: simc_pi},
-        options=(RuleOption(
-            "tau_c", "desired closed-loop time constant (s)", "L (Skogestad's recommendation for tight, robust control)"),),
-        notes=(
-            "Kp = T/(K (tau_c + L)), Ti = min(T, 4 (tau_c + L)); the min keeps load-disturbance rejection "
-            "for lag-dominant plants."
+    )
+    rules["tyreus-luyben"] = (
+        TuningRule(
+            id="tyreus-luyben",
+            name="Tyreus–Luyben",
+            variant="tl1992",
+            source=(
+                'B. D. Tyreus and W. L. Luyben, "Tuning PI controllers for integrator/dead time processes", '
+                "Ind. Eng. Chem. Res. 31, 2625–2628 (1992)"
+            ),
+            needs="ultimate",
+            formulas={PI: _ult(1.0 / 3.2, 2.2), PID: _ult(1.0 / 2.2, 2.2, 1.0 / 6.3)},
+            notes="A detuned ultimate-gain rule: less oscillatory and more robust than Ziegler–Nichols.",
         ),
-    ),)
-    rules["imc"] = (TuningRule(
-        id="imc", name="IMC-PID (Rivera–Morari–Skogestad)", variant="rivera1986",
-        source=(
-            'D. E. Rivera, M. Morari and S. Skogestad, "Internal model control. 4. PID controller design", '
-            "Ind. Eng. Chem. Process Des. Dev. 25, 252–265 (1986); FOPDT settings as tabulated by "
-            'I.-L. Chien and P. S. Fruehauf, "Consider IMC tuning to improve controller performance", '
-            "Chem. Eng. Prog. 86(10), 33–41 (1990)"
+    )
+    rules["zn-frequency"] = (
+        TuningRule(
+            id="zn-frequency",
+            name="Ziegler–Nichols frequency domain",
+            variant="textbook",
+            source=f"{_TEXTBOOK}, §5.3, Table 5.3",
+            needs="plant",
+            formulas={s: ZNFrequencyFormula(s) for s in (P, PI, PID)},
+            options=(
+                RuleOption("phase_margin", "target phase margin (degrees); None to use only gain_margin", "45"),
+                RuleOption("gain_margin", "target gain margin (dB)", "none; a warning below 8 dB"),
+            ),
+            notes=(
+                "For plants k/prod(tau_i s + 1): the PI/PID zeros cancel the slowest lags, then the loop gain "
+                "is solved exactly for the target margins (the textbook chapter aims at 45–50° and more than 8 dB)."
+            ),
         ),
-        needs="fopdt",
-        formulas={PI: imc_pi, PID: imc_pid},
-        options=(RuleOption("tau_c", "IMC filter time constant lambda (s)", "max(0.8 L, 0.1 T)"),),
-        notes=(
-            "IMC with filter 1/(lambda s + 1). PI from the first-order Taylor approximation "
-            "exp(-L s) ~ 1 - L s: Kp = T/(K (lambda + L)), Ti = T. PID from the 1/1 Padé approximation: "
-            "Kp = (2T + L)/(K (2 lambda + L)), Ti = T + L/2, Td = T L/(2T + L). The default lambda is the "
-            "smallest Rivera et al. recommend (lambda > 0.8 L) and at least 0.1 T."
+    )
+    rules["rootlocus"] = (
+        TuningRule(
+            id="rootlocus",
+            name="Root-locus design",
+            variant="textbook",
+            source=f"{_TEXTBOOK}, §5.4",
+            needs="plant",
+            formulas={s: RootLocusFormula(s) for s in (P, PI)},
+            options=(
+                RuleOption("zeta", "damping ratio of the P design", "1/sqrt(2)"),
+                RuleOption("overshoot", "overshoot in percent (PI; P if zeta is not given)", "required for PI"),
+                RuleOption("settling_time", "settling time in seconds (PI)", "required for PI"),
+                RuleOption("band", "settling band in percent", "2"),
+                RuleOption("dominant_pole", "place the PI pair here instead (complex)", "from the specification"),
+            ),
+            notes=(
+                "P: the gain where the locus crosses the zeta line. PI: zero from the angle condition at the "
+                "dominant pole, gain from the magnitude condition. Approximate: the result is simulated and warns."
+            ),
         ),
-    ),)
-    rules["tyreus-luyben"] = (TuningRule(
-        id="tyreus-luyben", name="Tyreus–Luyben", variant="tl1992",
-        source=(
-            'B. D. Tyreus and W. L. Luyben, "Tuning PI controllers for integrator/dead time processes", '
-            "Ind. Eng. Chem. Res. 31, 2625–2628 (1992)"
-        ),
-        needs="ultimate",
-        formulas={PI: _ult(1.0 / 3.2, 2.2), PID: _ult(1.0 / 2.2, 2.2, 1.0 / 6.3)},
-        notes="A detuned ultimate-gain rule: less oscillatory and more robust than Ziegler–Nichols.",
-    ),)
-    rules["zn-frequency"] = (TuningRule(
-        id="zn-frequency", name="Ziegler–Nichols frequency domain", variant="textbook",
-        source=f"{_TEXTBOOK}, §5.3, Table 5.3",
-        needs="plant",
-        formulas={s: ZNFrequencyFormula(s) for s in (P, PI, PID)},
-        options=(
-            RuleOption("phase_margin", "target phase margin (degrees); None to use only gain_margin", "45"),
-            RuleOption("gain_margin", "target gain margin (dB)", "none; a warning below 8 dB"),
-        ),
-        notes=(
-            "For plants k/prod(tau_i s + 1): the PI/PID zeros cancel the slowest lags, then the loop gain "
-            "is solved exactly for the target margins (the textbook chapter aims at 45–50° and more than 8 dB)."
-        ),
-    ),)
-    rules["rootlocus"] = (TuningRule(
-        id="rootlocus", name="Root-locus design", variant="textbook",
-        source=f"{_TEXTBOOK}, §5.4",
-        needs="plant",
-        formulas={s: RootLocusFormula(s) for s in (P, PI)},
-        options=(
-            RuleOption("zeta", "damping ratio of the P design", "1/sqrt(2)"),
-            RuleOption("overshoot", "overshoot in percent (PI; P if zeta is not given)", "required for PI"),
-            RuleOption("settling_time", "settling time in seconds (PI)", "required for PI"),
-            RuleOption("band", "settling band in percent", "2"),
-            RuleOption("dominant_pole", "place the PI pair here instead (complex)", "from the specification"),
-        ),
-        notes=(
-            "P: the gain where the locus crosses the zeta line. PI: zero from the angle condition at the "
-            "dominant pole, gain from the magnitude condition. Approximate: the result is simulated and warns."
-        ),
-    ),)
+    )
     return rules
 
 
@@ -458,7 +547,11 @@ def rule_ids() -> list[str]:
 
 
 #: variant names of earlier releases -> their names now (still accepted, with a deprecation warning)
-DEPRECATED_VARIANTS: Mapping[str, str] = {"seed000": "thesis", "seed001": "textbook", "seed000-printed": "thesis-printed"}
+DEPRECATED_VARIANTS: Mapping[str, str] = {
+    "seed000": "thesis",
+    "seed001": "textbook",
+    "seed000-printed": "thesis-printed",
+}
 
 
 def deprecation_note(variant: str | None) -> str | None:
@@ -513,8 +606,12 @@ _cache_lock = threading.Lock()
 
 def _plant_key(plant: Plant) -> tuple:
     arrays = [plant.A, plant.B, plant.C, plant.D, *(plant.tf_data or ())]
-    return (tuple((a.dtype.str, a.shape, a.tobytes()) for a in map(np.asarray, arrays)),
-            tuple(plant.input_delay), tuple(plant.output_delay), plant.delay_model)
+    return (
+        tuple((a.dtype.str, a.shape, a.tobytes()) for a in map(np.asarray, arrays)),
+        tuple(plant.input_delay),
+        tuple(plant.output_delay),
+        plant.delay_model,
+    )
 
 
 def _cached(key: tuple, make: Callable[[], Any]) -> Any:
@@ -547,8 +644,9 @@ class _Models:
     def fopdt(self) -> FOPDT:
         if self._fopdt is None:
             plant, method = self._plant, self._identification
-            self._fopdt = _cached(("fopdt", _plant_key(plant), method),
-                                  lambda: identify_plant_fopdt(plant, method=method))
+            self._fopdt = _cached(
+                ("fopdt", _plant_key(plant), method), lambda: identify_plant_fopdt(plant, method=method)
+            )
         return self._fopdt
 
     def ultimate(self) -> UltimatePoint:
@@ -605,7 +703,9 @@ def _apply(
             if message is None:
                 continue
             if condition.severity == "error":
-                raise NotApplicableError(f"{message} (model K = {model_obj.K:.4g}, T = {model_obj.T:.4g} s, L = {model_obj.L:.4g} s)")
+                raise NotApplicableError(
+                    f"{message} (model K = {model_obj.K:.4g}, T = {model_obj.T:.4g} s, L = {model_obj.L:.4g} s)"
+                )
             warnings.append(message)
         warnings.extend(models.fopdt_caveats())
         model_data: dict[str, Any] = dict(model_obj.as_dict())
@@ -621,12 +721,22 @@ def _apply(
     warnings.extend(setting.warnings)
     _check_setting(rule, structure, setting)
     gains = PIDGains.from_ideal(
-        setting.kp, setting.ti if structure.has_integral else None, setting.td if structure.has_derivative else None,
-        filter_ratio=filter_ratio, b=setting.b, c=setting.c,
+        setting.kp,
+        setting.ti if structure.has_integral else None,
+        setting.td if structure.has_derivative else None,
+        filter_ratio=filter_ratio,
+        b=setting.b,
+        c=setting.c,
     )
     return TuningResult(
-        gains=gains, rule=rule.id, variant=rule.variant, source=rule.source, structure=structure,
-        model=model_data, warnings=tuple(warnings), name=rule.name,
+        gains=gains,
+        rule=rule.id,
+        variant=rule.variant,
+        source=rule.source,
+        structure=structure,
+        model=model_data,
+        warnings=tuple(warnings),
+        name=rule.name,
     )
 
 
@@ -649,7 +759,9 @@ def _filter(filter_ratio: float | None) -> float | None:
     if filter_ratio is None:
         return None
     if isinstance(filter_ratio, bool) or not isinstance(filter_ratio, (int, float)) or not filter_ratio > 0:
-        raise NotApplicableError(f"filter_ratio (N, Tf = Td/N) must be a positive number or None, found {filter_ratio!r}")
+        raise NotApplicableError(
+            f"filter_ratio (N, Tf = Td/N) must be a positive number or None, found {filter_ratio!r}"
+        )
     return None if math.isinf(filter_ratio) else float(filter_ratio)
 
 
@@ -699,9 +811,13 @@ def tune(
             "Pass plant.subsystem(output, input)"
         )
     if identification not in METHODS:
-        raise NotApplicableError(f"unknown identification method {identification!r}; expected one of {', '.join(METHODS)}")
+        raise NotApplicableError(
+            f"unknown identification method {identification!r}; expected one of {', '.join(METHODS)}"
+        )
     chosen = get_rule(rule, variant)
-    return _apply(_Models(plant, None, identification), chosen, Structure.parse(structure), _filter(filter_ratio), options)
+    return _apply(
+        _Models(plant, None, identification), chosen, Structure.parse(structure), _filter(filter_ratio), options
+    )
 
 
 def tune_fopdt(

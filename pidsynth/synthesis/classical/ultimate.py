@@ -193,7 +193,9 @@ def _frequency_grid(plant: Plant | DiscretePlant, info: _Classification) -> np.n
     return np.geomspace(1e-3 * lo, 1e3 * hi, _GRID_POINTS)
 
 
-def _negative_real_crossings(plant: Plant | DiscretePlant, sign: float, grid: np.ndarray) -> list[tuple[float, complex]]:
+def _negative_real_crossings(
+    plant: Plant | DiscretePlant, sign: float, grid: np.ndarray
+) -> list[tuple[float, complex]]:
     """Frequencies where ``sign*G(jw)`` crosses the negative real axis, the largest ``|G|`` first.
 
     Only the brackets whose grid estimate of ``|G|`` is within a few per cent of
@@ -225,7 +227,11 @@ def _negative_real_crossings(plant: Plant | DiscretePlant, sign: float, grid: np
         # At the Nyquist frequency G is real: a negative value is a crossing at z = -1.
         last = complex(g[-1])
         nyquist = float(grid[-1])
-        if last.real < 0 and abs(last.imag) <= 1e-9 * abs(last) and all(abs(w - nyquist) > 1e-12 * nyquist for w, _ in found):
+        if (
+            last.real < 0
+            and abs(last.imag) <= 1e-9 * abs(last)
+            and all(abs(w - nyquist) > 1e-12 * nyquist for w, _ in found)
+        ):
             found.append((nyquist, last))
     return found
 
@@ -365,7 +371,7 @@ def relay_experiment(
         sampled = siso.discretize(step)
     # Hysteresis lowers the oscillation frequency: leave room for the longer period.
     length = duration if duration is not None else periods * expected * (1.0 + 4.0 * hysteresis / amplitude + 0.25)
-    n = int(math.ceil(length / step)) + 1
+    n = math.ceil(length / step) + 1
 
     A, B, C, D = sampled.A, sampled.B[:, 0], sampled.C[0], float(sampled.D[0, 0])
     x = np.zeros(A.shape[0])
@@ -391,7 +397,9 @@ def relay_experiment(
     return _analyse_relay(t, y, u, amplitude, hysteresis, sign, step)
 
 
-def _analyse_relay(t: np.ndarray, y: np.ndarray, u: np.ndarray, d: float, eps: float, sign: float, step: float) -> RelayResult:
+def _analyse_relay(
+    t: np.ndarray, y: np.ndarray, u: np.ndarray, d: float, eps: float, sign: float, step: float
+) -> RelayResult:
     half = t.size // 2
     ts, ys = t[half:], y[half:]
     centre = 0.5 * (ys.max() + ys.min())
@@ -424,6 +432,15 @@ def _analyse_relay(t: np.ndarray, y: np.ndarray, u: np.ndarray, d: float, eps: f
     ku = sign * 4.0 * d / (math.pi * a)
     phase = -180.0 + (math.degrees(math.asin(min(eps / a, 1.0))) if eps > 0 else 0.0)
     return RelayResult(
-        ku=float(ku), tu=tu, amplitude=d, oscillation_amplitude=a, t=t, y=y, u=u,
-        hysteresis=eps, phase_deg=phase, point=point, dt=step,
+        ku=float(ku),
+        tu=tu,
+        amplitude=d,
+        oscillation_amplitude=a,
+        t=t,
+        y=y,
+        u=u,
+        hysteresis=eps,
+        phase_deg=phase,
+        point=point,
+        dt=step,
     )

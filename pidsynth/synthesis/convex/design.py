@@ -136,8 +136,15 @@ def plant_frequency_response(plant: Plant, dt: float | None) -> Callable[[np.nda
     return lambda w: sampled(w)[0, 0]
 
 
-def controller_basis(omega: np.ndarray, structure: Structure, *, tf: float = 0.0, dt: float | None = None,
-                     method: Method | str = Method.TUSTIN, prewarp: float | None = None) -> np.ndarray:
+def controller_basis(
+    omega: np.ndarray,
+    structure: Structure,
+    *,
+    tf: float = 0.0,
+    dt: float | None = None,
+    method: Method | str = Method.TUSTIN,
+    prewarp: float | None = None,
+) -> np.ndarray:
     """Rows ``(1, I, D)`` with ``C = kp + ki I + kd D`` on ``omega`` (shape (gains, N)).
 
     Continuous: ``I = 1/(jw)``, ``D = jw/(1 + jw tf)``. Sampled: the responses
@@ -192,23 +199,35 @@ def design_grid(plant: Plant, dt: float | None, tf: float, points: int = GRID_PO
 
 
 # ---------------------------------------------------------------------- validation
-def _check_inputs(plant: Plant, structure: str | Structure, ms: float, mt: float | None, cs_max: float | None,
-                  dt: float | None, method: str | Method, filter_time_constant: float | None,
-                  filter_ratio: float | None) -> tuple[Structure, Method]:
+def _check_inputs(
+    plant: Plant,
+    structure: str | Structure,
+    ms: float,
+    mt: float | None,
+    cs_max: float | None,
+    dt: float | None,
+    method: str | Method,
+    filter_time_constant: float | None,
+    filter_ratio: float | None,
+) -> tuple[Structure, Method]:
     if not isinstance(plant, Plant):
-        raise SpecError(f"the plant must be a pidsynth Plant, found {type(plant).__name__}; "
-                        "build one with Plant.from_tf(num, den, delay)")
+        raise SpecError(
+            f"the plant must be a pidsynth Plant, found {type(plant).__name__}; "
+            "build one with Plant.from_tf(num, den, delay)"
+        )
     if not plant.is_siso:
         raise NotApplicableError(
             f"the convex design is for SISO loops, the plant has {plant.noutputs} outputs and {plant.ninputs} "
-            "inputs; design one channel with plant.subsystem(output, input), or use the NLP for coupled loops")
+            "inputs; design one channel with plant.subsystem(output, input), or use the NLP for coupled loops"
+        )
     try:
         struct = Structure(structure)
     except ValueError as exc:
         raise SpecError(f"structure must be 'pi' or 'pid', found {structure!r}") from exc
     if struct not in (Structure.PI, Structure.PID):
-        raise SpecError(f"the convex design maximizes the integral gain: structure must be 'pi' or 'pid', "
-                        f"found {struct.value!r}")
+        raise SpecError(
+            f"the convex design maximizes the integral gain: structure must be 'pi' or 'pid', found {struct.value!r}"
+        )
     if not (isinstance(ms, (int, float)) and math.isfinite(ms) and ms > 1):
         raise SpecError(f"ms is a sensitivity peak and must be a number > 1 (e.g. 1.4), found {ms!r}")
     if mt is not None and not (isinstance(mt, (int, float)) and math.isfinite(mt) and mt > 1):
@@ -220,11 +239,14 @@ def _check_inputs(plant: Plant, structure: str | Structure, ms: float, mt: float
     try:
         meth = Method(method)
     except ValueError as exc:
-        raise SpecError(f"unknown discretization method {method!r}; expected one of "
-                        f"{', '.join(m.value for m in Method)}") from exc
+        raise SpecError(
+            f"unknown discretization method {method!r}; expected one of {', '.join(m.value for m in Method)}"
+        ) from exc
     if dt is not None and meth is Method.MATCHED:
-        raise NotApplicableError("the matched controller discretization is not linear in the gains; "
-                                 "use tustin, backward, forward or zoh for the convex design")
+        raise NotApplicableError(
+            "the matched controller discretization is not linear in the gains; "
+            "use tustin, backward, forward or zoh for the convex design"
+        )
     if struct is Structure.PID:
         if filter_time_constant is None and filter_ratio is None:
             raise SpecError("a PID design needs a derivative filter: give filter_time_constant (s) or filter_ratio N")
@@ -252,8 +274,16 @@ class _Program:
     objective_row: np.ndarray
 
 
-def _build_program(F: np.ndarray, basis: np.ndarray, scale: np.ndarray, ms: float, mt: float | None,
-                   cs_max: float | None, bounds: Mapping[str, tuple[float, float]], names: tuple[str, ...]) -> _Program:
+def _build_program(
+    F: np.ndarray,
+    basis: np.ndarray,
+    scale: np.ndarray,
+    ms: float,
+    mt: float | None,
+    cs_max: float | None,
+    bounds: Mapping[str, tuple[float, float]],
+    names: tuple[str, ...],
+) -> _Program:
     """The linearized program in scaled gains ``z = x / scale`` (``F`` = sign-corrected plant response)."""
     import cvxpy as cp
 
@@ -267,12 +297,12 @@ def _build_program(F: np.ndarray, basis: np.ndarray, scale: np.ndarray, ms: floa
     cons = [lin_s >= (1.0 + BACKOFF) / ms]
     gamma = delta = None
     if mt is not None:
-        c = -mt**2 / (mt**2 - 1.0)
+        c = -(mt**2) / (mt**2 - 1.0)
         r = mt / (mt**2 - 1.0)
         gamma, delta = cp.Parameter(n), cp.Parameter(n)
         cons.append(cp.multiply(gamma, a_re @ z - c) + cp.multiply(delta, a_im @ z) >= r * (1.0 + BACKOFF))
     if cs_max is not None:
-        B = (basis.T * scale[None, :])
+        B = basis.T * scale[None, :]
         c_parts = cp.vstack([B.real @ z, B.imag @ z])
         cons.append(cp.norm(c_parts, 2, axis=0) <= cs_max * lin_s)
     for k, name in enumerate(names):
@@ -293,7 +323,7 @@ def _solve(program: _Program, z0: np.ndarray, mt: float | None) -> tuple[np.ndar
     u = u / np.maximum(np.abs(u), 1e-300)
     program.alpha.value, program.beta.value = u.real, u.imag
     if mt is not None:
-        c = -mt**2 / (mt**2 - 1.0)
+        c = -(mt**2) / (mt**2 - 1.0)
         v = L0 - c
         v = v / np.maximum(np.abs(v), 1e-300)
         program.gamma.value, program.delta.value = v.real, v.imag
@@ -311,7 +341,8 @@ def _solve(program: _Program, z0: np.ndarray, mt: float | None) -> tuple[np.ndar
             raise SolverError(
                 "the integral gain is unbounded under the Ms/Mt constraints (a loop with little phase lag); "
                 "bound the gains (bounds={'kp': (lo, hi), ...}), add a noise limit cs_max, or model the "
-                "plant's lags, delay and sampling")
+                "plant's lags, delay and sampling"
+            )
         last = f"{solver}: status {status}"
     raise SolverError(f"the convex program could not be solved ({last}); try another start or fewer grid points")
 
@@ -324,8 +355,9 @@ def _peaks(F: np.ndarray, basis: np.ndarray, x: np.ndarray) -> tuple[float, floa
     return float(np.max(np.abs(S))), float(np.max(np.abs(1.0 - S)))
 
 
-def _feasible(F: np.ndarray, basis: np.ndarray, x: np.ndarray, ms: float, mt: float | None,
-              cs_max: float | None) -> bool:
+def _feasible(
+    F: np.ndarray, basis: np.ndarray, x: np.ndarray, ms: float, mt: float | None, cs_max: float | None
+) -> bool:
     L = F * (x @ basis)
     d = np.abs(1.0 + L)
     if np.any(d * ms < 1.0):
@@ -335,8 +367,17 @@ def _feasible(F: np.ndarray, basis: np.ndarray, x: np.ndarray, ms: float, mt: fl
     return not (cs_max is not None and np.any(np.abs(x @ basis) > cs_max * d))
 
 
-def _scaled_start(F: np.ndarray, basis: np.ndarray, gain: float, integrating: bool, w0: float, n: int,
-                  ms: float, mt: float | None, cs_max: float | None) -> np.ndarray:
+def _scaled_start(
+    F: np.ndarray,
+    basis: np.ndarray,
+    gain: float,
+    integrating: bool,
+    w0: float,
+    n: int,
+    ms: float,
+    mt: float | None,
+    cs_max: float | None,
+) -> np.ndarray:
     lam = w0
     for _ in range(80):
         if integrating:
@@ -347,8 +388,10 @@ def _scaled_start(F: np.ndarray, basis: np.ndarray, gain: float, integrating: bo
         if _feasible(F, basis, x, ms * (1 - 1e-3), mt * (1 - 1e-3) if mt else None, cs_max):
             return x
         lam *= 0.5
-    raise SolverError("no feasible start found by scaling down a PI controller; give a start controller "
-                      "that meets Ms (and Mt) on the design grid")
+    raise SolverError(
+        "no feasible start found by scaling down a PI controller; give a start controller "
+        "that meets Ms (and Mt) on the design grid"
+    )
 
 
 # ---------------------------------------------------------------------- main entry
@@ -433,7 +476,8 @@ def convex_pid_design(
     if unstable and start is None:
         raise NotApplicableError(
             "the plant is open-loop unstable (or has more than one integrator): the scaled-down start is not "
-            "stabilizing; give a stabilizing start controller")
+            "stabilizing; give a stabilizing start controller"
+        )
     integrating = at_origin == 1
     gain = _static_gain(plant, integrating)
     if not (math.isfinite(gain) and gain != 0):
@@ -467,8 +511,10 @@ def convex_pid_design(
         x = _scaled_start(F, basis, abs(gain), integrating, w0, len(names), ms, mt, cs_max)
     elif not _feasible(F, basis, x, ms, mt, cs_max):
         got_ms, got_mt = _peaks(F, basis, x)
-        raise SpecError(f"the start controller is infeasible on the design grid (Ms {got_ms:.4g}, Mt {got_mt:.4g} "
-                        f"against ms {ms:g}, mt {mt}); give a smaller or stabilizing start, or none")
+        raise SpecError(
+            f"the start controller is infeasible on the design grid (Ms {got_ms:.4g}, Mt {got_mt:.4g} "
+            f"against ms {ms:g}, mt {mt}); give a smaller or stabilizing start, or none"
+        )
     start_gains = _gains(x, sign, tf, names)
 
     iterates = [start_gains]
@@ -505,8 +551,14 @@ def convex_pid_design(
                 F = sign * fresp(w)
                 basis = controller_basis(w, struct, tf=tf, dt=dt, method=meth, prewarp=prewarp)
                 continue
-        if (struct is Structure.PID and filter_ratio is not None and filter_time_constant is None and outer < 8
-                and x[0] > 0 and x[2] > 0):
+        if (
+            struct is Structure.PID
+            and filter_ratio is not None
+            and filter_time_constant is None
+            and outer < 8
+            and x[0] > 0
+            and x[2] > 0
+        ):
             target = _ratio_tf(x[0], x[2], filter_ratio)
             if abs(target - tf) > 1e-3 * tf:
                 # move the filter towards kd/(kp N) (halving the step at most three times), backing the
@@ -538,9 +590,19 @@ def convex_pid_design(
 
     got_ms, got_mt = _peaks(F, basis, x)
     return ConvexDesign(
-        gains=_gains(x, sign, tf, names), iterations=iterations, solve_time_s=time.perf_counter() - t0,
-        status=status, history=tuple(history), ms=got_ms, mt=got_mt, solver=str(used),
-        iterates=tuple(iterates), start=start_gains, refinements=refinements, violations=tuple(violations), omega=w,
+        gains=_gains(x, sign, tf, names),
+        iterations=iterations,
+        solve_time_s=time.perf_counter() - t0,
+        status=status,
+        history=tuple(history),
+        ms=got_ms,
+        mt=got_mt,
+        solver=str(used),
+        iterates=tuple(iterates),
+        start=start_gains,
+        refinements=refinements,
+        violations=tuple(violations),
+        omega=w,
     )
 
 
@@ -573,10 +635,24 @@ def _signed_bounds(bounds: Mapping[str, tuple[float, float]], sign: float) -> di
     return {k: (lo, hi) if sign > 0 else (-hi, -lo) for k, (lo, hi) in bounds.items()}
 
 
-def _peak_points(fresp: Callable, sign: float, w: np.ndarray, x: np.ndarray, struct: Structure, tf: float,
-                 dt: float | None, meth: Method, prewarp: float | None, ms: float, mt: float | None,
-                 delay: float = 0.0) -> np.ndarray:
-    """Dense-grid frequencies where ``|S|`` or ``|T|`` exceeds its limit, with their neighbours (empty when none does)."""
+def _peak_points(
+    fresp: Callable,
+    sign: float,
+    w: np.ndarray,
+    x: np.ndarray,
+    struct: Structure,
+    tf: float,
+    dt: float | None,
+    meth: Method,
+    prewarp: float | None,
+    ms: float,
+    mt: float | None,
+    delay: float = 0.0,
+) -> np.ndarray:
+    """Dense-grid frequencies where ``|S|`` or ``|T|`` exceeds its limit, with their neighbours.
+
+    Empty when none does.
+    """
     logw = np.log(w)
     dense = np.exp(np.interp(np.arange((w.size - 1) * _DENSE_FACTOR + 1) / _DENSE_FACTOR, np.arange(w.size), logw))
     if delay > 0:

@@ -32,8 +32,10 @@ from pidsynth.synthesis.starts import StartPoint, classical_starts
 from pidsynth.verification.robust import verify_gains
 from pidsynth.verification.verdict import discrepancies
 
-SOURCE = ("M. Hast, K. J. Åström, B. Bernhardsson, S. Boyd, PID design by convex-concave optimization, "
-          "European Control Conference 2013")
+SOURCE = (
+    "M. Hast, K. J. Åström, B. Bernhardsson, S. Boyd, PID design by convex-concave optimization, "
+    "European Control Conference 2013"
+)
 
 
 @dataclass(frozen=True)
@@ -54,33 +56,50 @@ def convex_setup(problem: object) -> ConvexSetup:
         fixed gains, no hard ``ms`` requirement on the loop, or the matched discretization.
     """
     if len(problem.loops) != 1:  # type: ignore[attr-defined]
-        raise NotApplicableError(f"the convex design tunes one SISO loop, the problem has {len(problem.loops)} "
-                                 "loops; use the NLP (solver method nlp) for coupled loops")
+        raise NotApplicableError(
+            f"the convex design tunes one SISO loop, the problem has {len(problem.loops)} "
+            "loops; use the NLP (solver method nlp) for coupled loops"
+        )
     robust = getattr(problem, "robust", None)
     if robust is not None and getattr(robust, "models", ()):
-        raise NotApplicableError("the convex design tunes for one plant model; use the NLP for robust "
-                                 "(multi-model) synthesis")
+        raise NotApplicableError(
+            "the convex design tunes for one plant model; use the NLP for robust (multi-model) synthesis"
+        )
     loop = problem.loops[0]  # type: ignore[attr-defined]
     if loop.structure not in (Structure.PI, Structure.PID):
-        raise NotApplicableError(f"the convex design maximizes the integral gain of a PI or PID loop, loop "
-                                 f"{loop.name} is {loop.structure.value.upper()}")
+        raise NotApplicableError(
+            f"the convex design maximizes the integral gain of a PI or PID loop, loop "
+            f"{loop.name} is {loop.structure.value.upper()}"
+        )
     if loop.fixed:
         raise NotApplicableError(f"loop {loop.name} fixes {', '.join(loop.fixed)}; the convex design frees every gain")
     if loop.filter_optimized and loop.structure is Structure.PID:
-        raise NotApplicableError(f"loop {loop.name} optimizes its derivative filter; the convex design holds the "
-                                 "filter fixed (use the NLP)")
-    ms = [r.limit for r in problem.requirements  # type: ignore[attr-defined]
-          if isinstance(r, SensitivityPeak) and r.hard and 0 in r.loop_indices(problem)]
+        raise NotApplicableError(
+            f"loop {loop.name} optimizes its derivative filter; the convex design holds the filter fixed (use the NLP)"
+        )
+    ms = [
+        r.limit
+        for r in problem.requirements  # type: ignore[attr-defined]
+        if isinstance(r, SensitivityPeak) and r.hard and 0 in r.loop_indices(problem)
+    ]
     if not ms:
         raise NotApplicableError("the convex design needs a hard ms (sensitivity peak) requirement on the loop")
-    mt = [r.limit for r in problem.requirements  # type: ignore[attr-defined]
-          if isinstance(r, ComplementarySensitivityPeak) and r.hard and 0 in r.loop_indices(problem)]
+    mt = [
+        r.limit
+        for r in problem.requirements  # type: ignore[attr-defined]
+        if isinstance(r, ComplementarySensitivityPeak) and r.hard and 0 in r.loop_indices(problem)
+    ]
     dt = problem.dt  # type: ignore[attr-defined]
     if dt is not None and problem.method is Method.MATCHED:  # type: ignore[attr-defined]
-        raise NotApplicableError("the matched controller discretization is not linear in the gains; "
-                                 "use tustin, backward, forward or zoh with the convex design")
+        raise NotApplicableError(
+            "the matched controller discretization is not linear in the gains; "
+            "use tustin, backward, forward or zoh with the convex design"
+        )
     options = {
-        "structure": loop.structure, "ms": min(ms), "mt": min(mt) if mt else None, "dt": dt,
+        "structure": loop.structure,
+        "ms": min(ms),
+        "mt": min(mt) if mt else None,
+        "dt": dt,
         "method": problem.method if dt is not None else Method.TUSTIN,  # type: ignore[attr-defined]
         "prewarp": problem.prewarp if dt is not None else None,  # type: ignore[attr-defined]
         "bounds": dict(loop.bounds) or None,
@@ -102,8 +121,9 @@ def convex_start(problem: object) -> object | None:
         return None
     loop = problem.loops[0]  # type: ignore[attr-defined]
     g = design.gains
-    note = (f"{loop.name}: convex design, {design.iterations} iterations ({design.status}), "
-            f"Ms {design.ms:.4g} on its grid")
+    note = (
+        f"{loop.name}: convex design, {design.iterations} iterations ({design.status}), Ms {design.ms:.4g} on its grid"
+    )
     return StartPoint("convex", (loop.gains(kp=g.kp, ki=g.ki, kd=g.kd),), (note,), SOURCE)
 
 
@@ -139,8 +159,10 @@ def synthesize_convex(problem: object, *, progress: Callable[[str], None] | None
     say(f"{len(baselines)} classical baselines verified")
 
     design = convex_pid_design(setup.plant, **setup.options)
-    say(f"convex design: {design.status} after {design.iterations} iterations ({design.solve_time_s:.2f} s), "
-        f"{design.solver}")
+    say(
+        f"convex design: {design.status} after {design.iterations} iterations ({design.solve_time_s:.2f} s), "
+        f"{design.solver}"
+    )
     g = design.gains
     gains = PIDGains(kp=g.kp, ki=g.ki, kd=g.kd, tf=g.tf, b=loop.b, c=loop.c)
     verdict, ev = verify_gains(problem, [gains])
@@ -148,9 +170,16 @@ def synthesize_convex(problem: object, *, progress: Callable[[str], None] | None
     sign = 1.0 if g.ki >= 0 else -1.0
     history = tuple((k, -sign * v, viol) for k, (v, viol) in enumerate(zip(design.history, design.violations)))
     report = SolverReport(
-        status=design.status, iterations=design.iterations, solve_time_s=design.solve_time_s, build_time_s=0.0,
-        start_point="convex", starts_tried=("convex",), history=history, grid_rounds=1 + design.refinements,
+        status=design.status,
+        iterations=design.iterations,
+        solve_time_s=design.solve_time_s,
+        build_time_s=0.0,
+        start_point="convex",
+        starts_tried=("convex",),
+        history=history,
+        grid_rounds=1 + design.refinements,
     )
     say(f"done in {time.perf_counter() - t_start:.2f} s: {status}")
-    return SynthesisResult(problem, status, (gains,), verdict, report, tuple(baselines),
-                           discrepancies(problem, verdict), ev)
+    return SynthesisResult(
+        problem, status, (gains,), verdict, report, tuple(baselines), discrepancies(problem, verdict), ev
+    )

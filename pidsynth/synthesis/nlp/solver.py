@@ -72,8 +72,12 @@ _EXTRA_IPOPT: dict = {}  # extra IPOPT options for experiments (e.g. {"print_lev
 # Exchange rounds after the first start from the previous round's point and multipliers (the new rows'
 # multipliers at zero): about half the iterations of a cold restart. (Under the adaptive barrier strategy
 # mu_init made no difference to the iterations here, from 1e-2 to 1e-5.)
-_WARM_IPOPT: dict = {"warm_start_init_point": "yes", "mu_init": 1e-3, "warm_start_bound_push": 1e-6,
-                     "warm_start_mult_bound_push": 1e-6}
+_WARM_IPOPT: dict = {
+    "warm_start_init_point": "yes",
+    "mu_init": 1e-3,
+    "warm_start_bound_push": 1e-6,
+    "warm_start_mult_bound_push": 1e-6,
+}
 
 
 def frequency_grid(problem: Problem, points: int) -> np.ndarray:
@@ -119,8 +123,9 @@ class SynthesisNLP:
     the constructor and timed in :attr:`build_time_s`.
     """
 
-    def __init__(self, problem: Problem, reference: list[PIDGains], *, omega: np.ndarray | None = None,
-                 elastic: bool = False) -> None:
+    def __init__(
+        self, problem: Problem, reference: list[PIDGains], *, omega: np.ndarray | None = None, elastic: bool = False
+    ) -> None:
         import casadi as ca
 
         t0 = time.perf_counter()
@@ -131,20 +136,26 @@ class SynthesisNLP:
         self.sym = build_symbolic_loop(problem, self.scaling, self.omega)
         # robust synthesis: the closed loop of every further model on the same variables
         self.model_problems = tuple(problem.for_model(plant) for plant in problem.models)
-        self.syms = (self.sym, *(build_symbolic_loop(pm, self.scaling, self.omega, self.sym.theta)
-                                 for pm in self.model_problems[1:]))
+        self.syms = (
+            self.sym,
+            *(build_symbolic_loop(pm, self.scaling, self.omega, self.sym.theta) for pm in self.model_problems[1:]),
+        )
 
         self.u_scale = input_scales(problem)
         f = objective_expression(self.sym, problem, self.scaling, self.u_scale)
         self._f_models = None  # the vector of model objectives (epigraph form of a worst-case objective)
         if len(self.syms) > 1 and problem.objective.kind is not ObjectiveKind.MAX_INTEGRAL_GAIN:
-            values = [f, *(objective_expression(sm, pm, self.scaling, self.u_scale)
-                           for sm, pm in zip(self.syms[1:], self.model_problems[1:]))]
+            values = [
+                f,
+                *(
+                    objective_expression(sm, pm, self.scaling, self.u_scale)
+                    for sm, pm in zip(self.syms[1:], self.model_problems[1:])
+                ),
+            ]
             if problem.robust.objective is RobustObjective.MEAN:
                 f = sum(values[1:], values[0]) / len(values)
             else:
                 self._f_models = ca.vertcat(*values)
-
 
         g_parts, blocks, soft = [], [], []
         offset = 0
@@ -186,25 +197,29 @@ class SynthesisNLP:
         self._band_model = np.zeros(offset, dtype=int)
         for bl, is_soft in zip(blocks, soft):
             if isinstance(bl.requirement, GainMargin):
-                self._band[bl.start:bl.stop] = True
-                self._band_loop[bl.start:bl.stop] = bl.instance.loop
-                self._band_model[bl.start:bl.stop] = bl.model
-                self._band_freq[bl.start:bl.stop] = np.arange(bl.stop - bl.start)
+                self._band[bl.start : bl.stop] = True
+                self._band_loop[bl.start : bl.stop] = bl.instance.loop
+                self._band_model[bl.start : bl.stop] = bl.model
+                self._band_freq[bl.start : bl.stop] = np.arange(bl.stop - bl.start)
             elif isinstance(bl.requirement, PhaseMargin):
                 pass  # ordinary rows at the pointwise screening margin (they fade out by themselves)
             elif isinstance(bl.requirement, FrequencyRequirement):
-                self._margin[bl.start:bl.stop] = _SCREEN_MARGIN_DISK
+                self._margin[bl.start : bl.stop] = _SCREEN_MARGIN_DISK
             elif isinstance(bl.requirement, Stability):
                 # the matrix-power row is costly; it enters when the loop nears instability (the exchange
                 # re-solves from the stable start should a solve end beyond it)
-                self._margin[bl.start:bl.stop] = _SCREEN_MARGIN_STABILITY
-                self._stability_row[bl.start:bl.stop] = True
+                self._margin[bl.start : bl.stop] = _SCREEN_MARGIN_STABILITY
+                self._stability_row[bl.start : bl.stop] = True
             elif bl.stop - bl.start <= 2:
-                self._always[bl.start:bl.stop] = True
+                self._always[bl.start : bl.stop] = True
             if is_soft:
-                self._row_slack[bl.start:bl.stop] = k
+                self._row_slack[bl.start : bl.stop] = k
                 w = bl.requirement.weight
-                penalty = penalty + (_ELASTIC_PENALTY * slack[k] if (elastic and bl.requirement.hard) else w * slack[k] ** 2 * 1e2 + w * slack[k])
+                penalty = penalty + (
+                    _ELASTIC_PENALTY * slack[k]
+                    if (elastic and bl.requirement.hard)
+                    else w * slack[k] ** 2 * 1e2 + w * slack[k]
+                )
                 k += 1
         self._slack = slack
         self._g_all = ca.vertcat(*g_parts) if g_parts else ca.SX(0, 1)
@@ -215,8 +230,15 @@ class SynthesisNLP:
         worst = self._f_models is not None
         self._f_raw = self._of_theta("f", [ca.mmax(self._f_models) if worst else f])
         self._outputs_of = [
-            self._of_theta("outputs", [*[sm.y[s.name] for s in problem.scenarios], *[sm.u[s.name] for s in problem.scenarios],
-                                       *sm.s_re, *sm.s_im])
+            self._of_theta(
+                "outputs",
+                [
+                    *[sm.y[s.name] for s in problem.scenarios],
+                    *[sm.u[s.name] for s in problem.scenarios],
+                    *sm.s_re,
+                    *sm.s_im,
+                ],
+            )
             for sm in self.syms
         ]
         self._outputs = self._outputs_of[0]
@@ -233,8 +255,9 @@ class SynthesisNLP:
         self._parts: dict = {}
         self._built_constraints = 0
 
-    def _make_solver(self, f_scale: float, rows: np.ndarray, warm: bool = False,
-                     tolerance: float | None = None) -> tuple[Any, np.ndarray]:
+    def _make_solver(
+        self, f_scale: float, rows: np.ndarray, warm: bool = False, tolerance: float | None = None
+    ) -> tuple[Any, np.ndarray]:
         """IPOPT over the given rows, and the row of each of its constraints (in solver order)."""
         import casadi as ca
 
@@ -248,7 +271,7 @@ class SynthesisNLP:
         # epigraph variable enter linearly, in MX.
         x = ca.MX.sym("x", self._x.shape[0])
         theta = x[: self.scaling.size]
-        slack = x[self._slack_offset:]
+        slack = x[self._slack_offset :]
         v = self._v_of(theta)
         parts = []
         if main.size:
@@ -265,12 +288,17 @@ class SynthesisNLP:
             owners = self._row_slack[main]
             if self.nslack and np.any(owners >= 0):
                 soft = np.flatnonzero(owners >= 0)
-                select = ca.DM(scipy.sparse.csc_matrix((np.ones(soft.size), (soft, owners[soft])),
-                                                       shape=(main.size, self.nslack)))
+                select = ca.DM(
+                    scipy.sparse.csc_matrix((np.ones(soft.size), (soft, owners[soft])), shape=(main.size, self.nslack))
+                )
                 parts[0] = parts[0] - ca.mtimes(select, slack)
         if stab_rows.size:
-            parts.append(self._cached(("stability", stab_rows.tobytes()),
-                                      lambda: sx_function("stability", self.sym.theta, self._g_all[stab_rows.tolist()]))(theta))
+            parts.append(
+                self._cached(
+                    ("stability", stab_rows.tobytes()),
+                    lambda: sx_function("stability", self.sym.theta, self._g_all[stab_rows.tolist()]),
+                )(theta)
+            )
         penalty = self._penalty_function()(slack) if self.nslack else 0.0
         # the objective does not depend on the rows or the start: its function (and Jacobian) is built once
         if self._f_models is not None:
@@ -299,8 +327,12 @@ class SynthesisNLP:
             **(_WARM_IPOPT if warm else {}),
         }
         # evaluations that overflow (far outside the stable set) are normal: IPOPT shortens its step
-        solver = ca.nlpsol("pidsynth", "ipopt", nlp, {"ipopt": ipopt, "print_time": False, "error_on_fail": False,
-                                                      "show_eval_warnings": False})
+        solver = ca.nlpsol(
+            "pidsynth",
+            "ipopt",
+            nlp,
+            {"ipopt": ipopt, "print_time": False, "error_on_fail": False, "show_eval_warnings": False},
+        )
         return solver, order
 
     @property
@@ -353,7 +385,9 @@ class SynthesisNLP:
         nl = len(self.problem.loops)
         ys = {s.name: np.asarray(res[i]) for i, s in enumerate(self.problem.scenarios)}
         us = {s.name: np.asarray(res[ns + i]) for i, s in enumerate(self.problem.scenarios)}
-        s = np.array([np.asarray(res[2 * ns + i]).ravel() + 1j * np.asarray(res[2 * ns + nl + i]).ravel() for i in range(nl)])
+        s = np.array(
+            [np.asarray(res[2 * ns + i]).ravel() + 1j * np.asarray(res[2 * ns + nl + i]).ravel() for i in range(nl)]
+        )
         return ys, us, s
 
     def _screen(self, theta: np.ndarray) -> np.ndarray:
@@ -379,8 +413,9 @@ class SynthesisNLP:
         out[rows] = gm_points[at] | ~np.isfinite(L[at])
         return out
 
-    def solve(self, start: list[PIDGains], *, f_scale: float | None = None,
-              deadline: float | None = None) -> NLPSolution:
+    def solve(
+        self, start: list[PIDGains], *, f_scale: float | None = None, deadline: float | None = None
+    ) -> NLPSolution:
         """Run IPOPT from a start gain set, through the exchange of :meth:`_exchange`.
 
         Each gain stays within a trust region around its start (a factor
@@ -415,8 +450,11 @@ class SynthesisNLP:
             again = self._exchange(start, f_scale, budget - iterations)
             elapsed += again.solve_time_s
             iterations += again.iterations
-            if not (again.success and self._hard_slack(again) <= self._hard_slack(sol) + 1e-9
-                    and self._merit(again, f_scale) < self._merit(sol, f_scale)):
+            if not (
+                again.success
+                and self._hard_slack(again) <= self._hard_slack(sol) + 1e-9
+                and self._merit(again, f_scale) < self._merit(sol, f_scale)
+            ):
                 break
             history += [(len(history) + i, o, v) for i, o, v in again.history]
             sol = again
@@ -505,7 +543,7 @@ class SynthesisNLP:
             if warm:
                 lam0 = np.zeros(int(solver.size_in("lam_g0")[0]))
                 lam0[: order.size] = lam_row[order]
-                lam0[order.size:] = lam_epigraph
+                lam0[order.size :] = lam_epigraph
                 warm_multipliers = {"lam_g0": lam0, "lam_x0": lam_x}
             t0 = time.perf_counter()
             with single_blas_thread():
@@ -514,20 +552,27 @@ class SynthesisNLP:
             lam_g = np.asarray(res["lam_g"]).ravel()
             lam_row = np.zeros(self.ng)
             lam_row[order] = lam_g[: order.size]
-            lam_epigraph = lam_g[order.size:]
+            lam_epigraph = lam_g[order.size :]
             lam_x = np.asarray(res["lam_x"]).ravel()
             stats = solver.stats()
             iterations += int(stats.get("iter_count", 0))
             it = stats.get("iterations", {})
             offset = len(history)
-            history += [(offset + i, float(o), float(v)) for i, (o, v) in enumerate(zip(it.get("obj", []), it.get("inf_pr", [])))]
+            history += [
+                (offset + i, float(o), float(v))
+                for i, (o, v) in enumerate(zip(it.get("obj", []), it.get("inf_pr", [])))
+            ]
             status = str(stats.get("return_status", "unknown"))
             success = bool(stats.get("success", False)) or status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
             x0 = np.asarray(res["x"]).ravel()
             x_solution = x0  # the next round's start may differ (raised slacks)
             theta = x0[: self.scaling.size]
             values = np.asarray(self._g_all_fun(theta)).ravel()
-            slack_of_row = np.where(self._row_slack >= 0, x0[self._slack_offset + np.maximum(self._row_slack, 0)], 0.0) if self.nslack else 0.0
+            slack_of_row = (
+                np.where(self._row_slack >= 0, x0[self._slack_offset + np.maximum(self._row_slack, 0)], 0.0)
+                if self.nslack
+                else 0.0
+            )
             applicable = self._applicable(theta)
             missing = (~keep) & applicable & ((values - slack_of_row > 1e-9) | ~np.isfinite(values))
             added = applicable & ((values > -self._margin) | self._band) | ~np.isfinite(values)
@@ -552,7 +597,11 @@ class SynthesisNLP:
                         finished = True
                         if not success and settled is not None:
                             # the full-tolerance re-solve failed; the settled point stands
-                            x0, status, success = settled[0], f"{settled[1]} (the full-tolerance re-solve: {status})", settled[2]
+                            x0, status, success = (
+                                settled[0],
+                                f"{settled[1]} (the full-tolerance re-solve: {status})",
+                                settled[2],
+                            )
                         break
                     # the exchange has settled: the same rows once more at the full tolerance, warm
                     settled, refine = (x0, status, success), True
@@ -565,9 +614,9 @@ class SynthesisNLP:
                 # the next round starts consistent: each block's slack covers its kept rows' violation
                 x0 = x0.copy()
                 need = self._block_violations(values, keep)
-                current = x0[self._slack_offset:]
+                current = x0[self._slack_offset :]
                 grow = need > np.maximum(current, 0.0) + 1e-9  # (slacks at their bound come back at -1e-8)
-                current[grow] = np.minimum(need[grow] + 1e-3, ubx[self._slack_offset:][grow])
+                current[grow] = np.minimum(need[grow] + 1e-3, ubx[self._slack_offset :][grow])
         if not finished and complete is not None:
             # the round limit or the iteration budget ended the exchange: the point of the last round that
             # left no violated row out
@@ -578,8 +627,11 @@ class SynthesisNLP:
         elif not finished:
             # an unstable last round returns the stable start; otherwise the last solution, as it came
             x0, success = (x_start if restarted else x_solution), False
-            status = (f"{status} (unstable; no iterations left to re-solve with the stability constraint)" if restarted
-                      else f"{status} (exchange limit: a violated row was left out)")
+            status = (
+                f"{status} (unstable; no iterations left to re-solve with the stability constraint)"
+                if restarted
+                else f"{status} (exchange limit: a violated row was left out)"
+            )
         theta = x0[: self.scaling.size]
         slacks = {}
         k = 0
@@ -625,5 +677,6 @@ def claimed_evaluation(problem: Problem, nlp: SynthesisNLP, theta: np.ndarray, m
     responses = {}
     for sc in problem.scenarios:
         responses[sc.name] = Response(sc, t, ys[sc.name], us[sc.name], problem.scenario_signals(sc).target)
-    return Evaluation(problem=problem, responses=responses, omega=nlp.omega, sensitivity=s,
-                      loop_gain=None, poles=None, dt=problem.dt)
+    return Evaluation(
+        problem=problem, responses=responses, omega=nlp.omega, sensitivity=s, loop_gain=None, poles=None, dt=problem.dt
+    )

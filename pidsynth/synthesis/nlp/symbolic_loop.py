@@ -52,8 +52,13 @@ class SymbolicLoop:
     trajectories: Trajectories | None = None
 
 
-def build_symbolic_loop(problem: Problem, scaling: GainScaling, omega: np.ndarray, theta: Any = None,
-                        trajectories: Trajectories | None = None) -> SymbolicLoop:
+def build_symbolic_loop(
+    problem: Problem,
+    scaling: GainScaling,
+    omega: np.ndarray,
+    theta: Any = None,
+    trajectories: Trajectories | None = None,
+) -> SymbolicLoop:
     """The closed loop's requirement inputs as CasADi expressions.
 
     The responses ``y`` and ``u`` of every scenario are slices of one SX
@@ -85,14 +90,30 @@ def build_symbolic_loop(problem: Problem, scaling: GainScaling, omega: np.ndarra
     for sc in problem.scenarios:
         targets[sc.name] = problem.scenario_signals(sc).target
         offset, ny, nu = trajectories.layout[sc.name]
-        block = ca.reshape(trajectory[offset: offset + (ny + nu) * N], ny + nu, N)
+        block = ca.reshape(trajectory[offset : offset + (ny + nu) * N], ny + nu, N)
         ys[sc.name] = block[:ny, :]
         us[sc.name] = block[ny:, :]
 
     s_re, s_im, ctrl, plant_loop = _symbolic_sensitivities(problem, gains, coeffs, plant_d, omega)
     a_cl = _balanced(_closed_loop_matrix(problem, coeffs, plant_d), theta)
-    return SymbolicLoop(problem, theta, ys, us, targets, s_re, s_im, omega, problem.step, N, gains, a_cl,
-                        ctrl, plant_loop, trajectory, trajectories)
+    return SymbolicLoop(
+        problem,
+        theta,
+        ys,
+        us,
+        targets,
+        s_re,
+        s_im,
+        omega,
+        problem.step,
+        N,
+        gains,
+        a_cl,
+        ctrl,
+        plant_loop,
+        trajectory,
+        trajectories,
+    )
 
 
 def _balanced(a_cl: Any, theta: Any) -> Any:
@@ -169,8 +190,12 @@ def _symbolic_sensitivities(problem, gains, coeffs, plant_d, omega):
             if problem.dt is not None:
                 _, by, a = coeffs[i]
                 zinv = [complex(math.cos(wk * problem.dt * j), -math.sin(wk * problem.dt * j)) for j in range(len(a))]
-                num = ComplexPair(sum(by[j] * zinv[j].real for j in range(len(by))), sum(by[j] * zinv[j].imag for j in range(len(by))))
-                den = ComplexPair(sum(a[j] * zinv[j].real for j in range(len(a))), sum(a[j] * zinv[j].imag for j in range(len(a))))
+                num = ComplexPair(
+                    sum(by[j] * zinv[j].real for j in range(len(by))), sum(by[j] * zinv[j].imag for j in range(len(by)))
+                )
+                den = ComplexPair(
+                    sum(a[j] * zinv[j].real for j in range(len(a))), sum(a[j] * zinv[j].imag for j in range(len(a)))
+                )
                 ctrl.append(num / den)
             else:
                 g = gains[i]

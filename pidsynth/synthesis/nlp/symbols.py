@@ -52,8 +52,11 @@ def controller_coefficients(problem: Problem, gains: list[dict[str, Any]]) -> li
         tf = lp.derivative_filter(kp, kd, g.get("n")) if lp.structure.has_derivative else 0.0
         if not isinstance(tf, float):
             tf = ca.fabs(tf)
-        out.append(recurrence_coefficients(kp, ki, kd, tf, lp.b, lp.c, problem.step, method,
-                                           prewarp=problem.prewarp, ops=_CasadiOps))
+        out.append(
+            recurrence_coefficients(
+                kp, ki, kd, tf, lp.b, lp.c, problem.step, method, prewarp=problem.prewarp, ops=_CasadiOps
+            )
+        )
     return out
 
 
@@ -71,8 +74,9 @@ def controller_sample(problem: Problem, coeffs: list, y: Any, r: Any, w: list[li
         yi = y[lp.output]
         ui = br[0] * r[i] - by[0] * yi + (w[i][0] if w[i] else 0.0)
         order = len(a) - 1
-        w_next.append([br[j] * r[i] - by[j] * yi - a[j] * ui + (w[i][j] if j < order else 0.0)
-                       for j in range(1, order + 1)])
+        w_next.append(
+            [br[j] * r[i] - by[j] * yi - a[j] * ui + (w[i][j] if j < order else 0.0) for j in range(1, order + 1)]
+        )
         u[lp.input] = ui
     return u, w_next
 

@@ -93,7 +93,6 @@ def _step_function(problem: Problem, coefficients: list[tuple[list, list, list]]
     """The one-sample step ``(z, rd, p) -> (z_next, [y; u])`` over symbolic coefficients ``p``."""
     import casadi as ca
 
-
     flat = [c for loop in coefficients for part in loop for c in part]
     p = ca.SX.sym("p", len(flat))
     index = iter(range(len(flat)))
@@ -120,7 +119,9 @@ def _flat_coefficients(coefficients: list[tuple[list, list, list]]) -> Any:
     """Every loop's (br, by, a) coefficients as one SX column, in the order the step reads them."""
     import casadi as ca
 
-    return ca.vertcat(*[ca.SX(c) if isinstance(c, (int, float)) else c for loop in coefficients for part in loop for c in part])
+    return ca.vertcat(
+        *[ca.SX(c) if isinstance(c, (int, float)) else c for loop in coefficients for part in loop for c in part]
+    )
 
 
 def _step_inputs(problem: Problem, scenario: Any) -> np.ndarray:
@@ -145,8 +146,9 @@ def _pattern(mask: np.ndarray) -> Any:
     return ca.Sparsity.triplet(mask.shape[0], mask.shape[1], rows.tolist(), cols.tolist())
 
 
-def _scenario_functions(step: Any, nz: int, np_: int, dp_sparsity: Any, rd: np.ndarray,
-                        samples: int) -> tuple[Any, Any]:
+def _scenario_functions(
+    step: Any, nz: int, np_: int, dp_sparsity: Any, rd: np.ndarray, samples: int
+) -> tuple[Any, Any]:
     """One scenario over the horizon: ``p -> [y; u]`` and ``(p, dp) -> (dY/dtheta)^T``.
 
     The state and its sensitivities are carried with the sparsity this
@@ -179,12 +181,14 @@ def _scenario_functions(step: Any, nz: int, np_: int, dp_sparsity: Any, rd: np.n
     # transposed, so the horizon's blocks side by side are the Jacobian's rows, sample after sample
     d_out = (ca.mtimes(ca.jacobian(out, z), s) + ca.mtimes(ca.jacobian(out, p), dp)).T
     primal = ca.Function("step", [z, p], [ca.project(z_next, z.sparsity()), ca.densify(out)])
-    sensitivity = ca.Function("sensitivity_step", [z, s, p, dp],
-                              [ca.project(z_next, z.sparsity()), ca.project(s_next, s.sparsity()), d_out])
+    sensitivity = ca.Function(
+        "sensitivity_step", [z, s, p, dp], [ca.project(z_next, z.sparsity()), ca.project(s_next, s.sparsity()), d_out]
+    )
     pm, dpm = ca.MX.sym("p", np_), ca.MX.sym("dp", dp_sparsity)
     _, y = primal.mapaccum("horizon", samples, [0], [0])(ca.DM(z.sparsity(), 0.0), pm)
     _, _, d_y = sensitivity.mapaccum("horizon_sensitivity", samples, [0, 1], [0, 1])(
-        ca.DM(z.sparsity(), 0.0), ca.DM(s.sparsity(), 0.0), pm, dpm)
+        ca.DM(z.sparsity(), 0.0), ca.DM(s.sparsity(), 0.0), pm, dpm
+    )
     return ca.Function("responses", [pm], [y]), ca.Function("sensitivities", [pm, dpm], [d_y])
 
 
@@ -307,6 +311,7 @@ def _store_library(library: str, digest: str, suffix: str) -> None:
 
 def _prune(folder: Path, suffix: str) -> None:
     """At most ``_STORED_LIBRARIES`` libraries, the most recently used; stray partial copies an hour old go."""
+
     def used(path: Path) -> float:
         try:
             return path.stat().st_mtime
@@ -369,8 +374,13 @@ def _compile(functions: list[Any]) -> tuple[list[Any] | None, str]:
                     outcome = ([ca.external(f.name(), library) for f in functions], "")
                 except RuntimeError as exc:  # e.g. a temporary directory mounted noexec
                     first = (str(exc).strip().splitlines() or ["no message"])[0]
-                    outcome = (None, (f"cannot load the compiled library ({first}); point TMPDIR at a directory "
-                                      "that allows executables"))
+                    outcome = (
+                        None,
+                        (
+                            f"cannot load the compiled library ({first}); point TMPDIR at a directory "
+                            "that allows executables"
+                        ),
+                    )
                 else:
                     _store_library(library, digest, suffix)
         # failures too: a broken compiler is not run again for the same code
@@ -391,7 +401,6 @@ def unrolled_trajectories(problem: Problem, scaling: Any) -> Trajectories:
     compile cost.
     """
     import casadi as ca
-
 
     theta = ca.SX.sym("theta", scaling.size)
     coeffs = controller_coefficients(problem, scaling.gains_symbolic(theta, problem))
@@ -428,7 +437,6 @@ def build_trajectories(problem: Problem, scaling: Any, compile_mode: str = "auto
     """
     import casadi as ca
 
-
     if compile_mode not in COMPILE_MODES:
         raise SolverError(f"the compile mode must be one of {', '.join(COMPILE_MODES)}, found {compile_mode!r}")
     if compile_mode == "never":
@@ -436,7 +444,9 @@ def build_trajectories(problem: Problem, scaling: Any, compile_mode: str = "auto
     if compile_mode == "auto" and len(problem.loops) < 2:
         # one loop: the unrolled graph is as fast (its delay shifts cost nothing; 0.15 ms against 0.21 ms
         # for Jacobian and gradient of the delay-process example) and needs no compile (0.2-0.3 s)
-        return replace(unrolled_trajectories(problem, scaling), compile_note="one loop, where the unrolled graph is as fast")
+        return replace(
+            unrolled_trajectories(problem, scaling), compile_note="one loop, where the unrolled graph is as fast"
+        )
     nth = scaling.size
     theta = ca.SX.sym("theta", nth)
     symbolic = controller_coefficients(problem, scaling.gains_symbolic(theta, problem))
@@ -448,8 +458,9 @@ def build_trajectories(problem: Problem, scaling: Any, compile_mode: str = "auto
     p, dp = coefficients(th)
     blocks, jacobians, layout, offset = [], [], {}, 0
     for sc in problem.scenarios:
-        responses, sensitivities = _scenario_functions(step, nz, flat.shape[0], dp.sparsity(), _step_inputs(problem, sc),
-                                                       problem.samples)
+        responses, sensitivities = _scenario_functions(
+            step, nz, flat.shape[0], dp.sparsity(), _step_inputs(problem, sc), problem.samples
+        )
         blocks.append(ca.vec(responses(p)))
         jacobians.append(sensitivities(p, dp).T)
         layout[sc.name] = (offset, ny, m)
@@ -460,8 +471,9 @@ def build_trajectories(problem: Problem, scaling: Any, compile_mode: str = "auto
     values = ca.Function("trajectories", [th], [y])
     # CasADi finds a compiled function's Jacobian and adjoint by these names: the constraint Jacobian uses
     # the sensitivities, the objective's gradient one reverse sweep (about a fifth of their cost)
-    loaded, note = _compile([values, ca.Function("jac_trajectories", [th, out], [ca.vertcat(*jacobians)]),
-                             values.reverse(1)])
+    loaded, note = _compile(
+        [values, ca.Function("jac_trajectories", [th, out], [ca.vertcat(*jacobians)]), values.reverse(1)]
+    )
     if loaded is None:
         if compile_mode == "always":
             raise SolverError(f"cannot compile the simulation: {note}; set solver.compile to auto or never")
