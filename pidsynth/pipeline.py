@@ -6,41 +6,45 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from pidsynth.constraints.base import Requirement
 from pidsynth.constraints.registry import REQUIREMENT_TYPES
 from pidsynth.controller.discretize import Method
+from pidsynth.controller.gains import PIDGains, Structure
 from pidsynth.errors import NotApplicableError, SpecError
 from pidsynth.plant.xytheta import XYThetaParameters, default_allocation
 from pidsynth.problem import (
     LoopConfig,
     Objective,
+    ObjectiveKind,
     Problem,
     Scenario,
+    ScenarioKind,
     SolverOptions,
     VerificationOptions,
 )
-from pidsynth.spec import resolve, spec_error
+from pidsynth.spec import ResolvedSpec, Spec, resolve, spec_error
 from pidsynth.spec.robust import build_model_set
 from pidsynth.synthesis.convex.problem import synthesize_convex
 from pidsynth.synthesis.result import Progress, SynthesisResult
 from pidsynth.synthesis.synthesize import synthesize
 
 
-def _default_horizon(resolved: object) -> float:
+def _default_horizon(resolved: ResolvedSpec) -> float:
     """Three times the longest settling-time limit, else 20 s of the slowest open-loop pole."""
     longest = 0.0
-    for req in resolved.requirements:  # type: ignore[attr-defined]
+    for req in resolved.requirements:
         if req.spec.type in ("settling_time", "rise_time") and req.limit:
             longest = max(longest, req.limit)
     if longest > 0:
         return 3.0 * longest
-    poles = resolved.plant.poles()  # type: ignore[attr-defined]
+    poles = resolved.plant.poles()
     slow = min((abs(p) for p in poles if abs(p) > 1e-9), default=1.0)
     return 20.0 / slow
 
 
-def problem_from_spec(spec: object) -> Problem:
+def problem_from_spec(spec: Spec) -> Problem:
     """Resolve a validated :class:`~pidsynth.spec.Spec` into a synthesis :class:`Problem`.
 
     Raises
@@ -69,7 +73,7 @@ def problem_from_spec(spec: object) -> Problem:
                     name=lp.name,
                     output=lp.output,
                     input=lp.input,
-                    structure=ls.structure,
+                    structure=Structure(ls.structure),
                     filter_ratio=flt.ratio if flt.time_constant is None else None,
                     filter_time_constant=flt.time_constant,
                     filter_optimized=flt.optimize,
@@ -83,7 +87,8 @@ def problem_from_spec(spec: object) -> Problem:
         except ValueError as exc:
             raise spec_error(s, lp.path, str(exc)) from exc
     scenarios = tuple(
-        Scenario(name=sc.name, kind=sc.type, size=sc.size, loop=sc.loop, input=sc.input) for sc in resolved.scenarios
+        Scenario(name=sc.name, kind=ScenarioKind(sc.type), size=sc.size, loop=sc.loop, input=sc.input)
+        for sc in resolved.scenarios
     )
     if not scenarios:
         raise spec_error(
@@ -96,21 +101,16 @@ def problem_from_spec(spec: object) -> Problem:
     requirements: list[Requirement] = []
     for req in resolved.requirements:
         cls = REQUIREMENT_TYPES[req.spec.type]
-        kwargs: dict[str, object] = dict(
-            limit=float(req.limit),
-            loops=tuple(req.loops),
-            scenarios=req.scenarios,
-            hard=bool(req.spec.hard),
-            weight=float(req.spec.weight),
-        )
+        # the options only some requirement classes have; cls is known at run time only
+        options: dict[str, Any] = {}
         if req.spec.type == "settling_time" and req.spec.band is not None:
-            kwargs["band"] = float(req.spec.band)
+            options["band"] = float(req.spec.band)
         if req.spec.type == "rise_time" and req.spec.levels is not None:
-            kwargs["levels"] = tuple(float(v) for v in req.spec.levels)
+            options["levels"] = tuple(float(v) for v in req.spec.levels)
         if req.spec.type in ("mimo_ms", "disk_margin") and req.spec.at is not None:
-            kwargs["at"] = req.spec.at
+            options["at"] = req.spec.at
         if req.spec.type == "disk_margin" and req.spec.simultaneous is not None:
-            kwargs["simultaneous"] = bool(req.spec.simultaneous)
+            options["simultaneous"] = bool(req.spec.simultaneous)
         if req.spec.type in ("gain_margin", "disk_margin") and not req.limit > 1:
             raise spec_error(s, f"{req.path}.limit", f"a gain margin limit must exceed 1 (0 dB), found {req.limit:g}")
         if req.spec.type in ("ms", "mt") and not req.limit >= 1:
@@ -118,7 +118,16 @@ def problem_from_spec(spec: object) -> Problem:
                 s, f"{req.path}.limit", f"an {req.spec.type} limit is a peak magnitude >= 1, found {req.limit:g}"
             )
         try:
-            requirements.append(cls(**kwargs))
+            requirements.append(
+                cls(
+                    limit=float(req.limit),
+                    loops=tuple(req.loops),
+                    scenarios=req.scenarios,
+                    hard=bool(req.spec.hard),
+                    weight=float(req.spec.weight),
+                    **options,
+                )
+            )
         except (TypeError, ValueError) as exc:
             raise spec_error(s, req.path, str(exc)) from exc
 
@@ -149,7 +158,9 @@ def problem_from_spec(spec: object) -> Problem:
             loops=tuple(loops),
             scenarios=scenarios,
             requirements=tuple(requirements),
-            objective=Objective(kind=s.objective.type, weights=weights, effort_weight=float(s.objective.effort_weight)),
+            objective=Objective(
+                kind=ObjectiveKind(s.objective.type), weights=weights, effort_weight=float(s.objective.effort_weight)
+            ),
             horizon=horizon,
             dt=resolved.sample_time,
             method=Method(s.controller.method),
@@ -166,17 +177,20 @@ def problem_from_spec(spec: object) -> Problem:
         raise SpecError(str(exc), file=str(s.source)) from exc
 
 
-def _stored_start(resolved: object, loops: list[LoopConfig]) -> tuple | None:
+def _stored_start(resolved: ResolvedSpec, loops: list[LoopConfig]) -> tuple[PIDGains, ...] | None:
     """The loops' stored gains as a start for the optimizer, when every loop has them."""
-    stored = [lp.stored_gains for lp in resolved.loops]  # type: ignore[attr-defined]
-    if not stored or any(g is None for g in stored):
+    stored = [lp.stored_gains for lp in resolved.loops]
+    gains = [g for g in stored if g is not None]
+    if not stored or len(gains) != len(stored):
         return None
-    return tuple(cfg.conform(g) for cfg, g in zip(loops, stored))
+    return tuple(cfg.conform(g) for cfg, g in zip(loops, gains))
 
 
-def _physical_description(spec: object) -> tuple[tuple, tuple | None]:
+def _physical_description(
+    spec: Spec,
+) -> tuple[tuple[tuple[str, float, str], ...], tuple[tuple[float, ...], ...] | None]:
     """Parameter rows (name, SI value, unit) and allocation matrix of an ``xytheta_stage`` plant."""
-    stage = getattr(spec.plant, "xytheta_stage", None)  # type: ignore[attr-defined]
+    stage = spec.plant.xytheta_stage
     if stage is None:
         return (), None
 
@@ -194,14 +208,14 @@ def _physical_description(spec: object) -> tuple[tuple, tuple | None]:
 _MIN_SAMPLES = 20  # fewer samples per horizon than this is a unit slip, not a design
 
 
-def run_spec(spec: object, *, progress: Progress | None = None, time_limit: float | None = None) -> SynthesisResult:
+def run_spec(spec: Spec, *, progress: Progress | None = None, time_limit: float | None = None) -> SynthesisResult:
     """Synthesize the controllers a spec asks for (no files written); ``time_limit`` in s bounds the whole synthesis."""
     problem = problem_from_spec(spec)
     if problem.samples > 20000:
         raise SpecError(
             f"the horizon {problem.horizon:g} s holds {problem.samples} samples of {problem.step:g} s; "
             "shorten 'horizon' or raise 'sample_time' (at most 20000 samples)",
-            file=str(getattr(spec, "source", None)),
+            file=spec.source,
         )
     if problem.dt is not None and problem.samples < _MIN_SAMPLES:
         raise spec_error(
@@ -215,9 +229,7 @@ def run_spec(spec: object, *, progress: Progress | None = None, time_limit: floa
         try:
             return synthesize_convex(problem, progress=progress)
         except NotApplicableError as exc:
-            raise SpecError(
-                f"solver.method convex: {exc}", file=str(getattr(spec, "source", None)), field="solver.method"
-            ) from exc
+            raise SpecError(f"solver.method convex: {exc}", file=spec.source, field="solver.method") from exc
     return synthesize(problem, progress=progress, time_limit=time_limit)
 
 

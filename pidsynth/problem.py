@@ -208,6 +208,18 @@ class Scenario:
         if self.kind is ScenarioKind.LOAD and self.input is None:
             raise ValueError(f"scenario {self.name}: a load step needs a plant input")
 
+    def loop_index(self) -> int:
+        """The loop whose setpoint steps (every ``reference_step`` has one); ValueError when there is none."""
+        if self.loop is None:
+            raise ValueError(f"scenario {self.name}: a {self.kind.value} scenario steps no loop's setpoint")
+        return self.loop
+
+    def input_index(self) -> int:
+        """The plant input that gets the step (every ``load_step`` has one); ValueError when there is none."""
+        if self.input is None:
+            raise ValueError(f"scenario {self.name}: a {self.kind.value} scenario disturbs no plant input")
+        return self.input
+
 
 class ObjectiveKind(StrEnum):
     IAE = "iae"
@@ -452,10 +464,11 @@ class Problem:
         d = np.zeros(self.plant.ninputs)
         target = np.zeros(self.plant.noutputs)
         if scenario.kind is ScenarioKind.REFERENCE:
-            r[scenario.loop] = scenario.size
-            target[self.loops[scenario.loop].output] = scenario.size
+            loop = scenario.loop_index()
+            r[loop] = scenario.size
+            target[self.loops[loop].output] = scenario.size
         else:
-            d[scenario.input] = scenario.size
+            d[scenario.input_index()] = scenario.size
         return ScenarioSignals(r, d, target)
 
     def loop_of_output(self, output: int) -> int | None:

@@ -34,15 +34,17 @@ import fnmatch
 import glob
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pytest
 
 from pidsynth.constraints.frequency_domain import Stability
-from pidsynth.errors import PidsynthError
+from pidsynth.errors import PidsynthError, SpecError
 from pidsynth.pipeline import problem_from_spec, run_spec
 from pidsynth.spec import load_spec, resolve
+from pidsynth.synthesis.result import SynthesisResult
 from pidsynth.testing import (
+    CheckResult,
     check_design,
     describe_finding,
     finding_of,
@@ -51,10 +53,17 @@ from pidsynth.testing import (
     worst_model,
 )
 
+if TYPE_CHECKING:
+    from _pytest._code.code import TerminalRepr, TracebackStyle
+
 DEFAULT_GLOB = "*.pidsynth.yaml"
 MODES = ("check", "synthesize")
 
-_CACHE_KEY = pytest.StashKey[dict]()
+#: A spec file's outcome: its CheckResult (check mode) or SynthesisResult (synthesize mode);
+#: None in check mode for a spec without a stored controller.
+Outcome = CheckResult | SynthesisResult | None
+
+_CACHE_KEY = pytest.StashKey[dict[tuple[str, str], Outcome | Exception]]()
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
@@ -117,7 +126,7 @@ def pytest_collect_file(file_path: Path, parent: pytest.Collector) -> pytest.Col
 
 
 # ---------------------------------------------------------------------- shared, cached work
-def _cached(config: pytest.Config, path: Path, mode: str) -> Any:
+def _cached(config: pytest.Config, path: Path, mode: str) -> Outcome:
     """The CheckResult (check) or SynthesisResult (synthesize) of a spec file, once per session."""
     cache = config.stash[_CACHE_KEY]
     key = (str(path.resolve()), mode)
@@ -132,21 +141,18 @@ def _cached(config: pytest.Config, path: Path, mode: str) -> Any:
     return value
 
 
-def _compute(path: Path, mode: str) -> Any:
+def _compute(path: Path, mode: str) -> Outcome:
     spec = load_spec(path)
     if mode == "check":
         if not has_stored_design(spec):
-            return _NO_DESIGN
+            return None
         return check_design(spec)
 
     return run_spec(spec)
 
 
-_NO_DESIGN = object()  # check mode, spec without a stored controller
-
-
 @pytest.fixture(scope="session")
-def pidsynth_result(request: pytest.FixtureRequest) -> Callable[..., Any]:
+def pidsynth_result(request: pytest.FixtureRequest) -> Callable[..., CheckResult | SynthesisResult]:
     """A function ``(spec_path, mode=None)`` giving the spec's verified result, cached per session.
 
     ``mode="check"`` (the default unless ``--pidsynth-mode synthesize``) returns a
@@ -155,7 +161,7 @@ def pidsynth_result(request: pytest.FixtureRequest) -> Callable[..., Any]:
     """
     config = request.config
 
-    def get(spec: str | Path, mode: str | None = None) -> Any:
+    def get(spec: str | Path, mode: str | None = None) -> CheckResult | SynthesisResult:
         chosen = mode or _mode(config)
         if chosen not in MODES:
             raise ValueError(f"expected mode 'check' or 'synthesize', found {chosen!r}")
@@ -163,8 +169,9 @@ def pidsynth_result(request: pytest.FixtureRequest) -> Callable[..., Any]:
         if not path.is_absolute():
             path = Path(config.rootpath) / path
         outcome = _cached(config, path, chosen)
-        if outcome is _NO_DESIGN:
+        if outcome is None:  # check mode, no stored controller
             stored_design(path)  # raises the SpecError that says what is missing
+            raise SpecError(f"{path} stores no controller to check", file=str(path))
         return outcome
 
     return get
@@ -182,7 +189,7 @@ class SpecFile(pytest.File):
         try:
             entries = list(_instances(self.path))
         except (PidsynthError, ValueError, OSError) as exc:
-            text = exc.one_line() if hasattr(exc, "one_line") else f"{self.path}: {exc}"
+            text = exc.one_line() if isinstance(exc, SpecError) else f"{self.path}: {exc}"
             raise SpecCollectionError(text) from exc
         mode = _mode(self.config)
         for name, index, label in entries:
@@ -192,7 +199,9 @@ class SpecFile(pytest.File):
                 item.add_marker(pytest.mark.pidsynth_synthesize)
             yield item
 
-    def repr_failure(self, excinfo: pytest.ExceptionInfo[BaseException], style: Any = None) -> str:
+    def repr_failure(
+        self, excinfo: pytest.ExceptionInfo[BaseException], style: TracebackStyle | None = None
+    ) -> str | TerminalRepr:
         if isinstance(excinfo.value, SpecCollectionError):
             return str(excinfo.value)
         return super().repr_failure(excinfo)
@@ -240,7 +249,7 @@ class RequirementItem(pytest.Item):
 
     def runtest(self) -> None:
         outcome = _cached(self.config, self.path, self.mode)
-        if outcome is _NO_DESIGN:
+        if outcome is None:
             pytest.skip(
                 f"{self.path.name} stores no controller (add loop gains or check.result, "
                 "or use --pidsynth-mode synthesize)"
@@ -261,18 +270,22 @@ class RequirementItem(pytest.Item):
         self.user_properties.append(("pidsynth_margin", f"margin {finding.margin:.4g}{unit}"))
         self.user_properties.append(("pidsynth", text))
 
-    def repr_failure(self, excinfo: pytest.ExceptionInfo[BaseException], style: Any = None) -> str:
+    def repr_failure(
+        self, excinfo: pytest.ExceptionInfo[BaseException], style: TracebackStyle | None = None
+    ) -> str | TerminalRepr:
         if isinstance(excinfo.value, RequirementFailed):
             return str(excinfo.value)
-        if hasattr(excinfo.value, "one_line"):
-            return excinfo.value.one_line()  # type: ignore[attr-defined]
+        if isinstance(excinfo.value, SpecError):
+            return excinfo.value.one_line()
         return super().repr_failure(excinfo)
 
     def reportinfo(self) -> tuple[Path, int | None, str]:
         return self.path, None, self.name
 
 
-def pytest_report_teststatus(report: pytest.TestReport, config: pytest.Config) -> Any:
+def pytest_report_teststatus(
+    report: pytest.TestReport, config: pytest.Config
+) -> tuple[str, str, tuple[str, dict[str, bool]]] | None:
     if report.when != "call" or not report.passed:
         return None
     margin = dict(report.user_properties).get("pidsynth_margin")

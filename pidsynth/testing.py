@@ -22,11 +22,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pidsynth.constraints.base import RequirementResult
 from pidsynth.constraints.registry import REQUIREMENT_TYPES
 from pidsynth.controller.gains import PIDGains
 from pidsynth.errors import SpecError
 from pidsynth.pipeline import problem_from_spec
-from pidsynth.spec import Spec, load_spec, resolve, spec_error
+from pidsynth.problem import LoopConfig, Problem
+from pidsynth.spec import ResolvedLoop, Spec, load_spec, resolve, spec_error
 from pidsynth.synthesis.result import SynthesisResult
 from pidsynth.verification.robust import verify_gains, verify_models
 from pidsynth.verification.verdict import Verdict
@@ -66,9 +68,9 @@ class CheckResult:
     """
 
     name: str
-    problem: Any
+    problem: Problem
     gains: tuple[PIDGains, ...]
-    verdict: Any
+    verdict: Verdict
     source: str
     worst_models: tuple[str, ...] = ()
 
@@ -114,8 +116,15 @@ class Finding:
     model: str | None = None
 
 
+#: A spec as the checks take it: validated, or the path of its file.
+SpecSource = Spec | str | Path
+#: A result as :func:`findings` and :func:`assert_meets` take it (see there).
+ResultSource = SynthesisResult | CheckResult | Verdict | Mapping[str, Any] | str | Path
+
+
 # ---------------------------------------------------------------------- the stored design
-def _load(spec: object) -> Any:
+def _load(spec: SpecSource) -> Spec:
+    """The validated spec of ``spec``; a TypeError for anything else (the checks are called from user code)."""
     if isinstance(spec, Spec):
         return spec
     if isinstance(spec, (str, Path)):
@@ -126,8 +135,9 @@ def _load(spec: object) -> Any:
     )
 
 
-def _result_path(spec: Any) -> Path:
-    written = Path(spec.check.result)
+def _result_path(spec: Spec, result: str) -> Path:
+    """``check.result`` (``result``) as a path: relative to the spec file, else to the working directory."""
+    written = Path(result)
     if written.is_absolute():
         return written
     source = Path(str(spec.source))
@@ -136,7 +146,10 @@ def _result_path(spec: Any) -> Path:
 
 
 def _gains_from_rows(
-    rows: Sequence[Mapping[str, Any]], loops: Sequence[Any], where: str, spec: Any | None = None
+    rows: Sequence[Mapping[str, Any]],
+    loops: Sequence[ResolvedLoop | LoopConfig],
+    where: str,
+    spec: Spec | None = None,
 ) -> tuple[PIDGains, ...]:
     by_name = {str(row.get("name")): row for row in rows}
     gains = []
@@ -167,7 +180,7 @@ def _gains_from_rows(
     return tuple(gains)
 
 
-def stored_design(spec: object) -> tuple[tuple[PIDGains, ...], str]:
+def stored_design(spec: SpecSource) -> tuple[tuple[PIDGains, ...], str]:
     """The controller a spec stores and where it came from (``"stored gains"`` or a path).
 
     Raises
@@ -180,7 +193,7 @@ def stored_design(spec: object) -> tuple[tuple[PIDGains, ...], str]:
     if spec.check is not None:
         if any(lp.spec.gains is not None for lp in resolved.loops):
             raise spec_error(spec, "check.result", "give either 'check.result' or the loops' 'gains', not both")
-        path = _result_path(spec)
+        path = _result_path(spec, spec.check.result)
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
         except OSError as exc:
@@ -195,18 +208,20 @@ def stored_design(spec: object) -> tuple[tuple[PIDGains, ...], str]:
         if not isinstance(rows, list):
             raise spec_error(spec, "check.result", f"{path} has no 'loops' list; is it a pidsynth result.json?")
         return _gains_from_rows(rows, resolved.loops, str(path), spec), str(path)
-    missing = [lp.name for lp in resolved.loops if lp.spec.gains is None]
-    if missing:
+    stored = [lp.stored_gains for lp in resolved.loops]
+    gains = tuple(g for g in stored if g is not None)
+    if len(gains) != len(stored):
+        missing = [lp.name for lp, g in zip(resolved.loops, stored) if g is None]
         raise spec_error(
             spec,
             "controller.loops",
             f"check mode needs a stored controller: loop(s) {', '.join(missing)} have no 'gains'; "
             "add 'gains: {kp: ..., ki: ..., kd: ...}' to every loop or 'check: {result: result.json}'",
         )
-    return tuple(lp.stored_gains for lp in resolved.loops), "stored gains"
+    return gains, "stored gains"
 
 
-def has_stored_design(spec: object) -> bool:
+def has_stored_design(spec: SpecSource) -> bool:
     """Whether ``spec`` names a ``check.result`` or gives ``gains`` for at least one loop.
 
     A spec that stores gains for some loops but not all is a mistake that
@@ -217,7 +232,7 @@ def has_stored_design(spec: object) -> bool:
     return spec.check is not None or any(lp.gains is not None for lp in spec.controller.loops or ())
 
 
-def check_design(spec: object) -> CheckResult:
+def check_design(spec: SpecSource) -> CheckResult:
     """Re-verify the stored controller of ``spec`` (a :class:`~pidsynth.spec.Spec` or a path).
 
     Nothing is optimized: the gains are verified on the spec's current plant
@@ -233,25 +248,32 @@ def check_design(spec: object) -> CheckResult:
     return CheckResult(problem.name, problem, gains, verdict, source)
 
 
-def worst_model(outcome: object, index: int) -> str | None:
+def worst_model(outcome: CheckResult | SynthesisResult, index: int) -> str | None:
     """The plant model of row ``index`` of a robust check or result (None for a single-model design)."""
-    models = getattr(outcome, "worst_models", None)
-    if models is None:
-        robust = getattr(outcome, "robust", None)
-        models = robust.worst_models if robust is not None else ()
+    if isinstance(outcome, CheckResult):
+        models = outcome.worst_models
+    else:
+        models = outcome.robust.worst_models if outcome.robust is not None else ()
     return models[index] if 0 <= index < len(models) else None
 
 
-def check(spec: object) -> Any:
+def check(spec: SpecSource) -> Verdict:
     """The verified :class:`~pidsynth.synthesis.synthesize.Verdict` of the spec's stored controller."""
     return check_design(spec).verdict
 
 
 # ---------------------------------------------------------------------- findings
-def finding_of(r: Any, name: str | None = None, problem: Any | None = None, model: str | None = None) -> Finding:
+def _nan_if_none(value: float | None) -> float:
+    """A display value, NaN where there is none (as for a result.json row without it)."""
+    return math.nan if value is None else value
+
+
+def finding_of(
+    r: RequirementResult, name: str | None = None, problem: Problem | None = None, model: str | None = None
+) -> Finding:
     req = r.requirement
-    measured = req.to_display(r.measured)
-    limit = req.to_display(r.limit)
+    measured = _nan_if_none(req.to_display(r.measured))
+    limit = _nan_if_none(req.to_display(r.limit))
     unit = req.unit
     if req.kind == "peak_control" and problem is not None:
         # a peak control limit is in the plant input's own unit
@@ -301,7 +323,7 @@ def _finding_from_row(row: Mapping[str, Any]) -> Finding:
     )
 
 
-def findings(result: object, spec: object | None = None) -> tuple[Finding, ...]:
+def findings(result: ResultSource, spec: SpecSource | None = None) -> tuple[Finding, ...]:
     """Every requirement instance of a result, verified (see :func:`assert_meets` for the inputs)."""
     if spec is not None:
         verdict, problem = _reverify(result, spec)
@@ -323,7 +345,7 @@ def findings(result: object, spec: object | None = None) -> tuple[Finding, ...]:
     return tuple(_finding_from_row(row) for row in rows)
 
 
-def _result_data(result: object) -> Mapping[str, Any]:
+def _result_data(result: ResultSource) -> Mapping[str, Any]:
     if isinstance(result, Mapping):
         return result
     if isinstance(result, (str, Path)):
@@ -342,7 +364,7 @@ def _result_data(result: object) -> Mapping[str, Any]:
     )
 
 
-def _reverify(result: object, spec: object) -> tuple[Any, Any]:
+def _reverify(result: ResultSource, spec: SpecSource) -> tuple[Verdict, Problem]:
     """The verdict of ``result``'s gains on ``spec``'s plant and requirements, and the problem."""
     spec = _load(spec)
     problem = problem_from_spec(spec)
@@ -385,7 +407,7 @@ def describe_finding(f: Finding) -> str:
     )
 
 
-def assert_meets(result: object, spec: object | None = None) -> None:
+def assert_meets(result: ResultSource, spec: SpecSource | None = None) -> None:
     """Fail with one line per unmet hard requirement.
 
     Parameters
@@ -418,7 +440,7 @@ def assert_meets(result: object, spec: object | None = None) -> None:
     raise AssertionError("\n".join(lines))
 
 
-def _label(result: object, spec: object | None) -> str:
+def _label(result: ResultSource, spec: SpecSource | None) -> str:
     if spec is not None:
         return f" (spec {Path(str(spec if isinstance(spec, (str, Path)) else spec.source)).name})"
     name = getattr(getattr(result, "problem", None), "name", None)

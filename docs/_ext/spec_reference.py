@@ -33,13 +33,15 @@ import math
 import re
 import types
 import typing
-from functools import partial
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from docutils import nodes
 from docutils.parsers.rst import directives
 from sphinx.util import logging
 from sphinx.util.docutils import SphinxDirective
+
+if TYPE_CHECKING:
+    from pidsynth.spec.fields import FieldRule
 
 logger = logging.getLogger(__name__)
 
@@ -125,61 +127,42 @@ def _is_sequence_of_models(annotation: Any) -> bool:
 
 
 # ------------------------------------------------------------------------------ rendering types
-_DIMENSION_UNITS: dict[str, str] = {}
-
-
-def _si_unit(dimension: str) -> str:
-    if not _DIMENSION_UNITS:
-        try:
-            from pidsynth.spec.fields import SI_UNITS
-        except ImportError:  # the layout moved: units are then shown without their symbol
-            SI_UNITS = {}
-        _DIMENSION_UNITS.update(SI_UNITS)
-        _DIMENSION_UNITS.setdefault("ratio", "")
-    return _DIMENSION_UNITS.get(dimension, "")
-
-
-def _bounds(keywords: dict[str, Any], unit: str = "") -> str:
-    suffix = f" {unit}" if unit else ""
+def _bounds(rule: FieldRule) -> str:
+    suffix = f" {rule.unit}" if rule.unit else ""
     parts = []
-    for key, symbol in (("gt", ">"), ("ge", "≥"), ("lt", "<"), ("le", "≤")):
-        value = keywords.get(key)
+    for value, symbol in ((rule.gt, ">"), (rule.ge, "≥"), (rule.lt, "<"), (rule.le, "≤")):
         if value is not None:
             parts.append(f"{symbol} {_number(value)}{suffix}")
     return ", ".join(parts)
 
 
-def _from_validator(metadata: list[Any]) -> str | None:
-    """A readable type from the spec's field validators (``Quantity("time", gt=0)`` and friends)."""
-    for item in metadata:
-        function = getattr(item, "func", None)
-        if not isinstance(function, partial):
-            continue
-        name = getattr(function.func, "__name__", "")
-        keywords = dict(function.keywords)
-        if name == "_quantity_validator":
-            dimension = keywords.get("dimension", "quantity")
-            unit = _si_unit(dimension)
-            text = dimension.replace("_", " ") + (
-                f" (number in {unit} or string with a unit)" if unit else " (number or string with a unit)"
-            )
-            bounds = _bounds(keywords, unit)
-            return text + (f", {bounds}" if bounds else "")
-        if name == "_number_validator":
-            bounds = _bounds(keywords)
-            return "number" + (f", {bounds}" if bounds else "")
-        if name == "_integer_validator":
-            bounds = _bounds(keywords)
-            return "integer" + (f", {bounds}" if bounds else "")
-        if name == "_boolean_validator":
-            return "boolean"
-        if name == "_name_validator":
-            return "string"
-        if name == "_reference_validator":
-            return "name or 0-based index"
-        if name == "_choice_validator":
-            return None  # the Literal annotation says it
-    return None
+def _from_rule(metadata: list[Any]) -> str | None:
+    """A readable type from a field's :class:`pidsynth.spec.fields.FieldRule`, if it has one."""
+    from pidsynth.spec.fields import FieldRule
+
+    rule = next((item for item in metadata if isinstance(item, FieldRule)), None)
+    return None if rule is None else _describe(rule)
+
+
+def _describe(rule: FieldRule) -> str | None:
+    """``time (number in s or string with a unit), > 0 s`` and friends; None where the annotation says it."""
+    if rule.kind == "quantity":
+        unit = rule.unit
+        text = rule.dimension.replace("_", " ") + (
+            f" (number in {unit} or string with a unit)" if unit else " (number or string with a unit)"
+        )
+    elif rule.kind in ("number", "integer"):
+        text = rule.kind
+    elif rule.kind == "boolean":
+        return "boolean"
+    elif rule.kind == "text":
+        return "string"
+    elif rule.kind == "reference":
+        return "name or 0-based index"
+    else:  # a choice: its Literal annotation lists the words
+        return None
+    bounds = _bounds(rule)
+    return text + (f", {bounds}" if bounds else "")
 
 
 def _number(value: Any) -> str:
@@ -205,11 +188,11 @@ def render_type(annotation: Any, models: set[type], metadata: list[Any] | None =
         arguments = [a for a in typing.get_args(annotation) if a is not type(None)]
         nullable = len(arguments) < len(typing.get_args(annotation))
         text = " or ".join(render_type(a, models) for a in arguments)
-        validated = _from_validator(metadata)
+        validated = _from_rule(metadata)
         if validated and not any(_models_in(a) for a in arguments):
             text = validated
         return text + (" or null" if nullable else "")
-    validated = _from_validator(metadata)
+    validated = _from_rule(metadata)
     if validated:
         return validated
     if _is_model(annotation):

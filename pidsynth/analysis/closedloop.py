@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
@@ -45,6 +46,9 @@ from pidsynth.controller.discretize import Recurrence, discretize_pid
 from pidsynth.controller.gains import PIDGains
 from pidsynth.errors import NotApplicableError, PlantError
 from pidsynth.plant.lti import DiscretePlant, Plant
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "ClosedLoopResponse",
@@ -225,7 +229,7 @@ class ClosedLoopSystem:
             return self.spectral_abscissa() < -margin
         return self.spectral_radius() < 1.0 - margin
 
-    def _inputs(self, r: object, d: object, n: int | None) -> tuple[np.ndarray, np.ndarray]:
+    def _inputs(self, r: ArrayLike, d: ArrayLike | None, n: int | None) -> tuple[np.ndarray, np.ndarray]:
         r_arr = np.asarray(r, dtype=float)
         if r_arr.ndim == 1:
             if self.nloops != 1:
@@ -246,7 +250,7 @@ class ClosedLoopSystem:
                 raise ValueError(f"d must have shape (ninputs = {self.ninputs}, {steps}), found {d_arr.shape}")
         return r_arr, d_arr
 
-    def simulate(self, r: object, d: object = None, *, t: object = None) -> ClosedLoopResponse:
+    def simulate(self, r: ArrayLike, d: ArrayLike | None = None, *, t: ArrayLike | None = None) -> ClosedLoopResponse:
         """Response to reference and disturbance sequences from a zero initial state.
 
         Parameters
@@ -468,8 +472,8 @@ def sampled_closed_loop(
 
 # ---------------------------------------------------------------------- frequency domain
 def _responses(
-    plant_frequency_response: object,
-    controller_frequency_response: object,
+    plant_frequency_response: ArrayLike,
+    controller_frequency_response: ArrayLike,
     pairing: Sequence[tuple[int, int]],
 ) -> tuple[np.ndarray, np.ndarray, tuple[tuple[int, int], ...]]:
     G = np.asarray(plant_frequency_response, dtype=complex)
@@ -489,8 +493,8 @@ def _responses(
 
 
 def loop_at_a_time(
-    plant_frequency_response: object,
-    controller_frequency_response: object,
+    plant_frequency_response: ArrayLike,
+    controller_frequency_response: ArrayLike,
     pairing: Sequence[tuple[int, int]],
 ) -> np.ndarray:
     """Each loop's loop gain with all the other loops closed.
@@ -534,8 +538,8 @@ class SensitivityResponse:
 
 
 def input_sensitivity(
-    plant_frequency_response: object,
-    controller_frequency_response: object,
+    plant_frequency_response: ArrayLike,
+    controller_frequency_response: ArrayLike,
     pairing: Sequence[tuple[int, int]],
 ) -> SensitivityResponse:
     """``S_I = (I + K G)^{-1}`` (m×m): plant-input disturbance to plant input."""
@@ -546,8 +550,8 @@ def input_sensitivity(
 
 
 def output_sensitivity(
-    plant_frequency_response: object,
-    controller_frequency_response: object,
+    plant_frequency_response: ArrayLike,
+    controller_frequency_response: ArrayLike,
     pairing: Sequence[tuple[int, int]],
 ) -> SensitivityResponse:
     """``S_O = (I + G K)^{-1}`` (p×p): output disturbance to plant output."""

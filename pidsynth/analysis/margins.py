@@ -40,6 +40,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
@@ -48,6 +49,9 @@ from pidsynth.controller.discretize import discretize_pid
 from pidsynth.controller.gains import PIDGains
 from pidsynth.errors import PlantError
 from pidsynth.plant.lti import DiscretePlant, Plant, siso_channel
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "LoopResponse",
@@ -98,7 +102,7 @@ class LoopResponse:
             lo = min(lo, hi / 10.0)
         object.__setattr__(self, "omega_range", (lo, hi))
 
-    def __call__(self, omega: object) -> np.ndarray:
+    def __call__(self, omega: ArrayLike) -> np.ndarray:
         w = np.asarray(omega, dtype=float)
         return np.asarray(self.evaluate(w), dtype=complex).reshape(w.shape)
 
@@ -284,6 +288,7 @@ def loop_response(
             f"{plant.noutputs} outputs and {plant.ninputs} inputs (indices start at 0)"
         )
     ctrl_freqs = _controller_frequencies(gains)
+    sampled: Plant | DiscretePlant
     if isinstance(plant, DiscretePlant):
         if dt is not None and not math.isclose(dt, plant.dt, rel_tol=1e-12):
             raise PlantError(

@@ -18,12 +18,15 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from pidsynth.errors import PlantError
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "Asymptotes",
@@ -44,7 +47,7 @@ __all__ = [
 Domain = Literal["s", "z"]
 
 
-def _polys(num: object, den: object) -> tuple[np.ndarray, np.ndarray]:
+def _polys(num: ArrayLike, den: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     n = np.trim_zeros(np.atleast_1d(np.asarray(num, dtype=float)).ravel(), "f")
     d = np.trim_zeros(np.atleast_1d(np.asarray(den, dtype=float)).ravel(), "f")
     if n.size == 0 or d.size == 0:
@@ -59,17 +62,20 @@ def _polys(num: object, den: object) -> tuple[np.ndarray, np.ndarray]:
     return n, d
 
 
-def _domain(domain: str) -> str:
-    if domain not in ("s", "z"):
-        raise ValueError(f"domain must be 's' (continuous) or 'z' (discrete), found {domain!r}")
-    return domain
+def _domain(domain: object) -> Domain:
+    """``domain`` checked to be ``"s"`` or ``"z"`` (any input is checked)."""
+    if domain == "s":
+        return "s"
+    if domain == "z":
+        return "z"
+    raise ValueError(f"domain must be 's' (continuous) or 'z' (discrete), found {domain!r}")
 
 
 def _characteristic(num: np.ndarray, den: np.ndarray, k: float) -> np.ndarray:
     return np.polyadd(den, k * num)
 
 
-def locus_gain(num: object, den: object, point: complex) -> float:
+def locus_gain(num: ArrayLike, den: ArrayLike, point: complex) -> float:
     """The gain ``K = -den(p)/num(p)`` that puts a closed-loop root at ``point``.
 
     Real for points on the locus (the imaginary part is dropped); inf at a zero.
@@ -118,7 +124,7 @@ def _match(previous: np.ndarray, current: np.ndarray) -> np.ndarray:
     return current[cols]
 
 
-def _default_gains(num: np.ndarray, den: np.ndarray, domain: str) -> np.ndarray:
+def _default_gains(num: np.ndarray, den: np.ndarray, domain: Domain) -> np.ndarray:
     special = [c.gain for c in crossing_gains(num, den, domain)]
     special += [locus_gain(num, den, p) for p in breakaway_points(num, den)]
     special = [k for k in special if np.isfinite(k) and k > 0]
@@ -128,11 +134,11 @@ def _default_gains(num: np.ndarray, den: np.ndarray, domain: str) -> np.ndarray:
 
 
 def root_locus(
-    num: object,
-    den: object,
+    num: ArrayLike,
+    den: ArrayLike,
     *,
     domain: Domain = "s",
-    gains: object = None,
+    gains: ArrayLike | None = None,
 ) -> RootLocus:
     """Closed-loop roots of ``den + K num`` for a range of gains.
 
@@ -180,7 +186,7 @@ class Asymptotes:
     centroid: float
 
 
-def asymptotes(num: object, den: object) -> Asymptotes:
+def asymptotes(num: ArrayLike, den: ArrayLike) -> Asymptotes:
     """Asymptote angles and centroid of the root locus.
 
     Examples
@@ -200,7 +206,7 @@ def asymptotes(num: object, den: object) -> Asymptotes:
     return Asymptotes(angles, float((sum_poles - sum_zeros) / excess))
 
 
-def breakaway_points(num: object, den: object, *, tol: float = 1e-7) -> np.ndarray:
+def breakaway_points(num: ArrayLike, den: ArrayLike, *, tol: float = 1e-7) -> np.ndarray:
     """Real breakaway and break-in points of the locus for ``K >= 0``.
 
     They are the real roots of ``den' num - den num' = 0`` (i.e. ``dK/ds = 0``)
@@ -216,7 +222,7 @@ def breakaway_points(num: object, den: object, *, tol: float = 1e-7) -> np.ndarr
     array([-3.,  1.])
     """
     n, d = _polys(num, den)
-    condition = np.polysub(np.polymul(np.polyder(d), n), np.polymul(d, np.polyder(n)))
+    condition: np.ndarray = np.polysub(np.polymul(np.polyder(d), n), np.polymul(d, np.polyder(n)))
     condition = np.trim_zeros(condition, "f")
     if condition.size <= 1:
         return np.zeros(0)
@@ -289,7 +295,7 @@ def _imag_axis_crossings(n: np.ndarray, d: np.ndarray) -> list[tuple[float, floa
         if abs(num_value) == 0:
             continue
         k = -np.polyval(d, 1j * w) / num_value
-        if abs(k.imag) <= 1e-6 * max(1.0, abs(k)) and k.real > 1e-12:
+        if abs(k.imag) <= 1e-6 * max(1.0, float(abs(k))) and k.real > 1e-12:
             out.append((w, float(k.real)))
     return out
 
@@ -305,7 +311,7 @@ def _bilinear(p: np.ndarray, degree: int) -> np.ndarray:
     return out
 
 
-def crossing_gains(num: object, den: object, domain: Domain = "s") -> tuple[BoundaryCrossing, ...]:
+def crossing_gains(num: ArrayLike, den: ArrayLike, domain: Domain = "s") -> tuple[BoundaryCrossing, ...]:
     """Gains at which a closed-loop root lies on the stability boundary.
 
     For ``"s"`` the imaginary axis (``den(jw) + K num(jw) = 0``, solved as a
@@ -337,9 +343,9 @@ def crossing_gains(num: object, den: object, domain: Domain = "s") -> tuple[Boun
         # z = -1 is the image of w = infinity
         value_n = np.polyval(n, -1.0)
         if value_n != 0:
-            k = -np.polyval(d, -1.0) / value_n
-            if k > 1e-12:
-                found.append(BoundaryCrossing(float(k), complex(-1.0, 0.0), math.pi))
+            k_end = -np.polyval(d, -1.0) / value_n
+            if k_end > 1e-12:
+                found.append(BoundaryCrossing(float(k_end), complex(-1.0, 0.0), math.pi))
     found.sort(key=lambda c: (c.gain, c.omega))
     unique: list[BoundaryCrossing] = []
     for c in found:
@@ -356,7 +362,7 @@ class GainInterval:
     high: float
 
 
-def stable_gain_intervals(num: object, den: object, domain: Domain = "s") -> tuple[GainInterval, ...]:
+def stable_gain_intervals(num: ArrayLike, den: ArrayLike, domain: Domain = "s") -> tuple[GainInterval, ...]:
     """The ranges of ``K > 0`` that make every closed-loop root stable.
 
     Stability can only change where a root crosses the boundary, so the
@@ -432,7 +438,7 @@ def _direction_angles(own: np.ndarray, other: np.ndarray) -> tuple[LocusAngle, .
     return tuple(out)
 
 
-def departure_angles(num: object, den: object) -> tuple[LocusAngle, ...]:
+def departure_angles(num: ArrayLike, den: ArrayLike) -> tuple[LocusAngle, ...]:
     """Departure angles of the branches from the complex open-loop poles.
 
     From the angle condition at the pole ``p`` of multiplicity ``q``:
@@ -444,7 +450,7 @@ def departure_angles(num: object, den: object) -> tuple[LocusAngle, ...]:
     return _direction_angles(poles, zeros)
 
 
-def arrival_angles(num: object, den: object) -> tuple[LocusAngle, ...]:
+def arrival_angles(num: ArrayLike, den: ArrayLike) -> tuple[LocusAngle, ...]:
     """Arrival angles of the branches at the complex open-loop zeros.
 
     ``q·phi = 180 + 360 l + sum arg(z - p_j) - sum_{z_i != z} arg(z - z_i)``.

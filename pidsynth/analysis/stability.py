@@ -31,8 +31,12 @@ with ascending coefficients).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "JuryCondition",
@@ -49,7 +53,7 @@ __all__ = [
 _ZERO_RTOL = 1e-10
 
 
-def _coefficients(coefficients: object, what: str) -> np.ndarray:
+def _coefficients(coefficients: ArrayLike, what: str) -> np.ndarray:
     array = np.atleast_1d(np.asarray(coefficients, dtype=float)).ravel()
     if array.size == 0 or not np.all(np.isfinite(array)):
         raise ValueError(f"{what} needs finite polynomial coefficients (highest power first), found {coefficients!r}")
@@ -120,7 +124,7 @@ def _sign_changes(values: np.ndarray) -> int:
     return int(np.sum(signs[1:] != signs[:-1]))
 
 
-def routh_table(coefficients: object, *, epsilon: float = 1e-9) -> RouthTable:
+def routh_table(coefficients: ArrayLike, *, epsilon: float = 1e-9) -> RouthTable:
     """Build the Routh array and count right-half-plane roots.
 
     Parameters
@@ -258,7 +262,7 @@ class JuryTable:
         return tuple(c for c in self.conditions if not c.holds)
 
 
-def jury_table(coefficients: object, *, rtol: float = 1e-12) -> JuryTable:
+def jury_table(coefficients: ArrayLike, *, rtol: float = 1e-12) -> JuryTable:
     """Jury's test for roots inside the unit circle.
 
     Parameters
@@ -314,11 +318,11 @@ def jury_table(coefficients: object, *, rtol: float = 1e-12) -> JuryTable:
     return JuryTable(poly, tuple(rows), tuple(conditions))
 
 
-def is_hurwitz(poly: object) -> bool:
+def is_hurwitz(poly: ArrayLike) -> bool:
     """True when every root of the polynomial has a negative real part (Routh test)."""
     return routh_table(poly).is_stable
 
 
-def is_schur(poly: object) -> bool:
+def is_schur(poly: ArrayLike) -> bool:
     """True when every root of the polynomial lies strictly inside the unit circle (Jury test)."""
     return jury_table(poly).is_stable

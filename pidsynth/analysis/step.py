@@ -32,8 +32,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["StepInfo", "step_info"]
 
@@ -109,7 +113,7 @@ class StepInfo:
         }
 
 
-def _validate(t: object, y: object) -> tuple[np.ndarray, np.ndarray]:
+def _validate(t: ArrayLike, y: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     t_arr = np.asarray(t, dtype=float)
     y_arr = np.asarray(y, dtype=float)
     if y_arr.ndim == 2 and 1 in y_arr.shape:
@@ -140,8 +144,8 @@ def _crossing_time(t: np.ndarray, g: np.ndarray, k: int, interpolate: bool) -> f
 
 
 def step_info(
-    t: object,
-    y: object,
+    t: ArrayLike,
+    y: ArrayLike,
     *,
     final_value: float | None = None,
     initial_value: float = 0.0,
@@ -203,7 +207,7 @@ def step_info(
         raise ValueError(f"tail_fraction must lie in [0, 1), found {tail_fraction!r}")
     y0 = float(initial_value)
     inferred = final_value is None
-    yf = float(y_arr[-1]) if inferred else float(final_value)
+    yf = float(y_arr[-1]) if final_value is None else float(final_value)
     error = None if reference is None else float(reference) - yf
     nan, inf = math.nan, math.inf
 

@@ -28,12 +28,15 @@ import numpy as np
 from pidsynth.constraints.frequency_domain import SensitivityPeak
 from pidsynth.controller.gains import PIDGains, Structure
 from pidsynth.errors import NotApplicableError, PlantError
+from pidsynth.plant.batches import BatchPlant
 from pidsynth.plant.lti import Plant
 from pidsynth.problem import (
     LoopConfig,
     Objective,
+    ObjectiveKind,
     Problem,
     Scenario,
+    ScenarioKind,
     SolverOptions,
     VerificationOptions,
 )
@@ -141,7 +144,7 @@ class ComparisonRow:
         }
 
 
-def _verification() -> object:
+def _verification() -> VerificationOptions:
     return VerificationOptions(frequency_points=VERIFICATION_POINTS, oversample=VERIFICATION_OVERSAMPLE)
 
 
@@ -156,15 +159,15 @@ def _horizon(plant: Plant) -> float:
 
 def comparison_problem(
     plant: Plant, *, structure: str | Structure = "pi", ms: float = 1.4, name: str = "convex-vs-nlp"
-) -> object:
+) -> Problem:
     """The shared problem: one loop, max ki, ``SensitivityPeak(ms)``, a unit load step at the input."""
     loop = LoopConfig("loop", 0, 0, Structure(structure), filter_ratio=FILTER_RATIO)
     return Problem(
         plant=plant,
         loops=(loop,),
-        scenarios=(Scenario(LOAD, "load_step", 1.0, input=0),),
+        scenarios=(Scenario(LOAD, ScenarioKind.LOAD, 1.0, input=0),),
         requirements=(SensitivityPeak(float(ms)),),
-        objective=Objective("max_integral_gain"),
+        objective=Objective(ObjectiveKind.MAX_INTEGRAL_GAIN),
         horizon=_horizon(plant),
         solver=SolverOptions(start_rules=NLP_START_RULES),
         verification=_verification(),
@@ -172,7 +175,7 @@ def comparison_problem(
     )
 
 
-def _measured(problem: object, gains: PIDGains) -> tuple[float, float, bool]:
+def _measured(problem: Problem, gains: PIDGains) -> tuple[float, float, bool]:
     """Verified Ms, IAE of the load step and the met flag of one controller."""
     verdict, ev = verify_gains(problem, [gains])
     ms = next((r.measured for r in verdict.requirements if r.name == "ms"), math.nan)
@@ -182,7 +185,7 @@ def _measured(problem: object, gains: PIDGains) -> tuple[float, float, bool]:
 
 
 def compare_convex_nlp(
-    plants: Sequence[object],
+    plants: Sequence[BatchPlant | Plant],
     *,
     structure: str | Structure = "pi",
     ms: float = 1.4,
@@ -206,11 +209,13 @@ def compare_convex_nlp(
     say = progress or (lambda _msg: None)
     rows = []
     for k, member in enumerate(plants):
-        plant = getattr(member, "plant", member)
-        label = getattr(member, "label", None) or plant.name
+        if isinstance(member, BatchPlant):
+            plant, label = member.plant, member.label or member.plant.name
+        else:
+            plant, label = member, member.name
         problem = comparison_problem(plant, structure=struct, ms=ms, name=label)
-        options = {"filter_ratio": FILTER_RATIO} if struct is Structure.PID else {}
-        design = convex_pid_design(plant, structure=struct, ms=ms, **options)
+        filter_ratio = FILTER_RATIO if struct is Structure.PID else None
+        design = convex_pid_design(plant, structure=struct, ms=ms, filter_ratio=filter_ratio)
         c_ms, c_iae, c_met = _measured(problem, design.gains)
         t0 = time.perf_counter()
         result = synthesize(problem)

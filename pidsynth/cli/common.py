@@ -31,11 +31,15 @@ import traceback
 from collections.abc import Callable
 from importlib.metadata import PackageNotFoundError
 from importlib.metadata import version as package_version
-from typing import Annotated, Any, TypeVar
+from types import FrameType
+from typing import TYPE_CHECKING, Annotated, ParamSpec, TypeGuard, TypeVar
 
 import typer
 
 from pidsynth.errors import ExpressionError, PidsynthError, SolverError, SpecError
+
+if TYPE_CHECKING:
+    from click import ClickException
 
 __all__ = [
     "EXIT_OK",
@@ -58,7 +62,8 @@ EXIT_INTERNAL = 3
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report it
 EXIT_TERMINATED = 143  # 128 + SIGTERM
 
-F = TypeVar("F", bound=Callable[..., Any])
+P = ParamSpec("P")
+R = TypeVar("R")
 
 # set by the root callback for the command being run (typer has no public context lookup)
 _DEBUG: contextvars.ContextVar[bool] = contextvars.ContextVar("pidsynth_debug", default=False)
@@ -100,19 +105,19 @@ def _first_line(exc: BaseException) -> str:
     return text.splitlines()[0] if text else type(exc).__name__
 
 
-def _is_parser_error(exc: BaseException) -> bool:
-    """A usage error of the argument parser (it knows how to show itself)."""
+def _is_parser_error(exc: BaseException) -> TypeGuard[ClickException]:
+    """A usage error of the argument parser (a click exception: it knows how to show itself)."""
     return callable(getattr(exc, "show", None)) and hasattr(exc, "exit_code")
 
 
-def handle_errors(command: F) -> F:
+def handle_errors(command: Callable[P, R]) -> Callable[P, R]:
     """Decorate a command: exceptions become one stderr line and exit code 2 or 3.
 
     With ``--debug`` the traceback is printed first.
     """
 
     @functools.wraps(command)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
+    def wrapper(*args: P.args, **kwargs: P.kwargs) -> R:
         try:
             return command(*args, **kwargs)
         except (typer.Exit, typer.Abort):
@@ -128,7 +133,7 @@ def handle_errors(command: F) -> F:
             typer.echo(line, err=True)
             raise typer.Exit(code) from None
 
-    return wrapper  # type: ignore[return-value]
+    return wrapper
 
 
 def _print_version(value: bool) -> None:
@@ -167,7 +172,7 @@ class _Terminated(KeyboardInterrupt):
     """SIGTERM, raised like Ctrl-C so that every ``finally`` (temporary files) runs."""
 
 
-def _raise_terminated(signum: int, frame: object) -> None:
+def _raise_terminated(signum: int, frame: FrameType | None) -> None:
     raise _Terminated()
 
 
@@ -199,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:
         if not _is_parser_error(exc):
             raise
-        exc.show()  # type: ignore[attr-defined]
+        exc.show()
         return EXIT_BAD_INPUT
     finally:
         if previous is not None:

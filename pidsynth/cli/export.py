@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -16,6 +16,7 @@ from pidsynth.cli.common import EXIT_OK, handle_errors
 from pidsynth.errors import SpecError
 from pidsynth.export import (
     AntiWindup,
+    ExportLoop,
     ImplementationOptions,
     loops_from_result,
     render_targets,
@@ -25,7 +26,7 @@ from pidsynth.export.loops import loop_from_gains
 from pidsynth.spec import load_spec, resolve, spec_error
 
 
-def _read_result(path: Path) -> dict:
+def _read_result(path: Path) -> dict[str, Any]:
     text = path.read_text(encoding="utf-8")
     try:
         return json.loads(text)
@@ -33,13 +34,13 @@ def _read_result(path: Path) -> dict:
         raise SpecError(f"{path}: expected the result.json of 'pidsynth run', but it is not JSON ({exc})") from exc
 
 
-def _loops_from_gains_spec(path: Path, options: object) -> list:
+def _loops_from_gains_spec(path: Path, options: ImplementationOptions) -> tuple[ExportLoop, ...]:
     """Export loops from a spec's stored gains (``controller.loops[i].gains``) at its sample time and method."""
     spec = load_spec(path)
     resolved = resolve(spec)
     if resolved.sample_time is None:
         raise spec_error(spec, "sample_time", "exporting a recurrence needs the spec's sample_time")
-    loops = []
+    loops: list[ExportLoop] = []
     for lp in resolved.loops:
         gains = lp.stored_gains
         if gains is None:
@@ -56,7 +57,7 @@ def _loops_from_gains_spec(path: Path, options: object) -> list:
                 options=options,
             )
         )
-    return loops
+    return tuple(loops)
 
 
 @handle_errors

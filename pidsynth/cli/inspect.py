@@ -18,6 +18,7 @@ from pidsynth.cli.common import format_time, handle_errors
 from pidsynth.controller.parse import parse_controller
 from pidsynth.errors import ExpressionError, NotApplicableError
 from pidsynth.plant.expression import parse_plant
+from pidsynth.plant.lti import Plant
 from pidsynth.spec import build_plant, load_spec, resolve
 from pidsynth.synthesis.classical.rules import deprecation_note
 from pidsynth.synthesis.classical.rules import tune as tune_rule
@@ -28,7 +29,7 @@ def _echo_json(data: Any) -> None:
     typer.echo(json.dumps(json_value(data), indent=2, allow_nan=False))
 
 
-def _console() -> Any:
+def _console() -> Console:
     # no markup: names, units ("[s]") and sources must print as written
     return Console(highlight=False, soft_wrap=True, markup=False)
 
@@ -55,7 +56,7 @@ def _parse_time(value: str | None, option: str) -> float | None:
     return seconds
 
 
-def _parse_plant(text: str) -> Any:
+def _parse_plant(text: str) -> Plant:
     return parse_plant(text)
 
 
@@ -213,13 +214,16 @@ def tune(
             **given,
         )
     gains = result.gains
-    data = {
+    numbers: dict[str, float | None] = {
         "kp": gains.kp,
         "ki": gains.ki if gains.ki else None,
         "kd": gains.kd if gains.kd else None,
         "ti": gains.ti,
         "td": gains.td,
         "tf": gains.tf if gains.kd else None,
+    }
+    data = {
+        **numbers,
         "b": gains.b,
         "c": gains.c,
         "rule": result.rule,
@@ -237,7 +241,7 @@ def tune(
     console = _console()
     console.print(f"{result.name} ({result.rule}, variant {result.variant}), {result.structure}")
     table = Table("kp", "ki", "kd", "ti [s]", "td [s]", "tf [s]")
-    table.add_row(*(_number(data[k]) for k in ("kp", "ki", "kd", "ti", "td", "tf")))
+    table.add_row(*(_number(value) for value in numbers.values()))
     console.print(table)
     model = ", ".join(f"{k} = {_number(v) if isinstance(v, float) else v}" for k, v in result.model.items())
     console.print(f"model: {model}")

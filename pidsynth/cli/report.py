@@ -23,7 +23,7 @@ from pidsynth.errors import SpecError
 from pidsynth.json_numbers import decode_float
 from pidsynth.pipeline import problem_from_spec
 from pidsynth.reports import write_report
-from pidsynth.spec import load_spec
+from pidsynth.spec import Spec, load_spec
 from pidsynth.synthesis.result import (
     Baseline,
     SolverReport,
@@ -33,7 +33,7 @@ from pidsynth.synthesis.result import (
 from pidsynth.verification.robust import verify_gains
 
 
-def _gains(rows: list[dict[str, Any]], names: list[str], source: str) -> tuple:
+def _gains(rows: list[dict[str, Any]], names: list[str], source: str) -> tuple[PIDGains, ...]:
     by_name = {row["name"]: row for row in rows}
     if sorted(by_name) != sorted(names):
         raise SpecError(
@@ -53,7 +53,7 @@ def _gains(rows: list[dict[str, Any]], names: list[str], source: str) -> tuple:
     )
 
 
-def result_from_json(data: dict[str, Any], spec: object, *, source: str = "result.json") -> object:
+def result_from_json(data: dict[str, Any], spec: Spec, *, source: str = "result.json") -> SynthesisResult:
     """A :class:`~pidsynth.synthesis.synthesize.SynthesisResult` rebuilt from ``result.json`` and its spec.
 
     The stored gains are verified again on the spec's problem (responses,

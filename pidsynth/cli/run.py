@@ -34,7 +34,8 @@ from pidsynth.export import write_exports
 from pidsynth.pipeline import exit_code, run_spec
 from pidsynth.reports import write_report
 from pidsynth.results import result_dict, summary_text, write_outputs
-from pidsynth.spec import load_spec, packaged_spec_path
+from pidsynth.spec import Spec, load_spec, packaged_spec_path
+from pidsynth.synthesis.result import SynthesisResult
 from pidsynth.units import parse_quantity
 
 # Test hook: "PHASE:FILE" makes a run stop at PHASE ("solve": once the NLP is built,
@@ -45,7 +46,7 @@ _HOOK_VARIABLE = "PIDSYNTH_TEST_PAUSE"
 _STAGING_PREFIX = ".pidsynth-staging-"
 
 
-def progress_printer(quiet: bool, *, console: object | None = None):
+def progress_printer(quiet: bool, *, console: Console | None = None) -> Callable[[str], None]:
     """The progress callback of a run: rich on a terminal, plain timestamped lines otherwise.
 
     On a terminal (``console`` is a rich ``Console``, default stderr's) every
@@ -59,16 +60,16 @@ def progress_printer(quiet: bool, *, console: object | None = None):
         return lambda message: None
     if console is None:
         console = Console(stderr=True)
-    if not console.is_terminal:  # type: ignore[attr-defined]
+    if not console.is_terminal:
 
-        def say(message: str) -> None:
+        def plain(message: str) -> None:
             typer.echo(f"[{time.perf_counter() - start:6.2f} s] {message}", err=True)
 
-        return say
+        return plain
 
     bar = Progress(
         SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console, transient=True
-    )  # type: ignore[arg-type]
+    )
     task = bar.add_task("reading the spec", total=None)
     state = {"live": False}
 
@@ -98,7 +99,7 @@ def progress_printer(quiet: bool, *, console: object | None = None):
         if state["live"]:
             bar.update(task, description=phase(message), refresh=True)
         elapsed = time.perf_counter() - start
-        console.print(f"[dim]{elapsed:6.2f} s[/dim] {message}", highlight=False)  # type: ignore[attr-defined]
+        console.print(f"[dim]{elapsed:6.2f} s[/dim] {message}", highlight=False)
         if message.startswith("done in"):
             stop()
 
@@ -140,7 +141,7 @@ def _signals_held() -> Iterator[None]:
         block(signal.SIG_SETMASK, previous)
 
 
-def export_record(result: Any, spec: Any) -> dict[str, Any]:
+def export_record(result: SynthesisResult, spec: Spec) -> dict[str, Any]:
     """The ``exports`` entry of result.json: the formats asked for, those written, and why none were.
 
     A design with an unstable closed loop, or a continuous-time one (it has no
@@ -162,7 +163,7 @@ def export_record(result: Any, spec: Any) -> dict[str, Any]:
     return {"requested": requested, "written": [] if skipped else requested, "skipped": skipped}
 
 
-def write_run_outputs(result: Any, spec: Any, out: Path, say: Callable[[str], None]) -> list[Path]:
+def write_run_outputs(result: SynthesisResult, spec: Spec, out: Path, say: Callable[[str], None]) -> list[Path]:
     """Write result.json, summary.txt, the exports and the report of a run into ``out``, all or nothing.
 
     Everything is rendered into a staging directory inside ``out`` first; the

@@ -126,6 +126,18 @@ class Instance:
     loop: int | None
     scenario: str | None
 
+    def loop_index(self) -> int:
+        """The loop of a per-loop instance; ValueError for an instance of the whole loop (``loop`` None)."""
+        if self.loop is None:
+            raise ValueError("this requirement instance applies to the whole closed loop, not to one loop")
+        return self.loop
+
+    def scenario_name(self) -> str:
+        """The scenario of a time-domain instance; ValueError for an instance without one (``scenario`` None)."""
+        if self.scenario is None:
+            raise ValueError("this requirement instance is not measured on a scenario")
+        return self.scenario
+
 
 # ---------------------------------------------------------------------- base class
 @dataclass(frozen=True)

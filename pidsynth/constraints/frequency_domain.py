@@ -149,9 +149,10 @@ class GainMargin(DiskRequirement):
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
         """Gain margin at the phase crossover; a lower bound from the disk where no loop gain is given."""
-        m = self._margins(ev, inst.loop)
+        loop = inst.loop_index()
+        m = self._margins(ev, loop)
         if m is None:
-            return Measurement(self.claimed_from_grid(ev, inst.loop), "lower bound from the disk condition")
+            return Measurement(self.claimed_from_grid(ev, loop), "lower bound from the disk condition")
         return Measurement(
             float(m.gm), f"at {m.wcg:.4g} rad/s" if m.wcg and math.isfinite(m.wcg) else "no phase crossover"
         )
@@ -215,9 +216,10 @@ class PhaseMargin(DiskRequirement):
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
         """Phase margin at the gain crossover (rad); a lower bound from the disk where no loop gain is given."""
-        m = self._margins(ev, inst.loop)
+        loop = inst.loop_index()
+        m = self._margins(ev, loop)
         if m is None:
-            return Measurement(self.claimed_from_grid(ev, inst.loop), "lower bound from the disk condition")
+            return Measurement(self.claimed_from_grid(ev, loop), "lower bound from the disk condition")
         pm = float(m.pm)
         return Measurement(
             math.radians(pm) if math.isfinite(pm) else math.inf,
@@ -245,10 +247,11 @@ class SensitivityPeak(DiskRequirement):
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
         """Peak of ``|S_ii(jw)|`` and its frequency (on the grid where no loop gain is given)."""
-        m = self._margins(ev, inst.loop)
+        loop = inst.loop_index()
+        m = self._margins(ev, loop)
         if m is None:
-            k = int(np.argmax(np.abs(ev.sensitivity[inst.loop])))
-            return Measurement(float(np.abs(ev.sensitivity[inst.loop, k])), f"at {ev.omega[k]:.4g} rad/s (grid)")
+            k = int(np.argmax(np.abs(ev.sensitivity[loop])))
+            return Measurement(float(np.abs(ev.sensitivity[loop, k])), f"at {ev.omega[k]:.4g} rad/s (grid)")
         return Measurement(float(m.ms), f"at {m.w_ms:.4g} rad/s")
 
     def describe_limit(self) -> str:
@@ -270,9 +273,10 @@ class ComplementarySensitivityPeak(FrequencyRequirement):
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
         """Peak of ``|T_ii(jw)|`` and its frequency (on the grid where no loop gain is given)."""
-        m = self._margins(ev, inst.loop)
+        loop = inst.loop_index()
+        m = self._margins(ev, loop)
         if m is None:
-            t = np.abs(1.0 - ev.sensitivity[inst.loop])
+            t = np.abs(1.0 - ev.sensitivity[loop])
             k = int(np.argmax(t))
             return Measurement(float(t[k]), f"at {ev.omega[k]:.4g} rad/s (grid)")
         return Measurement(float(m.mt), f"at {m.w_mt:.4g} rad/s")

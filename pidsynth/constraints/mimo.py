@@ -182,7 +182,7 @@ def _inverse(m: list[list[Any]]) -> list[list[Any]]:
     if n == 1:
         return [[ComplexPair(1.0, 0.0) / m[0][0]]]
     det = determinant(m)
-    inv = [[None] * n for _ in range(n)]
+    inv = [[ComplexPair(0.0, 0.0) for _ in range(n)] for _ in range(n)]  # (placeholders: every entry is set below)
     for i in range(n):
         for j in range(n):
             minor = [[m[r][c] for c in range(n) if c != j] for r in range(n) if r != i]
@@ -202,7 +202,7 @@ def _norm_rows(x: list[list[Any]], bound: float) -> list[Any]:
     """Rows ``<= 0`` iff ``bound^2 I - x^H x`` is positive definite: minus its leading minors, normalized."""
 
     n = len(x)
-    p = [[None] * n for _ in range(n)]
+    p = [[ComplexPair(0.0, 0.0) for _ in range(n)] for _ in range(n)]  # (placeholders: every entry is set below)
     for i in range(n):
         for j in range(n):
             acc = ComplexPair(bound**2 if i == j else 0.0, 0.0)
@@ -248,8 +248,11 @@ class MimoSensitivityPeak(Requirement):
         return [Instance(None, None)]
 
     def _scaled(self, ev: Evaluation, omega: np.ndarray) -> np.ndarray:
+        if ev.mimo is None:
+            raise ValueError("mimo_ms needs the MIMO frequency response of the loop (Evaluation.mimo)")
+        paired, controllers = ev.mimo(omega)
         w = signal_scales(ev.problem, self.at)
-        return sensitivity_matrices(*ev.mimo(omega), at=self.at) * (w[None, None, :] / w[None, :, None])
+        return sensitivity_matrices(paired, controllers, at=self.at) * (w[None, None, :] / w[None, :, None])
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
         """Peak over frequency of the largest singular value of the scaled ``S``."""

@@ -24,7 +24,7 @@ __all__ = ["Coupling", "Overshoot", "PeakControl", "RiseTime", "SettlingTime", "
 
 def _ref(problem: Problem, inst: Instance) -> tuple[Scenario, int, float]:
     sc = next(s for s in problem.scenarios if s.name == inst.scenario)
-    loop = problem.loops[inst.loop]
+    loop = problem.loops[inst.loop_index()]
     return sc, loop.output, sc.size
 
 
@@ -141,9 +141,10 @@ class SteadyStateError(Requirement):
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
         """Error at the last sample, relative to the loop's reference step size."""
-        resp = ev.responses[inst.scenario]
-        out = ev.problem.loops[inst.loop].output
-        scale = ev.problem.reference_size(inst.loop)
+        resp = ev.responses[inst.scenario_name()]
+        loop = inst.loop_index()
+        out = ev.problem.loops[loop].output
+        scale = ev.problem.reference_size(loop)
         return Measurement(abs(float(resp.y[out, -1] - resp.target[out])) / scale, f"at t = {resp.t[-1]:.4g} s")
 
     def constraints(self, sym: Any, inst: Instance) -> Any:
@@ -174,8 +175,8 @@ class PeakControl(Requirement):
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
         """Largest actuator magnitude of the loop's input over the scenario."""
-        resp = ev.responses[inst.scenario]
-        inp = ev.problem.loops[inst.loop].input
+        resp = ev.responses[inst.scenario_name()]
+        inp = ev.problem.loops[inst.loop_index()].input
         k = int(np.argmax(np.abs(resp.u[inp])))
         return Measurement(
             float(abs(resp.u[inp, k])), f"input {ev.problem.plant.input_names[inp]} at t = {resp.t[k]:.4g} s"
@@ -212,9 +213,9 @@ class Coupling(Requirement):
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
         """Largest excursion of any other loop's output, relative to that loop's step size."""
-        resp = ev.responses[inst.scenario]
+        resp = ev.responses[inst.scenario_name()]
         best, detail = 0.0, "no other loop"
-        for out, scale in self._others(ev.problem, inst.loop):
+        for out, scale in self._others(ev.problem, inst.loop_index()):
             value = float(np.max(np.abs(resp.y[out]))) / scale
             if value >= best:
                 best, detail = value, f"on {ev.problem.plant.output_names[out]}"
@@ -225,7 +226,7 @@ class Coupling(Requirement):
         import casadi as ca
 
         blocks = []
-        for out, scale in self._others(sym.problem, inst.loop):
+        for out, scale in self._others(sym.problem, inst.loop_index()):
             yn = sym.y[inst.scenario][out, :].T / scale
             c = self.limit * (1 - BACKOFF)
             blocks += [yn - c, -yn - c]

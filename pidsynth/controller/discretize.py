@@ -230,7 +230,7 @@ class IncrementalRecurrence:
     dt: float
     method: str
 
-    def simulate(self, r: object, y: object) -> np.ndarray:
+    def simulate(self, r: npt.ArrayLike, y: npt.ArrayLike) -> np.ndarray:
         r_arr = np.asarray(r, dtype=float)
         y_arr = np.asarray(y, dtype=float)
         n = r_arr.size

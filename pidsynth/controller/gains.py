@@ -15,10 +15,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from enum import StrEnum
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pidsynth.errors import NotApplicableError
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 
 class Structure(StrEnum):
@@ -145,7 +149,7 @@ class PIDGains:
         """A copy with some fields changed."""
         return replace(self, **changes)
 
-    def frequency_response(self, omega: object) -> np.ndarray:
+    def frequency_response(self, omega: ArrayLike) -> np.ndarray:
         """``C(j*omega)`` of the 1-DOF (error-driven) controller."""
         s = 1j * np.atleast_1d(np.asarray(omega, dtype=float))
         with np.errstate(divide="ignore", invalid="ignore"):

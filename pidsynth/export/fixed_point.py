@@ -36,12 +36,16 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pidsynth.errors import SpecError
 from pidsynth.export.c import CSources
 from pidsynth.export.reference import AntiWindup, ExportLoop
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 
 @dataclass(frozen=True)
@@ -181,12 +185,12 @@ def _limit(fl: FixedLoop, v: int, u_prev: int) -> int:
 
 def simulate_fixed(
     fl: FixedLoop,
-    r: object,
-    y: object,
+    r: ArrayLike,
+    y: ArrayLike,
     *,
-    manual: object | None = None,
-    u_manual: object | None = None,
-    reset: object | None = None,
+    manual: ArrayLike | None = None,
+    u_manual: ArrayLike | None = None,
+    reset: ArrayLike | None = None,
 ) -> np.ndarray:
     """The integer outputs (in LSB of the Q format) for real input sequences, quantized on entry."""
     fmt = fl.fmt

@@ -40,12 +40,17 @@ the reference reproduces :meth:`Recurrence.simulate`.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pidsynth.errors import SpecError
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 
 class AntiWindup(StrEnum):
@@ -57,8 +62,11 @@ class AntiWindup(StrEnum):
 
 
 def _finite_tuple(values: object, what: str) -> tuple[float, ...]:
+    """``values`` as a tuple of finite floats; any input is checked (coefficients may come from a result file)."""
     try:
-        out = tuple(float(v) for v in values)  # type: ignore[union-attr]
+        if not isinstance(values, Iterable):
+            raise TypeError(f"{type(values).__name__} is not iterable")
+        out = tuple(float(v) for v in values)
     except (TypeError, ValueError) as exc:
         raise SpecError(f"expected a list of numbers for {what}, found {values!r}; check the result file") from exc
     if not out or not all(math.isfinite(v) for v in out):
@@ -132,13 +140,7 @@ class ExportLoop:
             raise SpecError(f"loop {self.name}: expected u_min < u_max, found {self.u_min} and {self.u_max}")
         if not self.rate_limit > 0:
             raise SpecError(f"loop {self.name}: the rate limit must be > 0 per second, found {self.rate_limit}")
-        try:
-            mode = AntiWindup(self.anti_windup)
-        except ValueError as exc:
-            raise SpecError(
-                f"loop {self.name}: anti_windup must be one of "
-                f"{', '.join(m.value for m in AntiWindup)}, found {self.anti_windup!r}"
-            ) from exc
+        mode = _anti_windup_mode(self.anti_windup, self.name)
         if self.tracking_time is not None and not (math.isfinite(self.tracking_time) and self.tracking_time > 0):
             raise SpecError(f"loop {self.name}: the tracking time must be > 0 s, found {self.tracking_time!r}")
         object.__setattr__(self, "br", br)
@@ -169,6 +171,15 @@ class ExportLoop:
     def tracking_gain(self) -> float:
         """Back-calculation gain ``T / Tt``."""
         return self.dt / (self.tracking_time if self.tracking_time is not None else self.dt)
+
+
+def _anti_windup_mode(value: AntiWindup | str, loop_name: str) -> AntiWindup:
+    try:
+        return AntiWindup(value)
+    except ValueError as exc:
+        raise SpecError(
+            f"loop {loop_name}: anti_windup must be one of {', '.join(m.value for m in AntiWindup)}, found {value!r}"
+        ) from exc
 
 
 def _velocity_denominator(a: tuple[float, ...]) -> tuple[float, ...] | None:
@@ -256,12 +267,12 @@ def step_controller(
 
 def simulate_controller(
     loop: ExportLoop,
-    r: object,
-    y: object,
+    r: ArrayLike,
+    y: ArrayLike,
     *,
-    manual: object | None = None,
-    u_manual: object | None = None,
-    reset: object | None = None,
+    manual: ArrayLike | None = None,
+    u_manual: ArrayLike | None = None,
+    reset: ArrayLike | None = None,
 ) -> np.ndarray:
     """Outputs of the reference controller for sequences ``r`` and ``y`` from the zero state.
 
@@ -299,14 +310,11 @@ def with_limits(
     tracking_time: float | None = None,
 ) -> ExportLoop:
     """A copy of ``loop`` with the given implementation features replaced (None: keep)."""
-    changes: dict[str, object] = {}
-    for key, value in (
-        ("u_min", u_min),
-        ("u_max", u_max),
-        ("rate_limit", rate_limit),
-        ("anti_windup", anti_windup),
-        ("tracking_time", tracking_time),
-    ):
-        if value is not None:
-            changes[key] = value
-    return replace(loop, **changes)
+    return replace(
+        loop,
+        u_min=loop.u_min if u_min is None else u_min,
+        u_max=loop.u_max if u_max is None else u_max,
+        rate_limit=loop.rate_limit if rate_limit is None else rate_limit,
+        anti_windup=loop.anti_windup if anti_windup is None else _anti_windup_mode(anti_windup, loop.name),
+        tracking_time=loop.tracking_time if tracking_time is None else tracking_time,
+    )

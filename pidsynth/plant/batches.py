@@ -168,6 +168,8 @@ def batch_plant(family: str, value: float) -> BatchPlant:
     name, _ = FAMILIES[family]
     v = float(value)
     delay = 0.0
+    num: list[float]
+    den: list[float] | np.ndarray
     if family == "G1":
         _positive(family, name, v)
         num, den, delay = [1.0], [v, 1.0], 1.0

@@ -31,7 +31,7 @@ from fractions import Fraction
 import numpy as np
 
 from pidsynth.errors import ExpressionError
-from pidsynth.plant.lti import Plant
+from pidsynth.plant.lti import Plant, PlantLabels
 from pidsynth.units import parse_quantity
 
 __all__ = ["parse_plant"]
@@ -422,7 +422,7 @@ _TRIPLES = {
 }
 
 
-def _parse_triple(text: str, kind: str, start: int, labels: dict[str, object]) -> Plant:
+def _parse_triple(text: str, kind: str, start: int, labels: PlantLabels) -> Plant:
     keys = _TRIPLES[kind]
     values: dict[str, float] = {}
     positions: dict[str, int] = {}
@@ -539,7 +539,7 @@ def parse_plant(
         raise ExpressionError(
             f"a plant expression must be a string, found {type(text).__name__}", expression=repr(text), position=0
         )
-    labels: dict[str, object] = {"name": name if name is not None else text.strip()}
+    labels: PlantLabels = {"name": name if name is not None else text.strip()}
     if input_unit:
         labels["input_units"] = (input_unit,)
     if output_unit:

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Unpack
 
 from pidsynth.errors import PlantError
-from pidsynth.plant.lti import Plant
+from pidsynth.plant.lti import Plant, PlantLabels
 
 
 @dataclass(frozen=True)
@@ -52,7 +53,7 @@ class FOPDT:
         """The normalized dead time ``L / (L + T)`` (0 = lag-dominated, 1 = delay-dominated)."""
         return self.L / (self.L + self.T)
 
-    def plant(self, **labels: object) -> Plant:
+    def plant(self, **labels: Unpack[PlantLabels]) -> Plant:
         """As a :class:`Plant` with an exact delay."""
         return Plant.from_tf([self.K], [self.T, 1.0], self.L, **labels)
 

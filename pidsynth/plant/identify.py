@@ -33,7 +33,7 @@ quotient that straddles it, and crossing times are interpolated by local cubics.
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -42,10 +42,13 @@ from pidsynth.errors import NotApplicableError, PlantError
 from pidsynth.plant.fopdt import FOPDT
 from pidsynth.plant.lti import Plant
 
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
 __all__ = ["Method", "METHODS", "identify_fopdt", "identify_plant_fopdt"]
 
 Method = Literal["tangent", "tangent-63", "two-point", "least-squares"]
-METHODS: tuple[str, ...] = ("tangent", "tangent-63", "two-point", "least-squares")
+METHODS: tuple[Method, ...] = ("tangent", "tangent-63", "two-point", "least-squares")
 
 _LEVEL_28 = 1.0 - math.exp(-1.0 / 3.0)
 _LEVEL_63 = 1.0 - math.exp(-1.0)
@@ -54,8 +57,8 @@ _DEPARTURE = 1e-9
 
 
 def identify_fopdt(
-    t: object,
-    y: object,
+    t: ArrayLike,
+    y: ArrayLike,
     *,
     step_size: float = 1.0,
     method: Method = "tangent",

@@ -17,17 +17,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypedDict, Unpack, overload
 
 import numpy as np
 import scipy.linalg
 
 from pidsynth.errors import PlantError
 
+if TYPE_CHECKING:
+    import control
+    from numpy.typing import ArrayLike
+
 _DELAY_TOL = 1e-9
 
 
-def _as_matrix(value: object, name: str) -> np.ndarray:
+def _as_matrix(value: ArrayLike, name: str) -> np.ndarray:
     array = np.atleast_2d(np.asarray(value, dtype=float))
     if array.ndim != 2:
         raise PlantError(f"{name} must be a matrix, found an array of shape {array.shape}")
@@ -44,7 +48,7 @@ def _names(given: tuple[str, ...] | list[str] | None, count: int, prefix: str) -
     return tuple(str(g) for g in given)
 
 
-def _delays(given: object, count: int, what: str) -> tuple[float, ...]:
+def _delays(given: ArrayLike | None, count: int, what: str) -> tuple[float, ...]:
     if given is None:
         return (0.0,) * count
     array = np.atleast_1d(np.asarray(given, dtype=float)).ravel()
@@ -55,6 +59,24 @@ def _delays(given: object, count: int, what: str) -> tuple[float, ...]:
     if not np.all(np.isfinite(array)) or np.any(array < 0):
         raise PlantError(f"{what} delays must be finite and non-negative, found {array.tolist()}")
     return tuple(float(v) for v in array)
+
+
+def _delay_values(given: ArrayLike | None) -> tuple[float, ...]:
+    """Delays as given, as a flat tuple (``()`` for None); :class:`Plant` broadcasts and checks them."""
+    if given is None:
+        return ()
+    return tuple(float(v) for v in np.atleast_1d(np.asarray(given, dtype=float)).ravel())
+
+
+class PlantLabels(TypedDict, total=False):
+    """The labels of a :class:`Plant` that its constructors pass on (see :class:`Plant` for each)."""
+
+    input_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+    input_units: tuple[str, ...]
+    output_units: tuple[str, ...]
+    name: str
+    delay_model: str
 
 
 @dataclass(frozen=True, eq=False)
@@ -121,10 +143,10 @@ class Plant:
     @classmethod
     def from_tf(
         cls,
-        num: object,
-        den: object,
+        num: ArrayLike,
+        den: ArrayLike,
         delay: float = 0.0,
-        **labels: object,
+        **labels: Unpack[PlantLabels],
     ) -> Plant:
         """A SISO plant ``num(s)/den(s) * exp(-delay*s)`` (coefficients highest power first)."""
         num_a = np.trim_zeros(np.atleast_1d(np.asarray(num, dtype=float)), "f")
@@ -145,7 +167,9 @@ class Plant:
         return cls(A, B, C, D, input_delay=(float(delay),), tf_data=(num_a, den_a), **labels)
 
     @classmethod
-    def from_zpk(cls, zeros: object, poles: object, gain: float, delay: float = 0.0, **labels: object) -> Plant:
+    def from_zpk(
+        cls, zeros: ArrayLike, poles: ArrayLike, gain: float, delay: float = 0.0, **labels: Unpack[PlantLabels]
+    ) -> Plant:
         """A SISO plant ``gain * prod(s - z) / prod(s - p) * exp(-delay*s)``."""
         num = np.real_if_close(np.poly(np.atleast_1d(zeros))) * gain if np.size(zeros) else np.array([gain])
         den = np.real_if_close(np.poly(np.atleast_1d(poles))) if np.size(poles) else np.array([1.0])
@@ -153,7 +177,11 @@ class Plant:
 
     @classmethod
     def from_control(
-        cls, system: object, input_delay: object = None, output_delay: object = None, **labels: object
+        cls,
+        system: control.StateSpace | control.TransferFunction,
+        input_delay: ArrayLike | None = None,
+        output_delay: ArrayLike | None = None,
+        **labels: Unpack[PlantLabels],
     ) -> Plant:
         """Wrap a continuous python-control ``StateSpace`` or ``TransferFunction``."""
         import control
@@ -166,8 +194,8 @@ class Plant:
             ss.B,
             ss.C,
             ss.D,
-            input_delay=() if input_delay is None else input_delay,
-            output_delay=() if output_delay is None else output_delay,
+            input_delay=_delay_values(input_delay),
+            output_delay=_delay_values(output_delay),
             **labels,
         )
 
@@ -205,7 +233,7 @@ class Plant:
         return bool(np.all(self.poles().real < 0))
 
     # ------------------------------------------------------------------ responses
-    def frequency_response(self, omega: object) -> np.ndarray:
+    def frequency_response(self, omega: ArrayLike) -> np.ndarray:
         """Exact complex frequency response, shape ``(p, m, len(omega))``, delays included."""
         w = np.atleast_1d(np.asarray(omega, dtype=float))
         n, p, m = self.nstates, self.noutputs, self.ninputs
@@ -234,7 +262,7 @@ class Plant:
             gain = self.frequency_response([1e-12])[:, :, 0]
             return np.where(np.abs(gain) > 1e9, np.inf, gain.real)
 
-    def step_response(self, t: object, input: int = 0) -> np.ndarray:
+    def step_response(self, t: ArrayLike, input: int = 0) -> np.ndarray:
         """Exact response of every output to a unit step at ``input``, shape ``(p, len(t))``.
 
         The delay-free response is computed by the matrix exponential on the
@@ -280,7 +308,7 @@ class Plant:
         sys = control.ss2tf(control.ss(self.A, self.B, self.C, self.D))
         return np.asarray(sys.num[0][0], float), np.asarray(sys.den[0][0], float)
 
-    def with_delay(self, input_delay: object = None, output_delay: object = None) -> Plant:
+    def with_delay(self, input_delay: ArrayLike | None = None, output_delay: ArrayLike | None = None) -> Plant:
         """The same plant with the given delays added to the present ones."""
         add_in = np.asarray(_delays(input_delay, self.ninputs, "input"))
         add_out = np.asarray(_delays(output_delay, self.noutputs, "output"))
@@ -317,7 +345,7 @@ class Plant:
             tf_data=None,
         )
 
-    def series_input_lag(self, time_constants: object) -> Plant:
+    def series_input_lag(self, time_constants: ArrayLike) -> Plant:
         """Put a first-order lag ``1/(tau*s+1)`` in front of each input (tau = 0: none)."""
         taus = np.asarray(_delays(time_constants, self.ninputs, "lag"))
         keep = taus > 0
@@ -341,7 +369,7 @@ class Plant:
         D[:, idx] = 0.0
         return replace(self, A=A, B=B, C=C, D=D, tf_data=None)
 
-    def series_output_lag(self, time_constants: object) -> Plant:
+    def series_output_lag(self, time_constants: ArrayLike) -> Plant:
         """Put a first-order lag ``1/(tau*s+1)`` after each output (a sensor lag)."""
         taus = np.asarray(_delays(time_constants, self.noutputs, "lag"))
         keep = taus > 0
@@ -365,7 +393,7 @@ class Plant:
             D[i] = 0.0
         return replace(self, A=A, B=B, C=C, D=D, tf_data=None)
 
-    def to_control(self) -> object:
+    def to_control(self) -> control.StateSpace:
         """The delay-free part as a python-control ``StateSpace`` (raises if delays remain)."""
         import control
 
@@ -439,7 +467,7 @@ class DiscretePlant:
             self.delay_method,
         )
 
-    def frequency_response(self, omega: object) -> np.ndarray:
+    def frequency_response(self, omega: ArrayLike) -> np.ndarray:
         """``G(exp(j*omega*dt))``, shape ``(p, m, len(omega))``."""
         w = np.atleast_1d(np.asarray(omega, dtype=float))
         z = np.exp(1j * w * self.dt)
@@ -451,7 +479,7 @@ class DiscretePlant:
         out[:] = _resolvent_response(self.A, self.B, self.C, self.D, z)
         return out
 
-    def simulate(self, u: object, x0: object = None) -> np.ndarray:
+    def simulate(self, u: ArrayLike, x0: ArrayLike | None = None) -> np.ndarray:
         """Outputs for an input sequence ``u`` of shape ``(m, N)``; returns ``(p, N)``."""
         u_arr = np.atleast_2d(np.asarray(u, dtype=float))
         x = np.zeros(self.nstates) if x0 is None else np.asarray(x0, dtype=float)
@@ -461,7 +489,7 @@ class DiscretePlant:
             x = self.A @ x + self.B @ u_arr[:, k]
         return y
 
-    def to_control(self) -> object:
+    def to_control(self) -> control.StateSpace:
         """As a python-control discrete ``StateSpace``."""
         import control
 
@@ -685,7 +713,9 @@ def _discretize(plant: Plant, dt: float) -> DiscretePlant:
     )
 
 
-def _add_output_shifts(A, B, C, D, shifts):
+def _add_output_shifts(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, shifts: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     p = C.shape[0]
     N = A.shape[0]
     rows_extra = int(np.sum(shifts))
@@ -711,10 +741,11 @@ def _add_output_shifts(A, B, C, D, shifts):
     return A2, B2, C2, D2
 
 
-PlantT = TypeVar("PlantT", "Plant", "DiscretePlant")
-
-
-def siso_channel(plant: PlantT, output: int, input: int) -> PlantT:
+@overload
+def siso_channel(plant: Plant, output: int, input: int) -> Plant: ...
+@overload
+def siso_channel(plant: DiscretePlant, output: int, input: int) -> DiscretePlant: ...
+def siso_channel(plant: Plant | DiscretePlant, output: int, input: int) -> Plant | DiscretePlant:
     """The channel ``output <- input`` of a continuous or sampled plant (the plant itself when SISO).
 
     Raises

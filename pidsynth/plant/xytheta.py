@@ -61,7 +61,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal, TypedDict, Unpack, cast
 
 import numpy as np
 
@@ -138,6 +138,31 @@ class CoilWinding:
 
 #: 150 turns, 20 mm of wire in a 0.5 T gap: K = 2 * 150 * 0.02 * 0.5 = 3.0 N/A.
 DEFAULT_COIL = CoilWinding(turns=150, wire_length=0.02, flux_density=0.5)
+
+_ForceConstant = Literal["force_constant_x", "force_constant_y", "force_constant_theta"]
+_FORCE_CONSTANTS: tuple[_ForceConstant, ...] = ("force_constant_x", "force_constant_y", "force_constant_theta")
+
+
+class XYThetaChanges(TypedDict, total=False):
+    """The keyword arguments of :meth:`XYThetaParameters.replace`: any of its fields (SI units)."""
+
+    mass: float
+    inertia: float
+    stiffness_x: float
+    stiffness_y: float
+    stiffness_theta: float
+    damping_x: float
+    damping_y: float
+    damping_theta: float
+    force_constant_x: float | None
+    force_constant_y: float | None
+    force_constant_theta: float | None
+    lever_x: float
+    lever_y: float
+    lever_theta: float
+    coil_x: CoilWinding | None
+    coil_y: CoilWinding | None
+    coil_theta: CoilWinding | None
 
 
 @dataclass(frozen=True)
@@ -242,14 +267,15 @@ class XYThetaParameters:
         """The physical parameters in SI (force constants as in use); ``XYThetaParameters(**d)`` rebuilds them."""
         return {name: float(getattr(self, name)) for name in self.units()}
 
-    def replace(self, **changes: object) -> XYThetaParameters:
-        """A copy with some parameters changed (validated again)."""
+    def replace(self, **changes: Unpack[XYThetaChanges]) -> XYThetaParameters:
+        """A copy with some parameters changed (validated again; unknown names raise :class:`PlantError`)."""
         known = {f.name for f in fields(self) if f.init}
         unknown = sorted(set(changes) - known)
         if unknown:
             raise PlantError(f"unknown X–Y–θ parameter(s) {unknown}; the parameters are {sorted(known)}")
-        for name in self._from_coil:
-            changes.setdefault(name, None)
+        for name in _FORCE_CONSTANTS:
+            if name in self._from_coil:
+                changes.setdefault(name, None)
         return replace(self, **changes)
 
     def natural_frequencies(self) -> dict[str, float]:
@@ -273,6 +299,7 @@ PHYSICAL_PARAMETERS: tuple[str, ...] = tuple(XYThetaParameters.units())
 
 
 def _triple(owner: str, name: str, value: object, unit: str) -> tuple[float, float, float]:
+    """One value or three, each checked by :func:`_check_positive` (any input is checked)."""
     values = np.atleast_1d(np.asarray(value, dtype=object)).ravel()
     if values.size == 1:
         values = np.repeat(values, 3)
@@ -306,6 +333,12 @@ class XYThetaLags:
     def __post_init__(self) -> None:
         for name in ("amplifier_time_constant", "sensor_time_constant", "computation_delay"):
             object.__setattr__(self, name, _triple("XYThetaLags", name, getattr(self, name), "s"))
+
+
+def _per_channel(value: float | tuple[float, float, float]) -> tuple[float, float, float]:
+    """A field of :class:`XYThetaLags` as the three values (x, y, theta) it holds after construction."""
+    # XYThetaLags.__post_init__ replaces every field by the checked triple of _triple()
+    return cast("tuple[float, float, float]", value)
 
 
 # ---------------------------------------------------------------------- allocation
@@ -342,7 +375,7 @@ def _checked_allocation(allocation: ArrayLike | None) -> np.ndarray | None:
     return matrix
 
 
-def _checked_scale(output_scale: object) -> tuple[float, float, float]:
+def _checked_scale(output_scale: ArrayLike) -> tuple[float, float, float]:
     values = np.asarray(output_scale, dtype=float).ravel()
     if values.size != 3 or not np.all(np.isfinite(values)) or np.any(values <= 0):
         raise PlantError(
@@ -389,8 +422,8 @@ def _assemble(
         B[v, :] = alloc[i, :] / m
         C[i, q] = scale[i]
     D = ca.SX(3, 3)
-    A, B, C, D = _input_lag_sx(A, B, C, D, lags.amplifier_time_constant)
-    return _output_lag_sx(A, B, C, D, lags.sensor_time_constant)
+    A, B, C, D = _input_lag_sx(A, B, C, D, _per_channel(lags.amplifier_time_constant))
+    return _output_lag_sx(A, B, C, D, _per_channel(lags.sensor_time_constant))
 
 
 def _to_sx_rows(rows: list[list[Any]]) -> Any:
@@ -465,7 +498,7 @@ def _plant_from_matrices(
         B,
         C,
         D,
-        input_delay=lags.computation_delay,
+        input_delay=_per_channel(lags.computation_delay),
         input_names=INPUT_NAMES,
         output_names=OUTPUT_NAMES,
         input_units=("A", "A", "A"),
@@ -583,7 +616,8 @@ class XYThetaSymbolic:
                 f"{fixed} are not symbols of this model (symbols: {list(self.parameter_names)}); "
                 "build it with xytheta_symbolic(parameter_names=...) including them"
             )
-        params = self.base.replace(**values)
+        # every key is a symbolic parameter (checked above), i.e. a physical parameter: a float field
+        params = self.base.replace(**cast("XYThetaChanges", values))
         args = [getattr(params, n) for n in self.parameter_names]
         matrices = self.function.call(args)
         return _plant_from_matrices(matrices, self.lags, self.output_scale, name)
@@ -648,18 +682,21 @@ def xytheta_transfer_functions(parameters: XYThetaParameters | None = None) -> d
     """
     p = parameters if parameters is not None else XYThetaParameters()
     M, inertia = p.mass, p.inertia
+    # the force constants in use (from the coils where they were not given), as floats
+    in_use = p.as_dict()
+    kx, ky, kt = in_use["force_constant_x"], in_use["force_constant_y"], in_use["force_constant_theta"]
     return {
         "a3": 2 * p.damping_x / M,
         "a2": 2 * p.stiffness_x / M,
-        "a1": p.force_constant_x / M,
-        "a0": math.sqrt(2) * p.force_constant_theta / (2 * M),
+        "a1": kx / M,
+        "a0": math.sqrt(2) * kt / (2 * M),
         "b3": 2 * p.damping_y / M,
         "b2": 2 * p.stiffness_y / M,
-        "b1": p.force_constant_y / M,
-        "b0": math.sqrt(2) * p.force_constant_theta / (2 * M),
+        "b1": ky / M,
+        "b0": math.sqrt(2) * kt / (2 * M),
         "c4": p.damping_theta / inertia,
         "c3": p.stiffness_theta / inertia,
-        "c2": p.force_constant_theta * p.lever_theta / inertia,
-        "c1": p.force_constant_x * p.lever_x / inertia,
-        "c0": p.force_constant_y * p.lever_y / inertia,
+        "c2": kt * p.lever_theta / inertia,
+        "c1": kx * p.lever_x / inertia,
+        "c0": ky * p.lever_y / inertia,
     }

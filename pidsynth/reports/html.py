@@ -13,12 +13,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
 from pidsynth.analysis.closedloop import output_sensitivity
-from pidsynth.constraints.base import Evaluation, RequirementResult
+from pidsynth.constraints.base import Evaluation, Requirement, RequirementResult
 from pidsynth.constraints.frequency_domain import (
     ComplementarySensitivityPeak,
     SensitivityPeak,
@@ -197,7 +197,7 @@ def _comparison(designs: list[Design]) -> dict[str, Any]:
     tables = [{requirement_key(r): r for r in d.requirements} for d in designs]
     rows = []
     for key, ref in zip(keys, designs[0].requirements):
-        cells = []
+        cells: list[dict[str, str | bool | None]] = []
         for table in tables:
             r = table.get(key)
             if r is None:
@@ -217,7 +217,10 @@ def _comparison(designs: list[Design]) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------- time responses
-def _limit_of(problem: Problem, cls: type, loop: int, scenario: str | None) -> Any:
+_R = TypeVar("_R", bound=Requirement)
+
+
+def _limit_of(problem: Problem, cls: type[_R], loop: int, scenario: str | None) -> _R | None:
     for req in problem.requirements:
         applies = scenario is None or req.scenarios is None or scenario in req.scenarios
         if isinstance(req, cls) and loop in req.loop_indices(problem) and applies:
@@ -229,16 +232,14 @@ def _time_figures(problem: Problem, designs: list[Design]) -> list[dict[str, str
     plant = problem.plant
     figures = []
     # an unstable baseline diverges and would only hide the others: its row in the tables says so
-    drawn = [d for d in designs if d.evaluation is not None and d.stable]
+    drawn = [(d.trace, d.evaluation) for d in designs if d.evaluation is not None and d.stable]
     for sc in problem.scenarios:
         outputs = []
         for j in range(plant.noutputs):
-            series = [
-                Series(d.trace, d.evaluation.responses[sc.name].t, d.evaluation.responses[sc.name].y[j]) for d in drawn
-            ]
+            series = [Series(trace, ev.responses[sc.name].t, ev.responses[sc.name].y[j]) for trace, ev in drawn]
             band = Band()
             loop = problem.loop_of_output(j)
-            if sc.kind is ScenarioKind.REFERENCE and loop == sc.loop:
+            if sc.kind is ScenarioKind.REFERENCE and loop is not None and loop == sc.loop:
                 os_req = _limit_of(problem, Overshoot, loop, sc.name)
                 st_req = _limit_of(problem, SettlingTime, loop, sc.name)
                 band = Band(
@@ -252,9 +253,7 @@ def _time_figures(problem: Problem, designs: list[Design]) -> list[dict[str, str
             outputs.append((_label(plant.output_names[j], plant.output_units[j]), series, band))
         actuators = []
         for i in range(plant.ninputs):
-            series = [
-                Series(d.trace, d.evaluation.responses[sc.name].t, d.evaluation.responses[sc.name].u[i]) for d in drawn
-            ]
+            series = [Series(trace, ev.responses[sc.name].t, ev.responses[sc.name].u[i]) for trace, ev in drawn]
             limit = None
             for li, lp in enumerate(problem.loops):
                 if lp.input == i:
@@ -262,7 +261,11 @@ def _time_figures(problem: Problem, designs: list[Design]) -> list[dict[str, str
                     limit = req.limit if req else None
             actuators.append((_label(plant.input_names[i], plant.input_units[i]), series, limit))
         kind = "reference step" if sc.kind is ScenarioKind.REFERENCE else "load step"
-        where = problem.loops[sc.loop].name if sc.kind is ScenarioKind.REFERENCE else plant.input_names[sc.input]
+        where = (
+            problem.loops[sc.loop_index()].name
+            if sc.kind is ScenarioKind.REFERENCE
+            else plant.input_names[sc.input_index()]
+        )
         title = f"{sc.name}: {kind} of {format_number(sc.size)} on {where}"
         figures.append({"title": title, "svg": plots.plot_step_responses(title, outputs, actuators)})
     return figures
@@ -545,7 +548,10 @@ def report_context(result: SynthesisResult) -> dict[str, Any]:
     """Everything the template shows, as plain strings, numbers, lists and inline SVG."""
     problem = result.problem
     designs = _designs(result)
-    omega = np.asarray(designs[0].evaluation.omega)
+    optimum = designs[0].evaluation
+    if optimum is None:
+        raise ValueError("the report needs the evaluation of the optimum, found none")
+    omega = np.asarray(optimum.omega)
     failed = [requirement_row(r) for r in result.verdict.requirements if not r.met]
     return {
         "title": f"pidsynth report: {problem.name}",

@@ -14,8 +14,15 @@ import math
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, TypedDict
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.artist import Artist
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+    from matplotlib.typing import LegendLocType
 
 OPTIMUM_COLOUR = "#1b4f9c"
 # rule colours, chosen to stay apart from the optimum's blue and from each other
@@ -41,6 +48,15 @@ LIMIT_COLOUR = "#b2182b"
 _MAX_POINTS = 1500
 
 
+class LineStyle(TypedDict):
+    """The line keywords of a design's curves (:attr:`Trace.style`)."""
+
+    color: str
+    linewidth: float
+    alpha: float
+    zorder: int
+
+
 @dataclass(frozen=True)
 class Trace:
     """One design as drawn: its label, colour and whether it is the optimum (drawn heavy)."""
@@ -50,7 +66,7 @@ class Trace:
     optimum: bool = False
 
     @property
-    def style(self) -> dict[str, object]:
+    def style(self) -> LineStyle:
         if self.optimum:
             return {"color": self.colour, "linewidth": 1.8, "alpha": 1.0, "zorder": 3}
         return {"color": self.colour, "linewidth": 0.9, "alpha": 0.55, "zorder": 2}
@@ -86,7 +102,9 @@ _METADATA = re.compile(r"<metadata>.*?</metadata>\s*", re.DOTALL)
 _NAMESPACES = re.compile(r'\s+xmlns(:\w+)?="[^"]*"')
 
 
-def figure(rows: int = 1, cols: int = 1, *, width: float = 9.0, height: float = 3.0, sharex: bool = False):
+def figure(
+    rows: int = 1, cols: int = 1, *, width: float = 9.0, height: float = 3.0, sharex: bool = False
+) -> tuple[Figure, np.ndarray]:
     """A new Agg-backed figure and its axes array (2-D), without touching pyplot's state.
 
     Margins are fixed in inches rather than found by a layout engine, which
@@ -107,17 +125,17 @@ def figure(rows: int = 1, cols: int = 1, *, width: float = 9.0, height: float = 
     return fig, axes
 
 
-def _log_x(ax: object) -> None:
+def _log_x(ax: Axes) -> None:
     """Log frequency axis with plain decade labels (1e-2 ... 1e3): no mathtext to typeset, much faster."""
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
-    ax.set_xscale("log")  # type: ignore[attr-defined]
-    ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))  # type: ignore[attr-defined]
-    ax.xaxis.set_minor_formatter(NullFormatter())  # type: ignore[attr-defined]
-    ax.xaxis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))  # type: ignore[attr-defined]
+    ax.set_xscale("log")
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.xaxis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
 
 
-def to_svg(fig: object, title: str) -> str:
+def to_svg(fig: Figure, title: str) -> str:
     """The figure as an inline ``<svg>`` element with an accessible title.
 
     The prolog, DOCTYPE, metadata and namespace declarations are dropped (an
@@ -167,33 +185,34 @@ def _finite_range(values: Sequence[np.ndarray], pad: float = 0.08) -> tuple[floa
 _LEGEND_ROOM = 0.9  # inches under the axes for a figure legend
 
 
-def _figure_legend(fig: object, axes: Sequence[object], *, height: float, ncol: int = 6) -> None:
+def _figure_legend(fig: Figure, axes: Sequence[Axes], *, height: float, ncol: int = 6) -> None:
     """One legend under the axes with every labelled line of ``axes`` once (designs, then limits)."""
-    handles, labels = [], []
+    handles: list[Artist] = []
+    labels: list[str] = []
     for ax in axes:
-        for h, lab in zip(*ax.get_legend_handles_labels()):  # type: ignore[attr-defined]
+        for h, lab in zip(*ax.get_legend_handles_labels()):
             if lab not in labels:
                 handles.append(h)
                 labels.append(lab)
     if not handles:
         return
     total = height + _LEGEND_ROOM
-    fig.subplots_adjust(bottom=(0.5 + _LEGEND_ROOM) / total)  # type: ignore[attr-defined]
+    fig.subplots_adjust(bottom=(0.5 + _LEGEND_ROOM) / total)
     fig.legend(
         handles,
         labels,
         loc="lower center",
         ncol=min(len(labels), ncol),
-        fontsize=7,  # type: ignore[attr-defined]
+        fontsize=7,
         frameon=False,
         bbox_to_anchor=(0.5, 0.0),
     )
 
 
-def _legend(ax: object, **kw: object) -> None:
-    handles, _labels = ax.get_legend_handles_labels()  # type: ignore[attr-defined]
+def _legend(ax: Axes, *, loc: LegendLocType = "best") -> None:
+    handles, _labels = ax.get_legend_handles_labels()
     if handles:
-        ax.legend(fontsize=7, loc=kw.get("loc", "best"), framealpha=0.85)  # type: ignore[attr-defined]
+        ax.legend(fontsize=7, loc=loc, framealpha=0.85)
 
 
 # ---------------------------------------------------------------------- time domain
@@ -257,32 +276,32 @@ def _band_values(band: Band) -> list[float]:
     return out
 
 
-def _draw_signals(ax: object, label: str, series: Sequence[Series], extra: Sequence[float]) -> None:
+def _draw_signals(ax: Axes, label: str, series: Sequence[Series], extra: Sequence[float]) -> None:
     kept = []
     for s in series:
         t, v = _thin(np.asarray(s.t), np.asarray(s.values, dtype=float))
         v = np.where(np.isfinite(v), v, np.nan)
-        ax.plot(t, v, label=s.trace.label, **s.trace.style)  # type: ignore[attr-defined]
+        ax.plot(t, v, label=s.trace.label, **s.trace.style)
         if s.trace.optimum:
             kept.append(v)
     kept.append(np.asarray(list(extra) or [0.0], dtype=float))
     span = _finite_range(kept, pad=0.15)
     if span is not None and span[1] > span[0]:
-        ax.set_ylim(*span)  # type: ignore[attr-defined]
-    ax.set_ylabel(label, fontsize=8)  # type: ignore[attr-defined]
+        ax.set_ylim(*span)
+    ax.set_ylabel(label, fontsize=8)
 
 
-def _draw_band(ax: object, band: Band, series: Sequence[Series]) -> None:
+def _draw_band(ax: Axes, band: Band, series: Sequence[Series]) -> None:
     if band.target is None:
         return
     t_end = max((float(np.asarray(s.t)[-1]) for s in series), default=1.0)
-    ax.axhline(band.target, color="#444444", linestyle=":", linewidth=1.0, label="target")  # type: ignore[attr-defined]
+    ax.axhline(band.target, color="#444444", linestyle=":", linewidth=1.0, label="target")
     if band.overshoot_limit is not None:
         ax.axhline(
             band.overshoot_limit,
             color=LIMIT_COLOUR,
             linestyle="--",
-            linewidth=0.9,  # type: ignore[attr-defined]
+            linewidth=0.9,
             label="overshoot limit",
         )
     if band.settling_band is not None and band.settling_time is not None:
@@ -290,13 +309,13 @@ def _draw_band(ax: object, band: Band, series: Sequence[Series]) -> None:
         ax.fill_between(
             [start, t_end],
             band.target - band.settling_band,
-            band.target + band.settling_band,  # type: ignore[attr-defined]
+            band.target + band.settling_band,
             color="#2ca25f",
             alpha=0.18,
             linewidth=0,
             label="settling band",
         )
-        ax.axvline(band.settling_time, color="#2ca25f", linestyle="--", linewidth=0.9)  # type: ignore[attr-defined]
+        ax.axvline(band.settling_time, color="#2ca25f", linestyle="--", linewidth=0.9)
 
 
 # ---------------------------------------------------------------------- frequency domain
@@ -331,11 +350,11 @@ def crossings(omega: np.ndarray, L: np.ndarray) -> tuple[float | None, float | N
             pm -= 360.0
     im = L.imag
     cross = np.nonzero((np.sign(im[:-1]) != np.sign(im[1:])) & (L.real[:-1] < 0))[0]
-    for k in cross:
-        f = im[k] / (im[k] - im[k + 1])
-        re_val = L.real[k] + f * (L.real[k + 1] - L.real[k])
+    for j in cross:
+        f = im[j] / (im[j] - im[j + 1])
+        re_val = L.real[j] + f * (L.real[j + 1] - L.real[j])
         if re_val < 0 and abs(re_val) < 1:
-            w180 = float(omega[k] + f * (omega[k + 1] - omega[k]))
+            w180 = float(omega[j] + f * (omega[j + 1] - omega[j]))
             gm = 1.0 / abs(re_val)
             break
     return wc, pm, w180, gm

@@ -1,7 +1,10 @@
 """Field types of the spec schema, with messages that say what was expected.
 
-Every leaf of the spec is validated by one of the annotated types below
-instead of pydantic's generic coercion, so that
+Every leaf of the spec is validated by a :class:`FieldRule` in its
+``Annotated`` type (``Annotated[float, quantity("time", gt=0.0)]``, made by
+:func:`number`, :func:`quantity`, :func:`integer`, :func:`text`,
+:func:`choice`, :func:`reference`, or :data:`Boolean`) instead of pydantic's
+generic coercion, so that
 
 * quantities go through :func:`pidsynth.units.parse_quantity` (a bare number
   is SI, ``"20 ms"`` is converted);
@@ -16,12 +19,14 @@ refused with a did-you-mean, required keys reported with their meaning.
 from __future__ import annotations
 
 import math
+import types
+import typing
 from collections.abc import Callable, Sequence
-from functools import partial
+from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, model_validator
-from pydantic_core import PydanticCustomError
+from pydantic import BaseModel, BeforeValidator, ConfigDict, GetCoreSchemaHandler, model_validator
+from pydantic_core import CoreSchema, PydanticCustomError
 
 from pidsynth.errors import did_you_mean
 from pidsynth.spec.reader import describe
@@ -158,20 +163,9 @@ def to_number(value: Any, *, allow_inf: bool = False) -> float:
     return number
 
 
-def _number_validator(value: Any, *, gt=None, ge=None, lt=None, le=None, allow_inf=False, nullable=False):
-    if value is None and nullable:
-        return None
-    number = to_number(value, allow_inf=allow_inf)
-    return _check_bounds(number, value, "a number", "", gt, ge, lt, le)
-
-
-def Number(*, gt=None, ge=None, lt=None, le=None, allow_inf=False, nullable=False) -> Any:
-    """A plain number field (optionally bounded; ``nullable`` accepts null)."""
-    kind = float | None if nullable else float
-    return Annotated[
-        kind,
-        BeforeValidator(partial(_number_validator, gt=gt, ge=ge, lt=lt, le=le, allow_inf=allow_inf, nullable=nullable)),
-    ]
+def _number_validator(value: object, rule: FieldRule) -> float:
+    number = to_number(value, allow_inf=rule.allow_inf)
+    return _check_bounds(number, value, "a number", "", rule.gt, rule.ge, rule.lt, rule.le)
 
 
 def to_quantity(value: Any, dimension: str) -> float:
@@ -224,24 +218,10 @@ SI_UNITS = {
 }
 
 
-def _quantity_validator(value: Any, *, dimension: str, gt=None, ge=None, lt=None, le=None, nullable=False):
-    if value is None and nullable:
-        return None
-    number = to_quantity(value, dimension)
-    return _check_bounds(
-        number, value, f"{article(dimension)} {dimension}", SI_UNITS.get(dimension, ""), gt, ge, lt, le
-    )
-
-
-def Quantity(dimension: str, *, gt=None, ge=None, lt=None, le=None, nullable=False) -> Any:
-    """A quantity field stored in SI (bounds are in SI too)."""
-    kind = float | None if nullable else float
-    return Annotated[
-        kind,
-        BeforeValidator(
-            partial(_quantity_validator, dimension=dimension, gt=gt, ge=ge, lt=lt, le=le, nullable=nullable)
-        ),
-    ]
+def _quantity_validator(value: object, rule: FieldRule) -> float:
+    number = to_quantity(value, rule.dimension)
+    what = f"{article(rule.dimension)} {rule.dimension}"
+    return _check_bounds(number, value, what, rule.unit, rule.gt, rule.ge, rule.lt, rule.le)
 
 
 def any_quantity(value: Any) -> tuple[float, str | None]:
@@ -270,9 +250,7 @@ def any_quantity(value: Any) -> tuple[float, str | None]:
     return to_number(value), None
 
 
-def _integer_validator(value: Any, *, ge=None, le=None, nullable=False):
-    if value is None and nullable:
-        return None
+def _integer_validator(value: object, rule: FieldRule) -> int:
     if (
         isinstance(value, bool)
         or not isinstance(value, (int, float))
@@ -280,26 +258,18 @@ def _integer_validator(value: Any, *, ge=None, le=None, nullable=False):
     ):
         raise ValueError(f"expected an integer, found {describe(value)}")
     number = int(value)
-    _check_bounds(number, value, "an integer", "", None, ge, None, le)
+    _check_bounds(number, value, "an integer", "", None, rule.ge, None, rule.le)
     return number
 
 
-def Integer(*, ge=None, le=None, nullable=False) -> Any:
-    """An integer field (integral floats such as ``300.0`` accepted)."""
-    kind = int | None if nullable else int
-    return Annotated[kind, BeforeValidator(partial(_integer_validator, ge=ge, le=le, nullable=nullable))]
-
-
-def _boolean_validator(value: Any) -> bool:
+def _boolean_validator(value: object) -> bool:
     if not isinstance(value, bool):
         raise ValueError(f"expected true or false, found {describe(value)}")
     return value
 
 
-Boolean = Annotated[bool, BeforeValidator(_boolean_validator)]
-
-
-def name_validator(value: Any, *, nullable=False, what="a name"):
+def name_validator(value: object, *, nullable: bool = False, what: str = "a name") -> str | None:
+    """A non-empty string, stripped (``what``: the wording of the message); any input is checked."""
     if value is None and nullable:
         return None
     if not isinstance(value, str) or not value.strip():
@@ -312,13 +282,8 @@ def name_validator(value: Any, *, nullable=False, what="a name"):
     return value.strip()
 
 
-def Name(*, nullable=False, what="a name") -> Any:
-    """A non-empty string field."""
-    kind = str | None if nullable else str
-    return Annotated[kind, BeforeValidator(partial(name_validator, nullable=nullable, what=what))]
-
-
-def choice_validator(value: Any, *, options: tuple[str, ...], nullable=False):
+def choice_validator(value: object, *, options: tuple[str, ...], nullable: bool = False) -> str | None:
+    """One of the lowercase ``options``, case-insensitive; any input is checked."""
     if value is None and nullable:
         return None
     if not isinstance(value, str):
@@ -329,13 +294,8 @@ def choice_validator(value: Any, *, options: tuple[str, ...], nullable=False):
     return key
 
 
-def Choice(*options: str, nullable=False) -> Any:
-    """One of fixed lowercase words (case-insensitive in the file)."""
-    kind = Literal[options] | None if nullable else Literal[options]  # type: ignore[valid-type]
-    return Annotated[kind, BeforeValidator(partial(choice_validator, options=options, nullable=nullable))]
-
-
-def reference_validator(value: Any, *, what: str, nullable=False):
+def reference_validator(value: object, *, what: str, nullable: bool = False) -> str | int | None:
+    """A signal name (stripped) or a 0-based index (``what``: "an output", ...); any input is checked."""
     if value is None and nullable:
         return None
     if isinstance(value, bool) or not isinstance(value, (str, int)):
@@ -347,10 +307,156 @@ def reference_validator(value: Any, *, what: str, nullable=False):
     return value.strip() if isinstance(value, str) else value
 
 
-def Reference(what: str, *, nullable=False) -> Any:
-    """A signal given by name or 0-based index (``what``: "an output", "an input", "a loop")."""
-    kind = str | int | None if nullable else str | int
-    return Annotated[kind, BeforeValidator(partial(reference_validator, what=what, nullable=nullable))]
+# ------------------------------------------------------------------------------ field rules
+#: What a field rule reads from the file (None for null in a nullable field).
+LeafValue = float | int | str | bool | None
+#: The kinds of :class:`FieldRule`.
+FieldKind = Literal["number", "quantity", "integer", "boolean", "text", "choice", "reference"]
+
+
+@dataclass(frozen=True)
+class FieldRule:
+    """How one spec leaf is read: the pydantic metadata of an ``Annotated`` field.
+
+    Written through the factories below, e.g.
+    ``delay: Annotated[float, quantity("time", ge=0.0)] = 0.0``: pydantic
+    runs the rule's converter (unit conversion, bounds, messages that say what
+    was expected) before it checks the annotated type, and the documentation
+    (``docs/_ext/spec_reference.py``) reads the rule to describe the field.
+
+    The annotation says the rest: a field annotated ``X | None`` accepts null,
+    and a :func:`choice` field takes its words from its ``Literal``.
+
+    Attributes
+    ----------
+    kind
+        Which converter reads the value.
+    dimension
+        For a quantity: the dimension :func:`pidsynth.units.parse_quantity`
+        converts (``"time"``, ``"frequency"``, ...); ``""`` otherwise.
+    gt, ge, lt, le
+        Bounds (a quantity's in SI); None where unbounded.
+    allow_inf
+        For a number: accept ``.inf`` and ``-.inf``.
+    what
+        For text and references: what the value is, as messages say it
+        (``"a plant expression"``, ``"an output"``).
+    """
+
+    kind: FieldKind
+    dimension: str = ""
+    gt: float | None = None
+    ge: float | None = None
+    lt: float | None = None
+    le: float | None = None
+    allow_inf: bool = False
+    what: str = ""
+
+    def __post_init__(self) -> None:
+        if self.kind == "quantity" and not self.dimension:
+            raise ValueError("a quantity field needs its dimension, e.g. quantity('time')")
+        if self.kind in ("text", "reference") and not self.what:
+            raise ValueError(f"a {self.kind} field needs 'what' (the wording of its messages)")
+
+    @property
+    def unit(self) -> str:
+        """The SI unit symbol of a quantity (``""`` for a ratio and for the other kinds)."""
+        return SI_UNITS.get(self.dimension, "")
+
+    def convert(self, value: object, *, nullable: bool = False, options: tuple[str, ...] = ()) -> LeafValue:
+        """The value read from the file (``options``: a choice's words); raises ValueError with the message.
+
+        Any input is accepted and checked: this is the first look at the file's data.
+        """
+        if value is None and nullable:
+            return None
+        if self.kind == "number":
+            return _number_validator(value, self)
+        if self.kind == "quantity":
+            return _quantity_validator(value, self)
+        if self.kind == "integer":
+            return _integer_validator(value, self)
+        if self.kind == "boolean":
+            return _boolean_validator(value)
+        if self.kind == "text":
+            return name_validator(value, what=self.what)
+        if self.kind == "choice":
+            return choice_validator(value, options=options)
+        return reference_validator(value, what=self.what)
+
+    def __get_pydantic_core_schema__(self, source_type: Any, handler: GetCoreSchemaHandler) -> CoreSchema:
+        """Pydantic's hook: :meth:`convert` as a before-validator of the annotated type."""
+        arguments = typing.get_args(source_type)
+        nullable = typing.get_origin(source_type) in (typing.Union, types.UnionType) and type(None) in arguments
+        options = _literal_words(source_type) if self.kind == "choice" else ()
+
+        def check(value: object) -> LeafValue:
+            return self.convert(value, nullable=nullable, options=options)
+
+        return BeforeValidator(check).__get_pydantic_core_schema__(source_type, handler)
+
+
+def _literal_words(annotation: Any) -> tuple[str, ...]:
+    """The words of a choice field's ``Literal[...]`` (or ``Literal[...] | None``) annotation."""
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        annotation = next((a for a in typing.get_args(annotation) if a is not type(None)), None)
+    words = typing.get_args(annotation) if typing.get_origin(annotation) is Literal else ()
+    if not words or not all(isinstance(word, str) and word == word.lower() for word in words):
+        raise TypeError(f"a choice() field needs a Literal of lowercase words as its type, found {annotation!r}")
+    return words
+
+
+def number(
+    *,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+    allow_inf: bool = False,
+) -> FieldRule:
+    """A plain number (optionally bounded): ``Annotated[float, number(ge=0.0)]``."""
+    return FieldRule("number", gt=gt, ge=ge, lt=lt, le=le, allow_inf=allow_inf)
+
+
+def quantity(
+    dimension: str,
+    *,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+) -> FieldRule:
+    """A quantity stored in SI, bounds in SI too: ``Annotated[float, quantity("time", gt=0.0)]``."""
+    return FieldRule("quantity", dimension=dimension, gt=gt, ge=ge, lt=lt, le=le)
+
+
+def integer(*, ge: int | None = None, le: int | None = None) -> FieldRule:
+    """An integer (integral floats such as ``300.0`` accepted): ``Annotated[int, integer(ge=0)]``."""
+    return FieldRule("integer", ge=ge, le=le)
+
+
+def text(*, what: str = "a name") -> FieldRule:
+    """A non-empty string, stripped: ``Annotated[str | None, text(what="a plant expression")]``."""
+    return FieldRule("text", what=what)
+
+
+def choice() -> FieldRule:
+    """One of the lowercase words of the field's ``Literal`` (case-insensitive in the file).
+
+    ``structure: Annotated[Literal["p", "pi", "pd", "pid"], choice()] = "pid"``.
+    """
+    return FieldRule("choice")
+
+
+def reference(what: str) -> FieldRule:
+    """A signal given by name or 0-based index (``what``: "an output", "an input", "a loop").
+
+    ``output: Annotated[str | int, reference("an output")]``.
+    """
+    return FieldRule("reference", what=what)
+
+
+Boolean = Annotated[bool, FieldRule("boolean")]
 
 
 def list_of(
@@ -395,7 +501,7 @@ def matrix(value: Any, *, name: str) -> tuple[tuple[float, ...], ...]:
         raise issue((), f"expected {name} as a list of rows (e.g. [[1, 0], [0, 1]]), found {describe(value)}")
     if value and not any(isinstance(row, (list, tuple)) for row in value):
         raise issue((), f"expected {name} as a list of rows, found a flat list; write [[...], [...]]")
-    rows = []
+    rows: list[tuple[float, ...]] = []
     for i, row in enumerate(value):
         if not isinstance(row, (list, tuple)):
             raise issue((i,), f"expected row {i} of {name} to be a list of numbers, found {describe(row)}")

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from pydantic import ValidationError
+from pydantic_core import ErrorDetails
 
 from pidsynth.errors import SpecError
 from pidsynth.spec.reader import (
@@ -72,7 +73,7 @@ def first_error(exc: ValidationError, document: YamlDocument) -> SpecError:
     return document.error(path, message, at_key=at_key)
 
 
-def _explain(error: dict[str, Any], data: Any) -> tuple[FieldPath, str, bool]:
+def _explain(error: ErrorDetails, data: Any) -> tuple[FieldPath, str, bool]:
     kind = error["type"]
     ctx = error.get("ctx") or {}
     path = _data_path(data, error["loc"], missing=kind == "missing")

@@ -29,17 +29,17 @@ from pidsynth.plant.xytheta import (
     xytheta_plant,
 )
 from pidsynth.spec.fields import (
-    Integer,
-    Name,
-    Number,
-    Quantity,
     Section,
     any_quantity,
     article,
+    integer,
     issue,
     list_of,
     matrix,
     name_validator,
+    number,
+    quantity,
+    text,
     to_number,
     to_quantity,
 )
@@ -95,7 +95,7 @@ class TransferFunctionSpec(Section):
         tuple[float, ...],
         BeforeValidator(partial(list_of, to_number, what="coefficients", min_length=1, scalar_ok=True)),
     ] = Field(description="denominator coefficients, highest power first")
-    delay: Quantity("time", ge=0.0) = 0.0
+    delay: Annotated[float, quantity("time", ge=0.0)] = 0.0
 
     @model_validator(mode="after")
     def _proper(self) -> TransferFunctionSpec:
@@ -135,9 +135,9 @@ class FopdtSpec(Section):
         Dead time, s (>= 0, default 0).
     """
 
-    K: Number() = Field(description="the static gain")
-    T: Quantity("time", gt=0.0) = Field(description="the time constant in s")
-    L: Quantity("time", ge=0.0) = 0.0
+    K: Annotated[float, number()] = Field(description="the static gain")
+    T: Annotated[float, quantity("time", gt=0.0)] = Field(description="the time constant in s")
+    L: Annotated[float, quantity("time", ge=0.0)] = 0.0
 
     @field_validator("K")
     @classmethod
@@ -294,7 +294,7 @@ class XYThetaStageSpec(Section):
 
     @field_validator("allocation")
     @classmethod
-    def _three_by_three(cls, value: tuple[tuple[float, ...], ...] | None) -> Any:
+    def _three_by_three(cls, value: tuple[tuple[float, ...], ...] | None) -> tuple[tuple[float, ...], ...] | None:
         if value is not None and (len(value) != 3 or len(value[0]) != 3):
             raise issue(
                 (),
@@ -323,7 +323,7 @@ class PlantSpec(Section):
         Replace every dead time by a Padé approximation of this order (only on request).
     """
 
-    expression: Name(nullable=True, what="a plant expression") = None
+    expression: Annotated[str | None, text(what="a plant expression")] = None
     transfer_function: TransferFunctionSpec | None = None
     fopdt: FopdtSpec | None = None
     state_space: StateSpaceSpec | None = None
@@ -332,7 +332,7 @@ class PlantSpec(Section):
     outputs: _Names | None = None
     input_units: _Units | None = None
     output_units: _Units | None = None
-    pade_order: Integer(ge=1, le=10, nullable=True) = None
+    pade_order: Annotated[int | None, integer(ge=1, le=10)] = None
 
     @model_validator(mode="after")
     def _one_kind(self) -> PlantSpec:
@@ -365,17 +365,19 @@ def build_plant(spec: Spec) -> Plant:
     section = spec.plant
     kind = section.kind
     try:
-        if kind == "expression":
-            plant = _expression_plant(spec)
-        elif kind == "transfer_function":
+        if section.expression is not None:
+            plant = _expression_plant(spec, section.expression)
+        elif section.transfer_function is not None:
             tf = section.transfer_function
             plant = Plant.from_tf(list(tf.num), list(tf.den), tf.delay)
-        elif kind == "fopdt":
+        elif section.fopdt is not None:
             plant = FOPDT(section.fopdt.K, section.fopdt.T, section.fopdt.L).plant()
-        elif kind == "state_space":
-            plant = _state_space_plant(spec)
-        else:
-            plant = _xytheta_plant(spec)
+        elif section.state_space is not None:
+            plant = _state_space_plant(section.state_space)
+        elif section.xytheta_stage is not None:
+            plant = _xytheta_plant(spec, section.xytheta_stage)
+        else:  # not from a validated PlantSpec, which has exactly one kind
+            raise spec_error(spec, "plant", f"expected exactly one plant kind ({', '.join(PLANT_KINDS)}), found none")
     except PlantError as exc:
         raise spec_error(spec, ("plant", kind), str(exc)) from exc
     plant = _apply_labels(spec, plant)
@@ -384,8 +386,7 @@ def build_plant(spec: Spec) -> Plant:
     return plant
 
 
-def _expression_plant(spec: Spec) -> Plant:
-    text = spec.plant.expression
+def _expression_plant(spec: Spec, text: str) -> Plant:
     try:
         return parse_plant(text)
     except ExpressionError as exc:
@@ -399,8 +400,7 @@ def _expression_plant(spec: Spec) -> Plant:
         ) from exc
 
 
-def _state_space_plant(spec: Spec) -> Plant:
-    ss = spec.plant.state_space
+def _state_space_plant(ss: StateSpaceSpec) -> Plant:
     A = np.array(ss.A, dtype=float).reshape(len(ss.A), -1)
     B = np.array(ss.B, dtype=float).reshape(len(ss.B), -1)
     C = np.array(ss.C, dtype=float).reshape(len(ss.C), -1)
@@ -408,8 +408,7 @@ def _state_space_plant(spec: Spec) -> Plant:
     return Plant(A, B, C, D, input_delay=ss.input_delay, output_delay=ss.output_delay)
 
 
-def _xytheta_plant(spec: Spec) -> Plant:
-    stage = spec.plant.xytheta_stage
+def _xytheta_plant(spec: Spec, stage: XYThetaStageSpec) -> Plant:
     parameters = XYThetaParameters().replace(**stage.parameters) if stage.parameters else None
     lags = XYThetaLags(
         amplifier_time_constant=_one_or_three(stage.lags.amplifier),
@@ -433,10 +432,12 @@ def _xytheta_plant(spec: Spec) -> Plant:
             raise spec_error(
                 spec, "plant.input_units", f"expected 3 unit labels (u_x, u_y, u_theta), found {len(units_in)}"
             )
-        factors = np.array(
+        input_factors = np.array(
             [_unit_factor(spec, ("plant", "input_units", j), unit, "current") for j, unit in enumerate(units_in)]
         )
-        plant = replace(plant, B=plant.B * factors[None, :], D=plant.D * factors[None, :], input_units=units_in)
+        plant = replace(
+            plant, B=plant.B * input_factors[None, :], D=plant.D * input_factors[None, :], input_units=units_in
+        )
     if units is not None:
         plant = replace(plant, output_units=units)
     return plant

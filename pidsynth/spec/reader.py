@@ -25,14 +25,17 @@ import re
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import ruamel.yaml
 from ruamel.yaml.error import MarkedYAMLError, YAMLError
 from ruamel.yaml.events import CollectionEndEvent, CollectionStartEvent
-from ruamel.yaml.nodes import MappingNode, ScalarNode, SequenceNode
+from ruamel.yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
 from pidsynth.errors import SpecError
+
+if TYPE_CHECKING:
+    from pidsynth.spec.schema import Spec
 
 PathElement = str | int
 FieldPath = tuple[PathElement, ...]
@@ -130,7 +133,7 @@ class YamlDocument:
         return Position(where.line, where.column + offset + index)
 
 
-def spec_error(spec: Any, field_path: str | Iterable[PathElement], message: str, *, at_key: bool = False) -> SpecError:
+def spec_error(spec: Spec, field_path: str | Iterable[PathElement], message: str, *, at_key: bool = False) -> SpecError:
     """A :class:`SpecError` pointing at a field of a loaded spec (for checks after loading).
 
     ``spec`` is a :class:`~pidsynth.spec.Spec`. The position is the field's
@@ -301,7 +304,7 @@ def _first_text_line(exc: BaseException) -> str:
     return text.splitlines()[0] if text else type(exc).__name__
 
 
-def _syntax_error(exc: Any, source: str) -> SpecError:
+def _syntax_error(exc: MarkedYAMLError, source: str) -> SpecError:
     mark = exc.problem_mark or exc.context_mark
     line = mark.line + 1 if mark is not None else 1
     column = mark.column + 1 if mark is not None else 1
@@ -331,7 +334,7 @@ class _Builder:
         self._count = 0
         self._active: set[int] = set()
 
-    def fail(self, node: Any, message: str, path: FieldPath = ()) -> SpecError:
+    def fail(self, node: Node, message: str, path: FieldPath = ()) -> SpecError:
         mark = node.start_mark
         return SpecError(
             message,
@@ -341,7 +344,7 @@ class _Builder:
             field=format_path(path) or None,
         )
 
-    def convert(self, node: Any, path: FieldPath, key_node: Any = None) -> Any:
+    def convert(self, node: Node, path: FieldPath, key_node: Node | None = None) -> Any:
         self._count += 1
         if self._count > _MAX_NODES:
             raise self.fail(node, f"the document expands to more than {_MAX_NODES} values (alias loop?)")
@@ -371,7 +374,7 @@ class _Builder:
             self._active.discard(id(node))
         raise self.fail(node, f"unsupported YAML node {type(node).__name__}")
 
-    def _mapping(self, node: Any, path: FieldPath) -> dict[str, Any]:
+    def _mapping(self, node: MappingNode, path: FieldPath) -> dict[str, Any]:
         result: dict[str, Any] = {}
         first_line: dict[str, int] = {}
         for key_node, value_node in node.value:
@@ -393,7 +396,7 @@ class _Builder:
             result[key] = self.convert(value_node, path + (key,), key_node)
         return result
 
-    def _scalar(self, node: Any, tag: str) -> Any:
+    def _scalar(self, node: ScalarNode, tag: str) -> Any:
         value: str = node.value
         if not tag.startswith(_CORE):
             raise self.fail(node, f"unsupported YAML tag {tag!r}; specs use plain values only")
@@ -412,7 +415,7 @@ class _Builder:
         raise self.fail(node, f"unsupported YAML tag '!!{kind}'; specs use plain values only")
 
 
-def _yaml_int(text: str, node: Any, builder: _Builder) -> int:
+def _yaml_int(text: str, node: ScalarNode, builder: _Builder) -> int:
     cleaned = text.replace("_", "")
     sign = -1 if cleaned.startswith("-") else 1
     body = cleaned.lstrip("+-")
@@ -425,7 +428,7 @@ def _yaml_int(text: str, node: Any, builder: _Builder) -> int:
         raise builder.fail(node, f"cannot read {_clip(text)!r} as an integer{too_long}") from exc
 
 
-def _yaml_float(text: str, node: Any, builder: _Builder) -> float:
+def _yaml_float(text: str, node: ScalarNode, builder: _Builder) -> float:
     lowered = text.lower().replace("_", "")
     if lowered in (".inf", "+.inf"):
         return math.inf
@@ -443,7 +446,7 @@ def _clip(text: str, width: int = 40) -> str:
     return text if len(text) <= width else text[: width - 3] + "..."
 
 
-def _position(node: Any) -> Position:
+def _position(node: Node) -> Position:
     return Position(node.start_mark.line + 1, node.start_mark.column + 1)
 
 

@@ -10,6 +10,7 @@ and step sizes in the plant's own units. Each mistake is a
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -268,13 +269,15 @@ def _signal_size(spec: Spec, path: FieldPath, value: float, dimension: str | Non
     try:
         factor, unit_dimension = any_quantity(f"1 {unit}")
     except ValueError:
+        factor, unit_dimension = math.nan, None
+    if unit_dimension is None:  # not a unit (or a label that reads as a bare number)
         raise spec_error(
             spec,
             path,
             f"{_written(spec, path, value, dimension)} has a unit but {what} is "
             f"labelled {unit!r}, which is not a known unit; write a bare number "
             f"in {unit}",
-        ) from None
+        )
     if unit_dimension != dimension:
         raise spec_error(
             spec,
@@ -338,6 +341,10 @@ def _resolve_scenarios(spec: Spec, plant: Plant, loops: tuple[ResolvedLoop, ...]
             name = scenario.name or f"step-{loop_names[loop]}"
             entry = ResolvedScenario(name, scenario.type, size, loop, None, format_path(base))
         else:
+            if scenario.input is None:  # a validated ScenarioSpec has one
+                raise spec_error(
+                    spec, base + ("input",), "required key 'input' is missing (the plant input that gets the load step)"
+                )
             inp = _lookup(spec, base + ("input",), scenario.input, plant.input_names, "input")
             size = _signal_size(
                 spec,
@@ -372,9 +379,12 @@ def _resolve_requirement(
     loop_names = tuple(lp.name for lp in loops)
     inputs: tuple[int, ...] | None = None
     limit = requirement.limit if requirement.type != "stability" else requirement.min_decay_rate
+    if limit is None:  # a validated RequirementSpec has one
+        key = "min_decay_rate" if requirement.type == "stability" else "limit"
+        raise spec_error(spec, base + (key,), f"required key {key!r} is missing (the {requirement.type} limit)")
     if requirement.type == "peak_control":
         driven = {lp.input: i for i, lp in enumerate(loops)}
-        if requirement.inputs == "all":
+        if requirement.inputs is None or requirement.inputs == "all":  # null: the default, all
             inputs = tuple(sorted(driven))
         else:
             found = []

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 from pydantic import BeforeValidator, Field
@@ -42,14 +42,13 @@ from pydantic_core import PydanticCustomError
 
 from pidsynth.errors import SpecError, did_you_mean
 from pidsynth.plant.xytheta import XYThetaParameters
-from pidsynth.problem import ModelSet
-from pidsynth.spec.fields import Boolean, Choice, Integer, Section, issue, to_quantity
+from pidsynth.problem import ModelSet, RobustObjective
+from pidsynth.spec.fields import Boolean, Section, choice, integer, issue, to_quantity
 from pidsynth.spec.plant import build_plant
 from pidsynth.spec.reader import describe, spec_error
 
 if TYPE_CHECKING:
     from pidsynth.plant.lti import Plant
-    from pidsynth.problem import ModelSet
     from pidsynth.spec.schema import Spec
 
 MAX_MODELS = 64  # optimization models, nominal included: each one is a full closed loop in the NLP
@@ -121,8 +120,8 @@ class ModelsSpec(Section):
     ``random`` points drawn uniformly (default 0) with ``seed`` (default 0); the nominal is always included."""
 
     corners: Boolean = True
-    random: Integer(ge=0) = 0
-    seed: Integer(ge=0) = 0
+    random: Annotated[int, integer(ge=0)] = 0
+    seed: Annotated[int, integer(ge=0)] = 0
 
 
 def _models(value: Any) -> Any:
@@ -139,8 +138,8 @@ def _models(value: Any) -> Any:
 class MonteCarloSpec(Section):
     """Verification on ``count`` models (default 100) drawn uniformly from the ranges with ``seed`` (default 1)."""
 
-    count: Integer(ge=1, le=10000) = 100
-    seed: Integer(ge=0) = 1
+    count: Annotated[int, integer(ge=1, le=10000)] = 100
+    seed: Annotated[int, integer(ge=0)] = 1
 
 
 class RobustSpec(Section):
@@ -160,7 +159,7 @@ class RobustSpec(Section):
 
     variations: Annotated[dict[str, dict[str, Any]], BeforeValidator(_variations)] = Field(default_factory=dict)
     models: Annotated[ModelsSpec | tuple[dict[str, Any], ...], BeforeValidator(_models)] = ModelsSpec()
-    objective: Choice("worst", "mean") = "worst"
+    objective: Annotated[Literal["worst", "mean"], choice()] = "worst"
     monte_carlo: MonteCarloSpec | None = None
 
 
@@ -207,15 +206,14 @@ class _Parameter:
 
 def _catalog(spec: Spec) -> dict[str, _Parameter]:
     """The parameters a spread may name, for the spec's plant kind."""
-    kind = spec.plant.kind
-    if kind == "fopdt":
-        f = spec.plant.fopdt
+    f = spec.plant.fopdt
+    if f is not None:
         return {
             name: _Parameter((name,), dim, "s" if dim == "time" else "", (float(getattr(f, name)),))
             for name, dim in _FOPDT.items()
         }
-    if kind == "xytheta_stage":
-        stage = spec.plant.xytheta_stage
+    stage = spec.plant.xytheta_stage
+    if stage is not None:
         params = XYThetaParameters().replace(**stage.parameters) if stage.parameters else XYThetaParameters()
         values = params.as_dict()
         units = XYThetaParameters.units()
@@ -231,7 +229,7 @@ def _catalog(spec: Spec) -> dict[str, _Parameter]:
     raise issue(
         ("robust",),
         f"robust variations need a plant of kind 'fopdt' or 'xytheta_stage' (named "
-        f"physical parameters), found {kind!r}; write the models as one of those kinds",
+        f"physical parameters), found {spec.plant.kind!r}; write the models as one of those kinds",
         at_key=True,
     )
 
@@ -291,9 +289,9 @@ class ModelSample:
     changes: tuple[tuple[Variation, float], ...]
 
 
-def _explicit(spec: Spec, catalog: dict[str, _Parameter]) -> list[ModelSample]:
+def _explicit(spec: Spec, models: tuple[dict[str, Any], ...], catalog: dict[str, _Parameter]) -> list[ModelSample]:
     out = []
-    for index, entry in enumerate(spec.robust.models):
+    for index, entry in enumerate(models):
         label = None
         changes = []
         for key, raw in entry.items():
@@ -337,6 +335,8 @@ def sample_models(spec: Spec) -> tuple[list[ModelSample], list[ModelSample]]:
     Raises the schema's ``issue`` errors (wrap with :func:`~pidsynth.spec.reader.spec_error` positions).
     """
     robust = spec.robust
+    if robust is None:
+        raise ValueError("expected a spec with a 'robust' section to sample models from")
     variations = resolve_variations(spec)
     models = robust.models
     if isinstance(models, ModelsSpec):
@@ -355,7 +355,7 @@ def sample_models(spec: Spec) -> tuple[list[ModelSample], list[ModelSample]]:
         # separate random streams: the Monte Carlo draws never repeat an optimization model
         chosen += _uniform(variations, np.random.default_rng([models.seed, 0]), models.random, "random")
     else:
-        chosen = _explicit(spec, _catalog(spec))
+        chosen = _explicit(spec, models, _catalog(spec))
     if not chosen:
         raise issue(
             ("robust", "models"),
@@ -397,13 +397,13 @@ def _unique(samples: list[ModelSample]) -> list[ModelSample]:
 def model_spec(spec: Spec, sample: ModelSample) -> Spec:
     """A copy of ``spec`` whose plant parameters are those of ``sample``."""
     plant = spec.plant
-    if plant.kind == "fopdt":
+    if plant.fopdt is not None:
         values = {name: float(getattr(plant.fopdt, name)) for name in _FOPDT}
         for variation, x in sample.changes:
             for member in variation.members:
                 values[member] = values[member] * x if variation.relative else x
         new_plant = plant.model_copy(update={"fopdt": plant.fopdt.model_copy(update=values)})
-    else:
+    elif plant.xytheta_stage is not None:
         stage = plant.xytheta_stage
         catalog = _catalog(spec)
         parameters = dict(stage.parameters)
@@ -418,6 +418,8 @@ def model_spec(spec: Spec, sample: ModelSample) -> Spec:
                     parameters[member] = nominal[member] * x if variation.relative else x
         new_stage = stage.model_copy(update={"parameters": parameters, "lags": stage.lags.model_copy(update=lags)})
         new_plant = plant.model_copy(update={"xytheta_stage": new_stage})
+    else:
+        raise ValueError(f"expected an fopdt or xytheta_stage plant to vary, found {plant.kind!r}")
     copy = spec.model_copy(update={"plant": new_plant})
     return copy
 
@@ -432,7 +434,8 @@ def build_model_set(spec: Spec) -> ModelSet | None:
         sampled parameter set is not a valid plant.
     """
 
-    if spec.robust is None:
+    robust = spec.robust
+    if robust is None:
         return None
     try:
         chosen, monte_carlo = sample_models(spec)
@@ -459,8 +462,8 @@ def build_model_set(spec: Spec) -> ModelSet | None:
     return ModelSet(
         models=plants(chosen),
         labels=tuple(s.label for s in chosen),
-        objective=spec.robust.objective,
+        objective=RobustObjective(robust.objective),
         monte_carlo=plants(monte_carlo),
         monte_carlo_labels=tuple(s.label for s in monte_carlo),
-        monte_carlo_seed=spec.robust.monte_carlo.seed if spec.robust.monte_carlo is not None else None,
+        monte_carlo_seed=robust.monte_carlo.seed if robust.monte_carlo is not None else None,
     )

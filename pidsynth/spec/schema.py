@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from functools import partial
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args
 
 from pydantic import (
     BeforeValidator,
@@ -25,19 +25,19 @@ from pidsynth.problem import DEFAULT_FILTER_RATIO_RANGE
 from pidsynth.spec.fields import (
     SI_UNITS,
     Boolean,
-    Choice,
-    Integer,
-    Name,
-    Number,
-    Quantity,
-    Reference,
     Section,
     any_quantity,
+    choice,
     choice_validator,
+    integer,
     issue,
     list_of,
     name_validator,
+    number,
+    quantity,
+    reference,
     reference_validator,
+    text,
     to_number,
     to_quantity,
 )
@@ -45,18 +45,22 @@ from pidsynth.spec.plant import PlantSpec
 from pidsynth.spec.reader import Position, YamlDocument, describe, parse_path
 from pidsynth.spec.robust import RobustSpec, sample_models
 
-TIME_DOMAIN_REQUIREMENTS = (
+TimeDomainRequirement = Literal[
     "overshoot",
     "rise_time",
     "settling_time",
     "steady_state_error",
     "peak_control",
     "coupling",
-)
-FREQUENCY_DOMAIN_REQUIREMENTS = ("gain_margin", "phase_margin", "ms", "mt", "mimo_ms", "disk_margin")
+]
+FrequencyDomainRequirement = Literal["gain_margin", "phase_margin", "ms", "mt", "mimo_ms", "disk_margin"]
+#: The ``type`` of a requirement.
+RequirementType = Literal[TimeDomainRequirement, FrequencyDomainRequirement, "stability"]
+TIME_DOMAIN_REQUIREMENTS: tuple[TimeDomainRequirement, ...] = get_args(TimeDomainRequirement)
+FREQUENCY_DOMAIN_REQUIREMENTS: tuple[FrequencyDomainRequirement, ...] = get_args(FrequencyDomainRequirement)
 #: requirements on the full MIMO loop (see pidsynth.constraints.mimo)
 MIMO_REQUIREMENTS = ("mimo_ms", "disk_margin")
-REQUIREMENT_TYPES = TIME_DOMAIN_REQUIREMENTS + FREQUENCY_DOMAIN_REQUIREMENTS + ("stability",)
+REQUIREMENT_TYPES: tuple[RequirementType, ...] = get_args(RequirementType)
 GAINS = ("kp", "ki", "kd")
 EXPORT_FORMATS = ("c", "st", "python", "json")
 
@@ -77,8 +81,8 @@ class DerivativeFilterSpec(Section):
         ``[low, high]`` for an optimized N; default [2, 50].
     """
 
-    ratio: Number(gt=0.0, nullable=True) = None
-    time_constant: Quantity("time", gt=0.0, nullable=True) = None
+    ratio: Annotated[float | None, number(gt=0.0)] = None
+    time_constant: Annotated[float | None, quantity("time", gt=0.0)] = None
     optimize: Boolean = False
     ratio_range: Annotated[tuple[float, float] | None, BeforeValidator(lambda v: None if v is None else _pair(v))] = (
         None
@@ -105,8 +109,8 @@ class DerivativeFilterSpec(Section):
 class SetpointWeightsSpec(Section):
     """2-DOF setpoint weights: ``b`` on the proportional, ``c`` on the derivative term (default 1)."""
 
-    b: Number(ge=0.0) = 1.0
-    c: Number(ge=0.0) = 1.0
+    b: Annotated[float, number(ge=0.0)] = 1.0
+    c: Annotated[float, number(ge=0.0)] = 1.0
 
 
 def _pair(value: Any) -> tuple[float, float]:
@@ -145,9 +149,9 @@ class GainBoundsSpec(Section):
 class FixedGainsSpec(Section):
     """Gains held at a value during the optimization."""
 
-    kp: Number(nullable=True) = None
-    ki: Number(nullable=True) = None
-    kd: Number(nullable=True) = None
+    kp: Annotated[float | None, number()] = None
+    ki: Annotated[float | None, number()] = None
+    kd: Annotated[float | None, number()] = None
 
 
 class StoredGainsSpec(Section):
@@ -161,10 +165,10 @@ class StoredGainsSpec(Section):
         Derivative filter time constant, s; default from the loop's ``derivative_filter``.
     """
 
-    kp: Number() = Field(description="the proportional gain")
-    ki: Number() = 0.0
-    kd: Number() = 0.0
-    tf: Quantity("time", ge=0.0, nullable=True) = None
+    kp: Annotated[float, number()] = Field(description="the proportional gain")
+    ki: Annotated[float, number()] = 0.0
+    kd: Annotated[float, number()] = 0.0
+    tf: Annotated[float | None, quantity("time", ge=0.0)] = None
 
 
 class LoopSpec(Section):
@@ -188,10 +192,10 @@ class LoopSpec(Section):
         Optional stored gains (the ``check`` and analysis modes use them).
     """
 
-    name: Name(nullable=True) = None
-    output: Reference("an output") = Field(description="the plant output this loop measures")
-    input: Reference("an input", nullable=True) = None
-    structure: Choice("p", "pi", "pd", "pid") = "pid"
+    name: Annotated[str | None, text()] = None
+    output: Annotated[str | int, reference("an output")] = Field(description="the plant output this loop measures")
+    input: Annotated[str | int | None, reference("an input")] = None
+    structure: Annotated[Literal["p", "pi", "pd", "pid"], choice()] = "pid"
     derivative_filter: DerivativeFilterSpec = DerivativeFilterSpec(ratio=10.0)
     setpoint_weights: SetpointWeightsSpec = SetpointWeightsSpec()
     bounds: GainBoundsSpec | None = None
@@ -246,8 +250,8 @@ class ControllerSpec(Section):
         The loops; default one PID loop per output, output i paired with input i.
     """
 
-    method: Choice("tustin", "backward", "forward", "zoh", "matched") = "tustin"
-    prewarp: Quantity("frequency", gt=0.0, nullable=True) = None
+    method: Annotated[Literal["tustin", "backward", "forward", "zoh", "matched"], choice()] = "tustin"
+    prewarp: Annotated[float | None, quantity("frequency", gt=0.0)] = None
     loops: Annotated[tuple[LoopSpec, ...], BeforeValidator(_loops)] | None = None
 
     @model_validator(mode="after")
@@ -284,10 +288,10 @@ class ScenarioSpec(Section):
         (load) own unit; a string with a unit is converted (``"10 um"``). Default 1.
     """
 
-    name: Name(nullable=True) = None
-    type: Choice("reference_step", "load_step") = "reference_step"
-    loop: Reference("a loop", nullable=True) = None
-    input: Reference("an input", nullable=True) = None
+    name: Annotated[str | None, text()] = None
+    type: Annotated[Literal["reference_step", "load_step"], choice()] = "reference_step"
+    loop: Annotated[str | int | None, reference("a loop")] = None
+    input: Annotated[str | int | None, reference("an input")] = None
     size: float = 1.0
 
     _size_dimension: str | None = PrivateAttr(None)
@@ -455,18 +459,18 @@ class RequirementSpec(Section):
         Weight of the soft penalty (>= 0, default 1).
     """
 
-    type: Choice(*REQUIREMENT_TYPES) = Field(description=f"one of {', '.join(REQUIREMENT_TYPES)}")
-    name: Name(nullable=True) = None
+    type: Annotated[RequirementType, choice()] = Field(description=f"one of {', '.join(REQUIREMENT_TYPES)}")
+    name: Annotated[str | None, text()] = None
     limit: float | None = None
-    min_decay_rate: Quantity("frequency", ge=0.0, nullable=True) = None
+    min_decay_rate: Annotated[float | None, quantity("frequency", ge=0.0)] = None
     loops: Literal["all"] | tuple[str, ...] = "all"
     inputs: Literal["all"] | tuple[str | int, ...] | None = None
     scenarios: tuple[str, ...] | None = None
     band: float | None = None
     levels: tuple[float, float] | None = None
     hard: Boolean = True
-    weight: Number(ge=0.0) = 1.0
-    at: Choice("input", "output", nullable=True) = None
+    weight: Annotated[float, number(ge=0.0)] = 1.0
+    at: Annotated[Literal["input", "output"] | None, choice()] = None
     simultaneous: Boolean | None = None
 
     _limit_dimension: str | None = PrivateAttr(None)
@@ -629,7 +633,7 @@ class ObjectiveSpec(Section):
         Weight of the added normalized control effort (>= 0, default 0).
     """
 
-    type: Choice("iae", "itae", "ise", "itse", "effort", "max_integral_gain") = "iae"
+    type: Annotated[Literal["iae", "itae", "ise", "itse", "effort", "max_integral_gain"], choice()] = "iae"
     scenarios: Annotated[dict[str, float] | None, BeforeValidator(_objective_scenarios)] = None
     loops: Annotated[
         tuple[str, ...] | None,
@@ -641,7 +645,7 @@ class ObjectiveSpec(Section):
             )
         ),
     ] = None
-    effort_weight: Number(ge=0.0) = 0.0
+    effort_weight: Annotated[float, number(ge=0.0)] = 0.0
 
 
 class StartSpec(Section):
@@ -660,8 +664,8 @@ class StartSpec(Section):
     """
 
     rules: Literal["all"] | tuple[str, ...] = "all"
-    multistart: Integer(ge=0) = 0
-    seed: Integer(ge=0) = 0
+    multistart: Annotated[int, integer(ge=0)] = 0
+    seed: Annotated[int, integer(ge=0)] = 0
 
     @field_validator("rules", mode="before")
     @classmethod
@@ -678,12 +682,12 @@ class SolverSpec(Section):
     compiler is found, about 1.5 s for the stage, once per problem and start in a process), ``never``
     (CasADi's unrolled graph, no compiler needed), ``always`` (compile, or fail when no compiler works)."""
 
-    method: Choice("nlp", "convex") = "nlp"
-    max_iterations: Integer(ge=1, le=100_000) = 300
-    time_limit: Quantity("time", gt=0.0) = 60.0
-    tolerance: Number(gt=0.0) = 1e-8
-    frequency_points: Integer(ge=8, le=5000) = 120
-    compile: Choice("auto", "never", "always") = "auto"
+    method: Annotated[Literal["nlp", "convex"], choice()] = "nlp"
+    max_iterations: Annotated[int, integer(ge=1, le=100_000)] = 300
+    time_limit: Annotated[float, quantity("time", gt=0.0)] = 60.0
+    tolerance: Annotated[float, number(gt=0.0)] = 1e-8
+    frequency_points: Annotated[int, integer(ge=8, le=5000)] = 120
+    compile: Annotated[Literal["auto", "never", "always"], choice()] = "auto"
 
 
 class VerificationSpec(Section):
@@ -691,9 +695,9 @@ class VerificationSpec(Section):
     simulated at dt/oversample between samples, 8), ``tolerance`` of the claimed-vs-verified
     discrepancy that is reported (1e-3)."""
 
-    frequency_points: Integer(ge=16, le=500_000) = 4000
-    oversample: Integer(ge=1, le=1000) = 8
-    tolerance: Number(gt=0.0) = 1e-3
+    frequency_points: Annotated[int, integer(ge=16, le=500_000)] = 4000
+    oversample: Annotated[int, integer(ge=1, le=1000)] = 8
+    tolerance: Annotated[float, number(gt=0.0)] = 1e-3
 
 
 class OutputsSpec(Section):
@@ -725,7 +729,9 @@ class CheckSpec(Section):
         its gains are verified against this spec's plant and requirements.
     """
 
-    result: Name(what="a result.json path") = Field(description="the result.json whose gains are checked")
+    result: Annotated[str, text(what="a result.json path")] = Field(
+        description="the result.json whose gains are checked"
+    )
 
 
 # ------------------------------------------------------------------------------ the spec
@@ -770,9 +776,9 @@ class Spec(Section):
     """
 
     schema_version: Annotated[int, BeforeValidator(_schema_version)] = Field(1, alias="schema")
-    name: Name(nullable=True) = None
+    name: Annotated[str | None, text()] = None
     plant: PlantSpec = Field(description='the plant model, e.g. plant: {expression: "2*exp(-0.2*s)/(s+1)"}')
-    sample_time: Quantity("time", gt=0.0, nullable=True) = None
+    sample_time: Annotated[float | None, quantity("time", gt=0.0)] = None
     controller: ControllerSpec = ControllerSpec()
     scenarios: (
         Annotated[
@@ -781,7 +787,7 @@ class Spec(Section):
         ]
         | None
     ) = None
-    horizon: Quantity("time", gt=0.0, nullable=True) = None
+    horizon: Annotated[float | None, quantity("time", gt=0.0)] = None
     requirements: Annotated[
         tuple[RequirementSpec, ...],
         BeforeValidator(
@@ -892,15 +898,15 @@ class Spec(Section):
     def to_data(self) -> dict[str, Any]:
         """The spec as plain data (SI numbers) that :func:`parse_spec` reads back to an equal spec."""
         data = _plain(self.model_dump(by_alias=True, exclude_none=True))
-        for requirement, spec in zip(data.get("requirements", ()), self.requirements):
-            if spec.type == "phase_margin":
+        for requirement, req in zip(data.get("requirements", ()), self.requirements):
+            if req.type == "phase_margin":
                 # a bare phase margin reads as degrees; radians keep the value exact
-                requirement["limit"] = f"{spec.limit!r} rad"
-            elif spec.limit_dimension is not None:
-                requirement["limit"] = f"{spec.limit!r} {SI_UNITS[spec.limit_dimension]}"
-        for scenario, spec in zip(data.get("scenarios", ()), self.scenarios or ()):
-            if spec.size_dimension is not None:
-                scenario["size"] = f"{spec.size!r} {SI_UNITS[spec.size_dimension]}"
+                requirement["limit"] = f"{req.limit!r} rad"
+            elif req.limit_dimension is not None:
+                requirement["limit"] = f"{req.limit!r} {SI_UNITS[req.limit_dimension]}"
+        for scenario, sc in zip(data.get("scenarios", ()), self.scenarios or ()):
+            if sc.size_dimension is not None:
+                scenario["size"] = f"{sc.size!r} {SI_UNITS[sc.size_dimension]}"
         return data
 
 

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from pidsynth.errors import SpecError
-from pidsynth.spec import parse_spec
+from pidsynth.spec import Spec, parse_spec
 from pidsynth.sweep.schema import Axis, Sweep, set_field, spec_text
 
 __all__ = ["SweepPoint", "expand_sweep", "set_field", "spec_hash", "spec_text", "swept_combinations"]
@@ -55,7 +55,7 @@ class SweepPoint:
     error: str | None = None
 
 
-def spec_hash(spec: Any) -> str:
+def spec_hash(spec: Spec) -> str:
     """SHA-256 (hex) of the canonical data of a validated spec."""
     canonical = json.dumps(spec.to_data(), sort_keys=True, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(canonical.encode("utf-8")).hexdigest()
@@ -75,13 +75,14 @@ def swept_combinations(sweep: Sweep) -> list[tuple[Any, ...]]:
     return [tuple(_draw(axis, rng) for axis in axes) for _ in range(sweep.samples or 0)]
 
 
-def _draw(axis: Axis, rng: Any) -> Any:
+def _draw(axis: Axis, rng: np.random.Generator) -> Any:
     if axis.values is not None:
         return axis.values[int(rng.integers(len(axis.values)))]
+    low, high = axis.ends()
     if axis.scale == "log":
-        number = math.exp(rng.uniform(math.log(axis.low), math.log(axis.high)))
+        number = math.exp(rng.uniform(math.log(low), math.log(high)))
     else:
-        number = float(rng.uniform(axis.low, axis.high))
+        number = float(rng.uniform(low, high))
     return axis.written(number)
 
 
@@ -92,7 +93,7 @@ def expand_sweep(sweep: Sweep) -> tuple[SweepPoint, ...]:
     sweep records it as failed without stopping.
     """
     combinations = swept_combinations(sweep)
-    points = []
+    points: list[SweepPoint] = []
     for (label, base), fields in zip(sweep.bases, sweep.fields):
         base_data = base.to_data()
         for combination in combinations:

@@ -23,13 +23,16 @@ import math
 import os
 import platform
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
+from pidsynth.constraints.base import RequirementResult
 from pidsynth.errors import SpecError
 from pidsynth.json_numbers import decode_float, encode_float
 from pidsynth.pipeline import run_spec
-from pidsynth.spec import parse_spec
+from pidsynth.problem import Problem
+from pidsynth.spec import Spec, parse_spec
 from pidsynth.sweep.expand import spec_hash as hash_of
 
 __all__ = [
@@ -165,7 +168,7 @@ def _number(value: Any) -> float | None:
     return None if math.isnan(number) else number
 
 
-def _requirement_values(problem: Any, rows: Any) -> tuple[RequirementValue, ...]:
+def _requirement_values(problem: Problem, rows: Iterable[RequirementResult]) -> tuple[RequirementValue, ...]:
     several_loops = len(problem.loops) > 1
     several_scenarios = len(problem.scenarios) > 1
     values = []
@@ -193,7 +196,7 @@ def _requirement_values(problem: Any, rows: Any) -> tuple[RequirementValue, ...]
 
 
 def run_point(
-    spec: Any, *, index: int = 0, base: str = "", values: dict[str, Any] | None = None, spec_hash: str | None = None
+    spec: Spec, *, index: int = 0, base: str = "", values: dict[str, Any] | None = None, spec_hash: str | None = None
 ) -> PointResult:
     """Synthesize and verify one point's spec; never raises.
 

@@ -20,7 +20,7 @@ from collections.abc import Sequence
 from importlib.metadata import version as package_version
 from importlib.resources import files
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeGuard
 
 from pidsynth.reports.html import format_number
 from pidsynth.reports.plots import OPTIMUM_COLOUR, baseline_colour, figure, to_svg
@@ -96,15 +96,17 @@ def default_pairs(sweep: Sweep, points: Sequence[PointResult]) -> list[tuple[str
     return [("objective", key) for key in chosen]
 
 
-def _finite(value: float | None) -> bool:
+def _finite(value: float | None) -> TypeGuard[float]:
     return value is not None and math.isfinite(value)
 
 
 def _pareto_figure(points: Sequence[PointResult], x: str, y: str) -> dict[str, Any]:
-    finished = [p for p in points if p.finished and _finite(p.metric(x)) and _finite(p.metric(y))]
+    measured = [(p, p.metric(x), p.metric(y)) for p in points if p.finished]
+    plotted = [(p, a, b) for p, a, b in measured if _finite(a) and _finite(b)]
+    finished = [p for p, _, _ in plotted]
     max_x, max_y = _maximized(points, x), _maximized(points, y)
-    xs = [p.metric(x) for p in finished]
-    ys = [p.metric(y) for p in finished]
+    xs = [a for _, a, _ in plotted]
+    ys = [b for _, _, b in plotted]
     mask = pareto_mask(xs, ys, maximize_x=max_x, maximize_y=max_y)
     fig, axes = figure(1, 1, width=6.4, height=4.4)
     ax = axes[0][0]
@@ -253,7 +255,7 @@ def render_sweep_report(sweep: Sweep, points: Sequence[PointResult]) -> str:
 
     pairs = list(sweep.pareto) or default_pairs(sweep, points)
     figures = [_pareto_figure(points, x, y) for x, y in pairs]
-    keys = []
+    keys: list[dict[str, str]] = []
     for p in points:
         for r in p.requirements:
             if r.key not in {k["key"] for k in keys}:
@@ -263,11 +265,11 @@ def render_sweep_report(sweep: Sweep, points: Sequence[PointResult]) -> str:
         by_key = {r.key: r for r in p.requirements}
         cells = []
         for k in keys:
-            r = by_key.get(k["key"])
+            value = by_key.get(k["key"])
             cells.append(
                 {
-                    "text": format_number(r.measured) if r else "–",
-                    "cls": "" if r is None else ("cell-pass" if r.met else "cell-fail"),
+                    "text": format_number(value.measured) if value else "–",
+                    "cls": "" if value is None else ("cell-pass" if value.met else "cell-fail"),
                 }
             )
         rows.append(

@@ -65,7 +65,7 @@ class SweepResult:
 
 def read_done(out_dir: Path) -> dict[str, PointResult]:
     """Points already finished in ``out_dir`` (by spec hash); unreadable records are ignored."""
-    done = {}
+    done: dict[str, PointResult] = {}
     folder = Path(out_dir) / "points"
     if not folder.is_dir():
         return done
@@ -253,9 +253,9 @@ def run_sweep(
             jobs_by_hash.setdefault(point.spec_hash, []).append(point)
     total = len(points)
     count = len(results)
-    for k, point in enumerate(sorted(results.values(), key=lambda p: p.index), 1):
-        note = "resumed" if point.finished else "invalid spec"
-        say(f"[{k}/{total}] point {point.index}: {point.status} ({note})" + (f": {point.error}" if point.error else ""))
+    for k, known in enumerate(sorted(results.values(), key=lambda p: p.index), 1):
+        note = "resumed" if known.finished else "invalid spec"
+        say(f"[{k}/{total}] point {known.index}: {known.status} ({note})" + (f": {known.error}" if known.error else ""))
     jobs = [_job(group[0]) for group in jobs_by_hash.values()]
     serial = scheduler is None and workers <= 1
     if sweep.warm_start and not serial:

@@ -56,14 +56,14 @@ from pydantic import (
 )
 
 from pidsynth.errors import SpecError, did_you_mean
-from pidsynth.spec import load_spec, parse_spec
+from pidsynth.spec import Spec, load_spec, parse_spec
 from pidsynth.spec.fields import (
     SI_UNITS,
     Boolean,
-    Name,
     Section,
     any_quantity,
     issue,
+    text,
     to_number,
 )
 from pidsynth.spec.loader import first_error
@@ -112,6 +112,12 @@ class Axis:
     def is_range(self) -> bool:
         return self.values is None
 
+    def ends(self) -> tuple[float, float]:
+        """A range's ``(low, high)``; ValueError for a list of values."""
+        if self.low is None or self.high is None:
+            raise ValueError(f"axis {self.path!r} is a list of values, not a range")
+        return self.low, self.high
+
     def written(self, number: float) -> float | str:
         """A range value as it goes into the spec: the bare number or ``"<number> <unit>"``."""
         return f"{number!r} {self.unit}" if self.unit else number
@@ -120,15 +126,16 @@ class Axis:
         """The values of a list, or a range's evenly spaced samples, as written into the spec."""
         if self.values is not None:
             return self.values
+        low, high = self.ends()
         n = self.samples or 1
         if n == 1:
-            return (self.written(self.low),)
+            return (self.written(low),)
         if self.scale == "log":
-            ratio = self.high / self.low
-            numbers = [self.low * ratio ** (k / (n - 1)) for k in range(n)]
+            ratio = high / low
+            numbers = [low * ratio ** (k / (n - 1)) for k in range(n)]
         else:
-            numbers = [self.low + (self.high - self.low) * k / (n - 1) for k in range(n)]
-        numbers[-1] = self.high  # exact end point
+            numbers = [low + (high - low) * k / (n - 1) for k in range(n)]
+        numbers[-1] = high  # exact end point
         return tuple(self.written(v) for v in numbers)
 
 
@@ -300,9 +307,9 @@ class SweepFile(Section):
     """The validated contents of a sweep file (see the module documentation)."""
 
     schema_version: Annotated[int, BeforeValidator(lambda v: _schema(v))] = Field(1, alias="schema")
-    name: Name(nullable=True) = None
-    base: Name(nullable=True, what="a spec file path") = None
-    specs: Name(nullable=True, what="a folder of spec files") = None
+    name: Annotated[str | None, text()] = None
+    base: Annotated[str | None, text(what="a spec file path")] = None
+    specs: Annotated[str | None, text(what="a folder of spec files")] = None
     sweep: Annotated[Any, BeforeValidator(_axes)] = Field(default_factory=dict)  # dict[str, Axis]
     mode: Annotated[Any, BeforeValidator(_mode)] = "grid"  # "grid", "zip" or RandomSampling
     warm_start: Boolean = False
@@ -387,7 +394,7 @@ class Sweep:
 
     source: str
     name: str
-    bases: tuple[tuple[str, Any], ...]
+    bases: tuple[tuple[str, Spec], ...]
     axes: tuple[Axis, ...]
     fields: tuple[tuple[FieldPath, ...], ...]
     mode: str
@@ -412,10 +419,10 @@ def load_sweep(path: str | Path) -> Sweep:
     except ValidationError as exc:
         raise first_error(exc, document) from None
     folder = Path(path).parent
-    bases: list[tuple[str, Any]] = []
+    bases: list[tuple[str, Spec]] = []
     if model.base is not None:
         bases.append((model.base, load_spec(folder / model.base)))
-    else:
+    elif model.specs is not None:
         directory = folder / model.specs
         if not directory.is_dir():
             raise document.error(
@@ -425,6 +432,8 @@ def load_sweep(path: str | Path) -> Sweep:
         if not files:
             raise document.error(("specs",), f"the folder {model.specs!r} holds no .yaml spec file")
         bases.extend((f"{model.specs.rstrip('/')}/{p.name}", load_spec(p)) for p in files)
+    else:  # a validated SweepFile has one of them
+        raise document.error(("base",), "required key 'base' is missing (the spec file to sweep; or 'specs')")
     fields = []
     for label, spec in bases:
         data = spec.to_data()
@@ -452,7 +461,7 @@ def load_sweep(path: str | Path) -> Sweep:
 
 
 def _check_keys_exist(
-    document: YamlDocument, model: SweepFile, bases: list[tuple[str, Any]], fields: list[tuple[FieldPath, ...]]
+    document: YamlDocument, model: SweepFile, bases: list[tuple[str, Spec]], fields: list[tuple[FieldPath, ...]]
 ) -> None:
     """A new last key must be one the spec accepts: a dry run with each axis' first value."""
     for (label, spec), located in zip(bases, fields):

@@ -41,6 +41,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.optimize import minimize
 
+from pidsynth.constraints.base import Requirement
 from pidsynth.constraints.frequency_domain import (
     ComplementarySensitivityPeak,
     SensitivityPeak,
@@ -181,7 +182,7 @@ def load_disturbance_problem(
         raise ValueError("give either filter_time_constant (s) or filter_ratio (N), not both")
     if structure is Structure.PID and filter_time_constant is None and filter_ratio is None:
         filter_ratio = 10.0
-    requirements = [SensitivityPeak(float(ms))]
+    requirements: list[Requirement] = [SensitivityPeak(float(ms))]
     if mt is not None:
         requirements.append(ComplementarySensitivityPeak(float(mt)))
     requirements.append(Stability(0.0))
@@ -258,6 +259,7 @@ class _Evaluator:
         self.w_fft = w
         self._plant_fr = plant_fr
         self.g_fft = plant_fr(w)[0, 0]
+        self.step_fft: np.ndarray
         if problem.dt is None:
             self.step_fft = 1.0 / (1j * w)
         else:
@@ -276,7 +278,7 @@ class _Evaluator:
         zinv = np.exp(-1j * w * self.dt)
         num = sum(c * zinv**j for j, c in enumerate(rec.by))
         den = sum(c * zinv**j for j, c in enumerate(rec.a))
-        return num / den
+        return np.asarray(num / den)
 
     def response(self, gains: PIDGains) -> LoadResponse:
         c = self.controller(gains, self.w_fft)
@@ -486,12 +488,14 @@ def _grid_starts(search: _Search, centre: np.ndarray, grid: int) -> list[tuple[s
     for idx in np.ndindex(values.shape):
         x = centre + mesh[idx]
         if search.feasible(x):
-            v = search.objective(x)
-            if v < _PENALTY:
-                values[idx] = v
+            value = search.objective(x)
+            if value < _PENALTY:
+                values[idx] = value
     minima = []
-    shape = values.shape
-    steps = [tuple(d - 1 for d in delta) for delta in np.ndindex(*(3,) * len(shape)) if any(d != 1 for d in delta)]
+    shape: tuple[int, ...] = values.shape
+    steps: list[tuple[int, ...]] = [
+        tuple(d - 1 for d in delta) for delta in np.ndindex(*(3,) * len(shape)) if any(d != 1 for d in delta)
+    ]
     for idx in np.ndindex(shape):
         v = values[idx]
         if not math.isfinite(v):
@@ -601,8 +605,8 @@ def tune_load_disturbance(
         grid_w = _ms_grid(problem, _MS_GRID_POINTS)
         ev = _Evaluator(problem, grid_w)
         search = _Search(problem, ev, sign)
-        named = [(st.name, search.x_of(st.gains[0])) for st in starts]
-        named = [(n, x) for n, x in named if x is not None]
+        candidates = [(st.name, search.x_of(st.gains[0])) for st in starts]
+        named = [(n, x) for n, x in candidates if x is not None]
         if not named:
             raise SolverError(
                 "no classical rule gives gains of the plant's sign to start from; check the plant's sign and units"
@@ -654,6 +658,8 @@ def tune_load_disturbance(
             chosen = (loc, verdict, evaluation, gains)
         if verdict.met:
             break
+    if chosen is None:  # (not reached: ranked is not empty here, and its first entry is chosen)
+        raise SolverError("no local search result to verify")
     loc, verdict, evaluation, gains = chosen
     base = []
     for st in starts:

@@ -21,7 +21,7 @@ import numpy as np
 from pidsynth.controller.gains import PIDGains, Structure
 from pidsynth.errors import NotApplicableError, PlantError
 from pidsynth.plant.lti import Plant
-from pidsynth.problem import LoopConfig, Objective, Problem, Scenario
+from pidsynth.problem import LoopConfig, Objective, Problem, Scenario, ScenarioKind
 from pidsynth.synthesis.classical.rules import rule_ids, tune
 from pidsynth.verification.simulate import closed_loop_poles
 
@@ -163,7 +163,7 @@ class _ChannelLoop:
         self.problem = Problem(
             plant=channel,
             loops=(replace(loop, output=0, input=0),),
-            scenarios=(Scenario("step", "reference_step", 1.0, loop=0),),
+            scenarios=(Scenario("step", ScenarioKind.REFERENCE, 1.0, loop=0),),
             requirements=(),
             objective=Objective(),
             horizon=problem.horizon,

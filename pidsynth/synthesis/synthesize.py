@@ -250,7 +250,7 @@ def synthesize(
     if problem.robust is not None:
         claims = None if fallback is not None else _claims(problem, used, sol.theta)
         robust = robust_report(problem, list(gains), verify_models(problem, list(gains), claims))
-        if robust.monte_carlo is not None:
+        if robust is not None and robust.monte_carlo is not None:
             mc = robust.monte_carlo
             say(f"Monte Carlo check: {mc.met} of {mc.count} sampled models meet every requirement")
     say(f"done in {time.perf_counter() - t_start:.2f} s: {status}")
@@ -343,7 +343,7 @@ def _random_starts(problem: Problem, nlp: SynthesisNLP, base: StartPoint, count:
         return []
     rng = np.random.default_rng(problem.solver.seed)
     theta = nlp.scaling.theta(list(base.gains))
-    out = []
+    out: list[StartPoint] = []
     for _ in range(count):
         pert = theta + rng.normal(scale=0.5, size=theta.size)
         # (numbered among the kept ones: random-1 ... random-n, with no gaps where one was dropped)
@@ -363,7 +363,7 @@ def _best(candidates: list[Candidate]) -> Candidate:
 
 def _frequency_failures(verdict: Verdict) -> list[RequirementResult]:
     """Frequency requirements that the solver claimed met on its grid but that fail on the dense grid."""
-    out = []
+    out: list[RequirementResult] = []
     for r in verdict.failed():
         if not isinstance(r.requirement, FrequencyRequirement) or r.claimed is None:
             continue
@@ -379,7 +379,7 @@ def _peak_frequencies(problem: Problem, ev: Evaluation, verdict: Verdict) -> np.
     frequency requirement is measured (a phase margin at its gain crossover, a
     gain margin at its phase crossover).
     """
-    extra = []
+    extra: list[float] = []
     for i in range(len(problem.loops)):
         mag = np.abs(ev.sensitivity[i])
         k = int(np.argmax(mag))

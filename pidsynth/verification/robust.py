@@ -188,11 +188,15 @@ def verify_models(
         claims = [claimed] + [None] * (len(problem.models) - 1)
     else:
         claims = list(claimed) + [None] * (len(problem.models) - len(claimed))
-    verdicts, nominal = [], None
+    verdicts: list[Verdict] = []
+    nominal: Evaluation | None = None  # the nominal model's evaluation (the first model's)
     for k, plant in enumerate(problem.models):
         verdict, ev = verify_single_model(problem.for_model(plant), gains, claims[k])
         verdicts.append(verdict)
-        nominal = nominal or ev
+        if nominal is None:
+            nominal = ev
+    if nominal is None:
+        raise ValueError("verify_models needs a problem with at least one plant model")
     labels = problem.model_labels
     objective = problem.robust.objective if problem.robust is not None else RobustObjective.WORST
     verdict, worst = combine_verdicts(verdicts, labels, objective)

@@ -43,6 +43,8 @@ class DesignRecurrences:
 def design_recurrences(problem: Problem, gains: list[PIDGains], step: float | None = None) -> tuple[Recurrence, ...]:
     """The recurrences of each loop at the problem's sample time (or ``step`` for continuous designs)."""
     dt = problem.dt if problem.dt is not None else step
+    if dt is None:
+        raise ValueError("the recurrences of a continuous design need the simulation step: pass step=")
     method = problem.method if problem.dt is not None else Method.TUSTIN
     prewarp = problem.prewarp if problem.dt is not None else None
     return tuple(discretize_pid(g, dt, method, prewarp=prewarp) for g in gains)

@@ -389,7 +389,7 @@ def design_zn_frequency(
     wc_final = loop.crossover(gain)
     pm = math.inf if wc_final is None else 180.0 + math.degrees(loop.phase(wc_final))
     gm = math.inf if w180 is None else -20.0 * math.log10(gain * loop.magnitude(w180))
-    kp = gain / k if kind is Structure.P else gain * ti / k
+    kp = gain / k if ti is None else gain * ti / k  # (ti is None for the P row only)
     warnings: list[str] = []
     if gain_margin is None and gm < _ZN_FREQUENCY_MIN_GM_DB:
         warnings.append(

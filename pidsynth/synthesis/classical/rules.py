@@ -35,6 +35,7 @@ from pidsynth.controller.gains import PIDGains, Structure
 from pidsynth.errors import NotApplicableError, PlantError
 from pidsynth.plant.fopdt import FOPDT
 from pidsynth.plant.identify import METHODS, identify_plant_fopdt
+from pidsynth.plant.identify import Method as IdentificationMethod
 from pidsynth.plant.lti import Plant
 from pidsynth.synthesis.classical.formulas import (
     CohenCoonRow,
@@ -556,7 +557,7 @@ DEPRECATED_VARIANTS: Mapping[str, str] = {
 
 def deprecation_note(variant: str | None) -> str | None:
     """The one-line note for a deprecated variant name, or None for a current one."""
-    if variant not in DEPRECATED_VARIANTS:
+    if variant is None or variant not in DEPRECATED_VARIANTS:
         return None
     return f"variant {variant!r} is deprecated and will be removed; use {DEPRECATED_VARIANTS[variant]!r}"
 
@@ -630,7 +631,7 @@ def _cached(key: tuple, make: Callable[[], Any]) -> Any:
 class _Models:
     """The models a rule may need, computed once and on demand (and shared across rules, by plant)."""
 
-    def __init__(self, plant: Plant | None, fopdt: FOPDT | None, identification: str) -> None:
+    def __init__(self, plant: Plant | None, fopdt: FOPDT | None, identification: IdentificationMethod) -> None:
         self._plant = plant
         self._fopdt = fopdt
         self._ultimate: UltimatePoint | None = None
@@ -638,12 +639,14 @@ class _Models:
 
     def plant(self) -> Plant:
         if self._plant is None:
+            if self._fopdt is None:
+                raise PlantError("a tuning rule needs a plant or an FOPDT model, and neither was given")
             self._plant = self._fopdt.plant()
         return self._plant
 
     def fopdt(self) -> FOPDT:
         if self._fopdt is None:
-            plant, method = self._plant, self._identification
+            plant, method = self.plant(), self._identification
             self._fopdt = _cached(
                 ("fopdt", _plant_key(plant), method), lambda: identify_plant_fopdt(plant, method=method)
             )
@@ -810,14 +813,16 @@ def tune(
             f"classical rules tune one loop; this plant is {plant.noutputs}x{plant.ninputs}. "
             "Pass plant.subsystem(output, input)"
         )
-    if identification not in METHODS:
-        raise NotApplicableError(
-            f"unknown identification method {identification!r}; expected one of {', '.join(METHODS)}"
-        )
+    method = _identification_method(identification)
     chosen = get_rule(rule, variant)
-    return _apply(
-        _Models(plant, None, identification), chosen, Structure.parse(structure), _filter(filter_ratio), options
-    )
+    return _apply(_Models(plant, None, method), chosen, Structure.parse(structure), _filter(filter_ratio), options)
+
+
+def _identification_method(name: str) -> IdentificationMethod:
+    for method in METHODS:
+        if name == method:
+            return method
+    raise NotApplicableError(f"unknown identification method {name!r}; expected one of {', '.join(METHODS)}")
 
 
 def tune_fopdt(

@@ -365,12 +365,22 @@ def relay_experiment(
         sampled = siso
         step = siso.dt
     else:
-        step = float(dt) if dt is not None else expected / 200.0
+        if dt is not None:
+            step = float(dt)
+        elif expected is not None:
+            step = expected / 200.0
+        else:  # (not reached: without an expected period and dt, the except clause above has raised)
+            raise NotApplicableError("cannot plan the relay experiment without an expected period: pass dt=")
         if not (math.isfinite(step) and step > 0):
             raise NotApplicableError(f"the simulation sample time must be positive, found {dt!r}")
         sampled = siso.discretize(step)
     # Hysteresis lowers the oscillation frequency: leave room for the longer period.
-    length = duration if duration is not None else periods * expected * (1.0 + 4.0 * hysteresis / amplitude + 0.25)
+    if duration is not None:
+        length = duration
+    elif expected is not None:
+        length = periods * expected * (1.0 + 4.0 * hysteresis / amplitude + 0.25)
+    else:  # (not reached: without an expected period and duration, the except clause above has raised)
+        raise NotApplicableError("cannot plan the relay experiment without an expected period: pass duration=")
     n = math.ceil(length / step) + 1
 
     A, B, C, D = sampled.A, sampled.B[:, 0], sampled.C[0], float(sampled.D[0, 0])

@@ -61,6 +61,7 @@ import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -69,6 +70,9 @@ from pidsynth.controller.discretize import Method, discretize_pid
 from pidsynth.controller.gains import PIDGains, Structure
 from pidsynth.errors import NotApplicableError, SolverError, SpecError
 from pidsynth.plant.lti import Plant
+
+if TYPE_CHECKING:
+    import cvxpy as cp
 
 #: the disks are widened by this fraction so that the grid constraints hold between grid points
 BACKOFF = 1e-4
@@ -167,7 +171,7 @@ def controller_basis(
         rec = discretize_pid(g, dt, method, prewarp=prewarp)
         num = sum(c * zinv**j for j, c in enumerate(rec.by))
         den = sum(c * zinv**j for j, c in enumerate(rec.a))
-        rows.append(num / den)
+        rows.append(np.asarray(num / den))
     return np.array(rows)
 
 
@@ -262,12 +266,12 @@ def _check_inputs(
 class _Program:
     """One DPP program on a fixed grid and filter: parameters set per linearization point."""
 
-    problem: object
-    z: object
-    alpha: object
-    beta: object
-    gamma: object | None
-    delta: object | None
+    problem: cp.Problem
+    z: cp.Variable
+    alpha: cp.Parameter
+    beta: cp.Parameter
+    gamma: cp.Parameter | None
+    delta: cp.Parameter | None
     a_re: np.ndarray
     a_im: np.ndarray
     scale: np.ndarray
@@ -323,10 +327,13 @@ def _solve(program: _Program, z0: np.ndarray, mt: float | None) -> tuple[np.ndar
     u = u / np.maximum(np.abs(u), 1e-300)
     program.alpha.value, program.beta.value = u.real, u.imag
     if mt is not None:
+        gamma, delta = program.gamma, program.delta
+        if gamma is None or delta is None:
+            raise ValueError("an Mt limit needs a program built with the Mt constraint (mt given to _build_program)")
         c = -(mt**2) / (mt**2 - 1.0)
         v = L0 - c
         v = v / np.maximum(np.abs(v), 1e-300)
-        program.gamma.value, program.delta.value = v.real, v.imag
+        gamma.value, delta.value = v.real, v.imag
     last = ""
     for solver in (cp.CLARABEL, cp.SCS):
         try:
@@ -501,6 +508,9 @@ def convex_pid_design(
     if dt is not None and w[-1] >= math.pi / dt:
         raise SpecError(f"omega must stay below the Nyquist frequency {math.pi / dt:.6g} rad/s for dt = {dt:g} s")
     if struct is Structure.PID and tf == 0.0:
+        # (tf is 0 only without filter_time_constant, so a PID has its filter_ratio: see _check_inputs)
+        if filter_ratio is None:
+            raise SpecError("a PID design needs a derivative filter: give filter_time_constant (s) or filter_ratio N")
         # filter from the ratio with a generous nominal td = 1/w0 until the first round's gains are known:
         # starting slow, the later rounds mostly shorten the filter, which keeps the gains feasible
         tf = 1.0 / (w0 * filter_ratio)

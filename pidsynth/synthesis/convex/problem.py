@@ -21,6 +21,7 @@ from pidsynth.controller.discretize import Method
 from pidsynth.controller.gains import PIDGains, Structure
 from pidsynth.errors import NotApplicableError, SolverError, SpecError
 from pidsynth.plant.lti import Plant
+from pidsynth.problem import Problem
 from pidsynth.synthesis.convex.design import convex_pid_design
 from pidsynth.synthesis.result import (
     SolverReport,
@@ -46,7 +47,7 @@ class ConvexSetup:
     options: dict = field(repr=False)
 
 
-def convex_setup(problem: object) -> ConvexSetup:
+def convex_setup(problem: Problem) -> ConvexSetup:
     """The convex design's plant and options for a problem.
 
     Raises
@@ -55,17 +56,17 @@ def convex_setup(problem: object) -> ConvexSetup:
         More than one loop, several plant models, a structure other than PI/PID,
         fixed gains, no hard ``ms`` requirement on the loop, or the matched discretization.
     """
-    if len(problem.loops) != 1:  # type: ignore[attr-defined]
+    if len(problem.loops) != 1:
         raise NotApplicableError(
             f"the convex design tunes one SISO loop, the problem has {len(problem.loops)} "
             "loops; use the NLP (solver method nlp) for coupled loops"
         )
-    robust = getattr(problem, "robust", None)
-    if robust is not None and getattr(robust, "models", ()):
+    robust = problem.robust
+    if robust is not None and robust.models:
         raise NotApplicableError(
             "the convex design tunes for one plant model; use the NLP for robust (multi-model) synthesis"
         )
-    loop = problem.loops[0]  # type: ignore[attr-defined]
+    loop = problem.loops[0]
     if loop.structure not in (Structure.PI, Structure.PID):
         raise NotApplicableError(
             f"the convex design maximizes the integral gain of a PI or PID loop, loop "
@@ -79,18 +80,18 @@ def convex_setup(problem: object) -> ConvexSetup:
         )
     ms = [
         r.limit
-        for r in problem.requirements  # type: ignore[attr-defined]
+        for r in problem.requirements
         if isinstance(r, SensitivityPeak) and r.hard and 0 in r.loop_indices(problem)
     ]
     if not ms:
         raise NotApplicableError("the convex design needs a hard ms (sensitivity peak) requirement on the loop")
     mt = [
         r.limit
-        for r in problem.requirements  # type: ignore[attr-defined]
+        for r in problem.requirements
         if isinstance(r, ComplementarySensitivityPeak) and r.hard and 0 in r.loop_indices(problem)
     ]
-    dt = problem.dt  # type: ignore[attr-defined]
-    if dt is not None and problem.method is Method.MATCHED:  # type: ignore[attr-defined]
+    dt = problem.dt
+    if dt is not None and problem.method is Method.MATCHED:
         raise NotApplicableError(
             "the matched controller discretization is not linear in the gains; "
             "use tustin, backward, forward or zoh with the convex design"
@@ -100,8 +101,8 @@ def convex_setup(problem: object) -> ConvexSetup:
         "ms": min(ms),
         "mt": min(mt) if mt else None,
         "dt": dt,
-        "method": problem.method if dt is not None else Method.TUSTIN,  # type: ignore[attr-defined]
-        "prewarp": problem.prewarp if dt is not None else None,  # type: ignore[attr-defined]
+        "method": problem.method if dt is not None else Method.TUSTIN,
+        "prewarp": problem.prewarp if dt is not None else None,
         "bounds": dict(loop.bounds) or None,
     }
     if loop.structure is Structure.PID:
@@ -109,17 +110,17 @@ def convex_setup(problem: object) -> ConvexSetup:
             options["filter_time_constant"] = loop.filter_time_constant
         else:
             options["filter_ratio"] = loop.filter_ratio or 10.0
-    return ConvexSetup(problem.plant.subsystem(loop.output, loop.input), options)  # type: ignore[attr-defined]
+    return ConvexSetup(problem.plant.subsystem(loop.output, loop.input), options)
 
 
-def convex_start(problem: object) -> object | None:
+def convex_start(problem: Problem) -> StartPoint | None:
     """The convex design as a named start (``"convex"``) for the NLP; None where it does not apply or fails."""
     try:
         setup = convex_setup(problem)
         design = convex_pid_design(setup.plant, **setup.options)
     except (NotApplicableError, SolverError, SpecError):
         return None
-    loop = problem.loops[0]  # type: ignore[attr-defined]
+    loop = problem.loops[0]
     g = design.gains
     note = (
         f"{loop.name}: convex design, {design.iterations} iterations ({design.status}), Ms {design.ms:.4g} on its grid"
@@ -127,7 +128,7 @@ def convex_start(problem: object) -> object | None:
     return StartPoint("convex", (loop.gains(kp=g.kp, ki=g.ki, kd=g.kd),), (note,), SOURCE)
 
 
-def synthesize_convex(problem: object, *, progress: Callable[[str], None] | None = None) -> object:
+def synthesize_convex(problem: Problem, *, progress: Callable[[str], None] | None = None) -> SynthesisResult:
     """The convex design of a single-loop problem, verified like the NLP's optimum.
 
     The convex program maximizes the integral gain under the problem's ``ms``
@@ -152,7 +153,7 @@ def synthesize_convex(problem: object, *, progress: Callable[[str], None] | None
     say = progress or (lambda _msg: None)
     t_start = time.perf_counter()
     setup = convex_setup(problem)
-    loop = problem.loops[0]  # type: ignore[attr-defined]
+    loop = problem.loops[0]
     starts = classical_starts(problem)
     say(f"starting points: {', '.join(s.name for s in starts)}")
     baselines = verify_baselines(problem, starts)

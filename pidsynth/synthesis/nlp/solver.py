@@ -56,8 +56,9 @@ from pidsynth.problem import ObjectiveKind, Problem, RobustObjective
 from pidsynth.synthesis.nlp.blas import single_blas_thread
 from pidsynth.synthesis.nlp.objective import objective_expression
 from pidsynth.synthesis.nlp.scaling import make_scaling
-from pidsynth.synthesis.nlp.symbolic_loop import build_symbolic_loop
+from pidsynth.synthesis.nlp.symbolic_loop import SymbolicLoop, build_symbolic_loop
 from pidsynth.synthesis.nlp.symbols import sx_function
+from pidsynth.synthesis.nlp.trajectories import Trajectories
 from pidsynth.synthesis.starts import instability
 
 _TRUST_REGION = math.log(30.0)  # each gain within a factor 30 of its start
@@ -144,7 +145,12 @@ class SynthesisNLP:
         self.u_scale = input_scales(problem)
         f = objective_expression(self.sym, problem, self.scaling, self.u_scale)
         self._f_models = None  # the vector of model objectives (epigraph form of a worst-case objective)
-        if len(self.syms) > 1 and problem.objective.kind is not ObjectiveKind.MAX_INTEGRAL_GAIN:
+        # (several models imply problem.robust; the condition says so for the type checker)
+        if (
+            len(self.syms) > 1
+            and problem.robust is not None
+            and problem.objective.kind is not ObjectiveKind.MAX_INTEGRAL_GAIN
+        ):
             values = [
                 f,
                 *(
@@ -184,7 +190,7 @@ class SynthesisNLP:
         self._always = np.zeros(offset, dtype=bool)
         self._margin = np.full(offset, _SCREEN_MARGIN)  # screening distance of each row from its limit
         self._stability_row = np.zeros(offset, dtype=bool)
-        penalty = 0.0
+        penalty: float | ca.SX = 0.0  # the soft blocks' penalty (an SX expression once there is one)
         k = 0
         # The gain-margin disk matters only where L is near the negative real axis inside the unit
         # circle. Elsewhere it is a needless, conservative restriction; those rows are switched on by the
@@ -228,7 +234,7 @@ class SynthesisNLP:
         self._v = ca.vertcat(self.sym.theta, *[sm.trajectory for sm in self.syms])
         self._g_all_fun = self._of_theta("g_all", [self._g_all])
         worst = self._f_models is not None
-        self._f_raw = self._of_theta("f", [ca.mmax(self._f_models) if worst else f])
+        self._f_raw = self._of_theta("f", [ca.mmax(self._f_models) if self._f_models is not None else f])
         self._outputs_of = [
             self._of_theta(
                 "outputs",
@@ -338,8 +344,8 @@ class SynthesisNLP:
     @property
     def simulation_note(self) -> str:
         """How the simulation runs: compiled, or why not."""
-        notes = {sm.trajectories.compile_note for sm in self.syms}
-        if all(sm.trajectories.compiled for sm in self.syms):
+        notes = {_trajectories(sm).compile_note for sm in self.syms}
+        if all(_trajectories(sm).compiled for sm in self.syms):
             return "simulation compiled"
         return "simulation not compiled: " + "; ".join(sorted(n for n in notes if n))
 
@@ -347,7 +353,7 @@ class SynthesisNLP:
         """``v`` (the rows' variables) from the gain variables, in MX."""
         import casadi as ca
 
-        return ca.vertcat(theta, *[sm.trajectories.function(theta) for sm in self.syms])
+        return ca.vertcat(theta, *[_trajectories(sm).function(theta) for sm in self.syms])
 
     def _of_theta(self, name: str, outputs: list) -> Any:
         """A function of the gain variables alone, from expressions of ``v``."""
@@ -509,13 +515,14 @@ class SynthesisNLP:
         nepi = self._epigraph.shape[0]
         # the epigraph variable starts at the worst model's (scaled) objective
         worst0 = float(self._f_raw(theta0)) / f_scale if nepi else 0.0
-        t0 = np.full(nepi, worst0 if math.isfinite(worst0) else 1.0)
+        epigraph0 = np.full(nepi, worst0 if math.isfinite(worst0) else 1.0)
         lbx = np.concatenate([lo, np.full(nepi, -np.inf), np.zeros(self.nslack)])
         ubx = np.concatenate([hi, np.full(nepi, np.inf), np.maximum(10 * slack0, 1.0)])
-        x0 = np.concatenate([theta0, t0, slack0]) if self.nslack or nepi else theta0
+        x0 = np.concatenate([theta0, epigraph0, slack0]) if self.nslack or nepi else theta0
         x_start, restarted = x0, False
         lam_row, lam_epigraph, lam_x = np.zeros(self.ng), np.zeros(0), np.zeros(x0.size)  # of the last round
-        elapsed, iterations, history, status, success = 0.0, 0, [], "not run", False
+        elapsed, iterations, status, success = 0.0, 0, "not run", False
+        history: list[tuple[int, float, float]] = []
         dropped = np.zeros(self.ng, dtype=bool)  # margin rows once removed as stale
         pinned = np.zeros(self.ng, dtype=bool)  # ... and back in the set since: never removed again
         complete = None  # (x, status, success, loose) of the last round whose solution left out no violated row
@@ -622,16 +629,17 @@ class SynthesisNLP:
             # left no violated row out
             x0, status, success, loose = complete
             status = f"{status} (exchange limit: the last complete round{', at tolerance 1e-4 only' if loose else ''})"
-        elif not finished and x_solution is None:
-            status = "not run (the iteration budget is zero)"
         elif not finished:
-            # an unstable last round returns the stable start; otherwise the last solution, as it came
-            x0, success = (x_start if restarted else x_solution), False
-            status = (
-                f"{status} (unstable; no iterations left to re-solve with the stability constraint)"
-                if restarted
-                else f"{status} (exchange limit: a violated row was left out)"
-            )
+            if x_solution is None:
+                status = "not run (the iteration budget is zero)"
+            else:
+                # an unstable last round returns the stable start; otherwise the last solution, as it came
+                x0, success = (x_start if restarted else x_solution), False
+                status = (
+                    f"{status} (unstable; no iterations left to re-solve with the stability constraint)"
+                    if restarted
+                    else f"{status} (exchange limit: a violated row was left out)"
+                )
         theta = x0[: self.scaling.size]
         slacks = {}
         k = 0
@@ -665,6 +673,13 @@ class SynthesisNLP:
         if not self.blocks:
             return 0.0
         return float(np.max(np.asarray(self._g_all_fun(theta))))
+
+
+def _trajectories(sm: SymbolicLoop) -> Trajectories:
+    """The trajectories of a symbolic loop (:func:`build_symbolic_loop` always sets them)."""
+    if sm.trajectories is None:
+        raise ValueError("the symbolic loop has no trajectories; build it with build_symbolic_loop")
+    return sm.trajectories
 
 
 def claimed_evaluation(problem: Problem, nlp: SynthesisNLP, theta: np.ndarray, model: int = 0) -> Evaluation:

@@ -21,6 +21,7 @@ import scipy.linalg
 
 from pidsynth.constraints.symbolic import ComplexPair, determinant, principal_minor
 from pidsynth.errors import PlantError
+from pidsynth.plant.lti import DiscretePlant
 from pidsynth.problem import Problem
 from pidsynth.synthesis.nlp.scaling import GainScaling
 from pidsynth.synthesis.nlp.symbols import controller_coefficients
@@ -132,7 +133,7 @@ def _balanced(a_cl: Any, theta: Any) -> Any:
     return ca.diag(1.0 / d) @ a_cl @ ca.diag(d)
 
 
-def _closed_loop_matrix(problem: Problem, coeffs: list, plant_d: Any) -> Any:
+def _closed_loop_matrix(problem: Problem, coeffs: list, plant_d: DiscretePlant) -> Any:
     """The free-response matrix of plant + recurrences (transposed direct form II states)."""
     import casadi as ca
 
@@ -173,7 +174,14 @@ def _closed_loop_matrix(problem: Problem, coeffs: list, plant_d: Any) -> Any:
     return A
 
 
-def _symbolic_sensitivities(problem, gains, coeffs, plant_d, omega):
+def _symbolic_sensitivities(
+    problem: Problem,
+    gains: list[dict[str, Any]],
+    coeffs: list[tuple[list, list, list]],
+    plant_d: DiscretePlant,
+    omega: np.ndarray,
+) -> tuple[list[Any], list[Any], list[list[ComplexPair]], np.ndarray]:
+    """``S_ii`` of every loop on the grid (re and im parts as SX columns), the controllers and the paired plant."""
     import casadi as ca
 
     nl = len(problem.loops)
@@ -181,7 +189,8 @@ def _symbolic_sensitivities(problem, gains, coeffs, plant_d, omega):
         G = plant_d.frequency_response(omega)
     else:
         G = problem.plant.frequency_response(omega)
-    s_re, s_im = [[] for _ in range(nl)], [[] for _ in range(nl)]
+    s_re: list[list[Any]] = [[] for _ in range(nl)]  # per loop: the SX entries of each grid point
+    s_im: list[list[Any]] = [[] for _ in range(nl)]
     controllers = []
     plant_loop = np.array([[G[li.output, lj.input, :] for lj in problem.loops] for li in problem.loops])
     for k, wk in enumerate(omega):

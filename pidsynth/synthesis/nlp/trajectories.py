@@ -108,8 +108,8 @@ def _step_function(problem: Problem, coefficients: list[tuple[list, list, list]]
     y = ca.mtimes(C, x)
     offsets = np.cumsum([n, *orders])
     w = [[z[int(offsets[i]) + j] for j in range(orders[i])] for i in range(nl)]
-    u, w_next = controller_sample(problem, loops, y, r, w)
-    u = ca.vertcat(*[ca.SX(ui) if isinstance(ui, float) else ui for ui in u])
+    u_loops, w_next = controller_sample(problem, loops, y, r, w)
+    u = ca.vertcat(*[ca.SX(ui) if isinstance(ui, float) else ui for ui in u_loops])
     z_next = ca.vertcat(ca.mtimes(A, x) + ca.mtimes(B, u + d), *[wi for loop_w in w_next for wi in loop_w])
     out = ca.vertcat(y, u)
     return ca.Function("trajectory_step", [z, rd, p], [z_next, out]), nz
