@@ -414,7 +414,7 @@ def test_frequency_response_over_many_points_against_python_control(points) -> N
 
 def test_frequency_response_in_small_chunks_equals_one_point_at_a_time(monkeypatch) -> None:
     """The chunk size follows the matrix size; every chunking gives the per-point values."""
-    from pidsynth.plant import lti
+    from pidsynth.plant import sampled
 
     rng = np.random.default_rng(3)
     n = 12
@@ -422,9 +422,9 @@ def test_frequency_response_in_small_chunks_equals_one_point_at_a_time(monkeypat
     B, C, D = rng.normal(size=(n, 2)), rng.normal(size=(3, n)), rng.normal(size=(3, 2))
     points = 1j * np.logspace(-1, 2, 41)
     expected = np.stack([C @ np.linalg.solve(p * np.eye(n) - A, B) + D for p in points], axis=-1)
-    whole = lti._resolvent_response(A, B, C, D, points)
-    monkeypatch.setattr(lti, "_RESOLVENT_ENTRIES", 5 * n * n)  # chunks of 5 points
-    chunked = lti._resolvent_response(A, B, C, D, points)
+    whole = sampled.resolvent_response(A, B, C, D, points)
+    monkeypatch.setattr(sampled, "_RESOLVENT_ENTRIES", 5 * n * n)  # chunks of 5 points
+    chunked = sampled.resolvent_response(A, B, C, D, points)
     np.testing.assert_allclose(whole, expected, rtol=1e-12)
     np.testing.assert_array_equal(chunked, whole)
-    assert lti._resolvent_response(A, B, C, D, points[:0]).shape == (3, 2, 0)
+    assert sampled.resolvent_response(A, B, C, D, points[:0]).shape == (3, 2, 0)

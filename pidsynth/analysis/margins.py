@@ -188,10 +188,15 @@ def zoh_response(plant: Plant, dt: float) -> Callable[[np.ndarray], np.ndarray]:
     """
     if not (math.isfinite(dt) and dt > 0):
         raise PlantError(f"the sample time must be positive and finite, found {dt!r}")
+    if plant.input_map is not None:
+        # delay channels: each channel's response, summed per input
+        per_channel, M = zoh_response(plant.channel_form(), dt), plant.channel_matrix()
+        return lambda omega: np.einsum("pkw,km->pmw", per_channel(omega), M)
     in_delay = np.asarray(plant.input_delay, dtype=float)
     out_delay = np.asarray(plant.output_delay, dtype=float)
-    if plant.is_siso:
-        in_delay, out_delay = in_delay + out_delay, np.zeros(1)
+    if plant.noutputs == 1:
+        # one output: its dead time is exact on every input instead (as in Plant.discretize)
+        in_delay, out_delay = in_delay + out_delay[0], np.zeros(1)
     out_samples = out_delay / dt
     if np.any(np.abs(out_samples - np.round(out_samples)) > 1e-6 * np.maximum(1.0, out_samples)):
         raise PlantError(

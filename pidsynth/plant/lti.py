@@ -1,7 +1,13 @@
-"""LTI plants with exact input and output delays.
+"""LTI plants with exact dead time on inputs, outputs or every transfer-matrix element.
 
 A :class:`Plant` is a continuous-time state-space model (A, B, C, D) plus a
-dead time on each input and on each output. Delays are kept exact:
+dead time on each input and on each output. A process plant given as a matrix
+of transfer functions, each element with its own dead time (the Wood–Berry
+column: 1, 3, 7 and 3 min), cannot be written with input and output delays
+alone; :meth:`Plant.from_transfer_matrix` realizes it with *delay channels*:
+each element is driven by its input delayed by the element's own dead time
+(:attr:`Plant.input_map`), and the states are the sum of the element orders.
+Delays are kept exact:
 
 * frequency responses multiply by ``exp(-j*omega*L)``;
 * :meth:`Plant.discretize` gives the exact ZOH sampled-data model, the integer
@@ -15,7 +21,7 @@ A rational approximation (Padé) is made only when asked for, by
 
 from __future__ import annotations
 
-import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, TypedDict, Unpack, overload
 
@@ -23,12 +29,22 @@ import numpy as np
 import scipy.linalg
 
 from pidsynth.errors import PlantError
+from pidsynth.plant.realization import (
+    block_diagonal,
+    delay_free_step,
+    pade_state_space,
+    series_connection,
+    states_reached_from,
+    states_seen_by,
+    tf_to_state_space,
+)
+from pidsynth.plant.sampled import DiscretePlant, resolvent_response, sample_state_space
 
 if TYPE_CHECKING:
     import control
     from numpy.typing import ArrayLike
 
-_DELAY_TOL = 1e-9
+__all__ = ["DiscretePlant", "Plant", "PlantLabels", "siso_channel"]
 
 
 def _as_matrix(value: ArrayLike, name: str) -> np.ndarray:
@@ -68,6 +84,22 @@ def _delay_values(given: ArrayLike | None) -> tuple[float, ...]:
     return tuple(float(v) for v in np.atleast_1d(np.asarray(given, dtype=float)).ravel())
 
 
+def _check_map(input_map: tuple[int, ...] | None, channels: int) -> int:
+    """The number of plant inputs of a delay-channel map (checked); ``channels`` when there is no map."""
+    if input_map is None:
+        return channels
+    values = list(input_map)
+    if len(values) != channels:
+        raise PlantError(f"input_map needs one input index per column of B and D ({channels}), found {len(values)}")
+    if any(isinstance(j, bool) or not isinstance(j, (int, np.integer)) or j < 0 for j in values):
+        raise PlantError(f"input_map holds 0-based input indices, found {values}")
+    m = max(values) + 1 if values else 0
+    missing = sorted(set(range(m)) - set(values))
+    if missing:
+        raise PlantError(f"input_map: inputs {missing} feed no channel; every input must reach the plant")
+    return m
+
+
 class PlantLabels(TypedDict, total=False):
     """The labels of a :class:`Plant` that its constructors pass on (see :class:`Plant` for each)."""
 
@@ -96,6 +128,13 @@ class Plant:
     delay_model
         ``"exact"`` when delays are kept exact, ``"pade-N"`` when this model
         is a Padé approximation of order N of a delayed plant.
+    input_map
+        None for an ordinary plant. Otherwise the plant has *delay channels*:
+        column ``k`` of B and D is driven by the input ``input_map[k]``
+        delayed by ``input_delay[k]`` (one entry per channel, not per input),
+        so one input may reach different elements with different dead times.
+        Every input feeds at least one channel. Made by
+        :meth:`from_transfer_matrix`; every method accounts for it.
     """
 
     A: np.ndarray
@@ -111,6 +150,7 @@ class Plant:
     name: str = "plant"
     delay_model: str = "exact"
     tf_data: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
+    input_map: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
         A = _as_matrix(self.A, "A") if np.size(self.A) else np.zeros((0, 0))
@@ -118,11 +158,15 @@ class Plant:
         if A.shape != (n, n):
             raise PlantError(f"A must be square, found shape {A.shape}")
         D = _as_matrix(self.D, "D")
-        p, m = D.shape
-        B = _as_matrix(self.B, "B") if n else np.zeros((0, m))
+        p, channels = D.shape
+        m = _check_map(self.input_map, channels)
+        if self.input_map is not None:
+            object.__setattr__(self, "input_map", tuple(int(j) for j in self.input_map))
+            object.__setattr__(self, "tf_data", None)
+        B = _as_matrix(self.B, "B") if n else np.zeros((0, channels))
         C = _as_matrix(self.C, "C") if n else np.zeros((p, 0))
-        if B.shape != (n, m):
-            raise PlantError(f"B must be {n}x{m} to match A and D, found {B.shape}")
+        if B.shape != (n, channels):
+            raise PlantError(f"B must be {n}x{channels} to match A and D, found {B.shape}")
         if C.shape != (p, n):
             raise PlantError(f"C must be {p}x{n} to match A and D, found {C.shape}")
         object.__setattr__(self, "A", A)
@@ -132,7 +176,7 @@ class Plant:
         # np.size, not truthiness: delays may arrive as numpy arrays
         in_delay = self.input_delay if np.size(self.input_delay) else None
         out_delay = self.output_delay if np.size(self.output_delay) else None
-        object.__setattr__(self, "input_delay", _delays(in_delay, m, "input"))
+        object.__setattr__(self, "input_delay", _delays(in_delay, channels, "input"))
         object.__setattr__(self, "output_delay", _delays(out_delay, p, "output"))
         object.__setattr__(self, "input_names", _names(self.input_names, m, "u"))
         object.__setattr__(self, "output_names", _names(self.output_names, p, "y"))
@@ -163,7 +207,7 @@ class Plant:
                 f"denominator degree {den_a.size - 1}); a physical plant needs a proper model"
             )
         num_a, den_a = num_a / den_a[0], den_a / den_a[0]
-        A, B, C, D = _tf_to_ss(num_a, den_a)
+        A, B, C, D = tf_to_state_space(num_a, den_a)
         return cls(A, B, C, D, input_delay=(float(delay),), tf_data=(num_a, den_a), **labels)
 
     @classmethod
@@ -199,6 +243,84 @@ class Plant:
             **labels,
         )
 
+    @classmethod
+    def from_transfer_matrix(
+        cls,
+        elements: Sequence[Sequence[Plant | float | None]] | control.TransferFunction,
+        delays: ArrayLike | None = None,
+        **labels: Unpack[PlantLabels],
+    ) -> Plant:
+        """A plant given as a matrix of transfer functions, each element with its own dead time.
+
+        Parameters
+        ----------
+        elements
+            Rows of SISO plants (each with its own delay, e.g. from
+            :meth:`from_tf` or :func:`~pidsynth.plant.expression.parse_plant`),
+            with ``0`` or None for a zero element; or a python-control MIMO
+            ``TransferFunction``.
+        delays
+            With a python-control system: the dead time of every element
+            (p×m, seconds; a scalar applies to all). Not allowed otherwise.
+        **labels
+            Signal names, units and the name (:class:`PlantLabels`).
+
+        Returns
+        -------
+        Plant
+            The realization with one block per nonzero element, so the states
+            are the sum of the element orders. When every column shares one
+            dead time it is an ordinary plant with input delays; otherwise it
+            has delay channels (:attr:`input_map`), one per nonzero element.
+
+        Examples
+        --------
+        The Wood–Berry column (minutes):
+
+        >>> g = [[Plant.from_tf([12.8], [16.7, 1], 1.0), Plant.from_tf([-18.9], [21.0, 1], 3.0)],
+        ...      [Plant.from_tf([6.6], [10.9, 1], 7.0), Plant.from_tf([-19.4], [14.4, 1], 3.0)]]
+        >>> wb = Plant.from_transfer_matrix(g)
+        >>> wb.nstates, wb.element_delays().tolist()
+        (4, [[1.0, 3.0], [7.0, 3.0]])
+        """
+        rows = _transfer_rows(elements, delays)
+        p = len(rows)
+        m = len(rows[0])
+        blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+        channel_input: list[int] = []
+        channel_delay: list[float] = []
+        channel_output: list[int] = []
+        for i, row in enumerate(rows):
+            for j, element in enumerate(row):
+                if element is None:
+                    continue
+                channels = element.channel_form()
+                for k in range(channels.nchannels):
+                    sub = replace(channels, B=channels.B[:, [k]], D=channels.D[:, [k]], input_delay=(0.0,))
+                    blocks.append((sub.A, sub.B, sub.C, sub.D))
+                    channel_input.append(j)
+                    channel_output.append(i)
+                    channel_delay.append(channels.input_delay[k] + channels.output_delay[0])
+        used = set(channel_input)
+        empty = [j for j in range(m) if j not in used]
+        if empty:
+            raise PlantError(f"transfer matrix: input column(s) {empty} are all zero; every input must reach an output")
+        n = sum(b[0].shape[0] for b in blocks)
+        A = np.zeros((n, n))
+        B = np.zeros((n, len(blocks)))
+        C = np.zeros((p, n))
+        D = np.zeros((p, len(blocks)))
+        at = 0
+        for k, (Ak, Bk, Ck, Dk) in enumerate(blocks):
+            size = Ak.shape[0]
+            A[at : at + size, at : at + size] = Ak
+            B[at : at + size, k] = Bk[:, 0]
+            C[channel_output[k], at : at + size] = Ck[0]
+            D[channel_output[k], k] = Dk[0, 0]
+            at += size
+        plant = cls(A, B, C, D, input_delay=tuple(channel_delay), input_map=tuple(channel_input), **labels)
+        return plant.folded()
+
     # ------------------------------------------------------------------ properties
     @property
     def nstates(self) -> int:
@@ -206,7 +328,7 @@ class Plant:
 
     @property
     def ninputs(self) -> int:
-        return self.D.shape[1]
+        return self.D.shape[1] if self.input_map is None else max(self.input_map, default=-1) + 1
 
     @property
     def noutputs(self) -> int:
@@ -220,9 +342,66 @@ class Plant:
     def has_delay(self) -> bool:
         return any(self.input_delay) or any(self.output_delay)
 
+    @property
+    def nchannels(self) -> int:
+        """Columns of B and D: the inputs, or the delay channels when :attr:`input_map` is set."""
+        return self.D.shape[1]
+
     def total_delay(self, output: int = 0, input: int = 0) -> float:
-        """The dead time of the channel ``output <- input`` in seconds."""
-        return self.output_delay[output] + self.input_delay[input]
+        """The dead time of the channel ``output <- input`` in seconds.
+
+        With delay channels, the shortest dead time by which ``input`` reaches
+        ``output`` (0 for an element that is structurally zero).
+        """
+        if self.input_map is None:
+            return self.output_delay[output] + self.input_delay[input]
+        element = self.subsystem(output, input)
+        return min(element.input_delay, default=0.0)
+
+    def element_delays(self) -> np.ndarray:
+        """The dead time of every element ``output <- input`` (p×m, s); NaN where an element is zero."""
+        out = np.full((self.noutputs, self.ninputs), np.nan)
+        inputs = self.input_map if self.input_map is not None else range(self.nchannels)
+        for i in range(self.noutputs):
+            seen = states_seen_by(self.A, self.C[i])
+            for k, j in enumerate(inputs):
+                if self.D[i, k] != 0 or np.any(states_reached_from(self.A, self.B[:, k]) & seen):
+                    delay = self.input_delay[k] + self.output_delay[i]
+                    out[i, j] = delay if np.isnan(out[i, j]) else min(out[i, j], delay)
+        return out
+
+    def channel_matrix(self) -> np.ndarray:
+        """``M`` (channels × inputs) with ``v = M u``: which input drives each column of B and D."""
+        if self.input_map is None:
+            return np.eye(self.nchannels)
+        M = np.zeros((self.nchannels, self.ninputs))
+        M[np.arange(self.nchannels), list(self.input_map)] = 1.0
+        return M
+
+    def channel_form(self) -> Plant:
+        """The plant seen from its delay channels: an ordinary plant with one input per column of B.
+
+        Its responses, multiplied on the right by :meth:`channel_matrix`, are this plant's.
+        """
+        if self.input_map is None:
+            return self
+        names = tuple(f"{self.input_names[j]}[{k}]" for k, j in enumerate(self.input_map))
+        return replace(
+            self,
+            input_map=None,
+            input_names=names,
+            input_units=tuple(self.input_units[j] for j in self.input_map),
+            tf_data=None,
+        )
+
+    def _from_channels(self, channels: Plant) -> Plant:
+        """This plant's map and labels around a transformed :meth:`channel_form`."""
+        return replace(
+            channels,
+            input_map=self.input_map,
+            input_names=self.input_names,
+            input_units=self.input_units,
+        )
 
     def poles(self) -> np.ndarray:
         """Open-loop poles (eigenvalues of A)."""
@@ -236,6 +415,8 @@ class Plant:
     def frequency_response(self, omega: ArrayLike) -> np.ndarray:
         """Exact complex frequency response, shape ``(p, m, len(omega))``, delays included."""
         w = np.atleast_1d(np.asarray(omega, dtype=float))
+        if self.input_map is not None:
+            return np.einsum("pkw,km->pmw", self.channel_form().frequency_response(w), self.channel_matrix())
         n, p, m = self.nstates, self.noutputs, self.ninputs
         out = np.empty((p, m, w.size), dtype=complex)
         if self.tf_data is not None:
@@ -245,7 +426,7 @@ class Plant:
         elif n == 0:
             out[:] = self.D[:, :, None]
         else:
-            out[:] = _resolvent_response(self.A, self.B, self.C, self.D, 1j * w)
+            out[:] = resolvent_response(self.A, self.B, self.C, self.D, 1j * w)
         if self.has_delay:
             li = np.asarray(self.input_delay)[None, :, None]
             lo = np.asarray(self.output_delay)[:, None, None]
@@ -254,6 +435,12 @@ class Plant:
 
     def dc_gain(self) -> np.ndarray:
         """Static gain matrix (p×m); inf where the plant integrates."""
+        if self.input_map is not None:
+            per_channel = self.channel_form().dc_gain()
+            out = np.zeros((self.noutputs, self.ninputs))
+            for k, j in enumerate(self.input_map):
+                out[:, j] += per_channel[:, k]
+            return out
         if self.nstates == 0:
             return self.D.copy()
         try:
@@ -271,18 +458,32 @@ class Plant:
         t_arr = np.asarray(t, dtype=float)
         if t_arr.ndim != 1 or t_arr.size < 2 or np.any(np.diff(t_arr) <= 0):
             raise PlantError("step_response needs an increasing 1-D time grid of at least two points")
+        if self.input_map is not None:
+            channels = self.channel_form()
+            ks = [k for k, j in enumerate(self.input_map) if j == input]
+            return sum((channels.step_response(t_arr, k) for k in ks), np.zeros((self.noutputs, t_arr.size)))
         result = np.zeros((self.noutputs, t_arr.size))
         for out in range(self.noutputs):
             delay = self.total_delay(out, input)
             shifted = t_arr - delay
             mask = shifted >= 0
             if np.any(mask):
-                result[out, mask] = _delay_free_step(self, out, input, shifted[mask])
+                result[out, mask] = delay_free_step(
+                    self.A, self.B[:, input], self.C[out], float(self.D[out, input]), shifted[mask]
+                )
         return result
 
     # ------------------------------------------------------------------ transformations
     def subsystem(self, output: int, input: int) -> Plant:
-        """The SISO channel ``output <- input`` (uncontrollable/unobservable states kept)."""
+        """The SISO channel ``output <- input`` (uncontrollable/unobservable states kept).
+
+        With delay channels, the element is reduced to the states its channels
+        reach and the output sees (exact: the other states do not enter its
+        transfer function), so an element of a transfer matrix comes back as
+        the element itself, an ordinary SISO plant with its own dead time.
+        """
+        if self.input_map is not None:
+            return self._element(output, input)
         return Plant(
             self.A,
             self.B[:, [input]],
@@ -297,12 +498,132 @@ class Plant:
             delay_model=self.delay_model,
         )
 
+    def _element(self, output: int, input: int) -> Plant:
+        labels: PlantLabels = {
+            "input_names": (self.input_names[input],),
+            "output_names": (self.output_names[output],),
+            "input_units": (self.input_units[input],),
+            "output_units": (self.output_units[output],),
+            "name": f"{self.name}[{self.output_names[output]}<-{self.input_names[input]}]",
+            "delay_model": self.delay_model,
+        }
+        ks = [k for k, j in enumerate(self.input_map or ()) if j == input]
+        seen = states_seen_by(self.A, self.C[output])
+        kept: list[int] = []
+        states = np.zeros(self.nstates, dtype=bool)
+        for k in ks:
+            reached = states_reached_from(self.A, self.B[:, k]) & seen
+            if np.any(reached) or self.D[output, k] != 0:
+                kept.append(k)
+                states |= reached
+        if not kept:
+            return Plant(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.zeros((1, 1)), **labels)
+        idx = np.flatnonzero(states)
+        cols = np.asarray(kept, dtype=np.intp)
+        A = self.A[np.ix_(idx, idx)]
+        B = self.B[np.ix_(idx, cols)]
+        C = self.C[output, idx].reshape(1, -1)
+        D = self.D[output, cols].reshape(1, -1)
+        delays = [self.input_delay[k] + self.output_delay[output] for k in kept]
+        if all(d == delays[0] for d in delays):
+            return Plant(
+                A, B.sum(axis=1, keepdims=True), C, D.sum(axis=1, keepdims=True), input_delay=(delays[0],), **labels
+            )
+        return Plant(A, B, C, D, input_delay=tuple(delays), input_map=(0,) * len(kept), **labels)
+
+    def with_inputs(self, other: Plant) -> Plant:
+        """``[self other]``: the same outputs driven by this plant's inputs, then by ``other``'s.
+
+        The states are both plants' (block diagonal); each input keeps its
+        dead times. Used for disturbance inputs beside the manipulated ones.
+
+        Raises
+        ------
+        PlantError
+            When the outputs differ in number or in output delay.
+        """
+        if other.noutputs != self.noutputs:
+            raise PlantError(f"expected a plant with {self.noutputs} outputs beside this one, found {other.noutputs}")
+        if other.output_delay != self.output_delay:
+            raise PlantError(
+                f"the output delays differ ({list(self.output_delay)} s and {list(other.output_delay)} s); "
+                "put the dead time into the elements instead"
+            )
+        first, second = self.channel_form(), other.channel_form()
+        n1 = first.nstates
+        A = scipy.linalg.block_diag(first.A, second.A)
+        B = np.zeros((A.shape[0], first.nchannels + second.nchannels))
+        B[:n1, : first.nchannels] = first.B
+        B[n1:, first.nchannels :] = second.B
+        own = self.input_map or range(self.ninputs)
+        mapping = [*own, *(self.ninputs + j for j in (other.input_map or range(other.ninputs)))]
+        return Plant(
+            A,
+            B,
+            np.hstack([first.C, second.C]),
+            np.hstack([first.D, second.D]),
+            input_delay=(*first.input_delay, *second.input_delay),
+            output_delay=self.output_delay,
+            input_names=(*self.input_names, *other.input_names),
+            output_names=self.output_names,
+            input_units=(*self.input_units, *other.input_units),
+            output_units=self.output_units,
+            name=self.name,
+            delay_model=self.delay_model,
+            input_map=tuple(mapping),
+        ).folded()
+
+    def select_inputs(self, inputs: Sequence[int]) -> Plant:
+        """The plant driven by ``inputs`` only (in that order), every element's dead time kept.
+
+        States that only the other inputs reach are dropped (exact: they stay
+        at rest). Used to set disturbance inputs aside.
+
+        Raises
+        ------
+        PlantError
+            When an index is out of range or repeated, or none is given.
+        """
+        chosen = [int(j) for j in inputs]
+        if not chosen or len(set(chosen)) != len(chosen) or not all(0 <= j < self.ninputs for j in chosen):
+            raise PlantError(f"expected distinct input indices in 0..{self.ninputs - 1}, found {chosen}")
+        if chosen == list(range(self.ninputs)):
+            return self
+        form = self.channel_form()
+        mapping = self.input_map if self.input_map is not None else tuple(range(self.ninputs))
+        columns = [k for k, j in enumerate(mapping) if j in chosen]
+        # states no chosen input reaches stay at rest: dropping them is exact
+        reached = np.zeros(self.nstates, dtype=bool)
+        for k in columns:
+            reached |= states_reached_from(form.A, form.B[:, k])
+        idx = np.flatnonzero(reached)
+        return Plant(
+            form.A[np.ix_(idx, idx)],
+            form.B[np.ix_(idx, np.asarray(columns, dtype=np.intp))],
+            form.C[:, idx],
+            form.D[:, columns],
+            input_delay=tuple(form.input_delay[k] for k in columns),
+            output_delay=self.output_delay,
+            input_names=tuple(self.input_names[j] for j in chosen),
+            output_names=self.output_names,
+            input_units=tuple(self.input_units[j] for j in chosen),
+            output_units=self.output_units,
+            name=self.name,
+            delay_model=self.delay_model,
+            input_map=tuple(chosen.index(mapping[k]) for k in columns),
+        ).folded()
+
     def tf(self) -> tuple[np.ndarray, np.ndarray]:
         """Numerator and denominator (delay excluded) of a SISO plant."""
         if not self.is_siso:
             raise PlantError(f"tf() needs a SISO plant, this one is {self.noutputs}x{self.ninputs}")
         if self.tf_data is not None:
             return self.tf_data
+        if self.input_map is not None:
+            raise PlantError(
+                f"plant {self.name!r} reaches its output through channels with different dead times; "
+                "it has no single num/den (use frequency_response, or pade() for a rational model)"
+            )
         import control
 
         sys = control.ss2tf(control.ss(self.A, self.B, self.C, self.D))
@@ -312,6 +633,8 @@ class Plant:
         """The same plant with the given delays added to the present ones."""
         add_in = np.asarray(_delays(input_delay, self.ninputs, "input"))
         add_out = np.asarray(_delays(output_delay, self.noutputs, "output"))
+        if self.input_map is not None:
+            add_in = add_in[list(self.input_map)]
         return replace(
             self,
             input_delay=tuple(np.asarray(self.input_delay) + add_in),
@@ -330,9 +653,11 @@ class Plant:
             return self
         if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 1:
             raise PlantError(f"the Padé order must be an integer of at least 1, found {order!r}")
-        inputs = _block_diag_ss([_pade_ss(L, int(order)) for L in self.input_delay])
-        outputs = _block_diag_ss([_pade_ss(L, int(order)) for L in self.output_delay])
-        A, B, C, D = _series_ss(_series_ss(inputs, (self.A, self.B, self.C, self.D)), outputs)
+        if self.input_map is not None:
+            return self._from_channels(self.channel_form().pade(order)).folded()
+        inputs = block_diagonal([pade_state_space(L, int(order)) for L in self.input_delay])
+        outputs = block_diagonal([pade_state_space(L, int(order)) for L in self.output_delay])
+        A, B, C, D = series_connection(series_connection(inputs, (self.A, self.B, self.C, self.D)), outputs)
         return replace(
             self,
             A=A,
@@ -348,6 +673,9 @@ class Plant:
     def series_input_lag(self, time_constants: ArrayLike) -> Plant:
         """Put a first-order lag ``1/(tau*s+1)`` in front of each input (tau = 0: none)."""
         taus = np.asarray(_delays(time_constants, self.ninputs, "lag"))
+        if self.input_map is not None:
+            # a lag commutes with the channel's dead time: one copy per channel
+            return self._from_channels(self.channel_form().series_input_lag(taus[list(self.input_map)]))
         keep = taus > 0
         if not np.any(keep):
             return self
@@ -372,6 +700,8 @@ class Plant:
     def series_output_lag(self, time_constants: ArrayLike) -> Plant:
         """Put a first-order lag ``1/(tau*s+1)`` after each output (a sensor lag)."""
         taus = np.asarray(_delays(time_constants, self.noutputs, "lag"))
+        if self.input_map is not None:
+            return self._from_channels(self.channel_form().series_output_lag(taus))
         keep = taus > 0
         if not np.any(keep):
             return self
@@ -402,343 +732,102 @@ class Plant:
                 f"plant {self.name!r} has dead time; python-control models are rational. "
                 "Use plant.pade(order) for an approximation, or discretize(dt) for the exact sampled model"
             )
-        return control.ss(self.A, self.B, self.C, self.D)
+        plant = self.folded()
+        return control.ss(plant.A, plant.B, plant.C, plant.D)
+
+    def folded(self) -> Plant:
+        """An ordinary plant (no :attr:`input_map`) with the same responses, where one exists.
+
+        Channels of the same input are merged when their dead times are
+        equal; otherwise the plant is returned unchanged.
+        """
+        if self.input_map is None:
+            return self
+        groups: dict[int, set[float]] = {}
+        for k, j in enumerate(self.input_map):
+            groups.setdefault(j, set()).add(self.input_delay[k])
+        if any(len(delays) > 1 for delays in groups.values()):
+            return self
+        M = self.channel_matrix()
+        return replace(
+            self,
+            B=self.B @ M,
+            D=self.D @ M,
+            input_delay=tuple(next(iter(groups[j])) for j in range(self.ninputs)),
+            input_map=None,
+        )
 
     def discretize(self, dt: float) -> DiscretePlant:
         """The exact ZOH sampled-data model at sample time ``dt`` (seconds).
 
         Input delays are exact: ``L = d*dt + tau`` with the integer part ``d``
         as a shift register and the fraction ``tau`` by the modified
-        z-transform. Output delays must be whole samples unless the plant is
-        SISO (then they are moved to the input, which is exact).
+        z-transform. Output delays must be whole samples unless the plant has
+        one output (then they are moved to the inputs, which is exact). Delay
+        channels are sampled one by one and summed per input.
         """
-        return _discretize(self, float(dt))
-
-
-@dataclass(frozen=True, eq=False)
-class DiscretePlant:
-    """A delay-free discrete-time state-space model ``x+ = A x + B u, y = C x + D u``.
-
-    Attributes
-    ----------
-    dt
-        Sample time in seconds.
-    delay_method
-        How the continuous dead time was represented (e.g. ``"exact: shift register + modified z-transform"``).
-    """
-
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-    dt: float
-    input_names: tuple[str, ...]
-    output_names: tuple[str, ...]
-    input_units: tuple[str, ...]
-    output_units: tuple[str, ...]
-    name: str
-    delay_method: str
-
-    @property
-    def nstates(self) -> int:
-        return self.A.shape[0]
-
-    @property
-    def ninputs(self) -> int:
-        return self.D.shape[1]
-
-    @property
-    def noutputs(self) -> int:
-        return self.D.shape[0]
-
-    def subsystem(self, output: int, input: int) -> DiscretePlant:
-        """The SISO channel ``output <- input`` (all states kept)."""
+        sampled = sample_state_space(self.A, self.B, self.C, self.D, self.input_delay, self.output_delay, float(dt))
+        M = self.channel_matrix()
         return DiscretePlant(
-            self.A,
-            self.B[:, [input]],
-            self.C[[output], :],
-            self.D[[output], [input]].reshape(1, 1),
-            self.dt,
-            (self.input_names[input],),
-            (self.output_names[output],),
-            (self.input_units[input],),
-            (self.output_units[output],),
-            f"{self.name}[{self.output_names[output]}<-{self.input_names[input]}]",
-            self.delay_method,
+            sampled.A,
+            sampled.B @ M,
+            sampled.C,
+            sampled.D @ M,
+            float(dt),
+            self.input_names,
+            self.output_names,
+            self.input_units,
+            self.output_units,
+            self.name,
+            sampled.delay_method,
         )
-
-    def frequency_response(self, omega: ArrayLike) -> np.ndarray:
-        """``G(exp(j*omega*dt))``, shape ``(p, m, len(omega))``."""
-        w = np.atleast_1d(np.asarray(omega, dtype=float))
-        z = np.exp(1j * w * self.dt)
-        n = self.nstates
-        out = np.empty((self.noutputs, self.ninputs, w.size), dtype=complex)
-        if n == 0:
-            out[:] = self.D[:, :, None]
-            return out
-        out[:] = _resolvent_response(self.A, self.B, self.C, self.D, z)
-        return out
-
-    def simulate(self, u: ArrayLike, x0: ArrayLike | None = None) -> np.ndarray:
-        """Outputs for an input sequence ``u`` of shape ``(m, N)``; returns ``(p, N)``."""
-        u_arr = np.atleast_2d(np.asarray(u, dtype=float))
-        x = np.zeros(self.nstates) if x0 is None else np.asarray(x0, dtype=float)
-        y = np.empty((self.noutputs, u_arr.shape[1]))
-        for k in range(u_arr.shape[1]):
-            y[:, k] = self.C @ x + self.D @ u_arr[:, k]
-            x = self.A @ x + self.B @ u_arr[:, k]
-        return y
-
-    def to_control(self) -> control.StateSpace:
-        """As a python-control discrete ``StateSpace``."""
-        import control
-
-        return control.ss(self.A, self.B, self.C, self.D, self.dt)
-
-    def poles(self) -> np.ndarray:
-        return np.linalg.eigvals(self.A) if self.nstates else np.zeros(0, dtype=complex)
 
 
 # ---------------------------------------------------------------------- helpers
-_RESOLVENT_CHUNK = 256  # points per stacked solve at most: (chunk, n, n) complex matrices at a time
-_RESOLVENT_ENTRIES = 2**20  # ... and at most this many matrix entries per chunk (16 MB, whatever n)
-
-
-def _resolvent_response(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """``C (p I - A)^-1 B + D`` at each complex point ``p``, shape ``(outputs, inputs, len(points))``.
-
-    In Hessenberg form (accurate), with the solves stacked: one LAPACK call per
-    chunk of points instead of one numpy call per point (the verifier's
-    margin refinement asks for thousands of single frequencies).
-    """
-    n = A.shape[0]
-    H, Q = scipy.linalg.hessenberg(A, calc_q=True)
-    Bh, Ch = Q.T @ B, C @ Q
-    eye = np.eye(n)
-    out = np.empty((C.shape[0], B.shape[1], points.size), dtype=complex)
-    size = max(1, min(_RESOLVENT_CHUNK, _RESOLVENT_ENTRIES // max(n * n, 1)))
-    for start in range(0, points.size, size):
-        chunk = points[start : start + size]
-        X = np.linalg.solve(chunk[:, None, None] * eye - H, np.broadcast_to(Bh, (chunk.size, *Bh.shape)))
-        out[:, :, start : start + chunk.size] = np.moveaxis(Ch @ X + D, 0, -1)
-    return out
-
-
-def _tf_to_ss(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Controllable canonical form of a proper SISO transfer function (den monic)."""
-    n = den.size - 1
-    num_full = np.concatenate([np.zeros(den.size - num.size), num])
-    d = num_full[0]
-    if n == 0:
-        return np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[d]])
-    A = np.zeros((n, n))
-    A[0, :] = -den[1:]
-    A[1:, :-1] = np.eye(n - 1)
-    B = np.zeros((n, 1))
-    B[0, 0] = 1.0
-    C = (num_full[1:] - d * den[1:]).reshape(1, n)
-    return A, B, C, np.array([[d]])
-
-
-def _delay_free_step(plant: Plant, output: int, input: int, t: np.ndarray) -> np.ndarray:
-    n = plant.nstates
-    b = plant.B[:, input]
-    c = plant.C[output]
-    d = plant.D[output, input]
-    if n == 0:
-        return np.full(t.shape, d)
-    # x(t) = integral_0^t exp(A s) ds b, from the augmented exponential (exact for any A).
-    M = np.zeros((n + 1, n + 1))
-    M[:n, :n] = plant.A
-    M[:n, n] = b
-    values = np.empty(t.shape)
-    # step along the grid, reusing exp(M*dt) when spacing is uniform
-    diffs = np.diff(np.concatenate([[0.0], t]))
-    z = np.zeros(n + 1)
-    z[n] = 1.0
-    cache: dict[float, np.ndarray] = {}
-    for k, h in enumerate(diffs):
-        key = round(h, 15)
-        E = cache.get(key)
-        if E is None:
-            E = scipy.linalg.expm(M * h)
-            cache[key] = E
-        z = E @ z
-        values[k] = c @ z[:n] + d
-    return values
-
-
-def _pade_ss(delay: float, order: int) -> tuple[np.ndarray, ...]:
-    """Balanced state-space realisation of the [order/order] Padé approximant of exp(-delay*s)."""
-    if delay == 0:
-        return np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.ones((1, 1))
-    n = order
-    # exp(-x) ~ q(-x)/q(x), q(x) = sum_k c_k x^k, c_k = (2n-k)! n! / ((2n)! k! (n-k)!)
-    f = math.factorial
-    c = np.array([f(2 * n - k) * f(n) / (f(2 * n) * f(k) * f(n - k)) for k in range(n + 1)])
-    den = c[::-1] / c[n]
-    num = (c * (-1.0) ** np.arange(n + 1))[::-1] / c[n]
-    A, B, C, D = _tf_to_ss(num, den)
-    A, (scale, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
-    B, C = B / scale[:, None], C * scale[None, :]
-    # x = L s: (L s I - A)^-1 = (s I - A/L)^-1 / L
-    return A / delay, B / delay, C, D
-
-
-def _block_diag_ss(blocks: list[tuple[np.ndarray, ...]]) -> tuple[np.ndarray, ...]:
-    return tuple(scipy.linalg.block_diag(*(block[i] for block in blocks)) for i in range(4))
-
-
-def _series_ss(first: tuple[np.ndarray, ...], second: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
-    """``u -> first -> second -> y`` with the states of ``first`` before those of ``second``."""
-    A1, B1, C1, D1 = first
-    A2, B2, C2, D2 = second
-    n1, n2 = A1.shape[0], A2.shape[0]
-    A = np.zeros((n1 + n2, n1 + n2))
-    A[:n1, :n1] = A1
-    A[n1:, :n1] = B2 @ C1
-    A[n1:, n1:] = A2
-    B = np.vstack([B1, B2 @ D1])
-    C = np.hstack([D2 @ C1, C2])
-    return A, B, C, D2 @ D1
-
-
-def _zoh_pieces(A: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-    """(exp(A h), integral_0^h exp(A s) ds b) from one augmented matrix exponential."""
-    n = A.shape[0]
-    k = b.shape[1]
-    M = np.zeros((n + k, n + k))
-    M[:n, :n] = A
-    M[:n, n:] = b
-    E = scipy.linalg.expm(M * h)
-    return E[:n, :n], E[:n, n:]
-
-
-def _discretize(plant: Plant, dt: float) -> DiscretePlant:
-    if not np.isfinite(dt) or dt <= 0:
-        raise PlantError(f"the sample time must be positive and finite, found {dt!r}")
-    in_delay = np.asarray(plant.input_delay, dtype=float)
-    out_delay = np.asarray(plant.output_delay, dtype=float)
-    if plant.is_siso and out_delay[0] > 0:
-        in_delay = in_delay + out_delay
-        out_delay = np.zeros(1)
-    out_samples = out_delay / dt
-    if np.any(np.abs(out_samples - np.round(out_samples)) > 1e-6 * np.maximum(1.0, out_samples)):
-        raise PlantError(
-            f"output delays {out_delay.tolist()} s are not whole multiples of the sample time "
-            f"{dt} s; for a MIMO plant put the dead time on the inputs, or choose a sample time "
-            "that divides the output delays"
-        )
-    out_shift = np.round(out_samples).astype(int)
-
-    n, m, p = plant.nstates, plant.ninputs, plant.noutputs
-    Phi, _ = _zoh_pieces(plant.A, np.zeros((n, 0)), dt)
-    # Per input j: L = d*dt + tau, 0 <= tau < dt.
-    blocks_now = np.zeros((n, m))  # multiplies u_{k-d}
-    blocks_prev = np.zeros((n, m))  # multiplies u_{k-d-1}
-    d_int = np.zeros(m, dtype=int)
-    frac = np.zeros(m)
-    for j in range(m):
-        ratio = in_delay[j] / dt
-        d = int(np.floor(ratio + _DELAY_TOL))
-        tau = in_delay[j] - d * dt
-        if tau < _DELAY_TOL * dt:
-            tau = 0.0
-        d_int[j], frac[j] = d, tau
-        bj = plant.B[:, [j]]
-        _, gamma_now = _zoh_pieces(plant.A, bj, dt - tau)
-        blocks_now[:, j] = gamma_now[:, 0]
-        if tau > 0:
-            _, gamma_tau = _zoh_pieces(plant.A, bj, tau)
-            E_rest, _ = _zoh_pieces(plant.A, np.zeros((n, 0)), dt - tau)
-            blocks_prev[:, j] = (E_rest @ gamma_tau)[:, 0]
-
-    # Shift register per input holds u_{k-1}, ..., u_{k-r_j}, r_j = d_j (+1 when tau>0).
-    reg_len = [int(d_int[j] + (1 if frac[j] > 0 else 0)) for j in range(m)]
-    offsets = np.cumsum([0] + reg_len)
-    nreg = int(offsets[-1])
-    N = n + nreg
-    A = np.zeros((N, N))
-    B = np.zeros((N, m))
-    C = np.zeros((p, N))
-    D = np.zeros((p, m))
-    A[:n, :n] = Phi
-    C[:, :n] = plant.C
-
-    def register_index(j: int, lag: int) -> int:
-        """State index holding u_{k-lag} of input j (lag >= 1)."""
-        return n + int(offsets[j]) + lag - 1
-
-    for j in range(m):
-        r = reg_len[j]
-        for lag in range(1, r + 1):
-            row = register_index(j, lag)
-            if lag == 1:
-                B[row, j] = 1.0
+def _transfer_rows(
+    elements: Sequence[Sequence[Plant | float | None]] | control.TransferFunction, delays: ArrayLike | None
+) -> list[list[Plant | None]]:
+    """The elements of a transfer matrix as rows of SISO plants (None for zero), checked."""
+    if hasattr(elements, "num") and hasattr(elements, "den"):
+        if getattr(elements, "dt", 0) not in (0, None):
+            raise PlantError("expected a continuous-time TransferFunction (dt = 0), found a discrete one")
+        num, den = elements.num, elements.den
+        p, m = len(num), len(num[0])
+        theta = np.broadcast_to(np.asarray(0.0 if delays is None else delays, dtype=float), (p, m))
+        return [
+            [
+                Plant.from_tf(num[i][j], den[i][j], float(theta[i, j])) if np.any(np.asarray(num[i][j])) else None
+                for j in range(m)
+            ]
+            for i in range(p)
+        ]
+    if delays is not None:
+        raise PlantError("delays= is for a python-control TransferFunction; give each element its own delay")
+    if isinstance(elements, Plant) or not isinstance(elements, Sequence) or not elements:
+        raise PlantError("a transfer matrix is a non-empty list of rows, each a list of SISO plants (or 0)")
+    rows: list[list[Plant | None]] = []
+    for i, row in enumerate(elements):
+        if isinstance(row, Plant) or not isinstance(row, Sequence):
+            raise PlantError(f"transfer matrix row {i}: expected a list of elements, found {type(row).__name__}")
+        if len(row) != len(elements[0]) or not row:
+            raise PlantError(
+                f"transfer matrix row {i} has {len(row)} elements, row 0 has {len(elements[0])}; rows must be equal"
+            )
+        out: list[Plant | None] = []
+        for j, element in enumerate(row):
+            if element is None or (not isinstance(element, Plant) and element == 0):
+                out.append(None)
+            elif not isinstance(element, Plant) or element.noutputs != 1 or element.ninputs != 1:
+                found = (
+                    f"a {element.noutputs}x{element.ninputs} plant"
+                    if isinstance(element, Plant)
+                    else type(element).__name__
+                )
+                raise PlantError(f"transfer matrix element ({i}, {j}): expected a SISO Plant or 0, found {found}")
             else:
-                A[row, register_index(j, lag - 1)] = 1.0
-        # x_{k+1} += blocks_now u_{k-d} + blocks_prev u_{k-d-1}
-        d = d_int[j]
-        if d == 0:
-            B[:n, j] += blocks_now[:, j]
-        else:
-            A[:n, register_index(j, d)] += blocks_now[:, j]
-        if frac[j] > 0:
-            A[:n, register_index(j, d + 1)] += blocks_prev[:, j]
-        # y_k = C x_k + D u(kT - L): u_{k-d} if tau == 0 else u_{k-d-1}
-        lag_y = d + (1 if frac[j] > 0 else 0)
-        if lag_y == 0:
-            D[:, j] += plant.D[:, j]
-        else:
-            C[:, register_index(j, lag_y)] += plant.D[:, j]
-
-    # Whole-sample output delays: shift registers on the outputs.
-    if np.any(out_shift > 0):
-        A, B, C, D = _add_output_shifts(A, B, C, D, out_shift)
-
-    has_delay = np.any(in_delay > 0) or np.any(out_shift > 0)
-    method = "exact: shift register + modified z-transform" if has_delay else "exact ZOH (no delay)"
-    return DiscretePlant(
-        A,
-        B,
-        C,
-        D,
-        dt,
-        plant.input_names,
-        plant.output_names,
-        plant.input_units,
-        plant.output_units,
-        plant.name,
-        method,
-    )
-
-
-def _add_output_shifts(
-    A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, shifts: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    p = C.shape[0]
-    N = A.shape[0]
-    rows_extra = int(np.sum(shifts))
-    A2 = np.zeros((N + rows_extra, N + rows_extra))
-    A2[:N, :N] = A
-    B2 = np.vstack([B, np.zeros((rows_extra, B.shape[1]))])
-    C2 = np.zeros((p, N + rows_extra))
-    D2 = np.zeros_like(D)
-    pos = N
-    for i in range(p):
-        s = int(shifts[i])
-        if s == 0:
-            C2[i, :N] = C[i]
-            D2[i] = D[i]
-            continue
-        # first register holds y_{k-1}: w1+ = C x + D u
-        A2[pos, :N] = C[i]
-        B2[pos] = D[i]
-        for lag in range(2, s + 1):
-            A2[pos + lag - 1, pos + lag - 2] = 1.0
-        C2[i, pos + s - 1] = 1.0
-        pos += s
-    return A2, B2, C2, D2
+                out.append(element)
+        rows.append(out)
+    return rows
 
 
 @overload

@@ -611,6 +611,7 @@ def _plant_key(plant: Plant) -> tuple:
         tuple((a.dtype.str, a.shape, a.tobytes()) for a in map(np.asarray, arrays)),
         tuple(plant.input_delay),
         tuple(plant.output_delay),
+        plant.input_map,
         plant.delay_model,
     )
 
