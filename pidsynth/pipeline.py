@@ -172,6 +172,7 @@ def problem_from_spec(spec: Spec) -> Problem:
             allocation=allocation,
             robust=robust,
             start_gains=_stored_start(resolved, loops),
+            disturbance_inputs=resolved.disturbance_inputs,
         )
     except ValueError as exc:
         raise SpecError(str(exc), file=str(s.source)) from exc

@@ -183,6 +183,7 @@ class LoopConfig:
 class ScenarioKind(StrEnum):
     REFERENCE = "reference_step"
     LOAD = "load_step"
+    DISTURBANCE = "disturbance_step"
 
 
 @dataclass(frozen=True)
@@ -191,6 +192,8 @@ class Scenario:
 
     ``reference_step``: loop ``loop``'s setpoint steps by ``size`` (output units).
     ``load_step``: plant input ``input`` gets an additive step of ``size`` (input units).
+    ``disturbance_step``: the disturbance input ``input`` (one no loop drives) steps by ``size``;
+    the loop responds to it as to a load step.
     """
 
     name: str
@@ -205,8 +208,13 @@ class Scenario:
             raise ValueError(f"scenario {self.name}: the step size must be finite and non-zero, found {self.size}")
         if self.kind is ScenarioKind.REFERENCE and self.loop is None:
             raise ValueError(f"scenario {self.name}: a reference step needs a loop")
-        if self.kind is ScenarioKind.LOAD and self.input is None:
-            raise ValueError(f"scenario {self.name}: a load step needs a plant input")
+        if self.disturbs_input and self.input is None:
+            raise ValueError(f"scenario {self.name}: a {self.kind.value} needs a plant input")
+
+    @property
+    def disturbs_input(self) -> bool:
+        """True for the scenarios that step a plant input (load and disturbance steps)."""
+        return self.kind in (ScenarioKind.LOAD, ScenarioKind.DISTURBANCE)
 
     def loop_index(self) -> int:
         """The loop whose setpoint steps (every ``reference_step`` has one); ValueError when there is none."""
@@ -366,6 +374,9 @@ class Problem:
     start_gains
         A given design to start from, one :class:`PIDGains` per loop (a spec's stored ``gains``, or a
         neighbouring point of a sweep); solved first, besides the best-ranked classical start.
+    disturbance_inputs
+        Plant inputs that are disturbances (a spec's ``plant.disturbances``): no loop drives them,
+        and the interaction measures leave them out (:meth:`manipulated_plant`).
     """
 
     plant: Plant
@@ -386,6 +397,7 @@ class Problem:
     allocation: tuple[tuple[float, ...], ...] | None = None
     robust: ModelSet | None = None
     start_gains: tuple[PIDGains, ...] | None = None
+    disturbance_inputs: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "method", Method(self.method))
@@ -403,6 +415,8 @@ class Problem:
                         f"robust model {label} has {model.noutputs} outputs and {model.ninputs} inputs; "
                         f"every model needs the nominal plant's {shape[0]} and {shape[1]}"
                     )
+        if any(lp.input in self.disturbance_inputs for lp in self.loops):
+            raise ValueError("a loop drives a disturbance input; loops drive manipulated inputs only")
         if not self.loops:
             raise ValueError("a problem needs at least one loop")
         if not self.scenarios:
@@ -441,6 +455,21 @@ class Problem:
     @property
     def pairing(self) -> tuple[tuple[int, int], ...]:
         return tuple((lp.output, lp.input) for lp in self.loops)
+
+    @property
+    def manipulated_inputs(self) -> tuple[int, ...]:
+        """The plant inputs that are not disturbances, in order."""
+        return tuple(j for j in range(self.plant.ninputs) if j not in self.disturbance_inputs)
+
+    def manipulated_plant(self) -> Plant:
+        """The plant without its disturbance inputs (what the interaction measures assess)."""
+        return self.plant.select_inputs(self.manipulated_inputs) if self.disturbance_inputs else self.plant
+
+    @property
+    def manipulated_pairing(self) -> tuple[tuple[int, int], ...]:
+        """:attr:`pairing` with input indices into :meth:`manipulated_plant`."""
+        kept = self.manipulated_inputs
+        return tuple((lp.output, kept.index(lp.input)) for lp in self.loops)
 
     @property
     def step(self) -> float:

@@ -29,10 +29,36 @@ from typing import Any
 from pidsynth.analysis.loops import json_value
 from pidsynth.constraints.base import RequirementResult
 from pidsynth.controller.gains import PIDGains
+from pidsynth.plant.lti import Plant
 from pidsynth.synthesis.result import SynthesisResult
 from pidsynth.verification.verdict import Verdict
 
 SCHEMA = 1
+
+
+def plant_record(plant: Plant) -> dict[str, Any]:
+    """The plant's signals, units and dead times as plain JSON values (no matrices).
+
+    ``input_delay`` has one entry per column of B: per input, or per delay
+    channel where ``input_map`` gives each channel's input (a transfer matrix
+    whose elements have dead times of their own). ``element_delays`` is the
+    total dead time of every element (outputs x inputs, s; null where the
+    element is zero), whatever the realization.
+    """
+    delays = plant.element_delays()
+    return {
+        "name": plant.name,
+        "inputs": list(plant.input_names),
+        "outputs": list(plant.output_names),
+        "input_units": list(plant.input_units),
+        "output_units": list(plant.output_units),
+        "input_delay": list(plant.input_delay),
+        "output_delay": list(plant.output_delay),
+        "input_map": list(plant.input_map) if plant.input_map is not None else None,
+        "element_delays": [[None if math.isnan(v) else float(v) for v in row] for row in delays],
+        "delay_model": plant.delay_model,
+        "states": plant.nstates,
+    }
 
 
 def _requirement_row(r: RequirementResult) -> dict[str, Any]:
@@ -157,17 +183,7 @@ def result_dict(result: SynthesisResult, *, exports: dict[str, Any] | None = Non
         "name": p.name,
         "status": result.status,
         "met": result.met,
-        "plant": {
-            "name": plant.name,
-            "inputs": list(plant.input_names),
-            "outputs": list(plant.output_names),
-            "input_units": list(plant.input_units),
-            "output_units": list(plant.output_units),
-            "input_delay": list(plant.input_delay),
-            "output_delay": list(plant.output_delay),
-            "delay_model": plant.delay_model,
-            "states": plant.nstates,
-        },
+        "plant": {**plant_record(plant), "disturbances": [plant.input_names[j] for j in p.disturbance_inputs]},
         "horizon": p.horizon,
         "loops": loops,
         "discrete": discrete,

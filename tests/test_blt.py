@@ -7,10 +7,11 @@ import math
 import numpy as np
 import pytest
 
+from pidsynth.analysis.interaction import biggest_log_modulus
 from pidsynth.controller.gains import PIDGains, Structure
 from pidsynth.errors import NotApplicableError
 from pidsynth.plant.lti import Plant
-from pidsynth.synthesis.classical.blt import biggest_log_modulus, blt_tuning
+from pidsynth.synthesis.classical.blt import blt_tuning
 
 # Wood and Berry (1973), minutes: G_ij = K e^{-L s}/(T s + 1)
 K = np.array([[12.8, -18.9], [6.6, -19.4]])

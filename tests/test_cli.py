@@ -254,12 +254,12 @@ def test_bad_input_is_one_line_exit_2(args, pattern):
 
 
 def test_internal_error_exit_3_and_debug(monkeypatch):
-    import pidsynth.cli.inspect as inspect_commands
+    import pidsynth.cli.analyze as analyze_command
 
     def broken(*args, **kwargs):
         raise ZeroDivisionError("boom")
 
-    monkeypatch.setattr(inspect_commands, "analyze_loop", broken)
+    monkeypatch.setattr(analyze_command, "analyze_loop", broken)
     result = invoke("analyze", "1/(s+1)")
     assert result.exit_code == 3
     assert result.stderr.strip() == (

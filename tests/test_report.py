@@ -286,3 +286,142 @@ def test_stage_report_shows_physical_parameters_and_allocation():
         [[float(re.sub("[^0-9eE+.-]", "", v.replace("−", "-"))) for v in row] for row in plant["allocation"]]
     )
     np.testing.assert_allclose(got, expected, rtol=1e-3)
+
+
+# ---------------------------------------------------------------------- interaction (MIMO plants)
+# A 2 x 2 plant with one state per element, G(s) = [[2/(s+1), 0.25/(s+0.5)], [0.1/(s+0.25), 2/(s+2)]],
+# and a stored PI design on the diagonal pairing: verified (no synthesis), so the report is quick. By hand:
+# G(0) = K = [[2, 0.5], [0.4, 1]], RGA = K ∘ (K⁻¹)ᵀ (Bristol 1966) with λ11 = 1/(1 - 0.5·0.4/2) = 10/9, the
+# Niederlinski index of the diagonal pairing det K / (2·1) = 0.9 and of the crossed one 1/λ12 = -9.
+MIMO_GAIN = np.array([[2.0, 0.5], [0.4, 1.0]])
+MIMO_POLES = np.array([[1.0, 0.5], [0.25, 2.0]])
+MIMO_SPEC = """
+schema: 1
+name: mimo-report
+plant:
+  state_space:
+    A: [[-1, 0, 0, 0], [0, -0.5, 0, 0], [0, 0, -0.25, 0], [0, 0, 0, -2]]
+    B: [[1, 0], [0, 1], [1, 0], [0, 1]]
+    C: [[2, 0.25, 0, 0], [0, 0, 0.1, 2]]
+  inputs: [steam, reflux]
+  outputs: [top, bottom]
+controller:
+  loops:
+    - {output: top, input: steam, structure: pi, gains: {kp: 1, ki: 1}}
+    - {output: bottom, input: reflux, structure: pi, gains: {kp: 0.5, ki: 1}}
+horizon: 20 s
+requirements:
+  - {type: phase_margin, limit: 30 deg}
+"""
+
+
+def _stored_result(text: str):
+    """The verified result of a spec's stored gains, as ``pidsynth report`` rebuilds one (no solver run)."""
+    from pidsynth.pipeline import problem_from_spec
+    from pidsynth.spec import parse_spec
+    from pidsynth.synthesis.result import SolverReport, SynthesisResult, SynthesisStatus
+    from pidsynth.testing import stored_design
+    from pidsynth.verification.robust import verify_gains
+
+    spec = parse_spec(text, source="mimo-report.yaml")
+    gains, _ = stored_design(spec)
+    problem = problem_from_spec(spec)
+    verdict, evaluation = verify_gains(problem, list(gains))
+    solver = SolverReport("stored", 0, 0.0, 0.0, "stored gains", ("stored gains",), ())
+    status = SynthesisStatus.from_verdict(verdict)
+    return SynthesisResult(problem, status, tuple(gains), verdict, solver, (), (), evaluation)
+
+
+@pytest.fixture(scope="module")
+def mimo_context():
+    return report_context(_stored_result(MIMO_SPEC))
+
+
+@pytest.fixture(scope="module")
+def mimo_page(mimo_context):
+    return render_html(mimo_context)
+
+
+def _interaction_block(page: str) -> str:
+    start = page.index('<div class="interaction" id="interaction">')
+    return page[start : page.index("</div>", start)]
+
+
+def _cell_number(text: str) -> float:
+    return float(text.replace("−", "-").split()[0])
+
+
+def _hand_crossover(loop: int) -> float:
+    """|L_i(jω)| = 1, loop i broken with the other closed: L_1 = C1 (g11 - g12 g21 C2 / (1 + C2 g22))."""
+    from scipy.optimize import brentq
+
+    def magnitude(w: float) -> float:
+        g = MIMO_GAIN * MIMO_POLES / (1j * w + MIMO_POLES)
+        c = (1.0 + 1.0 / (1j * w), 0.5 + 1.0 / (1j * w))
+        i, j = loop, 1 - loop
+        return abs(c[i] * (g[i, i] - g[i, j] * g[j, i] * c[j] / (1 + c[j] * g[j, j]))) - 1.0
+
+    return float(brentq(magnitude, 0.1, 10.0))
+
+
+def test_interaction_block_in_the_plant_section_of_a_mimo_report(mimo_page):
+    plant = _section(mimo_page, "plant")
+    assert '<div class="interaction" id="interaction">' in plant
+    block = _interaction_block(mimo_page)
+    assert "<h3>Interaction</h3>" in block
+    assert "Steady-state RGA Λ(G(0))" in block
+    assert "the spec's pairing</th><td>top ← steam, bottom ← reflux: rank 1 of 2" in block
+
+
+def test_interaction_numbers_match_the_hand_computation(mimo_context):
+    ia = mimo_context["interaction"]
+    rga = MIMO_GAIN * np.linalg.inv(MIMO_GAIN).T
+    assert rga[0, 0] == pytest.approx(10 / 9, rel=1e-12)
+    got = np.array([[_cell_number(c["text"]) for c in row] for row in ia["rga"]])
+    np.testing.assert_allclose(got, rga, rtol=2e-3)  # three significant digits shown
+    assert [[c["paired"] for c in row] for row in ia["rga"]] == [[True, False], [False, True]]
+    assert _cell_number(ia["condition_number"]) == pytest.approx(np.linalg.cond(MIMO_GAIN), rel=1e-3)
+    assert _cell_number(ia["chosen"]["niederlinski"]) == pytest.approx(0.9, rel=1e-3)
+    best, crossed = ia["pairings"]
+    assert best["chosen"] and best["viable"] and best["rank"] == 1
+    assert not crossed["viable"] and _cell_number(crossed["niederlinski"]) == pytest.approx(-9.0, rel=1e-3)
+    assert any(r.startswith("negative RGA element λ(top, reflux)") for r in crossed["reasons"])
+    assert ia["warnings"] == []  # a viable pairing and small RGA elements
+
+
+def test_rga_shown_at_each_loops_verified_crossover(mimo_context, mimo_page):
+    ia = mimo_context["interaction"]
+    assert [f["loop"] for f in ia["at_crossover"]] == ["top", "bottom"]
+    for k, f in enumerate(ia["at_crossover"]):
+        w = _hand_crossover(k)
+        assert _cell_number(f["omega"]) == pytest.approx(w, rel=1e-3)
+        g = MIMO_GAIN * MIMO_POLES / (1j * w + MIMO_POLES)
+        magnitude = np.array([[_cell_number(v) for v in row] for row in f["rows"]])
+        np.testing.assert_allclose(magnitude, np.abs(g * np.linalg.inv(g).T), rtol=5e-3)
+    block = _interaction_block(mimo_page)
+    assert block.count('<table class="rga crossover"') == 2
+    assert 'data-loop="top"' in block and "the verified crossover of loop top" in block
+
+
+def test_ruled_out_spec_pairing_is_a_warning_in_the_report(mimo_context):
+    from pidsynth.pipeline import problem_from_spec
+    from pidsynth.reports.interaction import interaction_context
+    from pidsynth.spec import parse_spec
+
+    crossed = MIMO_SPEC.replace("output: top, input: steam", "output: top, input: reflux").replace(
+        "output: bottom, input: reflux", "output: bottom, input: steam"
+    )
+    ia = interaction_context(problem_from_spec(parse_spec(crossed)), None)
+    assert ia is not None and ia["chosen"]["rank"] == 2 and not ia["chosen"]["viable"]
+    assert ia["at_crossover"] == [] and ia["without_crossover"] == ["top", "bottom"]
+    ctx = copy.deepcopy(mimo_context)
+    ctx["interaction"] = ia
+    block = _interaction_block(render_html(ctx))
+    (warning,) = re.findall(r'<p class="warning">⚠ Warning: ([^<]*)</p>', block)
+    assert warning.startswith("the chosen pairing top &lt;- reflux, bottom &lt;- steam is ruled out")
+    assert "✘ ruled out" in block and "rank 2 of 2" in block
+
+
+def test_no_interaction_block_for_a_single_loop(context, page):
+    assert context["interaction"] is None
+    assert 'id="interaction"' not in page

@@ -74,7 +74,9 @@ def test_robust_needs_a_plant_kind_with_named_parameters():
     text = FOPDT.format(robust="robust: {variations: {K: 20 %}}").replace(
         "{fopdt: {K: 1, T: 1 s, L: 0.3 s}}", "{expression: 'exp(-0.3*s)/(s+1)'}"
     )
-    with pytest.raises(SpecError, match=r"robust variations need a plant of kind 'fopdt' or 'xytheta_stage'"):
+    with pytest.raises(
+        SpecError, match=r"robust variations need a plant of kind 'fopdt', 'transfer_matrix' or 'xytheta_stage'"
+    ):
         parse_spec(text, source="robust.yaml")
 
 

@@ -14,7 +14,9 @@ choice at all? The classical measures answer on the plant alone, before any tuni
   Morari and Holt 1985): for a stable plant, ``NI < 0`` means that integral action in every loop makes the
   closed loop unstable, however the loops are detuned;
 * the condition number ``σ_max / σ_min`` of ``G(0)`` (it depends on the units of the signals; large RGA
-  elements do not).
+  elements do not);
+* once the loops are tuned, Luyben's log modulus ``20 log10 |W/(1 + W)|``, ``W = −1 + det(I + G C)``, whose
+  peak over frequency (the biggest log modulus) measures the robustness of the coupled loops (Luyben 1986).
 
 A pairing is written as the input of each output: ``pairing[i] = j`` pairs output ``i`` with input ``j``.
 """
@@ -39,6 +41,7 @@ __all__ = [
     "FrequencyRGA",
     "InteractionAnalysis",
     "PairingAssessment",
+    "biggest_log_modulus",
     "interaction_analysis",
     "niederlinski_index",
     "relative_gain_array",
@@ -143,6 +146,38 @@ def niederlinski_index(gain: npt.ArrayLike, pairing: Sequence[int] | None = None
     if diagonal == 0.0:
         return math.copysign(math.inf, det) if det != 0 else math.nan
     return det / diagonal
+
+
+def biggest_log_modulus(response: np.ndarray, controller: np.ndarray) -> np.ndarray:
+    """Luyben's log modulus ``20 log10 |W/(1 + W)|``, ``W = −1 + det(I + G C)``, at each frequency (dB).
+
+    W. L. Luyben, "Simple method for tuning SISO controllers in multivariable systems", Ind. Eng. Chem.
+    Process Des. Dev. 25(3), 654–660 (1986). By the multivariable Nyquist criterion the encirclements of
+    the origin by ``det(I + G C)`` decide the stability of the loops with the diagonal controller ``C``;
+    Luyben reads ``W`` as the loop gain of one equivalent loop and ``W/(1 + W)`` as its complementary
+    sensitivity. The maximum over frequency is the biggest log modulus ``L_cm``; for a single loop
+    ``W = G C`` and ``L_cm`` is the peak of ``|T|`` in dB.
+
+    Parameters
+    ----------
+    response : numpy.ndarray
+        ``G(jω)``, shape ``(n, n, k)`` (outputs × inputs × frequencies), with the loops' inputs
+        ordered as their outputs (the pairing on the diagonal).
+    controller : numpy.ndarray
+        ``C_i(jω)`` of the diagonal controller, shape ``(n, k)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        The log modulus at each frequency, shape ``(k,)``; ``-inf`` where ``W = 0``.
+    """
+    g = np.moveaxis(np.asarray(response), -1, 0)  # (k, n, n)
+    n = g.shape[1]
+    loop = g * np.asarray(controller).T[:, None, :]  # G C: column j scaled by C_j
+    w = np.linalg.det(np.eye(n)[None] + loop) - 1.0
+    with np.errstate(divide="ignore"):
+        result: np.ndarray = 20.0 * np.log10(np.abs(w / (1.0 + w)))
+    return result
 
 
 @dataclass(frozen=True)

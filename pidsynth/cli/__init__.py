@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import typer
 
-from pidsynth.cli import batch_amigo, batch_convex, export, init, inspect, report, run, sweep
+from pidsynth.cli import analyze, batch_amigo, batch_convex, export, init, inspect, report, run, sweep
 from pidsynth.cli.common import app, error_line, format_time, main
 from pidsynth.controller.parse import parse_controller
 
@@ -18,7 +18,7 @@ __all__ = ["app", "error_line", "format_time", "main", "parse_controller"]
 app.command("validate")(inspect.validate)
 app.command("plant")(inspect.plant_command)
 app.command("tune")(inspect.tune)
-app.command("analyze")(inspect.analyze)
+app.command("analyze")(analyze.analyze)
 app.command("run")(run.run)
 app.command("demo")(run.demo)
 app.command("export")(export.export_command)

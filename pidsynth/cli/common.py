@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import contextvars
 import functools
+import json
 import math
 import signal
 import traceback
@@ -35,8 +36,10 @@ from types import FrameType
 from typing import TYPE_CHECKING, Annotated, ParamSpec, TypeGuard, TypeVar
 
 import typer
+from rich.console import Console
 
 from pidsynth.errors import ExpressionError, PidsynthError, SolverError, SpecError
+from pidsynth.json_numbers import json_value
 
 if TYPE_CHECKING:
     from click import ClickException
@@ -53,6 +56,9 @@ __all__ = [
     "handle_errors",
     "error_line",
     "format_time",
+    "format_value",
+    "echo_json",
+    "plain_console",
 ]
 
 EXIT_OK = 0
@@ -166,6 +172,28 @@ def format_time(seconds: float) -> str:
         if abs(seconds) >= factor:
             return f"{seconds / factor:.6g} {unit}"
     return f"{seconds / 1e-9:.6g} ns"
+
+
+def format_value(value: float | None) -> str:
+    """A number for a table cell: ``-`` for None, ``undefined`` for NaN, ``inf``, else 6 significant digits."""
+    if value is None:
+        return "-"
+    if isinstance(value, float) and math.isnan(value):
+        return "undefined"
+    if isinstance(value, float) and math.isinf(value):
+        return "inf" if value > 0 else "-inf"
+    return f"{value:.6g}"
+
+
+def echo_json(data: object) -> None:
+    """Print ``data`` as one strict JSON document (infinity and NaN encoded as described above)."""
+    typer.echo(json.dumps(json_value(data), indent=2, allow_nan=False))
+
+
+def plain_console() -> Console:
+    """A rich console for the commands' tables."""
+    # no markup: names, units ("[s]") and sources must print as written
+    return Console(highlight=False, soft_wrap=True, markup=False)
 
 
 class _Terminated(KeyboardInterrupt):

@@ -13,8 +13,8 @@ Each requirement class holds its limit and knows
 * :meth:`Requirement.claim` — the solver's claim from the NLP's own evaluation.
 
 The requirement types themselves are in :mod:`~pidsynth.constraints.time_domain`,
-:mod:`~pidsynth.constraints.frequency_domain` and :mod:`~pidsynth.constraints.mimo`;
-:mod:`~pidsynth.constraints.registry` names them all.
+:mod:`~pidsynth.constraints.frequency_domain`, :mod:`~pidsynth.constraints.mimo` and
+:mod:`~pidsynth.constraints.log_modulus`; :mod:`~pidsynth.constraints.registry` names them all.
 """
 
 from __future__ import annotations
@@ -113,10 +113,16 @@ class Evaluation:
 
 @dataclass(frozen=True)
 class Measurement:
-    """A measured value with a short explanation (which output, which time)."""
+    """A measured value with a short explanation (which output, which time).
+
+    ``frequency`` is where a frequency-domain value was found (rad/s), when the
+    requirement knows it: synthesis adds grid points there when the dense grid
+    finds a violation that the NLP's grid missed.
+    """
 
     value: float
     detail: str = ""
+    frequency: float | None = None
 
 
 @dataclass(frozen=True)
@@ -241,6 +247,7 @@ class RequirementResult:
     margin: float
     detail: str = ""
     hard: bool = True
+    frequency: float | None = None
 
 
 def evaluate_requirements(
@@ -275,6 +282,7 @@ def evaluate_requirements(
                     margin=-v,
                     detail=m.detail,
                     hard=req.hard,
+                    frequency=m.frequency,
                 )
             )
     return results

@@ -152,8 +152,23 @@ def disk_phase(alpha: float) -> float:
 
 
 # ---------------------------------------------------------------------- symbolic helpers
-def _complex_matrix(sym: Any, k: int, at: str) -> list[list[Any]]:
-    """``I + G_l K`` (output) or ``I + K G_l`` (input) at grid point k, entries as complex CasADi pairs."""
+def complex_matrix(sym: Any, k: int, at: str) -> list[list[Any]]:
+    """``I + G_l K`` (output) or ``I + K G_l`` (input) at grid point k, entries as complex CasADi pairs.
+
+    Parameters
+    ----------
+    sym : SymbolicLoop
+        The NLP's symbolic closed loop (``controller`` and ``plant_loop`` set).
+    k : int
+        The index of the NLP grid frequency.
+    at : str
+        ``"output"`` or ``"input"``: where the loop is broken.
+
+    Returns
+    -------
+    list of list of ComplexPair
+        The loops x loops matrix.
+    """
 
     ctrl = sym.controller[k]
     g = sym.plant_loop[:, :, k]
@@ -260,11 +275,11 @@ class MimoSensitivityPeak(Requirement):
             return Measurement(math.nan, "no MIMO frequency response")
         sigma = max_singular_values(self._scaled(ev, ev.omega))
         k = int(np.argmax(sigma))
-        w = _refined_grid(ev.omega, k)
+        w = refined_grid(ev.omega, k)
         fine = max_singular_values(self._scaled(ev, w))
         j = int(np.argmax(fine))
         value, where = (float(fine[j]), float(w[j])) if fine[j] > sigma[k] else (float(sigma[k]), float(ev.omega[k]))
-        return Measurement(value, f"at the plant {self.at}, {where:.4g} rad/s")
+        return Measurement(value, f"at the plant {self.at}, {where:.4g} rad/s", where)
 
     def constraints(self, sym: Any, inst: Instance) -> Any:
         """The scaled ``S`` has its largest singular value below the limit at every grid frequency."""
@@ -278,7 +293,7 @@ class MimoSensitivityPeak(Requirement):
         n = w.size
         rows = []
         for k in range(len(sym.omega)):
-            s = _inverse(_complex_matrix(sym, k, self.at))
+            s = _inverse(complex_matrix(sym, k, self.at))
             x = [[s[i][j] * ComplexPair(float(w[j] / w[i]), 0.0) for j in range(n)] for i in range(n)]
             rows += _norm_rows(x, bound)
         return ca.vertcat(*rows)
@@ -343,7 +358,7 @@ class DiskMargin(Requirement):
             k = int(np.argmax(np.abs(x)))
             peak = float(np.abs(x[k]))
             if ev.loop_gain is not None:
-                w = _refined_grid(ev.omega, k)
+                w = refined_grid(ev.omega, k)
                 fine = np.abs(1.0 / (1.0 + ev.loop_gain(inst.loop, w)) - 0.5)
                 peak = max(peak, float(np.max(fine)))
             where = f"loop at a time, peak at {ev.omega[k]:.4g} rad/s"
@@ -353,13 +368,13 @@ class DiskMargin(Requirement):
             n = len(ev.problem.loops)
             x = sensitivity_matrices(*ev.mimo(ev.omega), at=self.at) - 0.5 * np.eye(n)[None]
             peak, k = structured_peak(x)
-            w = _refined_grid(ev.omega, k)
+            w = refined_grid(ev.omega, k)
             xf = sensitivity_matrices(*ev.mimo(w), at=self.at) - 0.5 * np.eye(n)[None]
             peak = max(peak, structured_peak(xf)[0])
             where = f"all channels at the plant {self.at} at once, peak at {ev.omega[k]:.4g} rad/s"
         alpha = 1.0 / peak if peak > 0 else math.inf
         detail = f"{where}; alpha = {alpha:.4g}, disk phase margin {math.degrees(disk_phase(alpha)):.3g} deg"
-        return Measurement(disk_gain(alpha), detail)
+        return Measurement(disk_gain(alpha), detail, float(ev.omega[k]))
 
     def constraints(self, sym: Any, inst: Instance) -> Any:
         """The scaled ``S - I/2`` stays below ``1/alpha`` in norm at every grid frequency."""
@@ -376,7 +391,7 @@ class DiskMargin(Requirement):
         scalings = self._reference_scalings(sym)
         rows = []
         for k in range(len(sym.omega)):
-            s = _inverse(_complex_matrix(sym, k, self.at))
+            s = _inverse(complex_matrix(sym, k, self.at))
             d = np.exp(scalings[k])
             x = [
                 [
@@ -424,7 +439,22 @@ def signal_scales(problem: Problem, at: str) -> np.ndarray:
     return input_scales(problem)[[lp.input for lp in problem.loops]]
 
 
-def _refined_grid(omega: np.ndarray, k: int) -> np.ndarray:
+def refined_grid(omega: np.ndarray, k: int) -> np.ndarray:
+    """A fine logarithmic grid between the neighbours of ``omega[k]``, to refine a peak found on the grid.
+
+    Parameters
+    ----------
+    omega : numpy.ndarray
+        The increasing frequency grid (rad/s).
+    k : int
+        The index of the grid point with the peak.
+
+    Returns
+    -------
+    numpy.ndarray
+        A fixed number of log-spaced frequencies from ``omega[k - 1]`` to ``omega[k + 1]`` (clipped at the
+        ends of the grid), or ``omega[k]`` alone when the grid has one point.
+    """
     lo = omega[max(k - 1, 0)]
     hi = omega[min(k + 1, omega.size - 1)]
     return np.geomspace(lo, hi, _REFINE_POINTS) if hi > lo else np.array([omega[k]])
@@ -433,11 +463,13 @@ def _refined_grid(omega: np.ndarray, k: int) -> np.ndarray:
 __all__ = [
     "DiskMargin",
     "MimoSensitivityPeak",
+    "complex_matrix",
     "disk_alpha",
     "disk_gain",
     "disk_phase",
     "max_singular_values",
     "optimal_scaling",
+    "refined_grid",
     "sensitivity_matrices",
     "signal_scales",
     "structured_peak",

@@ -17,6 +17,7 @@ from pidsynth.constraints.frequency_domain import (
     SensitivityPeak,
     Stability,
 )
+from pidsynth.constraints.log_modulus import BiggestLogModulus
 from pidsynth.constraints.mimo import DiskMargin, MimoSensitivityPeak
 from pidsynth.constraints.time_domain import (
     Coupling,
@@ -47,6 +48,7 @@ REQUIREMENT_TYPES: MappingProxyType[str, type[Requirement]] = MappingProxyType(
             ComplementarySensitivityPeak,
             MimoSensitivityPeak,
             DiskMargin,
+            BiggestLogModulus,
             Stability,
         )
     }

@@ -17,7 +17,7 @@ from pidsynth.constraints.base import (
     Requirement,
     Response,
 )
-from pidsynth.problem import Problem, Scenario, ScenarioKind
+from pidsynth.problem import Problem, Scenario
 
 __all__ = ["Coupling", "Overshoot", "PeakControl", "RiseTime", "SettlingTime", "SteadyStateError", "input_scales"]
 
@@ -134,7 +134,7 @@ class SteadyStateError(Requirement):
         out = []
         for i in self.loop_indices(problem):
             for sc in problem.scenarios:
-                natural = sc.kind is ScenarioKind.LOAD or sc.loop == i
+                natural = sc.disturbs_input or sc.loop == i
                 if self._scenario_ok(sc) and (natural or self.scenarios is not None):
                     out.append(Instance(i, sc.name))
         return out

@@ -30,6 +30,8 @@ from pidsynth.export.loops import loops_from_result
 from pidsynth.export.python import render_python
 from pidsynth.problem import Problem, ScenarioKind
 from pidsynth.reports import plots
+from pidsynth.reports.formatting import format_number
+from pidsynth.reports.interaction import interaction_context
 from pidsynth.reports.plots import Band, LoopCurves, SensitivityCurves, Series, Trace
 from pidsynth.results import write_atomic
 from pidsynth.synthesis.result import SynthesisResult
@@ -72,16 +74,6 @@ class Design:
 
 
 # ---------------------------------------------------------------------- formatting
-def format_number(value: float | None, digits: int = 4) -> str:
-    """A number for a table cell: ``-`` for None/NaN, ``∞`` for infinities, else ``digits`` significant."""
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "–"
-    if math.isinf(value):
-        return "∞" if value > 0 else "−∞"
-    text = f"{value:.{digits}g}"
-    return text.replace("-", "−")
-
-
 def _display_margin(r: RequirementResult) -> float | None:
     """Margin to the limit in the display unit (positive: met with room)."""
     req = r.requirement
@@ -248,11 +240,11 @@ def _time_figures(problem: Problem, designs: list[Design]) -> list[dict[str, str
                     settling_band=abs(sc.size) * st_req.band if st_req else None,
                     settling_time=st_req.limit if st_req else None,
                 )
-            elif sc.kind is ScenarioKind.LOAD:
+            elif sc.disturbs_input:
                 band = Band(target=0.0)
             outputs.append((_label(plant.output_names[j], plant.output_units[j]), series, band))
         actuators = []
-        for i in range(plant.ninputs):
+        for i in problem.manipulated_inputs:
             series = [Series(trace, ev.responses[sc.name].t, ev.responses[sc.name].u[i]) for trace, ev in drawn]
             limit = None
             for li, lp in enumerate(problem.loops):
@@ -260,7 +252,9 @@ def _time_figures(problem: Problem, designs: list[Design]) -> list[dict[str, str
                     req = _limit_of(problem, PeakControl, li, sc.name)
                     limit = req.limit if req else None
             actuators.append((_label(plant.input_names[i], plant.input_units[i]), series, limit))
-        kind = "reference step" if sc.kind is ScenarioKind.REFERENCE else "load step"
+        kind = {ScenarioKind.REFERENCE: "reference step", ScenarioKind.DISTURBANCE: "disturbance step"}.get(
+            sc.kind, "load step"
+        )
         where = (
             problem.loops[sc.loop_index()].name
             if sc.kind is ScenarioKind.REFERENCE
@@ -375,12 +369,6 @@ def _plant(problem: Problem, omega: np.ndarray) -> dict[str, Any]:
     G = plant.frequency_response(w)
     with np.errstate(all="ignore"):
         dc = np.asarray(plant.dc_gain(), dtype=float)
-    rga = None
-    if dc.shape[0] == dc.shape[1] and dc.shape[0] > 1 and np.all(np.isfinite(dc)):
-        try:
-            rga = dc * np.linalg.inv(dc).T
-        except np.linalg.LinAlgError:
-            rga = None
     poles = sorted(plant.poles(), key=lambda p: (abs(p), p.imag))
     return {
         "name": plant.name,
@@ -395,7 +383,6 @@ def _plant(problem: Problem, omega: np.ndarray) -> dict[str, Any]:
             for n, u, d in zip(plant.output_names, plant.output_units, plant.output_delay)
         ],
         "dc": [[format_number(v) for v in row] for row in dc],
-        "rga": [[format_number(v, 3) for v in row] for row in rga] if rga is not None else None,
         "input_names": list(plant.input_names),
         "output_names": list(plant.output_names),
         "poles": [_complex(p) for p in poles],
@@ -570,6 +557,7 @@ def report_context(result: SynthesisResult) -> dict[str, Any]:
         "frequency": _frequency(problem, designs, omega),
         "poles": _poles(problem, designs),
         "plant": _plant(problem, omega),
+        "interaction": interaction_context(problem, optimum),
         "controllers": _controllers(result),
         "solver": _solver(result),
         "horizon": format_number(problem.horizon),

@@ -1,8 +1,8 @@
 """The ``plant`` section of a spec and the plant it describes.
 
 Exactly one model kind is given -- ``expression``, ``transfer_function``,
-``fopdt``, ``state_space`` or ``xytheta_stage`` -- plus optional signal names,
-unit labels and a Padé order. :func:`build_plant` turns the section into a
+``transfer_matrix``, ``fopdt``, ``state_space`` or ``xytheta_stage`` -- plus
+optional disturbance inputs, signal names, unit labels and a Padé order. :func:`build_plant` turns the section into a
 :class:`~pidsynth.plant.lti.Plant`; what the plant classes refuse becomes a
 :class:`~pidsynth.errors.SpecError` at the offending field (an expression
 error points at the character inside the string).
@@ -18,8 +18,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import numpy as np
 from pydantic import BeforeValidator, Field, field_validator, model_validator
 
-from pidsynth.errors import ExpressionError, PlantError, SpecError, did_you_mean
-from pidsynth.plant.expression import parse_plant
+from pidsynth.errors import PlantError, did_you_mean
 from pidsynth.plant.fopdt import FOPDT
 from pidsynth.plant.lti import Plant
 from pidsynth.plant.xytheta import (
@@ -27,6 +26,14 @@ from pidsynth.plant.xytheta import (
     XYThetaLags,
     XYThetaParameters,
     xytheta_plant,
+)
+from pidsynth.spec.elements import (
+    DisturbanceSpec,
+    TransferFunctionSpec,
+    TransferMatrixSpec,
+    disturbance_plant,
+    expression_plant,
+    transfer_matrix_plant,
 )
 from pidsynth.spec.fields import (
     Section,
@@ -40,15 +47,14 @@ from pidsynth.spec.fields import (
     number,
     quantity,
     text,
-    to_number,
     to_quantity,
 )
-from pidsynth.spec.reader import FieldPath, describe, format_path, spec_error
+from pidsynth.spec.reader import FieldPath, describe, spec_error
 
 if TYPE_CHECKING:
     from pidsynth.spec.schema import Spec
 
-PLANT_KINDS = ("expression", "transfer_function", "fopdt", "state_space", "xytheta_stage")
+PLANT_KINDS = ("expression", "transfer_function", "transfer_matrix", "fopdt", "state_space", "xytheta_stage")
 
 _Names = Annotated[tuple[str, ...], BeforeValidator(partial(list_of, name_validator, what="names", unique=True))]
 _Units = Annotated[
@@ -74,52 +80,6 @@ def _nonnegative_time(value: Any) -> float:
     if number < 0:
         raise ValueError(f"expected a time >= 0 s, found {value!r}")
     return number
-
-
-class TransferFunctionSpec(Section):
-    """``num(s)/den(s) * exp(-delay*s)``, coefficients highest power of s first.
-
-    Attributes
-    ----------
-    num, den
-        Numerator and denominator coefficients (a single number is a constant).
-    delay
-        Dead time, s (default 0).
-    """
-
-    num: Annotated[
-        tuple[float, ...],
-        BeforeValidator(partial(list_of, to_number, what="coefficients", min_length=1, scalar_ok=True)),
-    ] = Field(description="numerator coefficients, highest power first")
-    den: Annotated[
-        tuple[float, ...],
-        BeforeValidator(partial(list_of, to_number, what="coefficients", min_length=1, scalar_ok=True)),
-    ] = Field(description="denominator coefficients, highest power first")
-    delay: Annotated[float, quantity("time", ge=0.0)] = 0.0
-
-    @model_validator(mode="after")
-    def _proper(self) -> TransferFunctionSpec:
-        den = list(self.den)
-        while den and den[0] == 0:
-            den.pop(0)
-        num = list(self.num)
-        while num and num[0] == 0:
-            num.pop(0)
-        if not den:
-            raise issue(("den",), "expected a denominator with a non-zero coefficient, found all zeros")
-        if not num:
-            raise issue(
-                ("num",),
-                "the transfer function is identically zero (every numerator coefficient "
-                "is 0): the plant would not respond; check the gain",
-            )
-        if len(num) > len(den):
-            raise issue(
-                ("num",),
-                f"the transfer function is improper (numerator degree {len(num) - 1} > "
-                f"denominator degree {len(den) - 1}); a physical plant needs a proper model",
-            )
-        return self
 
 
 class FopdtSpec(Section):
@@ -311,8 +271,11 @@ class PlantSpec(Section):
     ----------
     expression
         A plant expression such as ``"2*exp(-0.2*s)/(s+1)"`` or ``"fopdt:K=2,T=1,L=0.2"``.
-    transfer_function, fopdt, state_space, xytheta_stage
+    transfer_function, transfer_matrix, fopdt, state_space, xytheta_stage
         The other model kinds (see their classes).
+    disturbances
+        Disturbance inputs, each a column of transfer functions to the
+        outputs; they follow the manipulated inputs and no loop uses them.
     inputs, outputs
         Signal names, one per plant input / output (default from the model).
     input_units, output_units
@@ -325,6 +288,7 @@ class PlantSpec(Section):
 
     expression: Annotated[str | None, text(what="a plant expression")] = None
     transfer_function: TransferFunctionSpec | None = None
+    transfer_matrix: TransferMatrixSpec | None = None
     fopdt: FopdtSpec | None = None
     state_space: StateSpaceSpec | None = None
     xytheta_stage: XYThetaStageSpec | None = None
@@ -333,6 +297,7 @@ class PlantSpec(Section):
     input_units: _Units | None = None
     output_units: _Units | None = None
     pade_order: Annotated[int | None, integer(ge=1, le=10)] = None
+    disturbances: tuple[DisturbanceSpec, ...] = ()
 
     @model_validator(mode="after")
     def _one_kind(self) -> PlantSpec:
@@ -366,10 +331,12 @@ def build_plant(spec: Spec) -> Plant:
     kind = section.kind
     try:
         if section.expression is not None:
-            plant = _expression_plant(spec, section.expression)
+            plant = expression_plant(spec, section.expression, ("plant", "expression"))
         elif section.transfer_function is not None:
             tf = section.transfer_function
             plant = Plant.from_tf(list(tf.num), list(tf.den), tf.delay)
+        elif section.transfer_matrix is not None:
+            plant = transfer_matrix_plant(spec, section.transfer_matrix, ("plant", "transfer_matrix"))
         elif section.fopdt is not None:
             plant = FOPDT(section.fopdt.K, section.fopdt.T, section.fopdt.L).plant()
         elif section.state_space is not None:
@@ -381,23 +348,11 @@ def build_plant(spec: Spec) -> Plant:
     except PlantError as exc:
         raise spec_error(spec, ("plant", kind), str(exc)) from exc
     plant = _apply_labels(spec, plant)
+    default_unit = section.transfer_matrix.time_unit if section.transfer_matrix is not None else "s"
+    plant = disturbance_plant(spec, plant, section.disturbances, default_unit)
     if section.pade_order is not None:
         plant = plant.pade(section.pade_order)
     return plant
-
-
-def _expression_plant(spec: Spec, text: str) -> Plant:
-    try:
-        return parse_plant(text)
-    except ExpressionError as exc:
-        path = ("plant", "expression")
-        where = spec.document.column_in_string(path, exc.position) if spec.document is not None else None
-        message = f"{exc.message} (character {exc.position + 1} of {text!r})"
-        if where is None:
-            raise spec_error(spec, path, message) from exc
-        raise SpecError(
-            message, file=spec.source, line=where.line, column=where.column, field=format_path(path)
-        ) from exc
 
 
 def _state_space_plant(ss: StateSpaceSpec) -> Plant:

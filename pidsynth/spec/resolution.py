@@ -22,6 +22,7 @@ from pidsynth.spec.plant import build_plant
 from pidsynth.spec.reader import FieldPath, format_path, has_child, spec_error
 from pidsynth.spec.schema import LoopSpec, RequirementSpec, Spec
 from pidsynth.synthesis.classical.rules import rule_ids
+from pidsynth.synthesis.starts import MULTILOOP_RULES, POLE_PLACEMENT
 
 
 @dataclass(frozen=True)
@@ -77,16 +78,16 @@ class ResolvedScenario:
     Attributes
     ----------
     name
-        Given or default (``step-<loop>``, ``load-<input>``).
+        Given or default (``step-<loop>``, ``load-<input>``, ``disturbance-<name>``).
     type
-        ``reference_step`` or ``load_step``.
+        ``reference_step``, ``load_step`` or ``disturbance_step``.
     size
         The step size in the plant's own unit of the stepped output (reference)
         or disturbed input (load).
     loop
         reference_step: index into :attr:`ResolvedSpec.loops`; else None.
     input
-        load_step: plant input index; else None.
+        load_step and disturbance_step: plant input index; else None.
     path
         Field path in the spec (``"scenarios[1]"``), or ``"scenarios"`` for a default.
     """
@@ -163,6 +164,18 @@ class ResolvedSpec:
     objective_loops: tuple[int, ...] | None
     start_rules: tuple[str, ...] | None
 
+    @property
+    def disturbance_inputs(self) -> tuple[int, ...]:
+        """The plant inputs that are the spec's disturbances (after the manipulated ones)."""
+        count = len(self.spec.plant.disturbances)
+        return tuple(range(self.plant.ninputs - count, self.plant.ninputs))
+
+    @property
+    def manipulated_plant(self) -> Plant:
+        """The plant without its disturbance inputs."""
+        kept = [j for j in range(self.plant.ninputs) if j not in self.disturbance_inputs]
+        return self.plant.select_inputs(kept) if self.disturbance_inputs else self.plant
+
 
 # ------------------------------------------------------------------------------ names
 def resolve(spec: Spec) -> ResolvedSpec:
@@ -210,13 +223,14 @@ def _lookup(spec: Spec, path: FieldPath, reference: str | int, names: tuple[str,
 
 def _resolve_loops(spec: Spec, plant: Plant) -> tuple[ResolvedLoop, ...]:
     given = spec.controller.loops
+    manipulated = plant.ninputs - len(spec.plant.disturbances)
     if given is None:
-        if plant.ninputs < plant.noutputs:
+        if manipulated < plant.noutputs:
             raise spec_error(
                 spec,
                 "controller",
                 f"the default loops pair output i with input i, but the plant has "
-                f"{plant.noutputs} outputs and {plant.ninputs} inputs; list "
+                f"{plant.noutputs} outputs and {manipulated} manipulated inputs; list "
                 f"controller.loops",
             )
         return tuple(
@@ -237,6 +251,13 @@ def _resolve_loops(spec: Spec, plant: Plant) -> tuple[ResolvedLoop, ...]:
             inp = output
         else:
             inp = _lookup(spec, base + ("input",), loop.input, plant.input_names, "input")
+        if inp >= manipulated:
+            raise spec_error(
+                spec,
+                base + ("input" if loop.input is not None else "output",),
+                f"input {plant.input_names[inp]!r} is a disturbance, which no controller drives; "
+                f"pair the loop with one of {', '.join(plant.input_names[:manipulated])}",
+            )
         name = loop.name or plant.output_names[output]
         for other in result:
             if other.name == name:
@@ -340,6 +361,28 @@ def _resolve_scenarios(spec: Spec, plant: Plant, loops: tuple[ResolvedLoop, ...]
             )
             name = scenario.name or f"step-{loop_names[loop]}"
             entry = ResolvedScenario(name, scenario.type, size, loop, None, format_path(base))
+        elif scenario.type == "disturbance_step":
+            names = tuple(d.name for d in spec.plant.disturbances)
+            if not names:
+                raise spec_error(
+                    spec,
+                    base + ("disturbance",),
+                    "the plant has no disturbances; describe them under plant.disturbances, or use a load_step",
+                )
+            if scenario.disturbance is None:  # a validated ScenarioSpec has one
+                raise spec_error(spec, base + ("disturbance",), "required key 'disturbance' is missing")
+            which = _lookup(spec, base + ("disturbance",), scenario.disturbance, names, "disturbance")
+            inp = plant.ninputs - len(names) + which
+            size = _signal_size(
+                spec,
+                base + ("size",),
+                scenario.size,
+                scenario.size_dimension,
+                plant.input_units[inp],
+                f"disturbance {names[which]!r}",
+            )
+            name = scenario.name or f"disturbance-{names[which]}"
+            entry = ResolvedScenario(name, scenario.type, size, None, inp, format_path(base))
         else:
             if scenario.input is None:  # a validated ScenarioSpec has one
                 raise spec_error(
@@ -471,7 +514,7 @@ def _resolve_rules(spec: Spec) -> tuple[str, ...] | None:
     if rules == "all":
         return None
 
-    known = tuple(rule_ids()) + ("pole-placement",)
+    known = (*rule_ids(), *MULTILOOP_RULES, POLE_PLACEMENT)
     raw = _raw(spec, ("start", "rules"))
     for j, rule in enumerate(rules):
         if rule not in known:

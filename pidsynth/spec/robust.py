@@ -11,7 +11,10 @@ Example::
       monte_carlo: {count: 100, seed: 1}
 
 Parameter names are those of the plant kind: ``K``, ``T``, ``L`` for
-``fopdt``; for ``xytheta_stage`` every field of
+``fopdt``; for ``transfer_matrix`` the element gains, time constants and dead
+times, all elements together (``gain``, ``time_constant``, ``delay``) or one
+element by its output and input names (``gain[XD,R]``, ``delay[XB,R]``),
+relative spreads only; for ``xytheta_stage`` every field of
 :class:`~pidsynth.plant.xytheta.XYThetaParameters` (``mass``,
 ``stiffness_x``, ``force_constant_theta``, ...), the lags ``amplifier``,
 ``sensor``, ``computation_delay`` (all three channels together) and the
@@ -43,6 +46,7 @@ from pydantic_core import PydanticCustomError
 from pidsynth.errors import SpecError, did_you_mean
 from pidsynth.plant.xytheta import XYThetaParameters
 from pidsynth.problem import ModelSet, RobustObjective
+from pidsynth.spec.elements import varied_elements
 from pidsynth.spec.fields import Boolean, Section, choice, integer, issue, to_quantity
 from pidsynth.spec.plant import build_plant
 from pidsynth.spec.reader import describe, spec_error
@@ -60,6 +64,8 @@ _STAGE_GROUPS = {
     "force_constant": ("force_constant_x", "force_constant_y", "force_constant_theta"),
 }
 _FOPDT = {"K": "ratio", "T": "time", "L": "time"}
+#: what a transfer-matrix variation scales: the element's gain, every time constant, the dead time
+_ELEMENT_FACTORS = ("gain", "time_constant", "delay")
 
 
 # ------------------------------------------------------------------------------ schema
@@ -199,9 +205,29 @@ class Variation:
 @dataclass(frozen=True)
 class _Parameter:
     members: tuple[str, ...]
-    dimension: str | None  # None: relative spread only (members of different dimensions)
+    dimension: str | None  # None: relative spread only
     unit: str
     nominal: tuple[float, ...]
+    why_relative: str = "groups parameters of different units"
+
+
+def _matrix_catalog(spec: Spec) -> dict[str, _Parameter]:
+    """Relative spreads on the non-zero elements of a transfer matrix, together or one by one."""
+    section = spec.plant.transfer_matrix
+    if section is None:
+        return {}
+    rows = section.elements
+    outputs = spec.plant.outputs or tuple(str(i) for i in range(len(rows)))
+    inputs = spec.plant.inputs or tuple(str(j) for j in range(len(rows[0])))
+    nonzero = [(i, j) for i, row in enumerate(rows) for j, e in enumerate(row) if not (isinstance(e, float) and e == 0)]
+    why = "is a factor on the transfer-matrix elements"
+    out: dict[str, _Parameter] = {}
+    for factor in _ELEMENT_FACTORS:
+        members = tuple(f"{factor}[{i},{j}]" for i, j in nonzero)
+        out[factor] = _Parameter(members, None, "", (1.0,) * len(members), why)
+        for i, j in nonzero:
+            out[f"{factor}[{outputs[i]},{inputs[j]}]"] = _Parameter((f"{factor}[{i},{j}]",), None, "", (1.0,), why)
+    return out
 
 
 def _catalog(spec: Spec) -> dict[str, _Parameter]:
@@ -226,21 +252,24 @@ def _catalog(spec: Spec) -> dict[str, _Parameter]:
         for lag, dim in _STAGE_LAGS.items():
             out[lag] = _Parameter((lag,), dim, "s", tuple(getattr(stage.lags, lag)))
         return out
+    if spec.plant.transfer_matrix is not None:
+        return _matrix_catalog(spec)
     raise issue(
         ("robust",),
-        f"robust variations need a plant of kind 'fopdt' or 'xytheta_stage' (named "
-        f"physical parameters), found {spec.plant.kind!r}; write the models as one of those kinds",
+        f"robust variations need a plant of kind 'fopdt', 'transfer_matrix' or 'xytheta_stage' (named "
+        f"parameters), found {spec.plant.kind!r}; write the models as one of those kinds",
         at_key=True,
     )
 
 
 def _absolute(raw: Any, parameter: _Parameter, name: str, path: tuple) -> float:
     if parameter.dimension is None:
-        raise issue(
-            path,
-            f"{name!r} groups parameters of different units; give it a relative spread "
-            f"such as '10 %', or vary its members one by one ({', '.join(parameter.members)})",
+        members = (
+            ""
+            if parameter.why_relative.startswith("is ")
+            else f", or vary its members one by one ({', '.join(parameter.members)})"
         )
+        raise issue(path, f"{name!r} {parameter.why_relative}; give it a relative spread such as '10 %'{members}")
     try:
         value = to_quantity(raw, parameter.dimension)
     except ValueError as exc:
@@ -418,8 +447,19 @@ def model_spec(spec: Spec, sample: ModelSample) -> Spec:
                     parameters[member] = nominal[member] * x if variation.relative else x
         new_stage = stage.model_copy(update={"parameters": parameters, "lags": stage.lags.model_copy(update=lags)})
         new_plant = plant.model_copy(update={"xytheta_stage": new_stage})
+    elif plant.transfer_matrix is not None:
+        factors: dict[tuple[int, int], list[float]] = {}
+        for variation, x in sample.changes:
+            for member in variation.members:
+                factor, _, where = member.partition("[")
+                i, j = (int(k) for k in where.rstrip("]").split(","))
+                factors.setdefault((i, j), [1.0, 1.0, 1.0])[_ELEMENT_FACTORS.index(factor)] *= x
+        elements = varied_elements(spec, plant.transfer_matrix, {k: (v[0], v[1], v[2]) for k, v in factors.items()})
+        new_plant = plant.model_copy(
+            update={"transfer_matrix": plant.transfer_matrix.model_copy(update={"elements": elements})}
+        )
     else:
-        raise ValueError(f"expected an fopdt or xytheta_stage plant to vary, found {plant.kind!r}")
+        raise ValueError(f"expected an fopdt, transfer_matrix or xytheta_stage plant to vary, found {plant.kind!r}")
     copy = spec.model_copy(update={"plant": new_plant})
     return copy
 

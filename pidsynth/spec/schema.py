@@ -53,7 +53,9 @@ TimeDomainRequirement = Literal[
     "peak_control",
     "coupling",
 ]
-FrequencyDomainRequirement = Literal["gain_margin", "phase_margin", "ms", "mt", "mimo_ms", "disk_margin"]
+FrequencyDomainRequirement = Literal[
+    "gain_margin", "phase_margin", "ms", "mt", "mimo_ms", "disk_margin", "biggest_log_modulus"
+]
 #: The ``type`` of a requirement.
 RequirementType = Literal[TimeDomainRequirement, FrequencyDomainRequirement, "stability"]
 TIME_DOMAIN_REQUIREMENTS: tuple[TimeDomainRequirement, ...] = get_args(TimeDomainRequirement)
@@ -275,23 +277,29 @@ class ScenarioSpec(Section):
     Attributes
     ----------
     name
-        Label (default ``step-<loop>`` or ``load-<input>``).
+        Label (default ``step-<loop>``, ``load-<input>`` or ``disturbance-<name>``).
     type
-        ``reference_step`` (default) or ``load_step``.
+        ``reference_step`` (default), ``load_step`` (an additive step on a
+        plant input) or ``disturbance_step`` (a step of one of the plant's
+        ``disturbances``).
     loop
         reference_step: the loop whose setpoint steps (name or index; may be
         omitted when there is one loop).
     input
         load_step: the plant input that receives the disturbance (name or index).
+    disturbance
+        disturbance_step: the disturbance that steps (name or index in
+        ``plant.disturbances``).
     size
         Step size: a bare number is in the output's (reference) or the input's
         (load) own unit; a string with a unit is converted (``"10 um"``). Default 1.
     """
 
     name: Annotated[str | None, text()] = None
-    type: Annotated[Literal["reference_step", "load_step"], choice()] = "reference_step"
+    type: Annotated[Literal["reference_step", "load_step", "disturbance_step"], choice()] = "reference_step"
     loop: Annotated[str | int | None, reference("a loop")] = None
     input: Annotated[str | int | None, reference("an input")] = None
+    disturbance: Annotated[str | int | None, reference("a disturbance")] = None
     size: float = 1.0
 
     _size_dimension: str | None = PrivateAttr(None)
@@ -329,6 +337,18 @@ class ScenarioSpec(Section):
             raise issue(("input",), "a reference_step names the 'loop' whose setpoint steps, not an input", at_key=True)
         if self.type == "load_step" and self.input is None:
             raise issue(("input",), "required key 'input' is missing (the plant input that gets the load step)")
+        if self.type == "disturbance_step":
+            for key in ("loop", "input"):
+                if getattr(self, key) is not None:
+                    raise issue(
+                        (key,), f"a disturbance_step names the 'disturbance' that steps, not {key!r}", at_key=True
+                    )
+            if self.disturbance is None:
+                raise issue(("disturbance",), "required key 'disturbance' is missing (one of the plant's disturbances)")
+        elif self.disturbance is not None:
+            raise issue(
+                ("disturbance",), f"'disturbance' belongs to a disturbance_step, not a {self.type}", at_key=True
+            )
         return self
 
 
@@ -374,6 +394,17 @@ def _limit(kind: str | None, value: Any) -> float | None:
         )
         if not 0 < number < math.pi:
             raise ValueError(f"expected a phase margin between 0 and 180 deg, found {value!r}")
+        return number
+    if kind == "biggest_log_modulus":
+        try:
+            number = to_quantity(value, "decibel")
+        except ValueError as exc:
+            raise ValueError(f"{exc}; write the biggest log modulus in dB, e.g. 4 or '4 dB'") from exc
+        if not number > 0:
+            raise ValueError(
+                f"expected a biggest log modulus > 0 dB (a bare number is dB; Luyben's rule is 2N dB for N "
+                f"loops, e.g. 4), found {value!r}"
+            )
         return number
     if kind in ("ms", "mt", "mimo_ms"):
         number = to_number(value)
@@ -423,7 +454,8 @@ class RequirementSpec(Section):
         ``overshoot``, ``rise_time``, ``settling_time``, ``steady_state_error``,
         ``gain_margin``, ``phase_margin``, ``ms``, ``mt``, ``peak_control``,
         ``coupling``, ``stability``, or on the full MIMO loop ``mimo_ms``
-        (peak singular value of S) and ``disk_margin`` (symmetric disk margin).
+        (peak singular value of S), ``disk_margin`` (symmetric disk margin) and
+        ``biggest_log_modulus`` (Luyben's L_cm).
     name
         Label in reports (default: the type).
     limit
@@ -433,7 +465,8 @@ class RequirementSpec(Section):
         accepted; :attr:`limit_db` gives dB); phase_margin in rad (a bare number
         is read as degrees); ms and mt plain numbers >= 1; peak_control in the
         plant input's unit; mimo_ms a plain number >= 1; disk_margin as a disk
-        gain margin (2 + alpha)/(2 - alpha), absolute or in dB like gain_margin.
+        gain margin (2 + alpha)/(2 - alpha), absolute or in dB like gain_margin;
+        biggest_log_modulus in dB (a bare number or ``"4 dB"``, > 0).
         Upper limits except the margins (lower limits).
     at
         mimo_ms and disk_margin only: where the loop is broken, ``output``
@@ -578,8 +611,8 @@ class RequirementSpec(Section):
             raise issue(("at",), f"'at' applies to {' and '.join(MIMO_REQUIREMENTS)} only", at_key=True)
         if self.simultaneous is not None and self.type != "disk_margin":
             raise issue(("simultaneous",), "'simultaneous' applies to disk_margin only", at_key=True)
-        if self.type == "mimo_ms" and self.loops != "all":
-            raise issue(("loops",), "mimo_ms measures the full loop: remove 'loops'", at_key=True)
+        if self.type in ("mimo_ms", "biggest_log_modulus") and self.loops != "all":
+            raise issue(("loops",), f"{self.type} measures the full loop: remove 'loops'", at_key=True)
         if self.type == "peak_control" and self.loops != "all":
             raise issue(("loops",), "peak_control limits plant inputs: use 'inputs', not 'loops'", at_key=True)
         return self

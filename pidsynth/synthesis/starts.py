@@ -14,6 +14,7 @@ channel (:func:`pole_placement_gains`).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -22,10 +23,20 @@ from pidsynth.controller.gains import PIDGains, Structure
 from pidsynth.errors import NotApplicableError, PlantError
 from pidsynth.plant.lti import Plant
 from pidsynth.problem import LoopConfig, Objective, Problem, Scenario, ScenarioKind
+from pidsynth.synthesis.classical.blt import blt_tuning
 from pidsynth.synthesis.classical.rules import rule_ids, tune
-from pidsynth.verification.simulate import closed_loop_poles
+from pidsynth.verification.simulate import (
+    closed_loop_poles,
+    controller_responses,
+    plant_response,
+    verification_grid,
+)
 
 POLE_PLACEMENT = "pole-placement"
+#: Luyben's biggest-log-modulus tuning: one rule for all loops together (two loops or more)
+BLT = "blt"
+#: rules that tune the loops together rather than one at a time
+MULTILOOP_RULES = (BLT,)
 #: rules that need extra design targets and are not used as automatic starts
 _TARGETED_RULES = ("rootlocus",)
 #: the sensitivity peak a pole-placement start may have on its own channel (see pole_placement_gains)
@@ -242,6 +253,10 @@ def classical_starts(problem: Problem) -> list[StartPoint]:
                 notes.append(f"{lp.name}: not applicable ({_first_line(exc)}); pole placement used")
         if applied:
             starts.append(StartPoint(rule, tuple(gains), tuple(n for n in notes if n), source))
+    if rules is None or BLT in rules:
+        blt = blt_start(problem)
+        if blt is not None:
+            starts.append(blt)
     if rules is None or POLE_PLACEMENT in rules or not starts:
         starts.append(
             StartPoint(
@@ -252,6 +267,55 @@ def classical_starts(problem: Problem) -> list[StartPoint]:
             )
         )
     return starts
+
+
+def blt_start(problem: Problem) -> StartPoint | None:
+    """Luyben's BLT for all loops at once, or None where it does not apply.
+
+    It applies to two loops or more, all PI or all PID, each with an ultimate
+    point on its own channel (with ``dt/2`` for the ZOH when sampled, as for
+    the single-loop rules). ``F`` is found on the loop the verifier measures:
+    the paired plant with every element's exact dead time (exact ZOH when
+    sampled) and the loops' own controllers (their recurrences when sampled,
+    with the derivative filter), on the verification grid. The factor and the
+    biggest log modulus reached are in the notes.
+    """
+    loops = problem.loops
+    structures = {lp.structure for lp in loops}
+    if len(loops) < 2 or len(structures) != 1 or structures - {Structure.PI, Structure.PID}:
+        return None
+    outputs = [lp.output for lp in loops]
+    inputs = [lp.input for lp in loops]
+    plant = plant_response(problem)
+
+    def paired(omega: np.ndarray) -> np.ndarray:
+        return plant(omega)[np.ix_(outputs, inputs)]
+
+    def controllers(gains: Sequence[PIDGains], omega: np.ndarray) -> np.ndarray:
+        return controller_responses(problem, [lp.conform(g) for lp, g in zip(loops, gains)], omega)
+
+    omega = verification_grid(problem, problem.verification.frequency_points)
+    try:
+        design = blt_tuning(
+            [loop_channel(problem, lp) for lp in loops],
+            paired,
+            structure=next(iter(structures)),
+            omega=omega,
+            controller_response=controllers,
+        )
+    except (NotApplicableError, PlantError, ValueError):
+        return None
+    gains = tuple(lp.conform(g) for lp, g in zip(loops, design.gains))
+    note = (
+        f"all loops: Ziegler-Nichols detuned by F = {design.factor:.4g}, "
+        f"biggest log modulus {design.biggest_log_modulus_db:.3g} dB at {design.peak_frequency:.4g} rad/s"
+    )
+    return StartPoint(
+        BLT,
+        gains,
+        (note,),
+        "W. L. Luyben, Ind. Eng. Chem. Process Des. Dev. 25(3), 654-660 (1986)",
+    )
 
 
 def _first_line(exc: Exception) -> str:

@@ -362,12 +362,18 @@ def _best(candidates: list[Candidate]) -> Candidate:
 
 
 def _frequency_failures(verdict: Verdict) -> list[RequirementResult]:
-    """Frequency requirements that the solver claimed met on its grid but that fail on the dense grid."""
+    """Frequency requirements that fail on the dense grid although the NLP may hold them on its own.
+
+    Per-loop ones count when the solver claimed them met on its grid; full-loop
+    ones (MIMO, which the NLP's claim cannot measure) when the verifier says
+    where the violation is, since the NLP's grid holds them only at its points.
+    """
     out: list[RequirementResult] = []
     for r in verdict.failed():
-        if not isinstance(r.requirement, FrequencyRequirement) or r.claimed is None:
-            continue
-        if r.requirement.violation(r.claimed) <= 1e-9 * max(1.0, abs(r.limit)):
+        if isinstance(r.requirement, FrequencyRequirement) and r.claimed is not None:
+            if r.requirement.violation(r.claimed) <= 1e-9 * max(1.0, abs(r.limit)):
+                out.append(r)
+        elif r.requirement.needs_mimo and r.claimed is None and r.frequency is not None:
             out.append(r)
     return out
 
@@ -375,9 +381,9 @@ def _frequency_failures(verdict: Verdict) -> list[RequirementResult]:
 def _peak_frequencies(problem: Problem, ev: Evaluation, verdict: Verdict) -> np.ndarray:
     """Frequencies to add to the NLP grid.
 
-    Where every loop's verified sensitivity peaks, and where each failed
+    Where every loop's verified sensitivity peaks, where each failed per-loop
     frequency requirement is measured (a phase margin at its gain crossover, a
-    gain margin at its phase crossover).
+    gain margin at its phase crossover), and where each failed full-loop one peaks.
     """
     extra: list[float] = []
     for i in range(len(problem.loops)):
@@ -388,6 +394,9 @@ def _peak_frequencies(problem: Problem, ev: Evaluation, verdict: Verdict) -> np.
     names = [lp.name for lp in problem.loops]
     top = math.pi / problem.dt if problem.dt is not None else math.inf
     for r in verdict.failed():
+        if r.requirement.needs_mimo and r.frequency is not None and math.isfinite(r.frequency):
+            extra.extend(v for v in r.frequency * (1 + 1e-3 * np.arange(-3, 4)) if 0 < v < top)
+            continue
         if not isinstance(r.requirement, FrequencyRequirement) or r.loop not in names:
             continue
         w = r.requirement.measured_frequency(ev, names.index(r.loop))

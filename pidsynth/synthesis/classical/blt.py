@@ -22,12 +22,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
+from pidsynth.analysis.interaction import biggest_log_modulus
 from pidsynth.controller.gains import PIDGains, Structure
 from pidsynth.errors import NotApplicableError
 from pidsynth.plant.lti import Plant
 from pidsynth.synthesis.classical.ultimate import UltimatePoint, ultimate_point
 
-__all__ = ["BLTDesign", "biggest_log_modulus", "blt_tuning"]
+__all__ = ["BLTDesign", "biggest_log_modulus", "blt_tuning", "ideal_controller_response"]
 
 #: the detuning factor is searched in [1, F_MAX]
 F_MAX = 100.0
@@ -35,6 +36,7 @@ F_MAX = 100.0
 _ZIEGLER_NICHOLS = {Structure.PI: (1 / 2.2, 1 / 1.2, 0.0), Structure.PID: (1 / 1.7, 1 / 2.0, 1 / 8.0)}
 
 FrequencyResponse = Callable[[np.ndarray], np.ndarray]
+ControllerResponse = Callable[[Sequence[PIDGains], np.ndarray], np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -67,35 +69,10 @@ class BLTDesign:
         return tuple(out)
 
 
-def _controller_response(gains: Sequence[PIDGains], omega: np.ndarray) -> np.ndarray:
+def ideal_controller_response(gains: Sequence[PIDGains], omega: np.ndarray) -> np.ndarray:
     """``C_i(jω)`` of each loop (ideal PI/PID, no derivative filter), shape ``(n, len(omega))``."""
     s = 1j * omega
     return np.array([g.kp + g.ki / s + g.kd * s for g in gains])
-
-
-def biggest_log_modulus(response: np.ndarray, controller: np.ndarray) -> np.ndarray:
-    """``20 log10 |W/(1 + W)|``, ``W = −1 + det(I + G C)``, at each frequency (dB).
-
-    Parameters
-    ----------
-    response : numpy.ndarray
-        ``G(jω)``, shape ``(n, n, k)`` (outputs × inputs × frequencies), with the loops' inputs
-        ordered as their outputs (the pairing on the diagonal).
-    controller : numpy.ndarray
-        ``C_i(jω)`` of the diagonal controller, shape ``(n, k)``.
-
-    Returns
-    -------
-    numpy.ndarray
-        The log modulus at each frequency, shape ``(k,)``.
-    """
-    g = np.moveaxis(np.asarray(response), -1, 0)  # (k, n, n)
-    n = g.shape[1]
-    loop = g * np.asarray(controller).T[:, None, :]  # G C: column j scaled by C_j
-    w = np.linalg.det(np.eye(n)[None] + loop) - 1.0
-    with np.errstate(divide="ignore"):
-        result: np.ndarray = 20.0 * np.log10(np.abs(w / (1.0 + w)))
-    return result
 
 
 def _detuned(base: Sequence[PIDGains], factor: float) -> tuple[PIDGains, ...]:
@@ -110,6 +87,7 @@ def blt_tuning(
     structure: Structure = Structure.PI,
     target_db: float | None = None,
     omega: np.ndarray | None = None,
+    controller_response: ControllerResponse = ideal_controller_response,
 ) -> BLTDesign:
     """Luyben's BLT: Ziegler–Nichols on each loop, detuned by one factor until ``L_cm = 2N`` dB.
 
@@ -127,6 +105,11 @@ def blt_tuning(
     omega : numpy.ndarray, optional
         The frequency grid, rad/s (default: 3000 points, logarithmic, from 1/1000 of the slowest to 100
         times the fastest ultimate frequency).
+    controller_response : callable, optional
+        ``(gains, omega) -> C(jω)``, shape ``(n, len(omega))``: how the detuned gains act in the
+        loop. Default: the ideal continuous PI/PID of the rule. A sampled design passes its
+        discrete recurrences (with ``frequency_response`` the plant's exact ZOH response), so that
+        ``F`` is found on the loop that will run.
 
     Returns
     -------
@@ -160,7 +143,7 @@ def blt_tuning(
         raise ValueError(f"frequency_response must return shape {(n, n, grid.size)}, found {g.shape}")
 
     def peak_on_grid(factor: float) -> tuple[float, int]:
-        lcm = biggest_log_modulus(g, _controller_response(_detuned(zn, factor), grid))
+        lcm = biggest_log_modulus(g, controller_response(_detuned(zn, factor), grid))
         k = int(np.nanargmax(lcm))
         return float(lcm[k]), k
 
@@ -173,7 +156,7 @@ def blt_tuning(
 
         def negative(w: float) -> float:
             x = np.array([w])
-            return -float(biggest_log_modulus(frequency_response(x), _controller_response(gains, x))[0])
+            return -float(biggest_log_modulus(frequency_response(x), controller_response(gains, x))[0])
 
         best = minimize_scalar(negative, bounds=(lo, hi), method="bounded", options={"xatol": lo * 1e-9})
         if -best.fun > value:
