@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from pidsynth.errors import SpecError
+from pidsynth.pipeline import problem_from_spec
 from pidsynth.spec import parse_spec, resolve
 from pidsynth.spec.robust import build_model_set
 
@@ -146,3 +147,20 @@ def test_robust_variations_scale_gains_time_constants_and_delays() -> None:
 def test_bad_robust_variations(variation: str, match: str) -> None:
     with pytest.raises(SpecError, match=match):
         build_model_set(parse_spec(EXAMPLE + f"\nrobust:\n  variations:\n    {variation}\n", source="wb.yaml"))
+
+
+def test_a_disturbance_step_counts_in_requirements_and_the_objective() -> None:
+    text = EXAMPLE.replace(
+        "  - {type: biggest_log_modulus, limit: 4 dB}",
+        "  - {type: biggest_log_modulus, limit: 4 dB}\n"
+        "  - {type: steady_state_error, limit: 1 %}\n"
+        "  - {type: peak_control, limit: 2, scenarios: [feed]}",
+    )
+    problem = problem_from_spec(parse_spec(text, source="wb.yaml"))
+    feed = next(sc for sc in problem.scenarios if sc.name == "feed")
+    assert feed.disturbs_input and problem.plant.input_names[feed.input_index()] == "F"
+    assert problem.disturbance_inputs == (2,) and problem.manipulated_inputs == (0, 1)
+    by_kind = {r.kind: r for r in problem.requirements}
+    assert {i.scenario for i in by_kind["steady_state_error"].instances(problem)} == {"step-XD", "step-XB", "feed"}
+    assert {i.scenario for i in by_kind["peak_control"].instances(problem)} == {"feed"}
+    assert problem.objective.weights.get("feed", 1.0) == 1.0
