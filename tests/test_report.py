@@ -80,7 +80,22 @@ def test_every_section_present_in_reading_order(page):
     for ident, label in SECTIONS:
         assert f"<h2>{label}</h2>" in page
         assert f'href="#{ident}"' in page
-    assert len(SECTIONS) == 8
+    assert len(SECTIONS) == 9
+
+
+def test_headline_opens_the_report_before_the_tables(page, result, context):
+    verdict = _section(page, "verdict")
+    assert verdict.index('class="verdict') < verdict.index('id="headline"') < verdict.index('class="requirements"')
+    headline = context["headline"]
+    met = [b for b in result.baselines if b.verdict.met]
+    best = min(met or result.baselines, key=lambda b: b.verdict.objective)
+    assert headline["baseline"] == best.rule
+    assert f"for the best classical baseline, {best.rule}" in verdict
+    # the headline's overshoot is the verdict's verified overshoot of the same loop
+    (row,) = [r for r in result.verdict.requirements if r.name == "overshoot"]
+    (shown,) = [m for m in headline["loops"][0]["metrics"] if m["name"].startswith("overshoot")]
+    assert shown["optimum"] == format_number(row.measured * 100, 4)
+    assert headline["svg"].startswith("<svg") and "<title>" in headline["svg"]
 
 
 def test_every_requirement_row_present(page, result):
@@ -136,8 +151,8 @@ def test_external_patterns_catch_requests(html):
 
 def test_figures_inline_svg_with_titles(page):
     svgs = re.findall(r"<svg\b[^>]*>", page)
-    # 1 time figure + Bode, Nyquist, |S||T| + poles + plant Bode + convergence
-    assert len(svgs) == 7
+    # headline + 1 time figure + Bode, Nyquist, |S||T| + poles + plant Bode + convergence
+    assert len(svgs) == 8
     assert all('role="img"' in s and "aria-label=" in s for s in svgs)
     assert "xmlns" not in page and "<?xml" not in page and "DOCTYPE svg" not in page
 
@@ -425,3 +440,9 @@ def test_ruled_out_spec_pairing_is_a_warning_in_the_report(mimo_context):
 def test_no_interaction_block_for_a_single_loop(context, page):
     assert context["interaction"] is None
     assert 'id="interaction"' not in page
+
+
+def test_mimo_report_has_a_root_locus_per_loop(mimo_page):
+    poles = _section(mimo_page, "poles")
+    for name in ("top", "bottom"):
+        assert f'<figure class="locus" data-loop="{name}"><svg' in poles

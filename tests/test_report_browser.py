@@ -164,7 +164,11 @@ def test_report_opens_cleanly_and_renders(report_file, work):
     assert run.page_requests == ()
     for ident, label in SECTIONS:
         assert f'id="{ident}"' in run.dom and label in run.dom
-    assert run.dom.count("<svg") == 7
+    # the headline figure, then the time, frequency, poles, plant and solver figures
+    assert run.dom.count("<svg") == 8
+    dom = run.dom
+    assert dom.index('id="headline"') < dom.index('class="requirements"') < dom.index('id="baselines"')
+    assert 'class="gain-effects"' in dom and "+10 %" in dom
 
 
 def test_full_page_screenshot_is_not_blank(report_file, work):
@@ -172,7 +176,7 @@ def test_full_page_screenshot_is_not_blank(report_file, work):
 
     exe = _chromium()
     height = _page_height(exe, report_file, work)
-    assert height > 3000  # eight sections with seven figures
+    assert height > 3000  # nine sections with eight figures
     shot = _screenshot(exe, report_file, work, height)
     print(f"report screenshot: {shot}")
     image = imread(shot)[..., :3]

@@ -43,7 +43,7 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.optimize import brentq, minimize_scalar
+import scipy
 
 from pidsynth.controller.discretize import discretize_pid
 from pidsynth.controller.gains import PIDGains
@@ -389,7 +389,9 @@ def _brent(f: Callable[[float], float], a: float, b: float) -> float | None:
     if not (np.isfinite(fa) and np.isfinite(fb)) or fa * fb > 0:
         # the grid's sign change was rounding noise (e.g. a loop whose phase sits on -180)
         return None
-    root = brentq(lambda x: f(math.exp(x)), math.log(a), math.log(b), xtol=1e-14, rtol=1e-14, maxiter=200)
+    root = scipy.optimize.brentq(
+        lambda x: f(math.exp(x)), math.log(a), math.log(b), xtol=1e-14, rtol=1e-14, maxiter=200
+    )
     return math.exp(root)
 
 
@@ -471,7 +473,9 @@ def _refine_peak(h: Callable[[float], float], w: np.ndarray, magnitude: np.ndarr
     if k == 0 or k == w.size - 1:
         return float(magnitude[k]), float(w[k])
     a, b = math.log(w[k - 1]), math.log(w[k + 1])
-    res = minimize_scalar(lambda x: -h(math.exp(x)), bounds=(a, b), method="bounded", options={"xatol": 1e-12})
+    res = scipy.optimize.minimize_scalar(
+        lambda x: -h(math.exp(x)), bounds=(a, b), method="bounded", options={"xatol": 1e-12}
+    )
     if -res.fun >= magnitude[k]:
         return float(-res.fun), float(math.exp(res.x))
     return float(magnitude[k]), float(w[k])

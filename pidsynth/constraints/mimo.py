@@ -35,7 +35,7 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
-from scipy.optimize import minimize
+import scipy
 
 from pidsynth.constraints.base import (
     BACKOFF_FREQUENCY,
@@ -108,7 +108,7 @@ def optimal_scaling(x: np.ndarray) -> tuple[float, np.ndarray]:
         rows, cols = da.sum(axis=1) + 1e-300, da.sum(axis=0) + 1e-300
         logd = logd + 0.5 * np.log(cols / rows)
     start = logd[1:] - logd[0]
-    res = minimize(
+    res = scipy.optimize.minimize(
         value,
         start,
         method="Nelder-Mead",

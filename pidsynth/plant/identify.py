@@ -36,7 +36,7 @@ import math
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
-from scipy.optimize import least_squares
+import scipy
 
 from pidsynth.errors import NotApplicableError, PlantError
 from pidsynth.plant.fopdt import FOPDT
@@ -374,7 +374,7 @@ def _least_squares(
     lower = np.array([-np.inf, 1e-9 * lag0, 0.0])
     upper = np.array([np.inf, np.inf, span])
     x0 = np.clip(np.array([gain, lag0, dead0]), lower, upper)
-    fit = least_squares(
+    fit = scipy.optimize.least_squares(
         residual, x0, bounds=(lower, upper), x_scale=scale, xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=2000
     )
     K, T, L = (float(v) for v in fit.x)

@@ -11,7 +11,7 @@ makes no request when it is opened.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -31,7 +31,10 @@ from pidsynth.export.python import render_python
 from pidsynth.problem import Problem, ScenarioKind
 from pidsynth.reports import plots
 from pidsynth.reports.formatting import format_number
+from pidsynth.reports.gain_effects import gain_effects, gain_effects_context
+from pidsynth.reports.headline import headline_context
 from pidsynth.reports.interaction import interaction_context
+from pidsynth.reports.locus import loop_locus
 from pidsynth.reports.plots import Band, LoopCurves, SensitivityCurves, Series, Trace
 from pidsynth.results import write_atomic
 from pidsynth.synthesis.result import SynthesisResult
@@ -51,9 +54,10 @@ SECTIONS = (
     ("time", "3. Time responses"),
     ("frequency", "4. Frequency domain"),
     ("poles", "5. Poles"),
-    ("plant", "6. Plant"),
-    ("controllers", "7. Controllers as deployed"),
-    ("solver", "8. Solver"),
+    ("gains", "6. How each gain moves the metrics"),
+    ("plant", "7. Plant"),
+    ("controllers", "8. Controllers as deployed"),
+    ("solver", "9. Solver"),
 )
 _FREQUENCY_PLOT_POINTS = 800
 _LOCUS_FACTORS = np.logspace(-1.5, 1.5, 61)
@@ -325,20 +329,26 @@ def _poles(problem: Problem, designs: list[Design]) -> dict[str, Any]:
         if d.evaluation is not None and d.evaluation.poles is not None
     ]
     locus = None
+    loop_loci: list[dict[str, str]] = []
     # each locus point is one eigenvalue problem of the closed loop: skip it for long delay chains
     small = opt is not None and opt.poles is not None and np.asarray(opt.poles).size <= _LOCUS_MAX_POLES
-    if len(problem.loops) == 1 and small:
-        branches = []
-        for k in _LOCUS_FACTORS:
-            g = designs[0].gains[0]
-            scaled = replace(g, kp=g.kp * k, ki=g.ki * k, kd=g.kd * k)
-            try:
-                z, _ = closed_loop_poles(problem, [scaled])
-            except (ValueError, RuntimeError, np.linalg.LinAlgError):
+    if small:
+        for i, lp in enumerate(problem.loops):
+            branches = loop_locus(problem, designs[0].gains, i, _LOCUS_FACTORS)
+            if branches is None:
                 continue
-            branches.append(np.asarray(z))
-        if branches and len({b.size for b in branches}) == 1:
-            locus = (_LOCUS_FACTORS, np.vstack(branches))
+            if len(problem.loops) == 1:
+                locus = (_LOCUS_FACTORS, branches)
+            else:
+                title = f"root locus of loop {lp.name}: its controller × k, the other loops at the optimum"
+                optimum_poles = [(designs[0].trace, np.asarray(opt.poles))] if opt is not None else []
+                svg = plots.plot_poles(
+                    title,
+                    optimum_poles,
+                    discrete=opt is not None and opt.dt is not None,
+                    locus=(_LOCUS_FACTORS, branches),
+                )
+                loop_loci.append({"name": lp.name, "svg": svg})
     title = "closed-loop poles (z-plane)" if discrete else "closed-loop poles (s-plane)"
     poles = np.asarray(opt.poles) if opt is not None and opt.poles is not None else np.array([])
     radius = float(np.max(np.abs(poles))) if poles.size and discrete else None
@@ -348,7 +358,8 @@ def _poles(problem: Problem, designs: list[Design]) -> dict[str, Any]:
         "svg": plots.plot_poles(title, sets, discrete=discrete, locus=locus),
         "discrete": discrete,
         "locus": locus is not None,
-        "locus_skipped": len(problem.loops) == 1 and locus is None,
+        "locus_skipped": not small,
+        "loop_loci": loop_loci,
         "count": int(poles.size),
         "radius": format_number(radius, 6) if radius is not None else None,
         "rate": format_number(rate, 6) if rate is not None else None,
@@ -556,6 +567,8 @@ def report_context(result: SynthesisResult) -> dict[str, Any]:
         "time_figures": _time_figures(problem, designs),
         "frequency": _frequency(problem, designs, omega),
         "poles": _poles(problem, designs),
+        "headline": headline_context(result, optimum),
+        "gain_effects": gain_effects_context(gain_effects(problem, tuple(result.gains), optimum)),
         "plant": _plant(problem, omega),
         "interaction": interaction_context(problem, optimum),
         "controllers": _controllers(result),

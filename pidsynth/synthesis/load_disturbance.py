@@ -39,7 +39,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.optimize import minimize
+import scipy
 
 from pidsynth.constraints.base import Requirement
 from pidsynth.constraints.frequency_domain import (
@@ -444,7 +444,7 @@ class _Search:
         return bool(np.min(self.constraints(x)) >= -1e-9)
 
     def local(self, name: str, x0: np.ndarray) -> _Local:
-        res = minimize(
+        res = scipy.optimize.minimize(
             self.objective,
             x0,
             method="SLSQP",

@@ -20,7 +20,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq, minimize_scalar
+import scipy
 
 from pidsynth.analysis.interaction import biggest_log_modulus
 from pidsynth.controller.gains import PIDGains, Structure
@@ -158,7 +158,7 @@ def blt_tuning(
             x = np.array([w])
             return -float(biggest_log_modulus(frequency_response(x), controller_response(gains, x))[0])
 
-        best = minimize_scalar(negative, bounds=(lo, hi), method="bounded", options={"xatol": lo * 1e-9})
+        best = scipy.optimize.minimize_scalar(negative, bounds=(lo, hi), method="bounded", options={"xatol": lo * 1e-9})
         if -best.fun > value:
             return float(-best.fun), float(best.x)
         return value, float(grid[k])
@@ -174,7 +174,7 @@ def blt_tuning(
             "the pairing may be wrong (see the interaction analysis)"
         )
     else:
-        factor = math.exp(brentq(excess, 0.0, math.log(F_MAX), xtol=1e-10))
+        factor = math.exp(scipy.optimize.brentq(excess, 0.0, math.log(F_MAX), xtol=1e-10))
     lcm, w_peak = peak(factor)
     return BLTDesign(
         factor=factor,

@@ -23,7 +23,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
+import scipy
 
 from pidsynth.controller.gains import PIDGains, Structure
 from pidsynth.errors import NotApplicableError
@@ -280,7 +280,7 @@ class _Loop:
             hi *= 2.0
         while self.phase(lo) < target:
             lo *= 0.5
-        return brentq(lambda w: self.phase(w) - target, lo, hi, xtol=1e-15, rtol=1e-14, maxiter=500)
+        return scipy.optimize.brentq(lambda w: self.phase(w) - target, lo, hi, xtol=1e-15, rtol=1e-14, maxiter=500)
 
     def crossover(self, gain: float) -> float | None:
         """The frequency where ``gain*|L0| = 1`` (the magnitude is decreasing)."""
@@ -292,7 +292,7 @@ class _Loop:
             hi *= 2.0
         while f(lo) < 0:
             lo *= 0.5
-        return brentq(f, lo, hi, xtol=1e-15, rtol=1e-14, maxiter=500)
+        return scipy.optimize.brentq(f, lo, hi, xtol=1e-15, rtol=1e-14, maxiter=500)
 
 
 def design_zn_frequency(
@@ -518,7 +518,7 @@ def design_p_damping(
 
     options: list[tuple[float, complex, np.ndarray]] = []
     for i in np.flatnonzero(rel[:-1] * rel[1:] < 0):
-        r = brentq(imag_at, radii[i], radii[i + 1], xtol=1e-15 * radii[i + 1], rtol=1e-14, maxiter=300)
+        r = scipy.optimize.brentq(imag_at, radii[i], radii[i + 1], xtol=1e-15 * radii[i + 1], rtol=1e-14, maxiter=300)
         s = r * direction
         g = complex(np.polyval(model.num, s) / np.polyval(model.den, s))
         if not (math.isfinite(abs(g)) and abs(g.imag) <= 1e-6 * abs(g) and g != 0):

@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
+import scipy
 
 from pidsynth.errors import NotApplicableError
 from pidsynth.plant.lti import DiscretePlant, Plant, siso_channel
@@ -219,7 +219,9 @@ def _negative_real_crossings(
             if rel[k] == 0.0:
                 w = float(grid[k])
             else:
-                w = brentq(imag_at, grid[k], grid[k + 1], xtol=1e-14 * grid[k + 1], rtol=1e-14, maxiter=200)
+                w = scipy.optimize.brentq(
+                    imag_at, grid[k], grid[k + 1], xtol=1e-14 * grid[k + 1], rtol=1e-14, maxiter=200
+                )
             value = sign * complex(_response(plant, w)[0])
             if value.real < 0:
                 found.append((float(w), value))
