@@ -61,6 +61,33 @@ def plant_record(plant: Plant) -> dict[str, Any]:
     }
 
 
+#: how much worse than a baseline that meets every requirement an optimum may be before it is flagged
+WORSE_THAN_BASELINE = 0.01
+
+
+def worse_than_baseline(result: SynthesisResult) -> str | None:
+    """A warning when a classical baseline that meets every hard requirement beats the optimum's objective.
+
+    The optimizer starts from the baselines, so an optimum worse than one of them by more than
+    :data:`WORSE_THAN_BASELINE` (relative) means a solve went astray; the message says by how much
+    and what to try. None when no baseline does better.
+    """
+    ours = result.verdict.objective
+    met = [b for b in result.baselines if b.verdict.met and math.isfinite(b.verdict.objective)]
+    if not met or not math.isfinite(ours):
+        return None
+    best = min(met, key=lambda b: b.verdict.objective)
+    theirs = best.verdict.objective
+    if ours <= theirs + WORSE_THAN_BASELINE * abs(theirs):
+        return None
+    worse = (ours - theirs) / abs(theirs) * 100 if theirs != 0 else math.inf
+    return (
+        f"the optimum's verified objective {ours:.4g} is {worse:.3g} % worse than the classical baseline "
+        f"{best.rule}'s {theirs:.4g}, which meets every hard requirement; rerun with more starts "
+        f"(start: {{multistart: 4}}) or start from that rule (start: {{rules: [{best.rule}]}})"
+    )
+
+
 def _requirement_row(r: RequirementResult) -> dict[str, Any]:
     req = r.requirement
     return {
@@ -190,6 +217,7 @@ def result_dict(result: SynthesisResult, *, exports: dict[str, Any] | None = Non
         "objective": {"type": p.objective.kind.value, "verified": result.verdict.objective},
         "requirements": [_requirement_row(r) for r in result.verdict.requirements],
         "discrepancies": list(result.discrepancies),
+        "warnings": [w for w in (worse_than_baseline(result),) if w],
         "solver": {
             "status": result.solver.status,
             "iterations": result.solver.iterations,
@@ -285,6 +313,7 @@ def summary_text(result: SynthesisResult, *, exports: dict[str, Any] | None = No
     lines += [
         "",
         f"optimum objective ({p.objective.kind.value}, verified): {_fmt(result.verdict.objective)}",
+        *([f"warning: {w}"] if (w := worse_than_baseline(result)) else []),
         f"solver: {result.solver.status}, {result.solver.iterations} iterations, "
         f"{result.solver.solve_time_s:.3f} s solve + {result.solver.build_time_s:.3f} s model build, "
         f"start '{result.solver.start_point}'",

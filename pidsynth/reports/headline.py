@@ -19,6 +19,7 @@ from pidsynth.problem import ScenarioKind
 from pidsynth.reports import plots
 from pidsynth.reports.formatting import format_number
 from pidsynth.reports.gain_effects import METRICS, loop_metrics
+from pidsynth.results import worse_than_baseline
 from pidsynth.synthesis.result import Baseline, SynthesisResult
 from pidsynth.verification.simulate import evaluate_design
 
@@ -156,5 +157,6 @@ def headline_context(result: SynthesisResult, optimum: Evaluation) -> dict[str, 
             "improvement": format_number(improvement, 3) if improvement is not None else None,
         },
         "loops": loops,
+        "warning": worse_than_baseline(result),
         "svg": _figure(title, _panels(result, designs)),
     }

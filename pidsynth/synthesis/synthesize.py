@@ -15,6 +15,7 @@ import numpy as np
 
 from pidsynth.constraints.base import Evaluation, RequirementResult
 from pidsynth.constraints.frequency_domain import FrequencyRequirement
+from pidsynth.controller.gains import PIDGains
 from pidsynth.errors import SolverError
 from pidsynth.problem import Problem
 from pidsynth.synthesis.convex.problem import convex_start
@@ -27,7 +28,7 @@ from pidsynth.synthesis.result import (
     SynthesisStatus,
     verify_baselines,
 )
-from pidsynth.synthesis.starts import StartPoint, classical_starts, stabilize_start
+from pidsynth.synthesis.starts import StartPoint, classical_starts, instability, stabilize_start
 from pidsynth.verification.robust import robust_report, verify_gains, verify_models
 from pidsynth.verification.simulate import evaluate_design
 from pidsynth.verification.verdict import Verdict, discrepancies, verdict_rank
@@ -35,6 +36,8 @@ from pidsynth.verification.verdict import Verdict, discrepancies, verdict_rank
 __all__ = ["Candidate", "synthesize"]
 
 _DEFAULT_STARTS = 2  # the best two ranked starts are always solved
+_DETUNE_FLOOR = 1e-3  # the smallest factor a start is detuned by to meet the requirements
+_DETUNE_BISECTIONS = 12
 
 
 @dataclass(frozen=True)
@@ -126,7 +129,10 @@ def synthesize(
         f"{nlp.simulation_note})"
     )
 
-    ranked = _rank_starts(nlp, stable_starts)
+    detuned = _feasible_starts(problem, nlp, stable_starts)
+    for st in detuned:
+        say(f"start {st.name}: {st.notes[-1]}")
+    ranked = _rank_starts(nlp, stable_starts + detuned)
     chosen = ranked[: _DEFAULT_STARTS + max(problem.solver.multistart, 0)]
     if given is not None and given in ranked and given not in chosen:
         # the given design is always solved, in place of the last-ranked classical start
@@ -166,36 +172,40 @@ def synthesize(
         )
     best = _best(candidates)
     # Frequency constraints hold on the NLP grid; where the dense grid finds a
-    # violation between grid points, add those frequencies and solve again.
-    while rounds < 4 and not best.verdict.met and _frequency_failures(best.verdict):
+    # violation between grid points, add those frequencies and solve again. The
+    # candidate refined is the best one that fails only so, also when a met but
+    # poorer candidate exists (a near miss of a good start must not lose to it).
+    refined: set[int] = set()
+    while rounds < 4 and (target := _refinable(candidates, best, refined)) is not None:
         if time.perf_counter() > deadline:
             timed_out = True
             break
-        extra = _peak_frequencies(problem, best.evaluation, best.verdict)
+        refined.add(id(target))
+        extra = _peak_frequencies(problem, target.evaluation, target.verdict)
         if problem.robust is not None:
             # the violation may be on any model: add every model's sensitivity peaks
             extra = np.concatenate(
                 [
                     extra,
                     *(
-                        _peak_frequencies(pm, evaluate_design(pm, best.solution.gains), best.verdict)
-                        for pm in best.nlp.model_problems[1:]
+                        _peak_frequencies(pm, evaluate_design(pm, target.solution.gains), target.verdict)
+                        for pm in target.nlp.model_problems[1:]
                     ),
                 ]
             )
         if extra.size == 0:
-            break
+            continue
         rounds += 1
-        omega = np.unique(np.concatenate([best.nlp.omega, extra]))
-        nlp = SynthesisNLP(problem, list(stable_starts[0].gains), omega=omega, elastic=best.nlp.elastic)
+        omega = np.unique(np.concatenate([target.nlp.omega, extra]))
+        nlp = SynthesisNLP(problem, list(stable_starts[0].gains), omega=omega, elastic=target.nlp.elastic)
         build_time += nlp.build_time_s
-        sol = nlp.solve(list(best.solution.gains), deadline=deadline)
+        sol = nlp.solve(list(target.solution.gains), deadline=deadline)
         solve_time += sol.solve_time_s
         iterations += sol.iterations
         claimed = _claims(problem, nlp, sol.theta)
         verdict, ev = verify_gains(problem, sol.gains, claimed)
-        say(f"grid refinement {rounds}: {sol.status}, {'met' if verdict.met else 'not met'}")
-        candidates.append(Candidate(best.start, sol, verdict, ev, nlp))
+        say(f"grid refinement {rounds} ({target.start.name}): {sol.status}, {'met' if verdict.met else 'not met'}")
+        candidates.append(Candidate(target.start, sol, verdict, ev, nlp))
         best = _best(candidates)
 
     st, sol, verdict, ev, used = best.start, best.solution, best.verdict, best.evaluation, best.nlp
@@ -338,6 +348,59 @@ def _rank_starts(nlp: SynthesisNLP, starts: list[StartPoint]) -> list[StartPoint
     return [s for _, _, s in scored]
 
 
+def _feasible_starts(problem: Problem, nlp: SynthesisNLP, starts: list[StartPoint]) -> list[StartPoint]:
+    """Each start that violates a requirement on the NLP's grid, detuned along its own direction until it meets them.
+
+    Every gain of every loop is multiplied by one factor ``a < 1`` (the filter is kept), the largest that
+    meets every requirement as the NLP sees them (bisection on ``log a``), so that a rule whose design
+    misses a limit slightly still starts the NLP from its own shape of controller, ranked by its objective
+    beside the feasible starts, instead of losing to a feasible but poor one. A start no factor down to
+    :data:`_DETUNE_FLOOR` repairs is left out.
+    """
+
+    def scaled(st: StartPoint, factor: float) -> list[PIDGains] | None:
+        out = []
+        for lp, g in zip(problem.loops, st.gains):
+            clipped = lp.within_bounds(replace(g, kp=g.kp * factor, ki=g.ki * factor, kd=g.kd * factor))
+            if clipped is None:
+                return None
+            out.append(clipped)
+        return out
+
+    def violation(st: StartPoint, factor: float) -> float:
+        gains = scaled(st, factor)
+        if gains is None:
+            return math.inf
+        try:
+            value = nlp.max_violation(nlp.scaling.theta(gains))
+        except (ValueError, RuntimeError):
+            return math.inf
+        return value if math.isfinite(value) else math.inf
+
+    out = []
+    for st in starts:
+        if violation(st, 1.0) <= 0:
+            continue
+        # the first feasible factor on a halving ladder, then bisection between it and the infeasible one above
+        high, low = 1.0, 0.5
+        while low >= _DETUNE_FLOOR and violation(st, low) > 0:
+            high, low = low, low / 2
+        if low < _DETUNE_FLOOR:
+            continue
+        for _ in range(_DETUNE_BISECTIONS):
+            middle = math.sqrt(high * low)
+            if violation(st, middle) > 0:
+                high = middle
+            else:
+                low = middle
+        gains = scaled(st, low)
+        if gains is None or instability(problem, gains) >= 0:
+            continue
+        note = f"detuned: every gain x {low:.3g} to meet the requirements on the NLP grid"
+        out.append(replace(st, name=f"{st.name} (detuned)", gains=tuple(gains), notes=(*st.notes, note)))
+    return out
+
+
 def _random_starts(problem: Problem, nlp: SynthesisNLP, base: StartPoint, count: int) -> list[StartPoint]:
     if count <= 0:
         return []
@@ -359,6 +422,28 @@ def _random_starts(problem: Problem, nlp: SynthesisNLP, base: StartPoint, count:
 
 def _best(candidates: list[Candidate]) -> Candidate:
     return min(candidates, key=lambda c: verdict_rank(c.verdict))
+
+
+def _refinable(candidates: list[Candidate], best: Candidate, refined: set[int]) -> Candidate | None:
+    """The candidate to solve again on a refined grid, or None.
+
+    While no candidate meets every requirement: the best one, when some of its failures lie
+    between grid points. Once one does: the lowest-objective candidate below its objective whose
+    only failures lie between grid points (a near miss of a good start must not lose to a met but
+    poorer design).
+    """
+    if not best.verdict.met:
+        return best if id(best) not in refined and _frequency_failures(best.verdict) else None
+    pool = [
+        c
+        for c in candidates
+        if id(c) not in refined
+        and c.verdict.stable
+        and c.verdict.objective < best.verdict.objective
+        and c.verdict.failed()
+        and len(_frequency_failures(c.verdict)) == len(c.verdict.failed())
+    ]
+    return min(pool, key=lambda c: c.verdict.objective) if pool else None
 
 
 def _frequency_failures(verdict: Verdict) -> list[RequirementResult]:
