@@ -25,6 +25,7 @@ from pidsynth.constraints.time_domain import (
 )
 from pidsynth.controller.discretize import Recurrence, discretize_pid
 from pidsynth.controller.gains import PIDGains, Structure
+from pidsynth.controller.transfer import LoopController
 from pidsynth.errors import (
     ExpressionError,
     NotApplicableError,
@@ -62,6 +63,7 @@ __all__ = [
     "GainMargin",
     "LoadDisturbanceDesign",
     "LoopConfig",
+    "LoopController",
     "MimoSensitivityPeak",
     "NotApplicableError",
     "Objective",
