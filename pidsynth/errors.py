@@ -75,6 +75,32 @@ class PlantError(PidsynthError, ValueError):
     """A plant model is invalid or an operation does not apply to it."""
 
 
+class ModelError(PlantError):
+    """A nonlinear plant model (its equations, units or operating point) is invalid.
+
+    Parameters
+    ----------
+    message
+        What is wrong, on one line.
+    part
+        Where in the model's definition: ``("equations", "h1")``,
+        ``("states", "h1", "guess")``, ``("operating_point",)``; empty for the whole model.
+    position
+        The 0-based character inside that part's text, when the problem is in a string.
+    at_key
+        The problem is the name (the key) of the part, not its value.
+    """
+
+    def __init__(
+        self, message: str, *, part: tuple[str | int, ...] = (), position: int | None = None, at_key: bool = False
+    ) -> None:
+        self.message = message
+        self.part = part
+        self.position = position
+        self.at_key = at_key
+        super().__init__(message)
+
+
 class NotApplicableError(PidsynthError, ValueError):
     """A tuning rule or analysis does not apply to the given plant (the message says why)."""
 

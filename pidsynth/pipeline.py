@@ -25,6 +25,7 @@ from pidsynth.problem import (
     VerificationOptions,
 )
 from pidsynth.spec import ResolvedSpec, Spec, resolve, spec_error
+from pidsynth.spec.model import model_description
 from pidsynth.spec.robust import build_model_set
 from pidsynth.synthesis.convex.problem import synthesize_convex
 from pidsynth.synthesis.result import Progress, SynthesisResult
@@ -190,10 +191,13 @@ def _stored_start(resolved: ResolvedSpec, loops: list[LoopConfig]) -> tuple[PIDG
 def _physical_description(
     spec: Spec,
 ) -> tuple[tuple[tuple[str, float, str], ...], tuple[tuple[float, ...], ...] | None]:
-    """Parameter rows (name, SI value, unit) and allocation matrix of an ``xytheta_stage`` plant."""
+    """Parameter rows (name, value, unit) and the allocation matrix of an ``xytheta_stage`` plant.
+
+    A ``model`` plant gives its parameters as written and its operating point (no allocation).
+    """
     stage = spec.plant.xytheta_stage
     if stage is None:
-        return (), None
+        return model_description(spec), None
 
     params = XYThetaParameters().replace(**stage.parameters) if stage.parameters else XYThetaParameters()
     units = XYThetaParameters.units()

@@ -1,7 +1,8 @@
 """The ``plant`` section of a spec and the plant it describes.
 
 Exactly one model kind is given -- ``expression``, ``transfer_function``,
-``transfer_matrix``, ``fopdt``, ``state_space`` or ``xytheta_stage`` -- plus
+``transfer_matrix``, ``fopdt``, ``state_space``, ``xytheta_stage`` or ``model``
+(nonlinear equations, linearized at an operating point) -- plus
 optional disturbance inputs, signal names, unit labels and a Padé order. :func:`build_plant` turns the section into a
 :class:`~pidsynth.plant.lti.Plant`; what the plant classes refuse becomes a
 :class:`~pidsynth.errors.SpecError` at the offending field (an expression
@@ -49,12 +50,13 @@ from pidsynth.spec.fields import (
     text,
     to_quantity,
 )
+from pidsynth.spec.model import ModelSpec, model_plant
 from pidsynth.spec.reader import FieldPath, describe, spec_error
 
 if TYPE_CHECKING:
     from pidsynth.spec.schema import Spec
 
-PLANT_KINDS = ("expression", "transfer_function", "transfer_matrix", "fopdt", "state_space", "xytheta_stage")
+PLANT_KINDS = ("expression", "transfer_function", "transfer_matrix", "fopdt", "state_space", "xytheta_stage", "model")
 
 _Names = Annotated[tuple[str, ...], BeforeValidator(partial(list_of, name_validator, what="names", unique=True))]
 _Units = Annotated[
@@ -273,6 +275,8 @@ class PlantSpec(Section):
         A plant expression such as ``"2*exp(-0.2*s)/(s+1)"`` or ``"fopdt:K=2,T=1,L=0.2"``.
     transfer_function, transfer_matrix, fopdt, state_space, xytheta_stage
         The other model kinds (see their classes).
+    model
+        A nonlinear model written as equations, linearized at its operating point (see :class:`ModelSpec`).
     disturbances
         Disturbance inputs, each a column of transfer functions to the
         outputs; they follow the manipulated inputs and no loop uses them.
@@ -292,6 +296,7 @@ class PlantSpec(Section):
     fopdt: FopdtSpec | None = None
     state_space: StateSpaceSpec | None = None
     xytheta_stage: XYThetaStageSpec | None = None
+    model: ModelSpec | None = None
     inputs: _Names | None = None
     outputs: _Names | None = None
     input_units: _Units | None = None
@@ -343,6 +348,8 @@ def build_plant(spec: Spec) -> Plant:
             plant = _state_space_plant(section.state_space)
         elif section.xytheta_stage is not None:
             plant = _xytheta_plant(spec, section.xytheta_stage)
+        elif section.model is not None:
+            plant = model_plant(spec, section.model, ("plant", "model"))
         else:  # not from a validated PlantSpec, which has exactly one kind
             raise spec_error(spec, "plant", f"expected exactly one plant kind ({', '.join(PLANT_KINDS)}), found none")
     except PlantError as exc:
