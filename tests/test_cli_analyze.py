@@ -256,3 +256,14 @@ def test_frequency_needs_a_spec():
         "pidsynth: error: --frequency: the RGA needs a MIMO plant; give a spec file whose plant has several "
         "inputs and outputs"
     )
+
+
+# ---------------------------------------------------------------------- a continuous loop with dead time
+def test_zn_pid_on_the_delay_plant_prints_the_converged_overshoot():
+    # the discrete-control textbook chapter's example 5.3.1; the converged overshoot, 87.134 %, comes from an
+    # independent method-of-steps simulation in tests/test_loop_analysis.py (which also halves the step)
+    result = invoke("analyze", "2*exp(-0.2*s)/(s+1)", "--controller", "pid:kp=3,ti=0.4,td=0.1")
+    assert result.exit_code == 0, result.stderr
+    match = re.search(r"overshoot \[%\]\s+│ (\S+)", result.stdout)
+    assert match is not None, result.stdout
+    assert float(match.group(1)) == pytest.approx(87.134, abs=0.05)  # it printed 89.5 before the fix

@@ -104,5 +104,6 @@ def test_nlp_uses_the_convex_start_by_default():
     messages = []
     result = synthesize(problem, progress=messages.append)
     assert any(m.startswith("convex start") for m in messages)
-    assert "convex" in result.solver.starts_tried
+    # the convex start itself, or detuned by a hair where the NLP's backed-off Ms row asks for it
+    assert any(name in ("convex", "convex (detuned)") for name in result.solver.starts_tried)
     assert result.status == "met" and _independent_ms(result.gains[0]) <= 1.4 * (1 + 1e-5)

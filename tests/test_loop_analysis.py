@@ -1,7 +1,11 @@
 """Tests of pidsynth.analysis.loops (the numbers behind ``pidsynth analyze``).
 
 References: closed forms for first-order loops and python-control's
-``feedback``/``step_info``; the command-line tests cover the JSON shape.
+``feedback``/``step_info``; for the loop with dead time, the discrete-control textbook chapter's
+example 5.3.1 (``2 e^{-0.2 s}/(s+1)`` with the Ziegler-Nichols PID kp = 3, Ti = 0.4 s, Td = 0.1 s, N = 10),
+simulated here independently by the method of steps (scipy ``solve_ivp`` over intervals of one dead
+time, the delayed controller output read from the previous interval's dense solution): overshoot
+87.134 %. The command-line tests cover the JSON shape.
 """
 
 from __future__ import annotations
@@ -10,7 +14,9 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
+from pidsynth.analysis import loops
 from pidsynth.analysis.loops import analyze_loop, json_value
 from pidsynth.controller.gains import PIDGains
 from pidsynth.errors import NotApplicableError, PlantError
@@ -85,3 +91,45 @@ def test_pi_loop_matches_python_control():
 def test_refused_loops(plant, gains, options, error, message):
     with pytest.raises(error, match=message):
         analyze_loop(plant, gains, **options)
+
+
+def zn_pid_overshoot_by_the_method_of_steps() -> float:
+    """Percent overshoot of 2 e^{-0.2 s}/(s+1) under kp (e + ki/kp ∫e) + kd s/(tf s + 1) e, r = step."""
+    kp, ki, kd, tf, L = 3.0, 7.5, 0.3, 0.01, 0.2
+
+    def control(z: np.ndarray) -> float:
+        x, integral, filtered = z
+        e = 1.0 - x
+        return kp * e + ki * integral + kd / tf * (e - filtered)
+
+    state, previous, peak = np.zeros(3), None, 0.0
+    for k in range(15):  # 3 s: the first peak, near 0.4 s, is the largest of this decaying response
+
+        def rhs(t, z, previous=previous):
+            x, _, filtered = z
+            e = 1.0 - x
+            delayed = 0.0 if previous is None else control(previous(t - L))
+            return [-x + 2.0 * delayed, e, (e - filtered) / tf]
+
+        sol = solve_ivp(rhs, (k * L, (k + 1) * L), state, method="Radau", rtol=1e-10, atol=1e-12, dense_output=True)
+        peak = max(peak, float(np.max(sol.sol(np.linspace(k * L, (k + 1) * L, 4001))[0])))
+        state, previous = sol.y[:, -1], sol.sol
+    return 100.0 * (peak - 1.0)
+
+
+def test_dead_time_loop_overshoot_converges_with_the_derivative_filter(monkeypatch):
+    # the fine step must resolve the filter pole 1/tf = 100 rad/s: with only the crossovers (h = 4.3 ms)
+    # the derivative kick came out too large and the overshoot read 89.5 %
+    plant = Plant.from_tf([2.0], [1.0, 1.0], 0.2)
+    gains = PIDGains.from_ideal(3.0, 0.4, 0.1, filter_ratio=10)
+    truth = zn_pid_overshoot_by_the_method_of_steps()
+    assert truth == pytest.approx(87.134, abs=2e-3)
+    result = analyze_loop(plant, gains)
+    assert result.simulation_step <= gains.tf / 20 * (1 + 1e-12)
+    assert result.closed_loop_step.overshoot == pytest.approx(truth, abs=0.05)
+    original = loops._fine_step
+    monkeypatch.setattr(loops, "_fine_step", lambda *args: original(*args) / 2)
+    halved = analyze_loop(plant, gains)
+    assert halved.simulation_step == pytest.approx(result.simulation_step / 2)
+    assert halved.closed_loop_step.overshoot == pytest.approx(result.closed_loop_step.overshoot, abs=0.03)
+    assert halved.closed_loop_step.overshoot == pytest.approx(truth, abs=0.02)

@@ -57,18 +57,16 @@ def _run(pytester: pytest.Pytester, *args: str) -> pytest.RunResult:
 def test_textbook_examples_pass_and_fail_as_verified(pytester):
     _copy(pytester, *TEXTBOOK)
     result = _run(pytester, "-v", "--strict-markers")
-    # 5.4.1: overshoot, settling, stability; 5.4.2: two failures + stability;
+    # 5.4.1: overshoot, settling, stability; 5.4.2: settling and stability pass, overshoot fails;
     # 5.3.2: four; delay process: six
-    result.assert_outcomes(passed=3 + 1 + 4 + 6, failed=2)
+    result.assert_outcomes(passed=3 + 2 + 4 + 6, failed=1)
     result.stdout.fnmatch_lines(
         [  # in collection order
             "delay_process.pidsynth.yaml::stability PASSED (margin 1 1/s)*",
             "delay_process.pidsynth.yaml::y::gain_margin PASSED (margin 3.7* dB)*",
             "textbook_5_4_1_root_locus_p.pidsynth.yaml::y::overshoot PASSED (margin 0.6* %)*",
             "textbook_5_4_2_root_locus_pi.pidsynth.yaml::y::overshoot FAILED*",
-            "textbook_5_4_2_root_locus_pi.pidsynth.yaml::y::settling_time FAILED*",
-            "y: overshoot 14.* % > limit 5 % (scenario step)",
-            "y: settling_time 1.0* s > limit 1 s (scenario step)",
+            "y: overshoot 15.* % > limit 5 % (scenario step)",
         ]
     )
     assert result.ret == pytest.ExitCode.TESTS_FAILED
@@ -210,8 +208,8 @@ def test_fixture_and_assert_meets_in_a_hand_written_test(pytester):
     result.assert_outcomes(passed=1, failed=1)
     result.stdout.fnmatch_lines(
         [
-            "*AssertionError: 2 of 3 hard requirements not met (textbook-5.4.2):",
-            "*  y: overshoot 14.* % > limit 5 % (scenario step)",
+            "*AssertionError: 1 of 3 hard requirements not met (textbook-5.4.2):",
+            "*  y: overshoot 15.* % > limit 5 % (scenario step)",
         ]
     )
 

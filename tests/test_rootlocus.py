@@ -198,3 +198,14 @@ def test_default_gains_cover_the_crossing():
 def test_bad_input(call, error, match):
     with pytest.raises(error, match=match):
         call()
+
+
+def test_a_rounded_zero_on_the_circle_is_no_crossing():
+    # the ZOH double integrator T^2 (z + 1)/(2 (z - 1)^2) at T = 1, its zero at -1 as sampling rounds it:
+    # num(-1) ~ 1e-16 must not become a crossing at K = 4/num(-1) ~ 1e16
+    num = [0.5, 0.5 * (1 + 2e-16)]
+    assert crossing_gains(num, DEN_461, "z") == ()
+    assert stable_gain_intervals(num, DEN_461, "z") == ()
+    # a genuine crossing next to it is kept: 1 + K z/((z - 1)(z - 0.368)) at z = -1
+    (c,) = crossing_gains([1, 0], [1, -1.368, 0.368], "z")
+    assert c.gain == pytest.approx(2.736, rel=1e-12)

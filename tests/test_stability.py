@@ -194,3 +194,27 @@ def test_routh_and_jury_agree_with_roots(real_roots, pairs, gain):
 def test_bad_polynomials(func, poly, match):
     with pytest.raises(ValueError, match=match):
         func(poly)
+
+
+def test_jury_of_a_high_degree_polynomial_does_not_underflow():
+    # a sampled loop with dead time: 20 poles at the origin pushed a little by the loop, and a slow pair;
+    # the rows square from row to row, and would underflow to 0 > 0 without the power-of-two rescaling
+    roots = [0.98 * np.exp(0.1j), 0.98 * np.exp(-0.1j), 0.97, 0.9] + [
+        0.3 * np.exp(2j * np.pi * k / 20) for k in range(20)
+    ]
+    poly = np.real(np.poly(roots))
+    table = jury_table(poly)
+    assert bool(np.all(np.abs(np.roots(poly)) < 1)) is table.is_stable is True
+    assert len(table.conditions) == poly.size
+    assert all(np.all(np.isfinite(row)) and np.max(np.abs(row)) > 2.0**-101 for row in table.rows)
+    outside = np.real(np.poly([*roots[:-1], 1.05]))
+    assert not jury_table(outside).is_stable
+
+
+def test_tables_as_dicts():
+    routh = routh_table([1, 3, 2, 7]).as_dict()
+    assert routh["row_powers"] == [3, 2, 1, 0] and routh["right_half_plane_roots"] == 2
+    assert routh["first_column"] == pytest.approx([1, 3, 2 - 7 / 3, 7]) and routh["stable"] is False
+    jury = jury_table([1, 11.4, 14.65, 6.612, 1.126, 0.06]).as_dict()
+    assert jury["failed"] == ["(-1)^5 F(-1) > 0", "|d_0| > |d_2|"] and jury["stable"] is False
+    assert jury["rows"][0] == pytest.approx([0.06, 1.126, 6.612, 14.65, 11.4, 1])

@@ -53,7 +53,7 @@ def _settling_541() -> float:
 
 def _overshoot_542() -> float:
     ct, s = _ct()
-    return ct.step_info(ct.feedback((0.946 + 3.4056 / s) * 5 / (s + 1), 1))["Overshoot"]
+    return ct.step_info(ct.feedback((1.0 + 3.779548990 / s) * 5 / (s + 1), 1))["Overshoot"]
 
 
 def _pm_533() -> float:
@@ -115,7 +115,7 @@ def test_check_measures_what_python_control_measures(spec, name, reference, tol)
     [
         ("textbook_5_4_1_root_locus_p.pidsynth.yaml", True, set()),
         # the textbook chapter admits ~14.8 % overshoot; python-control gives a 5 % settling time of 1.07 s > 1 s
-        ("textbook_5_4_2_root_locus_pi.pidsynth.yaml", False, {"overshoot", "settling_time"}),
+        ("textbook_5_4_2_root_locus_pi.pidsynth.yaml", False, {"overshoot"}),
         ("textbook_5_3_2_zn_ultimate_pid.pidsynth.yaml", True, set()),
         ("textbook_5_3_3_frequency_pid.pidsynth.yaml", True, set()),
         ("delay_process.pidsynth.yaml", True, set()),
@@ -132,9 +132,10 @@ def test_assert_meets_lists_every_failure_on_its_own_line():
     with pytest.raises(AssertionError) as info:
         assert_meets(EXAMPLES / "textbook_5_4_2_root_locus_pi.pidsynth.yaml")
     lines = str(info.value).splitlines()
-    assert lines[0] == "2 of 3 hard requirements not met (textbook_5_4_2_root_locus_pi.pidsynth.yaml):"
-    assert lines[1].startswith("  y: overshoot 14.") and lines[1].endswith(" % > limit 5 % (scenario step)")
-    assert lines[2].startswith("  y: settling_time 1.0") and lines[2].endswith(" s > limit 1 s (scenario step)")
+    assert lines[0] == "1 of 3 hard requirements not met (textbook_5_4_2_root_locus_pi.pidsynth.yaml):"
+    # the exact root-locus design (K = 5) settles in 0.999 s but overshoots, as the textbook chapter admits
+    assert lines[1].startswith("  y: overshoot 15.") and lines[1].endswith(" % > limit 5 % (scenario step)")
+    assert not any("settling_time" in line for line in lines)
 
 
 def test_assert_meets_passes_silently_when_met():

@@ -15,10 +15,15 @@ How the closed-loop step is simulated
   sets the time resolution of the metrics. Poles are in the s-plane.
 * continuous with dead time: the exact ZOH plant at a fine step ``h`` in
   feedback with the controller discretized at ``h`` by Tustin, with
-  ``h = 1/(20 w)``, ``w`` the fastest of the two crossover frequencies and the
-  sensitivity peak (the ZOH model is exact for any ``h``, a fractional dead
-  time included; ``h`` is enlarged if the dead time would need more than 2000
-  samples). The reported poles are
+  ``h = 1/(20 w)``, ``w`` the fastest of the two crossover frequencies, the
+  sensitivity peak and the controller's derivative-filter pole ``1/tf`` (a
+  filter pole left under-sampled makes the derivative kick, and so the
+  overshoot, too large; the ZOH model is exact for any ``h``, a fractional
+  dead time included; ``h`` is enlarged if the dead time would need more than
+  2000 samples). The hold of the fine loop lags the continuous controller
+  output by ``h/2`` on average, so the fine plant's dead time is shortened by
+  ``h/2`` (at most to zero): the simulated metrics then converge as ``h^2``
+  instead of ``h``. The reported poles are
   ``ln(z)/h`` of that loop's poles: the dominant roots of the delay system's
   characteristic equation (it has infinitely many); poles at ``z = 0`` (the
   delay line) are left out.
@@ -30,12 +35,13 @@ The horizon is ten time constants of the slowest closed-loop pole (at most
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+import scipy.sparse
 
-from pidsynth.analysis.closedloop import continuous_closed_loop, discrete_closed_loop
+from pidsynth.analysis.closedloop import ClosedLoopSystem, continuous_closed_loop, discrete_closed_loop
 from pidsynth.analysis.margins import Margins, loop_response, stability_margins
 from pidsynth.analysis.step import StepInfo, step_info
 from pidsynth.controller.discretize import Recurrence, discretize_pid
@@ -195,8 +201,8 @@ def analyze_loop(
         poles, plane, h = closed.poles(), "s", None
         decay = -float(np.max(poles.real)) if poles.size else math.inf
     else:
-        h = _fine_step(plant, margins)
-        closed = discrete_closed_loop(plant.discretize(h), [_recurrence(controller, h, "tustin")], [(0, 0)])
+        h = _fine_step(plant, margins, controller)
+        closed = discrete_closed_loop(_held(plant, h).discretize(h), [_recurrence(controller, h, "tustin")], [(0, 0)])
         z = closed.poles()
         z = z[np.abs(z) > 1e-12]
         poles, plane = np.log(z.astype(complex)) / h, "s-from-fine-sampling"
@@ -210,9 +216,13 @@ def analyze_loop(
         reason = "the closed loop is unstable, so its step response grows without bound"
     else:
         t, horizon, h = _grid(decay, poles if plane == "s" else None, h, plant)
-        response = closed.simulate(np.ones((1, t.size)), t=t if closed.dt is None else None)
+        if plane == "s-from-fine-sampling":
+            y = _sparse_step(closed, t.size)
+        else:
+            response = closed.simulate(np.ones((1, t.size)), t=t if closed.dt is None else None)
+            t, y = response.t, response.y[0]
         final = float(closed.dc_gain()[0, 0])
-        step = step_info(response.t, response.y[0], final_value=final, reference=1.0)
+        step = step_info(t, y, final_value=final, reference=1.0)
     open_step, open_reason = _open_loop_step(plant)
     return LoopAnalysis(
         margins=margins,
@@ -245,12 +255,45 @@ def _discrete_decay(z: np.ndarray, h: float) -> float:
     return -math.log(rho) / h if rho > 0 else math.inf
 
 
-def _fine_step(plant: Plant, margins: Margins) -> float:
+def _fine_step(plant: Plant, margins: Margins, controller: PIDGains) -> float:
     """The fine step of a continuous loop with dead time (see the module notes)."""
     frequencies = [w for w in (margins.wcp, margins.wcg, margins.w_ms) if math.isfinite(w) and w > 0]
+    if controller.kd and controller.tf > 0:
+        # the controller's fastest pole: Tustin maps it well only when h is small against tf
+        frequencies.append(1.0 / controller.tf)
     step = 1.0 / (20.0 * max(frequencies)) if frequencies else plant.total_delay(0, 0) / 20.0
     # the exact ZOH model holds the dead time as a shift register of L/h states
     return max(step, plant.total_delay(0, 0) / _MAX_DELAY_SAMPLES)
+
+
+def _held(plant: Plant, h: float) -> Plant:
+    """The plant whose ZOH model at ``h`` stands for the continuous loop: dead time shortened by h/2.
+
+    A zero-order hold delays the controller output by half a sample on average; taking that time
+    off the plant's own dead time makes the fine loop a second-order approximation of the continuous one.
+    """
+    # a SISO loop: the output delay adds to every channel's input delay (exact for one output)
+    totals = [d + plant.output_delay[0] for d in plant.input_delay]
+    shift = min(h / 2.0, *totals)
+    return replace(plant, input_delay=tuple(d - shift for d in totals), output_delay=(0.0,))
+
+
+def _sparse_step(closed: ClosedLoopSystem, samples: int) -> np.ndarray:
+    """The unit reference step response of a discrete closed loop, ``y_k = C x_k + D``, ``x+ = A x + B``.
+
+    The recurrence of :meth:`ClosedLoopSystem.simulate`, with A sparse: the fine loop of a dead time is
+    mostly a shift register of L/h states, so a dense product per sample would cost (L/h)^2.
+    """
+    A = scipy.sparse.csr_matrix(closed.A)
+    b = closed.B_r[:, 0].copy()
+    c = closed.C_y[0].copy()
+    d = float(closed.D_yr[0, 0])
+    x = np.zeros(A.shape[0])
+    y = np.empty(samples)
+    for k in range(samples):
+        y[k] = c @ x + d
+        x = A @ x + b
+    return y
 
 
 def _grid(decay: float, s_poles: np.ndarray | None, h: float | None, plant: Plant) -> tuple[np.ndarray, float, float]:

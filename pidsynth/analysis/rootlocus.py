@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
+import scipy
 
 from pidsynth.errors import PlantError
 
@@ -120,7 +120,7 @@ class RootLocus:
 def _match(previous: np.ndarray, current: np.ndarray) -> np.ndarray:
     """Order ``current`` so each entry continues the branch of ``previous``."""
     cost = np.abs(previous[:, None] - current[None, :])
-    _, cols = linear_sum_assignment(cost)
+    _, cols = scipy.optimize.linear_sum_assignment(cost)
     return current[cols]
 
 
@@ -275,6 +275,17 @@ def _real_roots(poly: np.ndarray, tol: float = 1e-8) -> np.ndarray:
     return np.sort(r[np.abs(r.imag) <= tol * scale].real)
 
 
+def _vanishes(poly: np.ndarray, value: complex | np.ndarray, radius: float) -> bool:
+    """Whether ``value = poly(p)`` at ``|p| = radius`` is a rounding residue of zero (p is then a zero).
+
+    Sampled models carry their zeros in rounded coefficients (the ZOH double
+    integrator's zero at z = -1 leaves num(-1) ~ 1e-17): dividing by such a
+    residue would report a crossing at an absurd gain.
+    """
+    size = float(np.sum(np.abs(poly) * max(1.0, radius) ** np.arange(poly.size - 1, -1, -1)))
+    return bool(float(np.abs(value)) <= 1e-12 * size)
+
+
 def _imag_axis_crossings(n: np.ndarray, d: np.ndarray) -> list[tuple[float, float]]:
     """(omega >= 0, K > 0) with den(j w) + K num(j w) = 0."""
 
@@ -292,7 +303,7 @@ def _imag_axis_crossings(n: np.ndarray, d: np.ndarray) -> list[tuple[float, floa
             continue
         w = max(w, 0.0)
         num_value = np.polyval(n, 1j * w)
-        if abs(num_value) == 0:
+        if _vanishes(n, num_value, w):
             continue
         k = -np.polyval(d, 1j * w) / num_value
         if abs(k.imag) <= 1e-6 * max(1.0, float(abs(k))) and k.real > 1e-12:
@@ -342,7 +353,7 @@ def crossing_gains(num: ArrayLike, den: ArrayLike, domain: Domain = "s") -> tupl
             found.append(BoundaryCrossing(k, complex(z), float(np.angle(z))))
         # z = -1 is the image of w = infinity
         value_n = np.polyval(n, -1.0)
-        if value_n != 0:
+        if not _vanishes(n, value_n, 1.0):
             k_end = -np.polyval(d, -1.0) / value_n
             if k_end > 1e-12:
                 found.append(BoundaryCrossing(float(k_end), complex(-1.0, 0.0), math.pi))

@@ -30,8 +30,9 @@ with ascending coefficients).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -117,6 +118,24 @@ class RouthTable:
             and self.origin_roots == 0
             and not self.epsilon_rows
         )
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready mapping; ``row_powers[i]`` is the power of s that row ``i`` belongs to."""
+        n = self.coefficients.size - 1 - self.origin_roots
+        return {
+            "coefficients": self.coefficients.tolist(),
+            "row_powers": [n - i for i in range(len(self.rows))],
+            "rows": [row.tolist() for row in self.rows],
+            "first_column": self.first_column.tolist(),
+            "sign_changes": self.sign_changes,
+            "right_half_plane_roots": self.sign_changes,
+            "imaginary_axis_roots": self.imaginary_axis_roots,
+            "origin_roots": self.origin_roots,
+            "left_half_plane_roots": self.left_half_plane_roots,
+            "epsilon_rows": list(self.epsilon_rows),
+            "auxiliary_polynomials": [a.tolist() for a in self.auxiliary_polynomials],
+            "stable": self.is_stable,
+        }
 
 
 def _sign_changes(values: np.ndarray) -> int:
@@ -242,7 +261,9 @@ class JuryTable:
         The array's rows in Kuo's layout: row 1 is ``a_0, a_1, ..., a_n``,
         row 2 its reverse, row 3 ``b_0, ..., b_{n-1}`` with
         ``b_k = a_0 a_k - a_n a_{n-k}``, row 4 its reverse, and so on down to
-        a row of three elements.
+        a row of three elements. A row whose entries would leave the range
+        2^-100 .. 2^100 is multiplied by a power of two (which changes no
+        condition), so the test holds for high degrees too.
     conditions
         The ``n + 1`` conditions: ``F(1) > 0``, ``(-1)^n F(-1) > 0``,
         ``a_n > |a_0|``, then ``|b_0| > |b_{n-1}|``, ``|c_0| > |c_{n-2}|``, ...
@@ -260,6 +281,32 @@ class JuryTable:
     @property
     def failed(self) -> tuple[JuryCondition, ...]:
         return tuple(c for c in self.conditions if not c.holds)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready mapping (rows in Kuo's layout, ascending powers in row 1)."""
+        return {
+            "coefficients": self.coefficients.tolist(),
+            "rows": [row.tolist() for row in self.rows],
+            "conditions": [
+                {"condition": c.description, "lhs": c.lhs, "rhs": c.rhs, "holds": c.holds} for c in self.conditions
+            ],
+            "failed": [c.description for c in self.failed],
+            "stable": self.is_stable,
+        }
+
+
+def _rescaled(row: np.ndarray) -> np.ndarray:
+    """The row times a power of two when its size leaves 2^-100 .. 2^100, else unchanged.
+
+    Each row of Jury's array is quadratic in the one above, so the sizes square
+    from row to row and a polynomial of high degree (a sampled loop with dead
+    time) underflows to zero. A positive factor changes none of the conditions
+    nor the signs below, and a power of two rounds nothing.
+    """
+    largest = float(np.max(np.abs(row))) if row.size else 0.0
+    if largest == 0.0 or 2.0**-100 <= largest <= 2.0**100:
+        return row
+    return np.ldexp(row, -math.frexp(largest)[1])
 
 
 def jury_table(coefficients: ArrayLike, *, rtol: float = 1e-12) -> JuryTable:
@@ -308,6 +355,7 @@ def jury_table(coefficients: ArrayLike, *, rtol: float = 1e-12) -> JuryTable:
     while current.size > 3:
         m = current.size - 1
         nxt = np.array([current[0] * current[k] - current[m] * current[m - k] for k in range(m)])
+        nxt = _rescaled(nxt)
         scale = 2.0 * float(np.max(np.abs(current))) ** 2
         rows.extend([nxt, nxt[::-1].copy()])
         letter = letters[step] if step < len(letters) else f"r{step}"

@@ -10,15 +10,20 @@ The argument is a plant expression, an FOPDT triple or a spec file (an existing 
   state and at the loops' crossover frequencies, RGA number, Niederlinski index, condition number, every
   pairing ranked with the reasons that rule pairings out) and where the spec's pairing ranks. The
   crossover frequencies are those the verifier measures for the spec's stored design (its loops' ``gains``
-  or ``check.result``), plus any ``--frequency``. Registered on :data:`pidsynth.cli.common.app` by
-  :mod:`pidsynth.cli`.
+  or ``check.result``), plus any ``--frequency``;
+* the classical toolbox (``--routh``, ``--jury``, ``--root-locus``, ``--w-plane``): the argument is then
+  also a characteristic polynomial or an open loop in s or z, possibly with a symbolic gain ``K``
+  (:mod:`pidsynth.analysis.polyexpr`), or a coefficient list; see :func:`analyze`.
+
+Registered on :data:`pidsynth.cli.common.app` by :mod:`pidsynth.cli`.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -28,13 +33,27 @@ from rich.console import Console
 from rich.table import Table
 
 from pidsynth.analysis.interaction import InteractionAnalysis, PairingAssessment, interaction_analysis
+from pidsynth.analysis.locusreport import PLOT_FORMATS, plot_locus
 from pidsynth.analysis.loops import LoopAnalysis, analyze_loop
+from pidsynth.analysis.polyexpr import ParsedExpression, parse_expression
+from pidsynth.analysis.toolbox import (
+    TextLine,
+    ToolboxSection,
+    ToolboxTarget,
+    factors_section,
+    jury_section,
+    locus_equation,
+    locus_section,
+    routh_section,
+    w_plane_section,
+)
 from pidsynth.cli.common import echo_json, format_time, format_value, handle_errors, plain_console
 from pidsynth.controller.gains import PIDGains
 from pidsynth.controller.parse import parse_controller
 from pidsynth.errors import ExpressionError, NotApplicableError
 from pidsynth.pipeline import problem_from_spec
 from pidsynth.plant.expression import parse_plant
+from pidsynth.plant.lti import Plant
 from pidsynth.reports.interaction import complete_pairing, loop_crossovers, pairing_rank
 from pidsynth.spec import ResolvedSpec, load_spec, resolve
 from pidsynth.testing import has_stored_design, stored_design
@@ -107,7 +126,8 @@ def analyze(
     target: Annotated[
         str,
         typer.Argument(
-            help="A plant expression, an FOPDT triple 'fopdt:K=2,T=1,L=0.2', or a spec file (.yaml).",
+            help="A plant expression, an FOPDT triple 'fopdt:K=2,T=1,L=0.2', or a spec file (.yaml); with the "
+            "classical tests also a polynomial or open loop in s or z with a gain K, or '[a_n, ..., a_0]'.",
             show_default=False,
             metavar="PLANT|SPEC",
         ),
@@ -139,13 +159,54 @@ def analyze(
         list[str] | None,
         typer.Option(
             "--frequency",
-            help="MIMO spec: also compute the RGA at this frequency (rad/s, or e.g. '0.1 Hz'); repeatable.",
+            help="MIMO spec: also compute the RGA at this frequency (rad/s, or e.g. '0.1 Hz'); with --w-plane: "
+            "a frequency of the Bode data. Repeatable.",
             show_default=False,
+        ),
+    ] = None,
+    routh: Annotated[
+        bool,
+        typer.Option(
+            "--routh",
+            help="Routh array of the continuous characteristic polynomial; with K in it, the stable range of K.",
+        ),
+    ] = False,
+    jury: Annotated[
+        bool,
+        typer.Option(
+            "--jury",
+            help="Jury's test of the discrete characteristic polynomial (in z, or of the loop sampled at "
+            "--sample-time); with K in it, the stable range of K.",
+        ),
+    ] = False,
+    root_locus: Annotated[
+        bool,
+        typer.Option(
+            "--root-locus",
+            help="Root locus of 1 + K·L = 0 (z-plane with a z-expression or --sample-time): breakaway points, "
+            "asymptotes, the gains at the stability boundary.",
+        ),
+    ] = False,
+    w_plane_option: Annotated[
+        bool,
+        typer.Option(
+            "--w-plane",
+            help="The w-transform of the plant sampled (ZOH) at --sample-time, w = (2/T)(z-1)/(z+1), "
+            "and its Bode data (at each --frequency, or a default table).",
+        ),
+    ] = False,
+    plot: Annotated[
+        Path | None,
+        typer.Option(
+            "--plot",
+            help="With --root-locus: draw the locus to this file (.svg or .png).",
+            show_default=False,
+            metavar="FILE",
         ),
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of tables.")] = False,
 ) -> None:
-    """Loop analysis of L = C·P, or the interaction analysis of a spec's MIMO plant.
+    """Loop analysis of L = C·P, the interaction analysis of a spec's MIMO plant, or the classical tests.
 
     For a plant expression or a single-loop spec: margins, sensitivity peaks,
     closed-loop poles and step metrics of L = C·P. Without a sample time a
@@ -159,9 +220,30 @@ def analyze(
     and each --frequency), the condition number, every pairing ranked with
     its RGA number and Niederlinski index and the reasons that rule it out,
     and where the spec's pairing ranks.
+
+    The classical tests (--routh, --jury, --root-locus, --w-plane, any
+    combination) also take a characteristic polynomial such as
+    's^3 + 3*s^2 + 2*s + K' or 'z^3 + 0.8z^2 + 0.17z + 0.01', an open loop
+    L with 1 + L = 0 such as 'K*(z+1)/(z-1)^2' or '1/(s*(s+1)*(s+2))'
+    (times --controller), or coefficients '[1, 0.8, 0.17, 0.01]', highest
+    power first. K is a symbolic gain: the Routh and Jury tests then give
+    the exact range of K that keeps the loop stable. A plant in s with
+    --sample-time is sampled by ZOH (dead time exact) for --jury,
+    --root-locus and --w-plane. With a spec, --routh factors the plant's
+    open-loop characteristic polynomial det(sI - A).
     """
     if method is not None and method not in METHODS:
         raise NotApplicableError(f"--method: expected {', '.join(METHODS[:-1])} or {METHODS[-1]}, found {method!r}")
+    if plot is not None and not root_locus:
+        raise NotApplicableError("--plot: draws the root locus; add --root-locus")
+    if routh or jury or root_locus or w_plane_option:
+        options = _ClassicalOptions(
+            routh, jury, root_locus, w_plane_option, plot, [_parse_frequency(text) for text in frequency or ()]
+        )
+        _classical(
+            target, _parse_gains(controller), _parse_time(sample_time, "--sample-time"), method, options, as_json
+        )
+        return
     frequencies = [AnalysisFrequency(_parse_frequency(text), f"--frequency {text}") for text in frequency or ()]
     gains = _parse_gains(controller)
     dt = _parse_time(sample_time, "--sample-time")
@@ -434,3 +516,100 @@ def _print_pairings(console: Console, analysis: InteractionAnalysis, at_frequenc
     for k, a in shown:
         if not a.viable:
             console.print(f"{k}. {a.describe(*names)} is ruled out: {'; '.join(a.reasons)}")
+
+
+# ------------------------------------------------------------------------------ the classical toolbox
+_TRIPLE = re.compile(r"\s*(fopdt|sopdt)\s*:", re.IGNORECASE)
+
+
+@dataclass(frozen=True)
+class _ClassicalOptions:
+    routh: bool
+    jury: bool
+    root_locus: bool
+    w_plane: bool
+    plot: Path | None
+    frequencies: list[float]
+
+
+def _option(option: str, call: Callable[[], Any]) -> Any:
+    """``call()`` with a bad-input error prefixed by the option it belongs to."""
+    try:
+        return call()
+    except NotApplicableError as exc:
+        raise NotApplicableError(f"{option}: {exc}") from None
+
+
+def _classical(
+    target: str, gains: PIDGains | None, dt: float | None, method: str | None, options: _ClassicalOptions, as_json: bool
+) -> None:
+    if options.frequencies and not options.w_plane:
+        raise NotApplicableError("--frequency: with the classical tests it sets the --w-plane frequencies")
+    if options.plot is not None:
+        # before any computation: a wrong file name should not cost the analysis
+        if options.plot.suffix.lower() not in PLOT_FORMATS:
+            raise NotApplicableError(f"--plot: write the plot as .svg or .png, found {str(options.plot)!r}")
+        if not options.plot.parent.is_dir():
+            raise NotApplicableError(f"--plot: the directory of {str(options.plot)!r} does not exist")
+    sections: list[ToolboxSection] = []
+    data: dict[str, Any] = {"target": target}
+    subject: ParsedExpression | Plant
+    if _is_spec(target):
+        path = Path(target)
+        resolved = resolve(load_spec(path))
+        plant = resolved.manipulated_plant
+        data["spec"] = str(path)
+        if options.routh:
+            sections.append(factors_section(plant, str(path)))
+        if not (options.jury or options.root_locus or options.w_plane):
+            _emit(data, sections, as_json)
+            return
+        if not plant.is_siso:
+            raise NotApplicableError(
+                f"--jury, --root-locus and --w-plane apply to a single loop; {path} has a "
+                f"{plant.noutputs} x {plant.ninputs} plant (--routh factors its open-loop poles)"
+            )
+        if gains is None and has_stored_design(resolved.spec):
+            gains = stored_design(resolved.spec)[0][0]
+        dt = dt if dt is not None else resolved.sample_time
+        method = method or resolved.spec.controller.method
+        subject = plant
+        options = replace(options, routh=False)  # done above, on the plant itself
+    elif _TRIPLE.match(target):
+        subject = parse_plant(target)
+    else:
+        subject = parse_expression(target)
+    loops = ToolboxTarget(subject, gains, dt, method or "tustin")
+    if options.routh:
+        sections.append(_option("--routh", lambda: routh_section(loops)))
+    if options.jury:
+        sections.append(_option("--jury", lambda: jury_section(loops)))
+    if options.root_locus:
+        section, report = _option("--root-locus", lambda: locus_section(loops))
+        if options.plot is not None:
+            written = plot_locus(report, options.plot, title=f"root locus of {locus_equation(report)}")
+            section = replace(
+                section,
+                data={**section.data, "plot": str(written)},
+                blocks=(*section.blocks, TextLine(f"plot: {written}")),
+            )
+        sections.append(section)
+    if options.w_plane:
+        sections.append(_option("--w-plane", lambda: w_plane_section(loops, options.frequencies)))
+    _emit(data, sections, as_json)
+
+
+def _emit(data: dict[str, Any], sections: list[ToolboxSection], as_json: bool) -> None:
+    if as_json:
+        echo_json({**data, **{section.key: section.data for section in sections}})
+        return
+    console = plain_console()
+    for section in sections:
+        for block in section.blocks:
+            if isinstance(block, TextLine):
+                console.print(block.text, style="red" if block.alarm else None)
+                continue
+            table = Table(*block.header, title=block.title or None)
+            for row in block.rows:
+                table.add_row(*row)
+            console.print(table)
