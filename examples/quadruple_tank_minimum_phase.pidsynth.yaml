@@ -24,7 +24,9 @@
 #   {kp: 3.0, ki: 0.1} and {kp: 2.7, ki: 0.0675}.
 # A step of 1 V on a level signal is 2 cm of level; peak_control keeps the
 # pump voltages within 3 V of the operating point, so inside [0, 6] V. The
-# optimum meets every requirement with a total IAE of about 27 V s.
+# optimum meets every requirement on the linearization and on the nonlinear
+# equations (pidsynth simulates them again with the deployed recurrence), with
+# a total IAE of about 27 V s.
 schema: 1
 name: quadruple-tank-minimum-phase
 
@@ -83,6 +85,10 @@ requirements:
   - {type: ms, limit: 1.6}
   - {type: mimo_ms, limit: 2.0}
   - {type: overshoot, limit: 10 %}
+  # Without it the optimum overshoots level 2 by 9.8 % on the linearization and by 10.2 % on the
+  # equations (the nonlinear verification fails it): a damped complementary sensitivity keeps both
+  # within 10 %.
+  - {type: mt, limit: 1.05}
   - {type: peak_control, limit: 3, inputs: [v1, v2]}
 
 objective:

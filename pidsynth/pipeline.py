@@ -1,14 +1,21 @@
 """From a spec file to verified results on disk.
 
 ``spec.yaml -> Spec -> ResolvedSpec -> Problem -> synthesize -> SynthesisResult -> files``
+
+A plant of kind ``model`` is verified twice: on the linearization the design
+is synthesized for, and on the nonlinear equations with the deployed
+recurrence in the loop (:mod:`pidsynth.verification.nonlinear`); the status
+is ``met`` only when both hold (:func:`with_nonlinear`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from pidsynth.constraints.base import Requirement
+from pidsynth.constraints.base import Evaluation, Requirement
 from pidsynth.constraints.registry import REQUIREMENT_TYPES
 from pidsynth.controller.discretize import Method
 from pidsynth.controller.gains import PIDGains, Structure
@@ -25,11 +32,13 @@ from pidsynth.problem import (
     VerificationOptions,
 )
 from pidsynth.spec import ResolvedSpec, Spec, resolve, spec_error
-from pidsynth.spec.model import model_description
+from pidsynth.spec.model import model_description, model_operating_point
 from pidsynth.spec.robust import build_model_set
 from pidsynth.synthesis.convex.problem import synthesize_convex
-from pidsynth.synthesis.result import Progress, SynthesisResult
+from pidsynth.synthesis.result import Progress, SynthesisResult, SynthesisStatus
 from pidsynth.synthesis.synthesize import synthesize
+from pidsynth.verification.nonlinear import NonlinearReport, verify_nonlinear
+from pidsynth.verification.verdict import Verdict
 
 
 def _default_horizon(resolved: ResolvedSpec) -> float:
@@ -232,12 +241,73 @@ def run_spec(spec: Spec, *, progress: Progress | None = None, time_limit: float 
         )
     if problem.solver.method == "convex":
         try:
-            return synthesize_convex(problem, progress=progress)
+            result = synthesize_convex(problem, progress=progress)
         except NotApplicableError as exc:
             raise SpecError(f"solver.method convex: {exc}", file=spec.source, field="solver.method") from exc
-    return synthesize(problem, progress=progress, time_limit=time_limit)
+    else:
+        result = synthesize(problem, progress=progress, time_limit=time_limit)
+    report = nonlinear_check(spec, result.problem, result.gains, result.verdict, result.evaluation)
+    if report is not None and progress is not None:
+        on_model = "met" if report.met else "NOT met"
+        left = f"; outside the linear range: {', '.join(report.left_linear_range)}" if report.left_linear_range else ""
+        progress(
+            f"nonlinear model: {on_model} ({len(report.scenarios)} scenarios simulated in {report.time_s:.2f} s{left})"
+        )
+    return with_nonlinear(result, report)
+
+
+def nonlinear_check(
+    spec: Spec,
+    problem: Problem,
+    gains: Sequence[PIDGains],
+    verdict: Verdict,
+    evaluation: Evaluation | None = None,
+) -> NonlinearReport | None:
+    """The design verified on the nonlinear equations of a ``model`` plant (None for the other plant kinds).
+
+    Parameters
+    ----------
+    spec
+        The spec; its ``plant.model`` section gives the equations and the operating point.
+    problem
+        The problem from :func:`problem_from_spec` (its plant is the linearization).
+    gains
+        The design to check.
+    verdict
+        Its linear verdict: each time-domain row is measured again.
+    evaluation
+        Its linear evaluation (the linear prediction); None: simulated again.
+
+    Returns
+    -------
+    NonlinearReport or None
+        The rows, the scenarios that left the linear range and the simulation time.
+    """
+    found = model_operating_point(spec)
+    if found is None:
+        return None
+    model, point = found
+    return verify_nonlinear(problem, model, point, list(gains), verdict, evaluation)
+
+
+def with_nonlinear(result: SynthesisResult, report: NonlinearReport | None) -> SynthesisResult:
+    """``result`` with its nonlinear report; a ``met`` status becomes ``not_met`` when the nonlinear model fails.
+
+    The other statuses (``not_met``, ``solver_failed``, ``time_limit``) stand
+    as they are: the linear verdict already decided them.
+    """
+    if report is None:
+        return result
+    status = result.status
+    if status is SynthesisStatus.MET and not report.met:
+        status = SynthesisStatus.NOT_MET
+    return replace(result, status=status, nonlinear=report)
 
 
 def exit_code(result: SynthesisResult) -> int:
-    """The exit code of a run: 0 met, 1 not met, 3 solver failure."""
+    """The exit code of a run: 0 met, 1 not met, 3 solver failure.
+
+    ``met`` is the status: every hard requirement holds on the linearization
+    and, for a ``model`` plant, on the nonlinear model too.
+    """
     return {"met": 0, "not_met": 1}.get(result.status, 3)

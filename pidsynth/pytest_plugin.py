@@ -24,6 +24,12 @@ and reports the worst one, e.g. ``x: overshoot 7.2 % > limit 5 % (scenario
 step-x) on model heavy-soft-weak``. (The Monte Carlo check is part of
 ``pidsynth run``'s result, not of the items.)
 
+A spec whose plant is a ``model`` checks each time-domain item twice, on the
+linearization and on the nonlinear equations with the deployed recurrence in
+the loop; the item passes only when both hold, and a nonlinear failure reads
+``level2: overshoot 10.2 % > limit 10 % (scenario step-y2) on the nonlinear
+model``. Frequency-domain items are checked on the linearization only.
+
 Every item carries the marker ``pidsynth``. The fixture ``pidsynth_result``
 gives hand-written tests the same per-session cache.
 """
@@ -49,6 +55,7 @@ from pidsynth.testing import (
     describe_finding,
     finding_of,
     has_stored_design,
+    nonlinear_finding,
     stored_design,
     worst_model,
 )
@@ -261,14 +268,21 @@ class RequirementItem(pytest.Item):
                 f"{self.index}; the spec changed during the session?"
             )
         finding = finding_of(results[self.index], self.label, outcome.problem, worst_model(outcome, self.index))
-        text = describe_finding(finding)
-        if not finding.met and finding.hard:
-            raise RequirementFailed(text)
-        if not finding.met:
-            pytest.xfail(f"soft requirement not met: {text}")
+        checked = [finding]
+        nonlinear = nonlinear_finding(outcome, self.index, self.label)
+        if nonlinear is not None:
+            checked.append(nonlinear)
+        failed = [describe_finding(f) for f in checked if not f.met]
+        if failed and finding.hard:
+            raise RequirementFailed("\n".join(failed))
+        if failed:
+            pytest.xfail(f"soft requirement not met: {'; '.join(failed)}")
         unit = f" {finding.unit}" if finding.unit else ""
-        self.user_properties.append(("pidsynth_margin", f"margin {finding.margin:.4g}{unit}"))
-        self.user_properties.append(("pidsynth", text))
+        margin = f"margin {finding.margin:.4g}{unit}"
+        if nonlinear is not None:
+            margin += f", nonlinear {nonlinear.margin:.4g}{unit}"
+        self.user_properties.append(("pidsynth_margin", margin))
+        self.user_properties.append(("pidsynth", "; ".join(describe_finding(f) for f in checked)))
 
     def repr_failure(
         self, excinfo: pytest.ExceptionInfo[BaseException], style: TracebackStyle | None = None

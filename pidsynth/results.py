@@ -2,7 +2,9 @@
 
 JSON has no infinity: ``inf`` is written as the string ``"inf"`` (``"-inf"``),
 NaN as ``null``, as everywhere in pidsynth's JSON output. Timings live under
-``solver`` and ``timings`` only, so two runs of one spec differ nowhere else.
+``solver`` and ``timings`` only (and, for a ``model`` plant, in the
+``simulation_time_s`` fields of ``nonlinear``), so two runs of one spec differ
+nowhere else.
 
 Robust (multi-model) synthesis adds one key, ``robust`` (absent otherwise;
 schema 1 is unchanged for single-model results): ``objective`` (``worst`` or
@@ -14,6 +16,19 @@ and ``monte_carlo`` (``null`` or ``count``, ``seed``, ``met``, ``fraction_met``,
 ``failed_models`` and ``worst``: per requirement instance ``name``, ``loop``,
 ``scenario``, ``limit``, ``measured``, ``margin``, ``met``, ``hard``, ``model``,
 ``unit``, ``limit_display``, ``measured_display``).
+
+Nonlinear verification (a plant of kind ``model``): every requirement row
+has a key ``nonlinear``, ``{"measured", "measured_display", "met", "margin",
+"detail"}`` where the row was measured again on the nonlinear equations and
+``null`` where it is not (a frequency-domain or pole row, a baseline, a plant
+without equations). The top-level ``nonlinear`` is ``null`` for the other
+plant kinds, else ``met``, ``threshold``, ``left_linear_range`` (scenario
+names), ``simulation_time_s``, ``operating_point`` (``states``, ``inputs``,
+``outputs``: name -> value), ``loops`` (the deployed limits in deviation
+variables: ``name``, ``input``, ``u_min``, ``u_max``, ``rate_limit``,
+``anti_windup``) and ``scenarios`` (``name``, ``left_linear_range``,
+``deviation``, ``limited``, ``out_of_range``, ``failure``, ``note``,
+``simulation_time_s``).
 """
 
 from __future__ import annotations
@@ -31,6 +46,7 @@ from pidsynth.constraints.base import RequirementResult
 from pidsynth.controller.gains import PIDGains
 from pidsynth.plant.lti import Plant
 from pidsynth.synthesis.result import SynthesisResult
+from pidsynth.verification.nonlinear import NonlinearReport, NonlinearRow
 from pidsynth.verification.verdict import Verdict
 
 SCHEMA = 1
@@ -88,7 +104,20 @@ def worse_than_baseline(result: SynthesisResult) -> str | None:
     )
 
 
-def _requirement_row(r: RequirementResult) -> dict[str, Any]:
+def _nonlinear_cell(row: NonlinearRow | None) -> dict[str, Any] | None:
+    """A requirement row's value on the nonlinear model, or None where it is not measured there."""
+    if row is None or not row.applicable:
+        return None
+    return {
+        "measured": row.measured,
+        "measured_display": row.requirement.to_display(row.measured),
+        "met": row.met,
+        "margin": row.margin,
+        "detail": row.detail,
+    }
+
+
+def _requirement_row(r: RequirementResult, nonlinear: NonlinearRow | None = None) -> dict[str, Any]:
     req = r.requirement
     return {
         "name": r.name,
@@ -105,6 +134,7 @@ def _requirement_row(r: RequirementResult) -> dict[str, Any]:
         "measured_display": req.to_display(r.measured),
         "claimed_display": req.to_display(r.claimed),
         "detail": r.detail,
+        "nonlinear": _nonlinear_cell(nonlinear),
     }
 
 
@@ -171,6 +201,56 @@ def _robust(result: SynthesisResult) -> dict[str, Any] | None:
     }
 
 
+def _nonlinear(report: NonlinearReport | None, result: SynthesisResult) -> dict[str, Any] | None:
+    """The top-level ``nonlinear`` summary (None without a nonlinear model)."""
+    if report is None:
+        return None
+    plant, point = result.problem.plant, report.operating_point
+    # the model's names are the linearization's (checked when the report was made)
+    return {
+        "met": report.met,
+        "threshold": report.threshold,
+        "left_linear_range": list(report.left_linear_range),
+        "simulation_time_s": report.time_s,
+        "operating_point": {
+            "states": dict(zip(report.model.state_names, point.states)),
+            "inputs": dict(zip(plant.input_names, point.inputs)),
+            "outputs": dict(zip(plant.output_names, point.outputs)),
+        },
+        "loops": [
+            {
+                "name": lp.name,
+                "input": loop.input_name,
+                "u_min": loop.u_min,
+                "u_max": loop.u_max,
+                "rate_limit": loop.rate_limit,
+                "anti_windup": loop.anti_windup.value,
+            }
+            for lp, loop in zip(result.problem.loops, report.loops)
+        ],
+        "scenarios": [
+            {
+                "name": s.name,
+                "left_linear_range": s.left_linear_range,
+                "deviation": s.deviation,
+                "limited": list(s.limited),
+                "out_of_range": list(s.out_of_range),
+                "failure": s.failure,
+                "note": s.note,
+                "simulation_time_s": s.time_s,
+            }
+            for s in report.scenarios
+        ],
+    }
+
+
+def _nonlinear_rows(result: SynthesisResult) -> list[NonlinearRow | None]:
+    """Per row of the verdict, its nonlinear row (None without a nonlinear report)."""
+    report = result.nonlinear
+    rows = list(report.rows) if report is not None else []
+    return [rows[k] if k < len(rows) else None for k in range(len(result.verdict.requirements))]
+
+
 def result_dict(result: SynthesisResult, *, exports: dict[str, Any] | None = None) -> dict[str, Any]:
     """The JSON-ready contents of ``result.json`` (schema 1; extended, never renamed).
 
@@ -215,7 +295,8 @@ def result_dict(result: SynthesisResult, *, exports: dict[str, Any] | None = Non
         "loops": loops,
         "discrete": discrete,
         "objective": {"type": p.objective.kind.value, "verified": result.verdict.objective},
-        "requirements": [_requirement_row(r) for r in result.verdict.requirements],
+        "requirements": [_requirement_row(r, n) for r, n in zip(result.verdict.requirements, _nonlinear_rows(result))],
+        "nonlinear": _nonlinear(result.nonlinear, result),
         "discrepancies": list(result.discrepancies),
         "warnings": [w for w in (worse_than_baseline(result),) if w],
         "solver": {
@@ -280,6 +361,8 @@ def summary_text(result: SynthesisResult, *, exports: dict[str, Any] | None = No
     """A plain-text summary: verdict, gains, requirements, baselines, solver (and code exports, if given)."""
     p = result.problem
     verdict_text = "every requirement verified as met" if result.met else "NOT all requirements met"
+    if result.nonlinear is not None and result.met:
+        verdict_text += ", on the linearization and on the nonlinear model"
     lines = [
         f"pidsynth result: {p.name}",
         f"status: {result.status} ({verdict_text})",
@@ -291,15 +374,19 @@ def summary_text(result: SynthesisResult, *, exports: dict[str, Any] | None = No
             f"  {lp.name:8s} {lp.structure.value:4s} kp={_fmt(g.kp, 6)} ki={_fmt(g.ki, 6)}"
             f" kd={_fmt(g.kd, 6)} tf={_fmt(g.tf, 6)} s"
         )
-    lines += ["", "requirements (verified | solver's claim):"]
-    for r in result.verdict.requirements:
+    nonlinear = result.nonlinear
+    column = " | nonlinear model" if nonlinear is not None else ""
+    lines += ["", f"requirements (verified | solver's claim{column}):"]
+    for r, n in zip(result.verdict.requirements, _nonlinear_rows(result)):
         req = r.requirement
         where = f"{r.loop or 'all'}" + (f" / {r.scenario}" if r.scenario else "")
         mark = "PASS" if r.met else "FAIL"
         lines.append(
             f"  [{mark}] {r.name:20s} {where:24s} {_fmt(req.to_display(r.measured))} {req.unit:4s} "
             f"{req.describe_limit():28s} | claim {_fmt(req.to_display(r.claimed))}"
+            + (_nonlinear_column(n) if nonlinear is not None else "")
         )
+    lines += _nonlinear_lines(nonlinear)
     if result.discrepancies:
         lines += ["", "claimed vs verified discrepancies:", *[f"  {d}" for d in result.discrepancies]]
     if result.solver.conflicting:
@@ -325,6 +412,29 @@ def summary_text(result: SynthesisResult, *, exports: dict[str, Any] | None = No
             else f"code exports: none ({exports['skipped']})"
         )
     return "\n".join(lines) + "\n"
+
+
+def _nonlinear_column(row: NonlinearRow | None) -> str:
+    """`` | nonlinear 10.23 FAIL`` (or ``linear only``) for one requirement row."""
+    if row is None or not row.applicable:
+        return " | nonlinear: linear only"
+    mark = "PASS" if row.met else "FAIL"
+    return f" | nonlinear {_fmt(row.requirement.to_display(row.measured))} {mark}"
+
+
+def _nonlinear_lines(report: NonlinearReport | None) -> list[str]:
+    if report is None:
+        return []
+    verdict = "every time-domain requirement met" if report.met else "NOT every time-domain requirement met"
+    lines = [
+        "",
+        f"nonlinear model ({len(report.scenarios)} scenarios with the deployed recurrence, "
+        f"{report.time_s:.3f} s): {verdict}",
+    ]
+    for s in report.scenarios:
+        state = s.note if s.left_linear_range else "within the linear range"
+        lines.append(f"  {s.name}: {state} (largest deviation from the linear prediction {100 * s.deviation:.3g} %)")
+    return lines
 
 
 def _robust_lines(result: SynthesisResult) -> list[str]:

@@ -11,6 +11,12 @@ Two entry points:
       x: overshoot 7.2 % > limit 5 % (scenario step-x)
 
 The pytest plugin (:mod:`pidsynth.pytest_plugin`) builds on both.
+
+A spec whose plant is a ``model`` is checked on the linearization and again
+on the nonlinear equations with the deployed recurrence in the loop
+(:mod:`pidsynth.verification.nonlinear`): a stored controller meets its spec
+only when every hard requirement holds on both, and a failure on the
+nonlinear model reads ``... (scenario step-y2) on the nonlinear model``.
 """
 
 from __future__ import annotations
@@ -18,7 +24,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -26,10 +32,11 @@ from pidsynth.constraints.base import RequirementResult
 from pidsynth.constraints.registry import REQUIREMENT_TYPES
 from pidsynth.controller.gains import PIDGains
 from pidsynth.errors import SpecError
-from pidsynth.pipeline import problem_from_spec
+from pidsynth.pipeline import nonlinear_check, problem_from_spec
 from pidsynth.problem import LoopConfig, Problem
 from pidsynth.spec import ResolvedLoop, Spec, load_spec, resolve, spec_error
 from pidsynth.synthesis.result import SynthesisResult
+from pidsynth.verification.nonlinear import NonlinearReport, NonlinearRow
 from pidsynth.verification.robust import verify_gains, verify_models
 from pidsynth.verification.verdict import Verdict
 
@@ -42,6 +49,7 @@ __all__ = [
     "describe_finding",
     "findings",
     "has_stored_design",
+    "nonlinear_finding",
     "stored_design",
 ]
 
@@ -65,6 +73,9 @@ class CheckResult:
     worst_models
         Robust specs: per verdict row, the label of the plant model whose
         result it is (each row is the requirement on its worst model); empty otherwise.
+    nonlinear
+        A ``model`` plant: the controller verified on the nonlinear equations
+        (one row per verdict row); None for the other plant kinds.
     """
 
     name: str
@@ -73,11 +84,12 @@ class CheckResult:
     verdict: Verdict
     source: str
     worst_models: tuple[str, ...] = ()
+    nonlinear: NonlinearReport | None = None
 
     @property
     def met(self) -> bool:
-        """Every hard requirement verified as met."""
-        return bool(self.verdict.met)
+        """Every hard requirement verified as met, on the nonlinear model too when there is one."""
+        return bool(self.verdict.met) and (self.nonlinear is None or self.nonlinear.met)
 
 
 @dataclass(frozen=True)
@@ -101,6 +113,8 @@ class Finding:
         Signed distance to the limit in display units (>= 0 met).
     model
         Robust specs: the plant model the value belongs to (the requirement's worst); else None.
+    nonlinear
+        True when the value was measured on the nonlinear equations of a ``model`` plant.
     """
 
     name: str
@@ -114,6 +128,7 @@ class Finding:
     hard: bool
     margin: float
     model: str | None = None
+    nonlinear: bool = False
 
 
 #: A spec as the checks take it: validated, or the path of its file.
@@ -236,16 +251,19 @@ def check_design(spec: SpecSource) -> CheckResult:
     """Re-verify the stored controller of ``spec`` (a :class:`~pidsynth.spec.Spec` or a path).
 
     Nothing is optimized: the gains are verified on the spec's current plant
-    by the same independent verifier that ``pidsynth run`` reports.
+    by the same independent verifier that ``pidsynth run`` reports, and for a
+    ``model`` plant on its nonlinear equations too.
     """
     spec = _load(spec)
     gains, source = stored_design(spec)
     problem = problem_from_spec(spec)
     if problem.robust is not None:
         checked = verify_models(problem, list(gains))
-        return CheckResult(problem.name, problem, gains, checked.verdict, source, checked.worst_models)
-    verdict, _ = verify_gains(problem, list(gains))
-    return CheckResult(problem.name, problem, gains, verdict, source)
+        nonlinear = nonlinear_check(spec, problem, gains, checked.verdict, checked.evaluation)
+        return CheckResult(problem.name, problem, gains, checked.verdict, source, checked.worst_models, nonlinear)
+    verdict, evaluation = verify_gains(problem, list(gains))
+    nonlinear = nonlinear_check(spec, problem, gains, verdict, evaluation)
+    return CheckResult(problem.name, problem, gains, verdict, source, nonlinear=nonlinear)
 
 
 def worst_model(outcome: CheckResult | SynthesisResult, index: int) -> str | None:
@@ -258,7 +276,11 @@ def worst_model(outcome: CheckResult | SynthesisResult, index: int) -> str | Non
 
 
 def check(spec: SpecSource) -> Verdict:
-    """The verified :class:`~pidsynth.synthesis.synthesize.Verdict` of the spec's stored controller."""
+    """The verified :class:`~pidsynth.synthesis.synthesize.Verdict` of the spec's stored controller.
+
+    The linear verdict only; :func:`check_design` also gives the nonlinear
+    model's rows of a ``model`` plant (:attr:`CheckResult.nonlinear`).
+    """
     return check_design(spec).verdict
 
 
@@ -296,6 +318,48 @@ def finding_of(
     )
 
 
+def nonlinear_finding(outcome: CheckResult | SynthesisResult, index: int, name: str | None = None) -> Finding | None:
+    """Row ``index`` of the verdict as measured on the nonlinear model (None: no model, or a frequency-domain row)."""
+    report = outcome.nonlinear
+    if report is None or not 0 <= index < len(report.rows):
+        return None
+    return _nonlinear_finding_of(report.rows[index], name, outcome.problem)
+
+
+def _nonlinear_finding_of(row: NonlinearRow, name: str | None, problem: Problem) -> Finding | None:
+    if not row.applicable or row.measured is None:
+        return None
+    req = row.requirement
+    measured = _nan_if_none(req.to_display(row.measured))
+    limit = _nan_if_none(req.to_display(req.limit))
+    unit = req.unit
+    if req.kind == "peak_control":
+        for lp in problem.loops:
+            if lp.name == row.loop:
+                unit = problem.plant.input_units[lp.input] or ""
+    margin = (limit - measured) if req.upper else (measured - limit)
+    return Finding(
+        name or row.name,
+        row.loop,
+        row.scenario,
+        measured,
+        limit,
+        unit,
+        bool(req.upper),
+        bool(row.met),
+        bool(row.hard),
+        margin,
+        nonlinear=True,
+    )
+
+
+def _nonlinear_findings(report: NonlinearReport | None, problem: Problem) -> tuple[Finding, ...]:
+    if report is None:
+        return ()
+    found = (_nonlinear_finding_of(row, None, problem) for row in report.rows)
+    return tuple(f for f in found if f is not None)
+
+
 def _finding_from_row(row: Mapping[str, Any]) -> Finding:
     def number(value: Any) -> float:
         if value is None:
@@ -323,18 +387,30 @@ def _finding_from_row(row: Mapping[str, Any]) -> Finding:
     )
 
 
+def _nonlinear_from_row(row: Mapping[str, Any]) -> Finding | None:
+    """The nonlinear cell of a result.json requirement row as a finding (None where it has none)."""
+    cell = row.get("nonlinear")
+    if not isinstance(cell, Mapping):
+        return None
+    linear = _finding_from_row(row)
+    measured = math.nan if cell.get("measured_display") is None else float(cell["measured_display"])
+    margin = (linear.limit - measured) if linear.upper else (measured - linear.limit)
+    return replace(linear, measured=measured, met=bool(cell.get("met")), margin=margin, nonlinear=True)
+
+
 def findings(result: ResultSource, spec: SpecSource | None = None) -> tuple[Finding, ...]:
     """Every requirement instance of a result, verified (see :func:`assert_meets` for the inputs)."""
     if spec is not None:
-        verdict, problem = _reverify(result, spec)
-        return tuple(finding_of(r, problem=problem) for r in verdict.requirements)
+        verdict, problem, nonlinear = _reverify(result, spec)
+        linear = tuple(finding_of(r, problem=problem) for r in verdict.requirements)
+        return linear + _nonlinear_findings(nonlinear, problem)
+    if isinstance(result, (str, Path)) and Path(result).suffix in (".yaml", ".yml"):
+        result = check_design(result)
     if isinstance(result, (SynthesisResult, CheckResult)):
-        return tuple(finding_of(r, problem=result.problem) for r in result.verdict.requirements)
+        linear = tuple(finding_of(r, problem=result.problem) for r in result.verdict.requirements)
+        return linear + _nonlinear_findings(result.nonlinear, result.problem)
     if isinstance(result, Verdict):
         return tuple(finding_of(r) for r in result.requirements)
-    if isinstance(result, (str, Path)) and Path(result).suffix in (".yaml", ".yml"):
-        checked = check_design(result)
-        return tuple(finding_of(r, problem=checked.problem) for r in checked.verdict.requirements)
     data = _result_data(result)
     rows = data.get("requirements")
     if not isinstance(rows, list):
@@ -342,7 +418,8 @@ def findings(result: ResultSource, spec: SpecSource | None = None) -> tuple[Find
             "expected a pidsynth result.json with a 'requirements' list; "
             f"found keys {', '.join(map(str, data)) or 'none'}"
         )
-    return tuple(_finding_from_row(row) for row in rows)
+    cells = (_nonlinear_from_row(row) for row in rows)
+    return tuple(_finding_from_row(row) for row in rows) + tuple(f for f in cells if f is not None)
 
 
 def _result_data(result: ResultSource) -> Mapping[str, Any]:
@@ -364,8 +441,8 @@ def _result_data(result: ResultSource) -> Mapping[str, Any]:
     )
 
 
-def _reverify(result: ResultSource, spec: SpecSource) -> tuple[Verdict, Problem]:
-    """The verdict of ``result``'s gains on ``spec``'s plant and requirements, and the problem."""
+def _reverify(result: ResultSource, spec: SpecSource) -> tuple[Verdict, Problem, NonlinearReport | None]:
+    """The verdict of ``result``'s gains on ``spec``'s plant and requirements, the problem and the nonlinear check."""
     spec = _load(spec)
     problem = problem_from_spec(spec)
     if isinstance(result, (SynthesisResult, CheckResult)):
@@ -378,8 +455,8 @@ def _reverify(result: ResultSource, spec: SpecSource) -> tuple[Verdict, Problem]
         rows = _result_data(result).get("loops") or []
         where = str(result) if isinstance(result, (str, Path)) else "the result"
     gains = _gains_from_rows(rows, problem.loops, where)
-    verdict, _ = verify_gains(problem, list(gains))
-    return verdict, problem
+    verdict, evaluation = verify_gains(problem, list(gains))
+    return verdict, problem, nonlinear_check(spec, problem, gains, verdict, evaluation)
 
 
 def _number(value: float) -> str:
@@ -400,6 +477,8 @@ def describe_finding(f: Finding) -> str:
     where = f" (scenario {f.scenario})" if f.scenario else ""
     if f.model is not None:
         where += f" on model {f.model}"
+    if f.nonlinear:
+        where += " on the nonlinear model"
     soft = "" if f.hard else " [soft]"
     return (
         f"{f.loop or 'all loops'}: {f.name} {_number(f.measured)}{unit} {op} limit "
@@ -432,7 +511,12 @@ def assert_meets(result: ResultSource, spec: SpecSource | None = None) -> None:
     if not failed:
         return
     label = _label(result, spec)
-    lines = [f"{len(failed)} of {sum(f.hard for f in table)} hard requirements not met{label}:"]
+    # a requirement that fails on the linearization and on the nonlinear model is one requirement, two lines
+    linear_failed = {(f.name, f.loop, f.scenario) for f in failed if not f.nonlinear}
+    only_nonlinear = {(f.name, f.loop, f.scenario) for f in failed if f.nonlinear} - linear_failed
+    count = sum(not f.nonlinear for f in failed) + len(only_nonlinear)
+    total = sum(f.hard for f in table if not f.nonlinear)
+    lines = [f"{count} of {total} hard requirements not met{label}:"]
     lines += [f"  {describe_finding(f)}" for f in failed]
     soft = [f for f in table if not f.hard and not f.met]
     if soft:

@@ -29,7 +29,7 @@ from pidsynth.export.c import render_c
 from pidsynth.export.loops import loops_from_result
 from pidsynth.export.python import render_python
 from pidsynth.problem import Problem, ScenarioKind
-from pidsynth.reports import plots
+from pidsynth.reports import nonlinear, plots
 from pidsynth.reports.formatting import format_number
 from pidsynth.reports.gain_effects import gain_effects, gain_effects_context
 from pidsynth.reports.headline import headline_context
@@ -178,7 +178,8 @@ def _gain_rows(problem: Problem, designs: list[Design], result: SynthesisResult)
                 ],
                 "objective": format_number(d.objective, 5),
                 "improvement": format_number(improvement, 3) if improvement is not None else "–",
-                "met": all(r.met for r in d.requirements if r.hard),
+                # the optimum also answers for the nonlinear model (the baselines are checked on the linearization)
+                "met": all(r.met for r in d.requirements if r.hard) and (k > 0 or nonlinear.model_met(result)),
                 "stable": d.stable,
                 "source": base.source if base else "synthesis (verified)",
                 "notes": "; ".join(base.notes) if base else "",
@@ -224,8 +225,8 @@ def _limit_of(problem: Problem, cls: type[_R], loop: int, scenario: str | None) 
     return None
 
 
-def _time_figures(problem: Problem, designs: list[Design]) -> list[dict[str, str]]:
-    plant = problem.plant
+def _time_figures(problem: Problem, designs: list[Design], result: SynthesisResult) -> list[dict[str, str]]:
+    plant, report = problem.plant, result.nonlinear
     figures = []
     # an unstable baseline diverges and would only hide the others: its row in the tables says so
     drawn = [(d.trace, d.evaluation) for d in designs if d.evaluation is not None and d.stable]
@@ -233,6 +234,7 @@ def _time_figures(problem: Problem, designs: list[Design]) -> list[dict[str, str
         outputs = []
         for j in range(plant.noutputs):
             series = [Series(trace, ev.responses[sc.name].t, ev.responses[sc.name].y[j]) for trace, ev in drawn]
+            series += nonlinear.output_series(report, sc.name, j)
             band = Band()
             loop = problem.loop_of_output(j)
             if sc.kind is ScenarioKind.REFERENCE and loop is not None and loop == sc.loop:
@@ -250,6 +252,7 @@ def _time_figures(problem: Problem, designs: list[Design]) -> list[dict[str, str
         actuators = []
         for i in problem.manipulated_inputs:
             series = [Series(trace, ev.responses[sc.name].t, ev.responses[sc.name].u[i]) for trace, ev in drawn]
+            series += nonlinear.actuator_series(report, sc.name, i)
             limit = None
             for li, lp in enumerate(problem.loops):
                 if lp.input == i:
@@ -265,7 +268,8 @@ def _time_figures(problem: Problem, designs: list[Design]) -> list[dict[str, str
             else plant.input_names[sc.input_index()]
         )
         title = f"{sc.name}: {kind} of {format_number(sc.size)} on {where}"
-        figures.append({"title": title, "svg": plots.plot_step_responses(title, outputs, actuators)})
+        svg = plots.plot_step_responses(title, outputs, actuators)
+        figures.append({"title": title, "svg": svg, "note": nonlinear.scenario_note(report, sc.name)})
     return figures
 
 
@@ -550,7 +554,10 @@ def report_context(result: SynthesisResult) -> dict[str, Any]:
     if optimum is None:
         raise ValueError("the report needs the evaluation of the optimum, found none")
     omega = np.asarray(optimum.omega)
-    failed = [requirement_row(r) for r in result.verdict.requirements if not r.met]
+    nonlinear_failed = nonlinear.failed_rows(result)
+    failed = [
+        requirement_row(r) for k, r in enumerate(result.verdict.requirements) if not r.met or k in nonlinear_failed
+    ]
     return {
         "title": f"pidsynth report: {problem.name}",
         "name": problem.name,
@@ -564,7 +571,8 @@ def report_context(result: SynthesisResult) -> dict[str, Any]:
         "gain_rows": _gain_rows(problem, designs, result),
         "comparison": _comparison(designs),
         "not_drawn": [f"{d.trace.label}: {d.note}" for d in designs if d.note],
-        "time_figures": _time_figures(problem, designs),
+        "time_figures": _time_figures(problem, designs, result),
+        "nonlinear": nonlinear.nonlinear_context(result),
         "frequency": _frequency(problem, designs, omega),
         "poles": _poles(problem, designs),
         "headline": headline_context(result, optimum),

@@ -16,6 +16,7 @@ from pidsynth.errors import NotApplicableError, did_you_mean
 from pidsynth.plots import figure_svg, step_responses
 from pidsynth.problem import Problem
 from pidsynth.synthesis.starts import StartPoint
+from pidsynth.verification.nonlinear import NonlinearReport
 from pidsynth.verification.robust import RobustReport, verify_gains
 from pidsynth.verification.simulate import design_recurrences
 from pidsynth.verification.verdict import Verdict
@@ -89,6 +90,11 @@ class SynthesisResult:
         Robust synthesis: the requirements on every model and the Monte Carlo
         check (None for a single-model problem); :attr:`verdict` then holds,
         per requirement, the worst model's result.
+    nonlinear
+        A plant of kind ``model``: the design verified again on the nonlinear
+        equations (:class:`~pidsynth.verification.nonlinear.NonlinearReport`),
+        None for the other plant kinds. :attr:`status` is ``met`` only when
+        every hard requirement holds on the linearization and on the nonlinear model.
     """
 
     problem: Problem = field(repr=False)
@@ -100,6 +106,7 @@ class SynthesisResult:
     discrepancies: tuple[str, ...] = ()
     evaluation: Evaluation | None = field(default=None, repr=False)
     robust: RobustReport | None = None
+    nonlinear: NonlinearReport | None = None
 
     @property
     def met(self) -> bool:
@@ -152,7 +159,8 @@ class SynthesisResult:
         :mod:`pidsynth.plots`), not when pidsynth is.
         """
         problem = self.problem
-        met = self.verdict.met and self.verdict.stable
+        nonlinear_met = self.nonlinear is None or self.nonlinear.met
+        met = self.verdict.met and self.verdict.stable and nonlinear_met
         colour = "#1a7f37" if met else "#b42318"
         headline = f'<span style="color: {colour}; font-weight: bold">{"met" if met else "not met"}</span>'
         if self.status.value not in ("met", "not_met"):
@@ -170,6 +178,9 @@ class SynthesisResult:
             models = len(self.robust.models)
             on_all = "met on all" if self.robust.met_on_all else "not met on all"
             parts.append(f"<div>robust: {on_all} {models} models (each requirement: its worst model)</div>")
+        if self.nonlinear is not None:
+            on_model = "met" if nonlinear_met else "not met"
+            parts.append(f"<div>nonlinear model: {on_model} (the time-domain requirements simulated again)</div>")
         failed = self.verdict.failed()
         if failed:
             label = "failing requirements" if any(r.hard for r in failed) else "soft requirements not met"
