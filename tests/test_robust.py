@@ -11,15 +11,17 @@ with :func:`pidsynth.plant.xytheta.xytheta_plant` built directly from
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from pidsynth.errors import SpecError
 from pidsynth.pipeline import problem_from_spec
-from pidsynth.spec import parse_spec
+from pidsynth.spec import load_spec, parse_spec
 
 FOPDT = """plant: {{fopdt: {{K: 1, T: 1 s, L: 0.3 s}}}}
 sample_time: 0.1 s
@@ -304,3 +306,227 @@ def test_combined_verdict_keeps_each_requirements_worst_model():
         assert ms[label] == pytest.approx(_fopdt_ms(K, 1.0, 0.3, 0.5, 0.6), rel=2e-3)
     row = next(r for r in checked.verdict.requirements if r.name == "ms")
     assert row.measured == max(ms.values()) and "worst model K+50%" in row.detail
+
+
+# ---------------------------------------------------------------------- model parameters (plant kind model)
+REPO = Path(__file__).resolve().parents[1]
+TANK = (REPO / "examples" / "quadruple_tank_minimum_phase.pidsynth.yaml").read_text()  # pump voltages given
+TANK_OUTPUTS = (REPO / "examples" / "quadruple_tank_nonminimum_phase.pidsynth.yaml").read_text()  # levels given
+G_CM = 981.0  # cm/s^2, as in both files
+# the minimum-phase file's parameters in cm, s and V
+P_MINUS = {"a1": 0.071, "a2": 0.057, "a3": 0.071, "a4": 0.057, "k1": 3.33, "k2": 3.35, "gamma1": 0.70, "gamma2": 0.60}
+
+
+def _tank(robust: str, text: str = TANK):
+    return parse_spec(text + "\n" + robust, source="tank.yaml")
+
+
+def tank_levels(p: dict[str, float], v: tuple[float, float]) -> np.ndarray:
+    """The equilibrium levels h1..h4 (cm) of the quadruple tank for pump voltages v (V), in closed form."""
+    g = G_CM
+    h3 = ((1 - p["gamma2"]) * p["k2"] * v[1] / p["a3"]) ** 2 / (2 * g)
+    h4 = ((1 - p["gamma1"]) * p["k1"] * v[0] / p["a4"]) ** 2 / (2 * g)
+    h1 = ((p["gamma1"] * p["k1"] * v[0] + p["a3"] * math.sqrt(2 * g * h3)) / p["a1"]) ** 2 / (2 * g)
+    h2 = ((p["gamma2"] * p["k2"] * v[1] + p["a4"] * math.sqrt(2 * g * h4)) / p["a2"]) ** 2 / (2 * g)
+    return np.array([h1, h2, h3, h4])
+
+
+def _trims(spec):
+    """(sample, operating point) of every optimization model besides the nominal, through the robust spec path."""
+    from pidsynth.spec.model import model_operating_point
+    from pidsynth.spec.robust import model_spec, sample_models
+
+    out = []
+    for sample in sample_models(spec)[0]:
+        found = model_operating_point(model_spec(spec, sample))
+        assert found is not None
+        out.append((sample, found[1]))
+    return out
+
+
+def test_model_parameter_corners_are_trimmed_at_the_closed_form_equilibrium():
+    # relative and absolute spreads, with units and (gamma2, dimensionless) without
+    spec = _tank(
+        "robust:\n  variations:\n    a1: 10 %\n    a3: {range: [0.06 cm^2, 0.08 cm^2]}\n    k1: 5 %\n"
+        "    gamma2: {range: [0.55, 0.65]}\n"
+    )
+    trims = _trims(spec)
+    ranges = {"a1": (0.071 * 0.9, 0.071 * 1.1), "a3": (0.06, 0.08), "k1": (3.33 * 0.95, 3.33 * 1.05)}
+    ranges["gamma2"] = (0.55, 0.65)
+    corners = list(itertools.product(*ranges.values()))  # the corners in the order the variations are written
+    assert len(trims) == 16 == len(corners)
+    for (sample, point), corner in zip(trims, corners):
+        values = {**P_MINUS, **dict(zip(ranges, corner))}
+        # the pump voltages of the operating point stay; the levels move to the new equilibrium
+        assert point.inputs == (3.0, 3.0)
+        np.testing.assert_allclose(point.states, tank_levels(values, (3.0, 3.0)), rtol=1e-10, err_msg=sample.label)
+        np.testing.assert_allclose(point.outputs, 0.5 * tank_levels(values, (3.0, 3.0))[:2], rtol=1e-10)
+    assert trims[0][0].label == "a1-10%,a3=0.06cm^2,k1-5%,gamma2=0.55"
+
+
+def test_model_parameter_models_are_linearized_at_their_own_equilibrium():
+    """The DC gain of each model is dy/dv of the closed-form equilibrium at its parameters (central differences)."""
+    problem = problem_from_spec(
+        _tank("robust:\n  variations: {a1: 10 %, k2: {range: [3.0 cm^3/(V*s), 3.6 cm^3/(V*s)]}}")
+    )
+    assert problem.model_labels[1:] == (
+        "a1-10%,k2=3cm^3/(V*s)",
+        "a1-10%,k2=3.6cm^3/(V*s)",
+        "a1+10%,k2=3cm^3/(V*s)",
+        "a1+10%,k2=3.6cm^3/(V*s)",
+    )
+    corners = itertools.product((0.071 * 0.9, 0.071 * 1.1), (3.0, 3.6))
+    for plant, (a1, k2) in zip(problem.models[1:], corners):
+        values = {**P_MINUS, "a1": a1, "k2": k2}
+        step = 1e-4
+        gain = np.zeros((2, 2))
+        for j in range(2):
+            up, down = [3.0, 3.0], [3.0, 3.0]
+            up[j] += step
+            down[j] -= step
+            dh = tank_levels(values, (up[0], up[1])) - tank_levels(values, (down[0], down[1]))
+            gain[:, j] = 0.5 * dh[:2] / (2 * step)  # y = kc h, kc = 0.5 V/cm
+        np.testing.assert_allclose(plant.dc_gain(), gain, rtol=1e-7)
+    # the nominal is the spec's own plant
+    np.testing.assert_allclose(problem.models[0].dc_gain(), problem.plant.dc_gain(), rtol=0)
+
+
+def test_an_operating_point_given_by_outputs_keeps_the_levels_and_moves_the_inputs():
+    """P+ gives the levels h1, h2; the pump voltages solve a linear system in k1 v1 and k2 v2 (closed form)."""
+    trims = _trims(_tank("robust:\n  variations: {k1: 10 %, a4: 5 %}", TANK_OUTPUTS))
+    p = {"a1": 0.071, "a2": 0.057, "a3": 0.071, "a4": 0.057, "k1": 3.14, "k2": 3.29, "gamma1": 0.43, "gamma2": 0.34}
+    h1, h2 = 12.6, 13.0
+    for (sample, point), (k1, a4) in zip(trims, itertools.product((0.9, 1.1), (0.95, 1.05))):
+        values = {**p, "k1": p["k1"] * k1, "a4": p["a4"] * a4}
+        # a1 sqrt(2 g h1) = gamma1 k1 v1 + (1 - gamma2) k2 v2, a2 sqrt(2 g h2) = gamma2 k2 v2 + (1 - gamma1) k1 v1
+        flows = np.linalg.solve(
+            [[values["gamma1"], 1 - values["gamma2"]], [1 - values["gamma1"], values["gamma2"]]],
+            [values["a1"] * math.sqrt(2 * G_CM * h1), values["a2"] * math.sqrt(2 * G_CM * h2)],
+        )
+        v = (flows[0] / values["k1"], flows[1] / values["k2"])
+        np.testing.assert_allclose(point.outputs, (6.3, 6.5), rtol=1e-10, err_msg=sample.label)
+        np.testing.assert_allclose(point.inputs, v, rtol=1e-10, err_msg=sample.label)
+        np.testing.assert_allclose(point.states, tank_levels(values, v), rtol=1e-9, err_msg=sample.label)
+
+
+def test_listed_models_and_monte_carlo_draws_vary_model_parameters():
+    spec = _tank(
+        "robust:\n  models:\n    - {name: fouled, a1: 0.06 cm^2}\n    - {k1: '+5 %', gamma1: 0.72}\n"
+        "    - {A1: 2.9e-3 m^2}\n"
+    )
+    trims = _trims(spec)
+    assert [s.label for s, _ in trims] == ["fouled", "k1+5%,gamma1=0.72", "A1=29cm^2"]
+    np.testing.assert_allclose(trims[0][1].states, tank_levels({**P_MINUS, "a1": 0.06}, (3, 3)), rtol=1e-10)
+    expected = tank_levels({**P_MINUS, "k1": 3.33 * 1.05, "gamma1": 0.72}, (3, 3))
+    np.testing.assert_allclose(trims[1][1].states, expected, rtol=1e-10)
+    np.testing.assert_allclose(trims[2][1].states, tank_levels(P_MINUS, (3, 3)), rtol=1e-10)  # A1: no effect at rest
+    # the copy of the spec writes a value in the unit of the file (SI in m^2 given, cm^2 written)
+    number, unit = model_parameters(spec, trims[2][0])["A1"].split(" ")
+    assert unit == "cm^2" and float(number) == pytest.approx(29.0, rel=1e-15)
+    problem = problem_from_spec(_tank("robust:\n  variations: {a2: 10 %}\n  monte_carlo: {count: 3, seed: 2}"))
+    assert len(problem.robust.monte_carlo) == 3 and problem.robust.monte_carlo_labels == ("mc-1", "mc-2", "mc-3")
+    gains = {round(float(m.dc_gain()[1, 1]), 12) for m in problem.robust.monte_carlo}
+    assert len(gains) == 3  # three different outlet areas, each re-trimmed
+
+
+def model_parameters(spec, sample) -> dict:
+    """The parameters as the copy of the spec writes them."""
+    from pidsynth.spec.robust import model_spec
+
+    return dict(model_spec(spec, sample).plant.model.parameters)
+
+
+def test_the_robust_tank_example_builds_five_models():
+    spec = load_spec(REPO / "examples" / "quadruple_tank_robust.pidsynth.yaml")
+    problem = problem_from_spec(spec)
+    assert problem.model_labels == ("nominal", "a1-10%,k1-10%", "a1-10%,k1+10%", "a1+10%,k1-10%", "a1+10%,k1+10%")
+    assert len(problem.robust.monte_carlo) == 20
+    trims = _trims(spec)
+    for (sample, point), (a1, k1) in zip(trims, itertools.product((0.9, 1.1), (0.9, 1.1))):
+        values = {**P_MINUS, "a1": 0.071 * a1, "k1": 3.33 * k1}
+        np.testing.assert_allclose(point.states, tank_levels(values, (3, 3)), rtol=1e-10, err_msg=sample.label)
+
+
+@pytest.mark.parametrize(
+    ("robust", "message"),
+    [
+        (
+            "robust: {variations: {A11: 10 %}}",
+            r"robust\.variations\.A11: unknown parameter 'A11' of a model plant; did you mean 'A1'\?",
+        ),
+        (
+            "robust: {variations: {A1: {range: [25, 31]}}}",
+            r"robust\.variations\.A1\.range\[0\]: 'A1' is in cm\^2: give the value with a unit, e\.g\. '25 cm\^2'",
+        ),
+        (
+            "robust: {variations: {A1: {range: [25 cm^2, 31]}}}",
+            r"robust\.variations\.A1\.range\[1\]: 'A1' is in cm\^2: give the value with a unit",
+        ),
+        (
+            "robust: {variations: {A1: {range: [25 cm, 31 cm]}}}",
+            r"robust\.variations\.A1\.range\[0\]: the unit 'cm' \(m\) does not match the parameter 'A1', "
+            r"cm\^2 \(m\^2\)",
+        ),
+        (
+            "robust: {variations: {gamma1: {range: [0.6 V, 0.8 V]}}}",
+            r"robust\.variations\.gamma1\.range\[0\]: the unit 'V' .* does not match the parameter 'gamma1', a number",
+        ),
+        ("robust: {variations: {A1: {range: [25 furlong, 31 cm^2]}}}", r"range\[0\]: unknown unit 'furlong'"),
+        ("robust: {variations: {A1: {range: [31 cm^2, 25 cm^2]}}}", r"low < high, found \[31, 25\] cm\^2"),
+        ("robust: {variations: {A1: {range: [true, 31 cm^2]}}}", r"range\[0\]: expected a value such as '28 cm\^2'"),
+        ("robust: {variations: {A1: 0.1}}", r"robust\.variations\.A1: expected a relative spread such as '20 %'"),
+        (
+            "robust: {models: [{k3: 3 cm^3/(V*s)}]}",
+            r"robust\.models\[0\]\.k3: unknown parameter 'k3' of a model plant; the parameters are A1, A2, .*gamma2$",
+        ),
+        ("robust: {models: [{k1: 3}]}", r"robust\.models\[0\]\.k1: 'k1' is in cm\^3/\(V\*s\): give the value"),
+        ("robust: {models: [{g: '-100 %'}]}", r"robust\.models\[0\]\.g: expected a change above -100 %"),
+    ],
+)
+def test_bad_model_parameter_variations_are_refused_at_their_key(robust, message):
+    with pytest.raises(SpecError, match=message) as info:
+        _tank(robust)
+    assert info.value.file == "tank.yaml" and info.value.line == TANK.count("\n") + 2
+
+
+def test_a_relative_spread_of_a_parameter_at_zero_is_refused():
+    text = TANK.replace("      gamma2: 0.60\n", "      gamma2: 0.60\n      offset: 0 cm\n")
+    with pytest.raises(SpecError, match=r"robust\.variations\.offset: 'offset' is 0 in the model, .*give a range"):
+        _tank("robust: {variations: {offset: 10 %}}", text)
+    _tank("robust: {variations: {offset: {range: [-1 mm, 1 mm]}}}", text)  # a range is fine, of either sign
+
+
+@pytest.mark.parametrize(
+    ("text", "robust", "message"),
+    [
+        # the corner a1 = 0.02 cm^2 would need h1 = 154 cm, above the states' limit of 20 cm
+        (
+            TANK,
+            "robust: {variations: {a1: {range: [0.02 cm^2, 0.071 cm^2]}, k2: 5 %}}",
+            r"robust\.variations: the corner model a1=0\.02cm\^2,k2-5%: no equilibrium found: .*"
+            r"\(at plant\.model\.operating_point\); these parameter values move the equilibrium",
+        ),
+        # levels given: at k1 = 0.9 cm^3/(V s) pump 1 would need 10.7 V, above its 10 V
+        (
+            TANK_OUTPUTS,
+            "robust: {variations: {k1: {range: [0.9 cm^3/(V*s), 3.14 cm^3/(V*s)]}}}",
+            r"robust\.variations: the corner model k1=0\.9cm\^3/\(V\*s\): the operating point needs input "
+            r"v1 = 10\.\d+ V, outside its limits \[0, 10\] V",
+        ),
+        (
+            TANK,
+            "robust: {models: [{a1: 0.071 cm^2}, {name: tiny-hole, a1: 0.01 cm^2}]}",
+            r"robust\.models\[1\]: the listed model tiny-hole: no equilibrium found",
+        ),
+        (
+            TANK,
+            "robust: {variations: {a1: {range: [0.01 cm^2, 0.071 cm^2]}}, models: {corners: false, random: 40}}",
+            r"robust\.models\.random: the random model random-\d+: no equilibrium found",
+        ),
+    ],
+)
+def test_a_model_without_an_equilibrium_names_its_corner(text, robust, message):
+    spec = _tank(robust, text)  # the ranges themselves are valid: the trim fails when the models are built
+    with pytest.raises(SpecError, match=message) as info:
+        problem_from_spec(spec)
+    assert info.value.file == "tank.yaml" and info.value.line == text.count("\n") + 2

@@ -250,9 +250,22 @@ def run(
 def demo(
     out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("pidsynth-demo"),
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress or summary.")] = False,
+    model: Annotated[
+        bool,
+        typer.Option(
+            "--model",
+            help="Use the stage written as equations (the packaged xytheta-stage-model spec, plant kind model) "
+            "instead of the built-in stage: the same linear plant and problem.",
+        ),
+    ] = False,
 ) -> None:
-    """Run the built-in X–Y–θ flexure-stage spec end to end into ./pidsynth-demo/."""
-    code = _run(packaged_spec_path("xytheta-stage"), out, quiet=quiet, as_json=False)
+    """Run the built-in X–Y–θ flexure-stage spec end to end into ./pidsynth-demo/.
+
+    With --model the stage comes from its equations (the packaged spec
+    xytheta-stage-model, plant kind model), linearized to the same plant.
+    """
+    name = "xytheta-stage-model" if model else "xytheta-stage"
+    code = _run(packaged_spec_path(name), out, quiet=quiet, as_json=False)
     if code != EXIT_OK:
         raise typer.Exit(code)
 

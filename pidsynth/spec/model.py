@@ -24,12 +24,14 @@ at its field, inside a string at the offending character.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from functools import partial
 from typing import TYPE_CHECKING, Annotated, Any
 
 from pydantic import BeforeValidator, Field
 
-from pidsynth.errors import ModelError, SpecError
+from pidsynth.errors import ExpressionError, ModelError, SpecError
+from pidsynth.plant.equations import Unit, parse_value
 from pidsynth.plant.model import (
     InputDefinition,
     NonlinearModel,
@@ -54,6 +56,8 @@ __all__ = [
     "model_description",
     "model_operating_point",
     "model_plant",
+    "parameter_values",
+    "with_parameter_values",
 ]
 
 #: a value as written: a number (in the signal's unit) or a string with its own unit, read by the model
@@ -317,6 +321,50 @@ def model_plant(spec: Spec, section: ModelSpec, path: FieldPath) -> Plant:
     """The linearization of the ``model`` section at ``path`` at its operating point (deviation variables)."""
     model = _model(spec, section, path)
     return model.linearize(_trim(spec, model, section, path))
+
+
+def parameter_values(section: ModelSpec) -> dict[str, tuple[float, Unit]]:
+    """Each parameter's value in SI and the unit it is written in, read with the model's unit grammar.
+
+    Raises
+    ------
+    ModelError
+        At ``parameters.<name>`` (and the character) for a value that does not parse.
+    """
+    out = {}
+    for key, raw in section.parameters.items():
+        try:
+            out[key] = parse_value(raw)
+        except ExpressionError as exc:
+            raise ModelError(exc.message, part=("parameters", key), position=exc.position) from None
+    return out
+
+
+def with_parameter_values(section: ModelSpec, values: Mapping[str, float]) -> ModelSpec:
+    """A copy of ``section`` with some parameters set to new SI values, written in their own units.
+
+    ``a1: 0.071 cm^2`` less 10 % (6.39e-6 m^2) is written ``a1: "0.0639 cm^2"``,
+    the shortest number that reads back as the same SI value: the copy is read
+    by the same code as the spec itself (robust models are built this way).
+    Unknown names raise :class:`KeyError`.
+    """
+    units = parameter_values(section)
+    parameters = dict(section.parameters)
+    for key, si in values.items():
+        unit = units[key][1]
+        # a bare number is dimensionless: a parameter written with a unit keeps it
+        parameters[key] = f"{_shortest(float(si), unit.factor)} {unit.text}" if unit.text else float(si)
+    return section.model_copy(update={"parameters": parameters})
+
+
+def _shortest(si: float, factor: float) -> str:
+    """The shortest decimal ``t`` with ``float(t) * factor == si`` (what the model reads back), else the nearest."""
+    number = si / factor
+    for digits in range(1, 18):
+        text = f"{number:.{digits}g}"
+        if float(text) * factor == si:
+            return text
+    return repr(number)
 
 
 def model_description(spec: Spec) -> tuple[tuple[str, float, str], ...]:

@@ -14,7 +14,9 @@ Parameter names are those of the plant kind: ``K``, ``T``, ``L`` for
 ``fopdt``; for ``transfer_matrix`` the element gains, time constants and dead
 times, all elements together (``gain``, ``time_constant``, ``delay``) or one
 element by its output and input names (``gain[XD,R]``, ``delay[XB,R]``),
-relative spreads only; for ``xytheta_stage`` every field of
+relative spreads only; for ``model`` its parameters by name (``A1: 10 %``,
+``a1: {range: [0.064 cm^2, 0.078 cm^2]}``, the values read with the model's
+unit grammar, see :mod:`pidsynth.plant.equations`); for ``xytheta_stage`` every field of
 :class:`~pidsynth.plant.xytheta.XYThetaParameters` (``mass``,
 ``stiffness_x``, ``force_constant_theta``, ...), the lags ``amplifier``,
 ``sensor``, ``computation_delay`` (all three channels together) and the
@@ -30,24 +32,29 @@ optional ``name``. The Monte Carlo models are drawn uniformly from the ranges
 with their own seed, from a random stream separate from the ``random``
 models', so they are never optimization models. Every model is built by
 :func:`~pidsynth.spec.plant.build_plant` from a copy of the spec with the
-parameters changed: the same code path as the nominal plant.
+parameters changed: the same code path as the nominal plant. A ``model`` is
+trimmed again at every parameter set and linearized there; its operating
+point stays as written: the inputs it gives stay fixed (the states move), the
+outputs it gives stay fixed (the inputs it solves for move).
 """
 
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 from pydantic import BeforeValidator, Field
 from pydantic_core import PydanticCustomError
 
-from pidsynth.errors import SpecError, did_you_mean
+from pidsynth.errors import ExpressionError, ModelError, SpecError, did_you_mean
+from pidsynth.plant.equations import Unit, parse_value
 from pidsynth.plant.xytheta import XYThetaParameters
 from pidsynth.problem import ModelSet, RobustObjective
 from pidsynth.spec.elements import varied_elements
 from pidsynth.spec.fields import Boolean, Section, choice, integer, issue, to_quantity
+from pidsynth.spec.model import parameter_values, with_parameter_values
 from pidsynth.spec.plant import build_plant
 from pidsynth.spec.reader import describe, spec_error
 
@@ -185,7 +192,9 @@ class Variation:
     low, high
         The range.
     unit
-        SI unit of absolute values (for labels).
+        Unit of absolute values in labels: SI, or a model parameter's unit as written.
+    unit_factor
+        SI value of one ``unit`` (labels show ``value / unit_factor``).
     """
 
     name: str
@@ -194,12 +203,13 @@ class Variation:
     low: float
     high: float
     unit: str = ""
+    unit_factor: float = 1.0
 
     def label(self, value: float) -> str:
-        """``mass+20%`` or ``stiffness_x=900N/m``."""
+        """``mass+20%``, ``stiffness_x=900N/m`` or ``A1=25cm^2``."""
         if self.relative:
             return f"{self.name}{(value - 1) * 100:+.3g}%"
-        return f"{self.name}={value:.4g}{self.unit}"
+        return f"{self.name}={value / self.unit_factor:.4g}{self.unit}"
 
 
 @dataclass(frozen=True)
@@ -209,6 +219,20 @@ class _Parameter:
     unit: str
     nominal: tuple[float, ...]
     why_relative: str = "groups parameters of different units"
+    model_unit: Unit | None = None  # a model parameter: values read with the model's unit grammar
+
+
+def _model_catalog(spec: Spec) -> dict[str, _Parameter]:
+    """Every parameter of a ``model`` plant, its nominal value in SI and the unit it is written in."""
+    section = spec.plant.model
+    if section is None:
+        return {}
+    try:
+        values = parameter_values(section)
+    except ModelError as exc:
+        # the model would refuse it too, later; here the variations cannot be checked without it
+        raise issue(("plant", "model", *exc.part), exc.message) from None
+    return {name: _Parameter((name,), None, unit.text, (si,), model_unit=unit) for name, (si, unit) in values.items()}
 
 
 def _matrix_catalog(spec: Spec) -> dict[str, _Parameter]:
@@ -254,15 +278,49 @@ def _catalog(spec: Spec) -> dict[str, _Parameter]:
         return out
     if spec.plant.transfer_matrix is not None:
         return _matrix_catalog(spec)
+    if spec.plant.model is not None:
+        return _model_catalog(spec)
     raise issue(
         ("robust",),
         f"robust variations need a plant of kind 'fopdt', 'transfer_matrix' or 'xytheta_stage' (named "
-        f"parameters), found {spec.plant.kind!r}; write the models as one of those kinds",
+        f"parameters) or a 'model' (its parameters), found {spec.plant.kind!r}; write the models as one of those kinds",
         at_key=True,
     )
 
 
+def _unknown(spec: Spec, name: object, catalog: dict[str, _Parameter]) -> str:
+    """The message for a name that is no parameter of the plant, with a did-you-mean or the list."""
+    if not catalog:
+        return f"unknown parameter {name!r}: the {spec.plant.kind} plant has no parameters to vary"
+    hint = did_you_mean(str(name), list(catalog)) or f"; the parameters are {', '.join(catalog)}"
+    return f"unknown parameter {name!r} of a {spec.plant.kind} plant{hint}"
+
+
+def _model_absolute(raw: Any, unit: Unit, name: str, path: tuple) -> float:
+    """A model parameter's value in SI, read like the model reads it: with a unit of the parameter's dimension."""
+    if isinstance(raw, bool) or not isinstance(raw, (int, float, str)):
+        raise issue(path, f"expected a value such as '28 cm^2', found {describe(raw)}")
+    try:
+        si, written = parse_value(raw)
+    except ExpressionError as exc:
+        raise issue(path, f"{exc.message} in {raw!r}") from None
+    if unit.text and not written.text:
+        # a bare number would be dimensionless in the model: 25 for an area in cm^2 is ambiguous, not a default
+        raise issue(
+            path, f"{name!r} is in {unit.text}: give the value with a unit, e.g. '{si:g} {unit.text}', found {raw!r}"
+        )
+    if written.dimension != unit.dimension:
+        raise issue(
+            path,
+            f"the unit {written.text!r} ({written.dimension}) does not match the parameter {name!r}, "
+            f"{unit.text or 'a number'} ({unit.dimension})",
+        )
+    return si
+
+
 def _absolute(raw: Any, parameter: _Parameter, name: str, path: tuple) -> float:
+    if parameter.model_unit is not None:
+        return _model_absolute(raw, parameter.model_unit, name, path)
     if parameter.dimension is None:
         members = (
             ""
@@ -293,29 +351,45 @@ def resolve_variations(spec: Spec) -> tuple[Variation, ...]:
     for name, raw in robust.variations.items():
         path = ("robust", "variations", name)
         if name not in catalog:
-            hint = did_you_mean(name, list(catalog)) or f"; the parameters are {', '.join(catalog)}"
-            raise issue(path, f"unknown parameter {name!r} of a {spec.plant.kind} plant{hint}", at_key=True)
+            raise issue(path, _unknown(spec, name, catalog), at_key=True)
         parameter = catalog[name]
         if "relative" in raw:
+            _check_moves(parameter, name, path)
             r = raw["relative"]
             out.append(Variation(name, parameter.members, True, 1.0 - r, 1.0 + r))
             continue
         low, high = (_absolute(v, parameter, name, (*path, "range", i)) for i, v in enumerate(raw["range"]))
+        factor = parameter.model_unit.factor if parameter.model_unit is not None else 1.0
         if not low < high:
             raise issue(
                 (*path, "range"),
-                f"expected a range [low, high] with low < high, found [{low:g}, {high:g}] {parameter.unit}".rstrip(),
+                f"expected a range [low, high] with low < high, found [{low / factor:g}, {high / factor:g}] "
+                f"{parameter.unit}".rstrip(),
             )
-        out.append(Variation(name, parameter.members, False, low, high, parameter.unit))
+        out.append(Variation(name, parameter.members, False, low, high, parameter.unit, factor))
     return tuple(out)
+
+
+def _check_moves(parameter: _Parameter, name: str, path: tuple) -> None:
+    """A relative spread of a model parameter that is 0 would give every model the nominal value."""
+    if parameter.model_unit is not None and parameter.nominal[0] == 0:
+        raise issue(
+            path, f"{name!r} is 0 in the model, which a relative spread does not move; give a range [low, high]"
+        )
 
 
 @dataclass(frozen=True)
 class ModelSample:
-    """One sampled model: a label and the parameter values (member name -> SI value or factor)."""
+    """One sampled model: a label and the parameter values (member name -> SI value or factor).
+
+    ``kind`` (``corner``, ``random``, ``listed`` or ``Monte Carlo``) and ``path``
+    (the spec field it comes from) place an error in building it.
+    """
 
     label: str
     changes: tuple[tuple[Variation, float], ...]
+    kind: str = "listed"
+    path: tuple[str | int, ...] = ("robust",)
 
 
 def _explicit(spec: Spec, models: tuple[dict[str, Any], ...], catalog: dict[str, _Parameter]) -> list[ModelSample]:
@@ -331,10 +405,10 @@ def _explicit(spec: Spec, models: tuple[dict[str, Any], ...], catalog: dict[str,
                 label = raw.strip()
                 continue
             if key not in catalog:
-                hint = did_you_mean(str(key), list(catalog)) or f"; the parameters are {', '.join(catalog)}"
-                raise issue(path, f"unknown parameter {key!r} of a {spec.plant.kind} plant{hint}", at_key=True)
+                raise issue(path, _unknown(spec, key, catalog), at_key=True)
             parameter = catalog[key]
             if isinstance(raw, str) and "%" in raw:
+                _check_moves(parameter, str(key), path)
                 try:
                     offset = to_quantity(raw, "ratio")
                 except ValueError as exc:
@@ -344,17 +418,20 @@ def _explicit(spec: Spec, models: tuple[dict[str, Any], ...], catalog: dict[str,
                 changes.append((Variation(key, parameter.members, True, 1 + offset, 1 + offset), 1 + offset))
             else:
                 value = _absolute(raw, parameter, key, path)
-                changes.append((Variation(key, parameter.members, False, value, value, parameter.unit), value))
+                factor = parameter.model_unit.factor if parameter.model_unit is not None else 1.0
+                changes.append((Variation(key, parameter.members, False, value, value, parameter.unit, factor), value))
         text = ",".join(v.label(x) for v, x in changes) or "nominal"
-        out.append(ModelSample(label or text, tuple(changes)))
+        out.append(ModelSample(label or text, tuple(changes), "listed", ("robust", "models", index)))
     return out
 
 
-def _uniform(variations: tuple[Variation, ...], rng: np.random.Generator, count: int, prefix: str) -> list[ModelSample]:
+def _uniform(
+    variations: tuple[Variation, ...], rng: np.random.Generator, count: int, prefix: str, kind: str, path: tuple
+) -> list[ModelSample]:
     out = []
     for k in range(count):
         draw = rng.uniform([v.low for v in variations], [v.high for v in variations])
-        out.append(ModelSample(f"{prefix}-{k + 1}", tuple(zip(variations, (float(x) for x in draw)))))
+        out.append(ModelSample(f"{prefix}-{k + 1}", tuple(zip(variations, (float(x) for x in draw))), kind, path))
     return out
 
 
@@ -380,9 +457,11 @@ def sample_models(spec: Spec) -> tuple[list[ModelSample], list[ModelSample]]:
         if models.corners:
             for corner in itertools.product(*[(v.low, v.high) for v in variations]):
                 changes = tuple(zip(variations, corner))
-                chosen.append(ModelSample(",".join(v.label(x) for v, x in changes), changes))
+                label = ",".join(v.label(x) for v, x in changes)
+                chosen.append(ModelSample(label, changes, "corner", ("robust", "variations")))
         # separate random streams: the Monte Carlo draws never repeat an optimization model
-        chosen += _uniform(variations, np.random.default_rng([models.seed, 0]), models.random, "random")
+        rng = np.random.default_rng([models.seed, 0])
+        chosen += _uniform(variations, rng, models.random, "random", "random", ("robust", "models", "random"))
     else:
         chosen = _explicit(spec, models, _catalog(spec))
     if not chosen:
@@ -407,8 +486,9 @@ def sample_models(spec: Spec) -> tuple[list[ModelSample], list[ModelSample]]:
                 "a Monte Carlo check samples the ranges of 'variations'; give variations",
                 at_key=True,
             )
+        rng = np.random.default_rng([robust.monte_carlo.seed, 1])
         monte_carlo = _uniform(
-            variations, np.random.default_rng([robust.monte_carlo.seed, 1]), robust.monte_carlo.count, "mc"
+            variations, rng, robust.monte_carlo.count, "mc", "Monte Carlo", ("robust", "monte_carlo")
         )
     return _unique(chosen), monte_carlo
 
@@ -419,7 +499,7 @@ def _unique(samples: list[ModelSample]) -> list[ModelSample]:
     for s in samples:
         count = seen.get(s.label, 0)
         seen[s.label] = count + 1
-        out.append(s if not count else ModelSample(f"{s.label}#{count + 1}", s.changes))
+        out.append(s if not count else replace(s, label=f"{s.label}#{count + 1}"))
     return out
 
 
@@ -447,6 +527,13 @@ def model_spec(spec: Spec, sample: ModelSample) -> Spec:
                     parameters[member] = nominal[member] * x if variation.relative else x
         new_stage = stage.model_copy(update={"parameters": parameters, "lags": stage.lags.model_copy(update=lags)})
         new_plant = plant.model_copy(update={"xytheta_stage": new_stage})
+    elif plant.model is not None:
+        catalog = _catalog(spec)
+        values = {}
+        for variation, x in sample.changes:
+            for member in variation.members:
+                values[member] = catalog[member].nominal[0] * x if variation.relative else x
+        new_plant = plant.model_copy(update={"model": with_parameter_values(plant.model, values)})
     elif plant.transfer_matrix is not None:
         factors: dict[tuple[int, int], list[float]] = {}
         for variation, x in sample.changes:
@@ -459,7 +546,9 @@ def model_spec(spec: Spec, sample: ModelSample) -> Spec:
             update={"transfer_matrix": plant.transfer_matrix.model_copy(update={"elements": elements})}
         )
     else:
-        raise ValueError(f"expected an fopdt, transfer_matrix or xytheta_stage plant to vary, found {plant.kind!r}")
+        raise ValueError(
+            f"expected an fopdt, transfer_matrix, xytheta_stage or model plant to vary, found {plant.kind!r}"
+        )
     copy = spec.model_copy(update={"plant": new_plant})
     return copy
 
@@ -470,8 +559,10 @@ def build_model_set(spec: Spec) -> ModelSet | None:
     Raises
     ------
     SpecError
-        At the offending key of the ``robust`` section, or at the plant when a
-        sampled parameter set is not a valid plant.
+        At the offending key of the ``robust`` section; for a sampled parameter
+        set that is not a valid plant (a ``model`` without an equilibrium
+        there, say) at the key it comes from (``robust.variations`` for a
+        corner), naming the model and what is wrong with it.
     """
 
     robust = spec.robust
@@ -491,11 +582,12 @@ def build_model_set(spec: Spec) -> ModelSet | None:
             try:
                 out.append(build_plant(model_spec(spec, s)))
             except SpecError as exc:
+                where = f" (at {exc.field})" if exc.field else ""
+                if exc.field == "plant.model.operating_point":
+                    # the operating point is the spec's own, fine for the nominal: these values moved or removed it
+                    where += "; these parameter values move the equilibrium: narrow the range, or widen the limits"
                 raise spec_error(
-                    spec,
-                    ("robust",),
-                    f"model {s.label}: {exc.message if hasattr(exc, 'message') else exc}",
-                    at_key=True,
+                    spec, s.path, f"the {s.kind} model {s.label}: {exc.message}{where}", at_key=True
                 ) from exc
         return tuple(out)
 
