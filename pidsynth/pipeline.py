@@ -253,6 +253,8 @@ def run_spec(spec: Spec, *, progress: Progress | None = None, time_limit: float 
         progress(
             f"nonlinear model: {on_model} ({len(report.scenarios)} scenarios simulated in {report.time_s:.2f} s{left})"
         )
+        for note in report.operating_point.notes:
+            progress(f"note: {note}")
     return with_nonlinear(result, report)
 
 
@@ -281,12 +283,17 @@ def nonlinear_check(
     Returns
     -------
     NonlinearReport or None
-        The rows, the scenarios that left the linear range and the simulation time.
+        The rows, the scenarios that left the linear range and the simulation time; None for a plant
+        without equations, and for a model whose equations are affine with no state or input limits
+        (its linearization is the model: the linear verification is exact).
     """
     found = model_operating_point(spec)
     if found is None:
         return None
     model, point = found
+    if model.is_linear:
+        # affine equations without limits: the linear verification is already exact
+        return None
     return verify_nonlinear(problem, model, point, list(gains), verdict, evaluation)
 
 

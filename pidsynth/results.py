@@ -104,6 +104,18 @@ def worse_than_baseline(result: SynthesisResult) -> str | None:
     )
 
 
+def warnings(result: SynthesisResult) -> list[str]:
+    """What the user should know beside the verdict.
+
+    An optimum worse than a met baseline (:func:`worse_than_baseline`), and the operating point's notes
+    of a ``model`` plant (an unstable or integrating equilibrium).
+    """
+    out = [w for w in (worse_than_baseline(result),) if w]
+    if result.nonlinear is not None:
+        out += [f"operating point: {note}" for note in result.nonlinear.operating_point.notes]
+    return out
+
+
 def _nonlinear_cell(row: NonlinearRow | None) -> dict[str, Any] | None:
     """A requirement row's value on the nonlinear model, or None where it is not measured there."""
     if row is None or not row.applicable:
@@ -298,7 +310,7 @@ def result_dict(result: SynthesisResult, *, exports: dict[str, Any] | None = Non
         "requirements": [_requirement_row(r, n) for r, n in zip(result.verdict.requirements, _nonlinear_rows(result))],
         "nonlinear": _nonlinear(result.nonlinear, result),
         "discrepancies": list(result.discrepancies),
-        "warnings": [w for w in (worse_than_baseline(result),) if w],
+        "warnings": warnings(result),
         "solver": {
             "status": result.solver.status,
             "iterations": result.solver.iterations,
@@ -400,7 +412,7 @@ def summary_text(result: SynthesisResult, *, exports: dict[str, Any] | None = No
     lines += [
         "",
         f"optimum objective ({p.objective.kind.value}, verified): {_fmt(result.verdict.objective)}",
-        *([f"warning: {w}"] if (w := worse_than_baseline(result)) else []),
+        *(f"warning: {w}" for w in warnings(result)),
         f"solver: {result.solver.status}, {result.solver.iterations} iterations, "
         f"{result.solver.solve_time_s:.3f} s solve + {result.solver.build_time_s:.3f} s model build, "
         f"start '{result.solver.start_point}'",

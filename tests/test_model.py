@@ -446,3 +446,20 @@ def test_no_equilibrium_and_singular_jacobian_via_cli(tmp_path):
     singular = BASE.replace('h: "(-h + K*v)/T"', 'h: "K*(v - 2*w)/T"')
     singular = singular.replace("    parameters:\n", "    parameters:\n      w: 1 V\n")
     check_bad(tmp_path, singular, r"operating_point: the Jacobian of the trim equations is singular", line=15, column=5)
+
+
+def test_affine_equations_without_limits_are_linear():
+    # the nonlinear verification is skipped for these: the linearization is the model
+    assert NonlinearModel.from_equations(
+        states=[StateDefinition("x", "", 1.0)],
+        inputs=[InputDefinition("v", "", None)],
+        outputs=[OutputDefinition("y", "x")],
+        equations={"x": "-2*x + 3*v + 1"},
+    ).is_linear
+    assert not simple({"x": "-2*x + 3*v"}).is_linear  # its input is limited to [-10, 10]
+    assert not NonlinearModel.from_equations(
+        states=[StateDefinition("x", "", 1.0)],
+        inputs=[InputDefinition("v", "", None)],
+        outputs=[OutputDefinition("y", "x")],
+        equations={"x": "-sqrt(x) + v"},
+    ).is_linear

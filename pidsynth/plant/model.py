@@ -560,6 +560,24 @@ class NonlinearModel:
         )
 
     # ------------------------------------------------------------------ linearization
+    @property
+    def is_linear(self) -> bool:
+        """True when the equations are affine in the states and inputs and nothing limits them.
+
+        Then the linearization at any operating point is the model itself (no limits to hit),
+        and a nonlinear simulation would only repeat the linear verification.
+        """
+        import casadi as ca
+
+        limited = any(math.isfinite(v) for pair in (*self.state_limits, *self.input_limits) for v in pair)
+        if limited:
+            return False
+        x = ca.SX.sym("x", self.nstates)
+        u = ca.SX.sym("u", len(self.input_names))
+        matrices = self.jacobians(x, u, self.parameter_values)
+        stacked = ca.vertcat(*(ca.vec(m) for m in matrices))
+        return not bool(ca.depends_on(stacked, ca.vertcat(x, u)))
+
     def linearize(self, point: OperatingPoint) -> Plant:
         """The linearization at ``point``: ``A = df/dx``, ``B = df/du``, ``C = dh/dx``, ``D = dh/du`` (exact).
 

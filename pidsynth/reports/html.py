@@ -18,6 +18,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from pidsynth.analysis.closedloop import output_sensitivity
+from pidsynth.analysis.zeros import transmission_zeros
 from pidsynth.constraints.base import Evaluation, Requirement, RequirementResult
 from pidsynth.constraints.frequency_domain import (
     ComplementarySensitivityPeak,
@@ -401,6 +402,7 @@ def _plant(problem: Problem, omega: np.ndarray) -> dict[str, Any]:
         "input_names": list(plant.input_names),
         "output_names": list(plant.output_names),
         "poles": [_complex(p) for p in poles],
+        "zeros": _zeros(problem),
         "pairing": [
             {"loop": lp.name, "output": plant.output_names[lp.output], "input": plant.input_names[lp.input]}
             for lp in problem.loops
@@ -414,6 +416,21 @@ def _plant(problem: Problem, omega: np.ndarray) -> dict[str, Any]:
         "allocation": [[format_number(v) for v in row] for row in problem.allocation]
         if problem.allocation is not None
         else None,
+    }
+
+
+def _zeros(problem: Problem) -> dict[str, Any] | None:
+    """The transmission zeros of the paired plant, with the right-half-plane ones marked (None: not square)."""
+    plant = problem.manipulated_plant()
+    if plant.ninputs != plant.noutputs or plant.ninputs < 2:
+        return None
+    if plant.input_map is not None:
+        return {"found": [], "rhp": [], "note": "not shown: the elements' own dead times do not factor out"}
+    found = transmission_zeros(plant)
+    return {
+        "found": [_complex(z) for z in found.zeros],
+        "rhp": [_complex(z) for z in found.right_half_plane],
+        "note": "",
     }
 
 
