@@ -20,8 +20,8 @@
 #
 # The paper's manually tuned decentralized PI controllers, as commonly cited
 # (K1, Ti1) = (3.0, 30 s) and (K2, Ti2) = (2.7, 40 s), in V per V of level
-# signal, are a baseline to compare with (kp = K, ki = K/Ti):
-#   {kp: 3.0, ki: 0.1} and {kp: 2.7, ki: 0.0675}.
+# signal (kp = K, ki = K/Ti), are stored as the loops' gains: the run starts
+# from them too and compares them with the optimum as the baseline "stored".
 # A step of 1 V on a level signal is 2 cm of level; peak_control keeps the
 # pump voltages within 3 V of the operating point, so inside [0, 6] V. The
 # optimum meets every requirement on the linearization and on the nonlinear
@@ -71,8 +71,8 @@ sample_time: 1 s
 controller:
   method: tustin
   loops:
-    - {name: level1, output: y1, input: v1, structure: pi}
-    - {name: level2, output: y2, input: v2, structure: pi}
+    - {name: level1, output: y1, input: v1, structure: pi, gains: {kp: 3.0, ki: 0.1}}
+    - {name: level2, output: y2, input: v2, structure: pi, gains: {kp: 2.7, ki: 0.0675}}
 
 scenarios:
   - {name: step-y1, loop: level1, size: 1}

@@ -10,13 +10,14 @@ IAE) finds.
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 
 from pidsynth.pipeline import run_spec
 from pidsynth.plant.expression import parse_plant
 from pidsynth.results import result_dict, summary_text, worse_than_baseline
-from pidsynth.spec import parse_spec
+from pidsynth.spec import load_spec, parse_spec
 from pidsynth.synthesis.load_disturbance import tune_load_disturbance
 
 SPEC = """
@@ -63,3 +64,12 @@ def test_an_optimum_worse_than_a_feasible_baseline_says_so(result) -> None:
     assert message is not None and "100 % worse than the classical baseline pole-placement" in message
     assert f"warning: {message}" in summary_text(flagged)
     assert result_dict(flagged)["warnings"] == [message]
+
+
+def test_stored_gains_are_compared_as_a_baseline() -> None:
+    spec = load_spec(Path(__file__).resolve().parents[1] / "examples" / "delay_process.pidsynth.yaml")
+    result = run_spec(spec)
+    (stored,) = [b for b in result.baselines if b.rule == "stored"]
+    assert (stored.gains[0].kp, stored.gains[0].ki) == pytest.approx((1.25, 1.25))
+    assert stored.verdict.met  # the file's comment: the SIMC design meets every requirement
+    assert result.verdict.objective <= stored.verdict.objective * (1 + 1e-6)

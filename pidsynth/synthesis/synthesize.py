@@ -83,8 +83,14 @@ def synthesize(
     starts = classical_starts(problem)
     say(f"starting points: {', '.join(s.name for s in starts)}")
 
-    baselines = verify_baselines(problem, starts)
-    say(f"{len(baselines)} classical baselines verified")
+    stored = (
+        [StartPoint("stored", tuple(problem.start_gains), ("the spec's stored gains",), "the spec's stored gains")]
+        if problem.start_gains is not None
+        else []
+    )
+    # a design the spec stores (a published or the running controller) is compared like the rules
+    baselines = verify_baselines(problem, starts + stored)
+    say(f"{len(starts)} classical baselines" + (" and the stored gains" if stored else "") + " verified")
     if time.perf_counter() > deadline:
         return _baseline_result(problem, baselines, say, t_start)
 
