@@ -446,3 +446,17 @@ def test_mimo_report_has_a_root_locus_per_loop(mimo_page):
     poles = _section(mimo_page, "poles")
     for name in ("top", "bottom"):
         assert f'<figure class="locus" data-loop="{name}"><svg' in poles
+
+
+def test_model_plant_report_says_linearized_and_warns_of_the_rhp_zero():
+    from pidsynth.analysis.zeros import transmission_zeros
+    from pidsynth.pipeline import run_spec
+    from pidsynth.spec import load_spec
+
+    spec = load_spec(Path(__file__).resolve().parents[1] / "examples" / "quadruple_tank_nonminimum_phase.pidsynth.yaml")
+    result = run_spec(spec)
+    plant = _section(render_html(report_context(result)), "plant")
+    assert 'class="linearized"' in plant and "deviations from that" in plant
+    (rhp,) = transmission_zeros(result.problem.manipulated_plant()).right_half_plane
+    (shown,) = re.findall(r'data-zero="([^"]+)"', plant)
+    assert float(shown.split()[0]) == pytest.approx(rhp.real, rel=1e-5)
