@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
-from scipy.sparse.csgraph import connected_components
+import scipy
 
 from pidsynth.analysis.gainpoly import GainPolynomial
 from pidsynth.analysis.polyexpr import ParsedExpression
@@ -319,7 +319,7 @@ def open_loop_factors(plant: Plant) -> tuple[CharacteristicFactor, ...]:
     n = A.shape[0]
     if n == 0:
         return ()
-    count, labels = connected_components(A != 0, directed=True, connection="strong")
+    count, labels = scipy.sparse.csgraph.connected_components(A != 0, directed=True, connection="strong")
     factors = []
     for label in range(count):
         states = tuple(int(i) for i in np.flatnonzero(labels == label))

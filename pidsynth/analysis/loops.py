@@ -39,7 +39,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
-import scipy.sparse
+import scipy
 
 from pidsynth.analysis.closedloop import ClosedLoopSystem, continuous_closed_loop, discrete_closed_loop
 from pidsynth.analysis.margins import Margins, loop_response, stability_margins

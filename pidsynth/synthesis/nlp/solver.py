@@ -41,7 +41,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
-import scipy.sparse
+import scipy
 
 from pidsynth.constraints.base import Evaluation, Instance, Requirement, Response
 from pidsynth.constraints.frequency_domain import (

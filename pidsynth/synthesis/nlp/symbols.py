@@ -12,7 +12,7 @@ import math
 from typing import Any
 
 import numpy as np
-import scipy.sparse
+import scipy
 
 from pidsynth.controller.discretize import Method, recurrence_coefficients
 from pidsynth.problem import Problem
