@@ -11,8 +11,8 @@ choice at all? The classical measures answer on the plant alone, before any tuni
 * the RGA number ``Σ |Λ − P|`` of a pairing ``P`` (small is good: the pairing's RGA is near the
   identity);
 * the Niederlinski index ``NI = det G(0) / Π g_{i p(i)}(0)`` of a pairing (Niederlinski 1971; Grosdidier,
-  Morari and Holt 1985): for a stable plant, ``NI < 0`` means that integral action in every loop makes the
-  closed loop unstable, however the loops are detuned;
+  Morari and Holt 1985): for a stable plant, ``NI < 0`` means that integral action in every loop, each with
+  the sign of its own steady-state gain, makes the closed loop unstable, however the loops are detuned;
 * the condition number ``σ_max / σ_min`` of ``G(0)`` (it depends on the units of the signals; large RGA
   elements do not);
 * once the loops are tuned, Luyben's log modulus ``20 log10 |W/(1 + W)|``, ``W = −1 + det(I + G C)``, whose
@@ -313,8 +313,8 @@ def _assess(
     ni = niederlinski_index(gain.real, pairing) if niederlinski_applies and n > 1 else None
     if ni is not None and ni < 0:
         reasons.append(
-            f"negative Niederlinski index {ni:.3g}: with integral action in every loop the closed loop "
-            "is unstable, however the loops are detuned"
+            f"negative Niederlinski index {ni:.3g}: with integral action in every loop, each acting with the sign "
+            "of its own steady-state gain, the closed loop is unstable, however the loops are detuned"
         )
     return PairingAssessment(
         pairing=pairing,
