@@ -73,3 +73,11 @@ def test_stored_gains_are_compared_as_a_baseline() -> None:
     assert (stored.gains[0].kp, stored.gains[0].ki) == pytest.approx((1.25, 1.25))
     assert stored.verdict.met  # the file's comment: the SIMC design meets every requirement
     assert result.verdict.objective <= stored.verdict.objective * (1 + 1e-6)
+
+
+def test_a_single_loop_also_starts_from_a_coarse_grid() -> None:
+    # pole placement alone: a feasible but poor start (IAE about 38); the grid around it finds a far better one
+    result = run_spec(parse_spec(SPEC.replace("[amigo, pole-placement]", "[pole-placement]"), source="g2.yaml"))
+    (placement,) = result.baselines
+    assert result.solver.starts_tried[0] == "grid"
+    assert result.met and result.verdict.objective < 0.1 * placement.verdict.objective

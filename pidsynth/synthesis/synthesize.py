@@ -38,6 +38,8 @@ __all__ = ["Candidate", "synthesize"]
 _DEFAULT_STARTS = 2  # the best two ranked starts are always solved
 _DETUNE_FLOOR = 1e-3  # the smallest factor a start is detuned by to meet the requirements
 _DETUNE_BISECTIONS = 12
+#: the coarse grid start of a single loop: each free gain times 10^k for these k, around the best start
+_GRID_DECADES = (-2.0, -1.0, 0.0, 1.0, 2.0)
 
 
 @dataclass(frozen=True)
@@ -139,6 +141,10 @@ def synthesize(
     for st in detuned:
         say(f"start {st.name}: {st.notes[-1]}")
     ranked = _rank_starts(nlp, stable_starts + detuned)
+    grid = _grid_start(problem, nlp, ranked[0]) if len(problem.loops) == 1 else None
+    if grid is not None:
+        say(f"start {grid.name}: {grid.notes[-1]}")
+        ranked = _rank_starts(nlp, [*ranked, grid])
     chosen = ranked[: _DEFAULT_STARTS + max(problem.solver.multistart, 0)]
     if given is not None and given in ranked and given not in chosen:
         # the given design is always solved, in place of the last-ranked classical start
@@ -405,6 +411,47 @@ def _feasible_starts(problem: Problem, nlp: SynthesisNLP, starts: list[StartPoin
         note = f"detuned: every gain x {low:.3g} to meet the requirements on the NLP grid"
         out.append(replace(st, name=f"{st.name} (detuned)", gains=tuple(gains), notes=(*st.notes, note)))
     return out
+
+
+def _grid_start(problem: Problem, nlp: SynthesisNLP, base: StartPoint) -> StartPoint | None:
+    """The best point of a coarse log grid around ``base`` for a single loop, or None.
+
+    Every free gain of the loop (kp, ki, kd where the structure has them) is multiplied by
+    ``10^k`` for ``k`` in :data:`_GRID_DECADES`, independently; among the points that meet every
+    requirement on the NLP's grid and give a stable loop, the one with the lowest objective is
+    a start (when it differs from ``base``). It guards a single loop against a basin the rules
+    all miss, at a few hundred evaluations of the NLP's own functions.
+    """
+    loop = problem.loops[0]
+    g = base.gains[0]
+    names = [n for n in ("kp", "ki", "kd") if getattr(g, n) != 0]
+    best: tuple[float, PIDGains] | None = None
+    for factors in np.array(np.meshgrid(*[_GRID_DECADES] * len(names))).reshape(len(names), -1).T:
+        if not np.any(factors):
+            continue
+        changed = loop.within_bounds(replace(g, **{n: getattr(g, n) * 10.0**k for n, k in zip(names, factors)}))
+        if changed is None:
+            continue
+        try:
+            theta = nlp.scaling.theta([changed])
+            if nlp.max_violation(theta) > 0:
+                continue
+            value = nlp.objective_at([changed])
+        except (ValueError, RuntimeError):
+            continue
+        if math.isfinite(value) and (best is None or value < best[0]):
+            best = (value, changed)
+    if best is None:
+        return None
+    try:
+        # a feasible base that is better already needs no grid start; an infeasible one always does
+        base_feasible = nlp.max_violation(nlp.scaling.theta(list(base.gains))) <= 0
+        if (base_feasible and best[0] >= nlp.objective_at(list(base.gains))) or instability(problem, [best[1]]) >= 0:
+            return None
+    except (ValueError, RuntimeError):
+        return None
+    note = f"the best of a coarse grid (each gain x 10^k, k in {list(_GRID_DECADES)}) around {base.name}"
+    return StartPoint("grid", (best[1],), (note,), "coarse grid around the best start (pidsynth)")
 
 
 def _random_starts(problem: Problem, nlp: SynthesisNLP, base: StartPoint, count: int) -> list[StartPoint]:
