@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
+import scipy
 
 from pidsynth.errors import NotApplicableError
 from pidsynth.plant.lti import Plant

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, TypedDict, Unpack, overload
 
 import numpy as np
-import scipy.linalg
+import scipy
 
 from pidsynth.errors import PlantError
 from pidsynth.plant.realization import (

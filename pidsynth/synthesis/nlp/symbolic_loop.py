@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import scipy.linalg
+import scipy
 
 from pidsynth.constraints.symbolic import ComplexPair, determinant, principal_minor
 from pidsynth.errors import PlantError
