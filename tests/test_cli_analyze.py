@@ -15,12 +15,15 @@ from __future__ import annotations
 import json
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 from typer.testing import CliRunner
 
 from pidsynth.cli import app
+from pidsynth.spec import load_spec
+from pidsynth.spec.model import model_operating_point
 
 runner = CliRunner()
 
@@ -267,3 +270,33 @@ def test_zn_pid_on_the_delay_plant_prints_the_converged_overshoot():
     match = re.search(r"overshoot \[%\]\s+│ (\S+)", result.stdout)
     assert match is not None, result.stdout
     assert float(match.group(1)) == pytest.approx(87.134, abs=0.05)  # it printed 89.5 before the fix
+
+
+# ---------------------------------------------------------------------- transmission zeros
+def _johansson_zeros(name: str) -> np.ndarray:
+    """K. H. Johansson (2000): the zeros solve (1 + s T3)(1 + s T4) = (1 - g1)(1 - g2)/(g1 g2)."""
+    found = model_operating_point(load_spec(Path(__file__).resolve().parents[1] / "examples" / name))
+    assert found is not None
+    model, point = found
+    p = dict(zip(model.parameter_names, model.parameter_values))
+    h = {n: v * u.factor for n, v, u in zip(model.state_names, point.states, model.state_units)}
+    t3 = p["A3"] / p["a3"] * math.sqrt(2 * h["h3"] / p["g"])
+    t4 = p["A4"] / p["a4"] * math.sqrt(2 * h["h4"] / p["g"])
+    g1, g2 = p["gamma1"], p["gamma2"]
+    return np.sort(np.roots([t3 * t4, t3 + t4, 1.0 - (1 - g1) * (1 - g2) / (g1 * g2)]).real)
+
+
+def test_analyze_lists_the_transmission_zeros_and_warns_of_a_rhp_zero():
+    name = "quadruple_tank_nonminimum_phase.pidsynth.yaml"
+    expected = _johansson_zeros(name)
+    result = runner.invoke(app, ["analyze", f"examples/{name}"])
+    assert result.exit_code == 0, result.output
+    (line,) = [x for x in result.output.splitlines() if x.startswith("transmission zeros (rad/s): ")]
+    shown = np.sort([float(v) for v in line.split(": ")[1].split(", ")])
+    np.testing.assert_allclose(shown, expected, rtol=1e-5)
+    assert f"warning: non-minimum-phase zero at s = {expected[-1]:.6g} rad/s" in result.output
+    data = json.loads(runner.invoke(app, ["analyze", f"examples/{name}", "--json"]).output)
+    np.testing.assert_allclose(sorted(z["re"] for z in data["transmission_zeros"]), expected, rtol=1e-10)
+    # a dead time in every element does not factor out of det G: no zeros are claimed
+    wood_berry = runner.invoke(app, ["analyze", "examples/wood_berry.pidsynth.yaml", "--json"])
+    assert json.loads(wood_berry.output)["transmission_zeros"] is None

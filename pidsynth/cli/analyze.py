@@ -47,6 +47,7 @@ from pidsynth.analysis.toolbox import (
     routh_section,
     w_plane_section,
 )
+from pidsynth.analysis.zeros import transmission_zeros
 from pidsynth.cli.common import echo_json, format_time, format_value, handle_errors, plain_console
 from pidsynth.controller.gains import PIDGains
 from pidsynth.controller.parse import parse_controller
@@ -389,6 +390,8 @@ def _interaction(path: Path, resolved: ResolvedSpec, extra: list[AnalysisFrequen
             else "steady state only: no loop of the stored design has a gain crossover; give --frequency"
         )
     loops = ", ".join(f"{plant.output_names[o]} <- {plant.input_names[i]}" for o, i in pairs)
+    # with a dead time of its own in every element the delays do not factor out of det G: no zeros then
+    zeros = transmission_zeros(plant).zeros if plant.input_map is None else None
     rank = pairing_rank(analysis)
     verdict = _verdict_line(analysis, rank, loops)
     if as_json:
@@ -411,10 +414,14 @@ def _interaction(path: Path, resolved: ResolvedSpec, extra: list[AnalysisFrequen
                     "summary": verdict,
                 },
                 "interaction": analysis.to_dict(),
+                "transmission_zeros": None
+                if zeros is None
+                else [{"re": float(z.real), "im": float(z.imag)} for z in zeros],
             }
         )
         return
     _print_interaction(path, resolved, analysis, frequencies, missing, design, scope, verdict)
+    _print_zeros(zeros)
 
 
 def _verdict_line(analysis: InteractionAnalysis, rank: int | None, loops: str) -> str:
@@ -465,6 +472,28 @@ def _print_interaction(
         console.print(f"warning: {warning}", style="yellow")
     for note in analysis.notes:
         console.print(f"note: {note}")
+
+
+def _print_zeros(zeros: np.ndarray | None) -> None:
+    console = plain_console()
+    if zeros is None:
+        console.print("transmission zeros: not computed (the elements' own dead times do not factor out)")
+        return
+    listed = ", ".join(_complex(z) for z in zeros) or "none"
+    console.print(f"transmission zeros (rad/s): {listed}")
+    for z in zeros[zeros.real > 0]:
+        console.print(
+            f"warning: non-minimum-phase zero at s = {_complex(z)} rad/s: the coupled loops cannot "
+            "be made much faster than it",
+            style="yellow",
+        )
+
+
+def _complex(value: complex) -> str:
+    z = complex(value)
+    if abs(z.imag) <= 1e-12 * max(1.0, abs(z.real)):
+        return format_value(z.real)
+    return f"{format_value(z.real)} {'+' if z.imag > 0 else '-'} {format_value(abs(z.imag))}j"
 
 
 def _polar(value: complex) -> str:
