@@ -447,9 +447,8 @@ def test_shared_models_give_the_gains_of_a_fresh_computation(monkeypatch):
     assert warm.gains == cold.gains
 
 
-@pytest.mark.parametrize(("old", "new"), [("seed000", "thesis"), ("seed001", "textbook")])
-def test_deprecated_variant_names_still_work_with_a_warning(old: str, new: str) -> None:
-    with pytest.warns(DeprecationWarning, match=f"variant '{old}' is deprecated.*use '{new}'"):
-        deprecated = tune_fopdt(LAG, "zn-ultimate", variant=old)
-    assert deprecated.gains == tune_fopdt(LAG, "zn-ultimate", variant=new).gains
-    assert deprecated.variant == new
+def test_an_unknown_variant_names_the_rule_s_variants() -> None:
+    with pytest.raises(
+        NotApplicableError, match=r"rule 'zn-ultimate' has no variant 'old'; its variants are .*textbook"
+    ):
+        tune_fopdt(LAG, "zn-ultimate", variant="old")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
@@ -20,7 +19,6 @@ from pidsynth.plant.expression import parse_plant
 from pidsynth.plant.lti import Plant
 from pidsynth.results import plant_record
 from pidsynth.spec import build_plant, load_spec, resolve
-from pidsynth.synthesis.classical.rules import deprecation_note
 from pidsynth.synthesis.classical.rules import tune as tune_rule
 
 
@@ -432,20 +430,15 @@ def tune(
         "tau_c": lambda_ if lambda_ is not None else tau_c,
     }
     given = {key: value for key, value in options.items() if value is not None}
-    note = deprecation_note(variant)
-    if note is not None:
-        typer.echo(f"pidsynth: note: {note}", err=True)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)  # said once, above
-        result = tune_rule(
-            parse_plant(plant),
-            rule,
-            structure=structure,
-            variant=variant,
-            filter_ratio=filter_ratio,
-            identification=identification,
-            **given,
-        )
+    result = tune_rule(
+        parse_plant(plant),
+        rule,
+        structure=structure,
+        variant=variant,
+        filter_ratio=filter_ratio,
+        identification=identification,
+        **given,
+    )
     gains = result.gains
     numbers: dict[str, float | None] = {
         "kp": gains.kp,

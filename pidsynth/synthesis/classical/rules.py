@@ -22,7 +22,6 @@ from __future__ import annotations
 import difflib
 import math
 import threading
-import warnings
 from collections import OrderedDict
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -547,21 +546,6 @@ def rule_ids() -> list[str]:
     return list(RULES)
 
 
-#: variant names of earlier releases -> their names now (still accepted, with a deprecation warning)
-DEPRECATED_VARIANTS: Mapping[str, str] = {
-    "seed000": "thesis",
-    "seed001": "textbook",
-    "seed000-printed": "thesis-printed",
-}
-
-
-def deprecation_note(variant: str | None) -> str | None:
-    """The one-line note for a deprecated variant name, or None for a current one."""
-    if variant is None or variant not in DEPRECATED_VARIANTS:
-        return None
-    return f"variant {variant!r} is deprecated and will be removed; use {DEPRECATED_VARIANTS[variant]!r}"
-
-
 def get_rule(rule_id: str, variant: str | None = None) -> TuningRule:
     """A rule by id and variant (default: the rule's default variant).
 
@@ -578,10 +562,6 @@ def get_rule(rule_id: str, variant: str | None = None) -> TuningRule:
     variants = RULES[key]
     if variant is None:
         return variants[0]
-    note = deprecation_note(variant)
-    if note is not None:
-        warnings.warn(note, DeprecationWarning, stacklevel=2)
-        variant = DEPRECATED_VARIANTS[variant]
     for rule in variants:
         if rule.variant == variant:
             return rule
