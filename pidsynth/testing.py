@@ -28,7 +28,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from pidsynth.constraints.base import RequirementResult
+from pidsynth.constraints.base import Requirement, RequirementResult
 from pidsynth.constraints.registry import REQUIREMENT_TYPES
 from pidsynth.controller.gains import PIDGains
 from pidsynth.errors import SpecError
@@ -290,32 +290,48 @@ def _nan_if_none(value: float | None) -> float:
     return math.nan if value is None else value
 
 
-def finding_of(
-    r: RequirementResult, name: str | None = None, problem: Problem | None = None, model: str | None = None
+def _finding(
+    req: Requirement,
+    where: tuple[str, str | None, str | None],
+    measured: float | None,
+    verdict: tuple[bool, bool],
+    problem: Problem | None,
+    model: str | None = None,
+    *,
+    nonlinear: bool = False,
 ) -> Finding:
-    req = r.requirement
-    measured = _nan_if_none(req.to_display(r.measured))
-    limit = _nan_if_none(req.to_display(r.limit))
+    """One row in display units; ``where`` is (name, loop, scenario), ``verdict`` (met, hard)."""
+    name, loop, scenario = where
+    shown = _nan_if_none(req.to_display(measured))
+    limit = _nan_if_none(req.to_display(req.limit))
     unit = req.unit
     if req.kind == "peak_control" and problem is not None:
         # a peak control limit is in the plant input's own unit
         for lp in problem.loops:
-            if lp.name == r.loop:
+            if lp.name == loop:
                 unit = problem.plant.input_units[lp.input] or ""
-    margin = (limit - measured) if req.upper else (measured - limit)
+    margin = (limit - shown) if req.upper else (shown - limit)
+    met, hard = verdict
     return Finding(
-        name or r.name,
-        r.loop,
-        r.scenario,
-        measured,
+        name,
+        loop,
+        scenario,
+        shown,
         limit,
         unit,
         bool(req.upper),
-        bool(r.met),
-        bool(r.hard),
+        bool(met),
+        bool(hard),
         margin,
         model,
+        nonlinear=nonlinear,
     )
+
+
+def finding_of(
+    r: RequirementResult, name: str | None = None, problem: Problem | None = None, model: str | None = None
+) -> Finding:
+    return _finding(r.requirement, (name or r.name, r.loop, r.scenario), r.measured, (r.met, r.hard), problem, model)
 
 
 def nonlinear_finding(outcome: CheckResult | SynthesisResult, index: int, name: str | None = None) -> Finding | None:
@@ -329,28 +345,8 @@ def nonlinear_finding(outcome: CheckResult | SynthesisResult, index: int, name: 
 def _nonlinear_finding_of(row: NonlinearRow, name: str | None, problem: Problem) -> Finding | None:
     if not row.applicable or row.measured is None:
         return None
-    req = row.requirement
-    measured = _nan_if_none(req.to_display(row.measured))
-    limit = _nan_if_none(req.to_display(req.limit))
-    unit = req.unit
-    if req.kind == "peak_control":
-        for lp in problem.loops:
-            if lp.name == row.loop:
-                unit = problem.plant.input_units[lp.input] or ""
-    margin = (limit - measured) if req.upper else (measured - limit)
-    return Finding(
-        name or row.name,
-        row.loop,
-        row.scenario,
-        measured,
-        limit,
-        unit,
-        bool(req.upper),
-        bool(row.met),
-        bool(row.hard),
-        margin,
-        nonlinear=True,
-    )
+    where = (name or row.name, row.loop, row.scenario)
+    return _finding(row.requirement, where, row.measured, (bool(row.met), row.hard), problem, nonlinear=True)
 
 
 def _nonlinear_findings(report: NonlinearReport | None, problem: Problem) -> tuple[Finding, ...]:
