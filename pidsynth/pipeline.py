@@ -159,7 +159,7 @@ def problem_from_spec(spec: Spec) -> Problem:
         tolerance=float(s.verification.tolerance),
     )
     weights = dict(resolved.objective_weights)
-    parameters, allocation = _physical_description(s)
+    parameters, allocation, operating_point = _physical_description(s)
 
     robust = build_model_set(s)
     try:
@@ -179,6 +179,7 @@ def problem_from_spec(spec: Spec) -> Problem:
             verification=verification,
             name=s.name or Path(str(s.source)).stem,
             plant_parameters=parameters,
+            operating_point=operating_point,
             allocation=allocation,
             robust=robust,
             start_gains=_stored_start(resolved, loops),
@@ -197,16 +198,20 @@ def _stored_start(resolved: ResolvedSpec, loops: list[LoopConfig]) -> tuple[PIDG
     return tuple(cfg.conform(g) for cfg, g in zip(loops, gains))
 
 
-def _physical_description(
-    spec: Spec,
-) -> tuple[tuple[tuple[str, float, str], ...], tuple[tuple[float, ...], ...] | None]:
-    """Parameter rows (name, value, unit) and the allocation matrix of an ``xytheta_stage`` plant.
+#: (name, value, unit) rows of a plant's description
+Rows = tuple[tuple[str, float, str], ...]
 
-    A ``model`` plant gives its parameters as written and its operating point (no allocation).
+
+def _physical_description(spec: Spec) -> tuple[Rows, tuple[tuple[float, ...], ...] | None, Rows]:
+    """Parameter rows (name, value, unit), the allocation matrix and the operating point of the plant.
+
+    An ``xytheta_stage`` plant gives its parameters and allocation; a ``model`` plant its parameters as
+    written and its operating point; the other kinds nothing.
     """
     stage = spec.plant.xytheta_stage
     if stage is None:
-        return model_description(spec), None
+        parameters, operating_point = model_description(spec)
+        return parameters, None, operating_point
 
     params = XYThetaParameters().replace(**stage.parameters) if stage.parameters else XYThetaParameters()
     units = XYThetaParameters.units()
@@ -216,7 +221,7 @@ def _physical_description(
         if isinstance(value, (int, float))
     )
     matrix = stage.allocation if stage.allocation is not None else default_allocation(params)
-    return rows, tuple(tuple(float(v) for v in row) for row in matrix)
+    return rows, tuple(tuple(float(v) for v in row) for row in matrix), ()
 
 
 _MIN_SAMPLES = 20  # fewer samples per horizon than this is a unit slip, not a design

@@ -395,6 +395,9 @@ class Problem:
     #: allocation matrix (rows: generalized forces, columns: inputs) when the model has one
     plant_parameters: tuple[tuple[str, float, str], ...] = ()
     allocation: tuple[tuple[float, ...], ...] | None = None
+    #: where a nonlinear model was linearized, (name, value, unit) per state, input and output: the plant's
+    #: signals are deviations from it; empty for a plant given as numbers
+    operating_point: tuple[tuple[str, float, str], ...] = ()
     robust: ModelSet | None = None
     start_gains: tuple[PIDGains, ...] | None = None
     disturbance_inputs: tuple[int, ...] = ()

@@ -317,14 +317,16 @@ def test_examples_validate_and_keep_the_model(path):
         np.testing.assert_allclose(point.states[:2], [12.6, 13.0], rtol=1e-10)
     else:
         np.testing.assert_allclose(point.states, closed_form("P-", (3.0, 3.0)), rtol=1e-10)
-    rows = {name: (value, unit) for name, value, unit in model_description(spec)}
+    parameters, operating_point = model_description(spec)
+    rows = {name: (value, unit) for name, value, unit in parameters}
     assert rows["A1"] == (pytest.approx(28.0), "cm^2") and rows["kc"] == (pytest.approx(0.5), "V/cm")
-    assert rows["h1 (operating point)"][1] == "cm"
+    at = {name: (value, unit) for name, value, unit in operating_point}
+    assert at["h1"] == (pytest.approx(point.states[0]), "cm")
 
 
 def test_other_plant_kinds_have_no_model():
     spec = parse_spec("plant: {expression: '1/(s+1)'}\n")
-    assert build_model(spec) is None and model_operating_point(spec) is None and model_description(spec) == ()
+    assert build_model(spec) is None and model_operating_point(spec) is None and model_description(spec) == ((), ())
 
 
 BASE = textwrap.dedent(

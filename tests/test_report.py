@@ -457,6 +457,8 @@ def test_model_plant_report_says_linearized_and_warns_of_the_rhp_zero():
     result = run_spec(spec)
     plant = _section(render_html(report_context(result)), "plant")
     assert 'class="linearized"' in plant and "deviations from that" in plant
+    assert [name for name, _, _ in result.problem.operating_point] == ["h1", "h2", "h3", "h4", "v1", "v2", "y1", "y2"]
+    assert '<table class="operating-point">' in plant and "<td>h1</td>" in plant
     (rhp,) = transmission_zeros(result.problem.manipulated_plant()).right_half_plane
     (shown,) = re.findall(r'data-zero="([^"]+)"', plant)
     assert float(shown.split()[0]) == pytest.approx(rhp.real, rel=1e-5)

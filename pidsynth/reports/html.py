@@ -413,8 +413,10 @@ def _plant(problem: Problem, omega: np.ndarray) -> dict[str, Any]:
         "parameters": [
             {"name": n, "value": format_number(v, 6), "unit": u or "–"} for n, v, u in problem.plant_parameters
         ],
-        # a model plant's rows end with its operating point (spec.model.model_description)
-        "linearized": any(n.endswith("(operating point)") for n, _, _ in problem.plant_parameters),
+        "linearized": bool(problem.operating_point),
+        "operating_point": [
+            {"name": n, "value": format_number(v, 6), "unit": u or "–"} for n, v, u in problem.operating_point
+        ],
         "allocation": [[format_number(v) for v in row] for row in problem.allocation]
         if problem.allocation is not None
         else None,

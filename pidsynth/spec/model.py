@@ -367,24 +367,25 @@ def _shortest(si: float, factor: float) -> str:
     return repr(number)
 
 
-def model_description(spec: Spec) -> tuple[tuple[str, float, str], ...]:
-    """Rows (name, value, unit) for a report: the parameters as written, then the operating point.
+def model_description(spec: Spec) -> tuple[tuple[tuple[str, float, str], ...], tuple[tuple[str, float, str], ...]]:
+    """Rows (name, value, unit) for a report: the parameters as written, and the operating point.
 
-    Empty for the other plant kinds.
+    Both empty for the other plant kinds.
     """
     found = model_operating_point(spec)
     if found is None:
-        return ()
+        return (), ()
     model, point = found
     # each value in the unit it was written in: 0.5 V/cm reads better than 50 kg*m/(s^3*A)
-    rows = [
+    parameters = tuple(
         (name, value / unit.factor, unit.text)
         for name, value, unit in zip(model.parameter_names, model.parameter_values, model.parameter_units)
-    ]
+    )
+    operating_point: list[tuple[str, float, str]] = []
     for names, values, units in (
         (model.state_names, point.states, model.state_units),
         (model.input_names, point.inputs, model.input_units),
         (model.output_names, point.outputs, model.output_units),
     ):
-        rows += [(f"{name} (operating point)", value, unit.text) for name, value, unit in zip(names, values, units)]
-    return tuple(rows)
+        operating_point += [(name, value, unit.text) for name, value, unit in zip(names, values, units)]
+    return parameters, tuple(operating_point)
