@@ -45,7 +45,7 @@ from pidsynth.analysis.loops import json_value
 from pidsynth.constraints.base import RequirementResult
 from pidsynth.controller.gains import PIDGains
 from pidsynth.plant.lti import Plant
-from pidsynth.synthesis.result import SynthesisResult
+from pidsynth.synthesis.result import Baseline, SynthesisResult
 from pidsynth.verification.nonlinear import NonlinearReport, NonlinearRow
 from pidsynth.verification.verdict import Verdict
 
@@ -81,6 +81,16 @@ def plant_record(plant: Plant) -> dict[str, Any]:
 WORSE_THAN_BASELINE = 0.01
 
 
+def best_baseline(result: SynthesisResult) -> Baseline | None:
+    """The classical baseline with the lowest verified objective that meets every hard requirement.
+
+    Falls back to the lowest objective among the stable baselines; None when no baseline is stable.
+    """
+    met = [b for b in result.baselines if b.verdict.met and math.isfinite(b.verdict.objective)]
+    pool = met or [b for b in result.baselines if b.verdict.stable and math.isfinite(b.verdict.objective)]
+    return min(pool, key=lambda b: b.verdict.objective) if pool else None
+
+
 def worse_than_baseline(result: SynthesisResult) -> str | None:
     """A warning when a classical baseline that meets every hard requirement beats the optimum's objective.
 
@@ -89,10 +99,9 @@ def worse_than_baseline(result: SynthesisResult) -> str | None:
     and what to try. None when no baseline does better.
     """
     ours = result.verdict.objective
-    met = [b for b in result.baselines if b.verdict.met and math.isfinite(b.verdict.objective)]
-    if not met or not math.isfinite(ours):
+    best = best_baseline(result)
+    if best is None or not best.verdict.met or not math.isfinite(ours):
         return None
-    best = min(met, key=lambda b: b.verdict.objective)
     theirs = best.verdict.objective
     if ours <= theirs + WORSE_THAN_BASELINE * abs(theirs):
         return None

@@ -1,7 +1,8 @@
 """The report's headline: the verdict, the optimum against the best classical baseline, the few numbers that matter.
 
-The best baseline is the classical rule a user would otherwise have taken: the one with the lowest
-verified objective among those that meet every hard requirement, else among the stable ones. Both
+The best baseline (:func:`pidsynth.results.best_baseline`) is the classical rule a user would otherwise
+have taken: the one with the lowest verified objective among those that meet every hard requirement, else
+among the stable ones. Both
 designs are measured by the verifier (:func:`pidsynth.verification.simulate.evaluate_design`) with
 the requirement classes of the verdict, loop by loop.
 """
@@ -19,11 +20,11 @@ from pidsynth.problem import ScenarioKind
 from pidsynth.reports import plots
 from pidsynth.reports.formatting import format_number
 from pidsynth.reports.gain_effects import METRICS, loop_metrics
-from pidsynth.results import worse_than_baseline
-from pidsynth.synthesis.result import Baseline, SynthesisResult
+from pidsynth.results import best_baseline, worse_than_baseline
+from pidsynth.synthesis.result import SynthesisResult
 from pidsynth.verification.simulate import evaluate_design
 
-__all__ = ["HEADLINE_METRICS", "best_baseline", "headline_context"]
+__all__ = ["HEADLINE_METRICS", "headline_context"]
 
 #: the metrics the headline shows per loop (names of :data:`pidsynth.reports.gain_effects.METRICS`)
 HEADLINE_METRICS = ("overshoot", "settling time (2 %)", "phase margin", "gain margin", "Ms")
@@ -36,16 +37,6 @@ class _Panel:
     label: str
     series: tuple[plots.Series, ...]
     target: float | None
-
-
-def best_baseline(result: SynthesisResult) -> Baseline | None:
-    """The classical baseline with the lowest verified objective that meets every hard requirement.
-
-    Falls back to the lowest objective among the stable baselines; None when no baseline is stable.
-    """
-    met = [b for b in result.baselines if b.verdict.met and math.isfinite(b.verdict.objective)]
-    pool = met or [b for b in result.baselines if b.verdict.stable and math.isfinite(b.verdict.objective)]
-    return min(pool, key=lambda b: b.verdict.objective) if pool else None
 
 
 def _panels(result: SynthesisResult, designs: list[tuple[plots.Trace, Evaluation]]) -> list[_Panel]:
