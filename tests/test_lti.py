@@ -208,6 +208,25 @@ def test_tf_of_state_space_plant() -> None:
         mimo_plant().tf()
 
 
+TF_CASES = [
+    # (numerator, denominator): relative degree 0 to 3, poles and zeros spread over six decades
+    ([2.0, 1.0], [1.0, 3.0]),
+    ([1.0, 3.0], [1.0, 2.0, 10.0]),
+    ([5.0e8], [1.0, 1.2e3, 4.0e6, 1.0e8]),
+    ([1.0e-6, 0.0, 3.0e-3], [1.0, 0.5, 1.0e-2, 2.0e-4]),
+    ([-0.5, 1.0], [0.01, 0.3, 1.0]),
+]
+
+
+@pytest.mark.parametrize(("num", "den"), TF_CASES)
+def test_tf_round_trip_through_python_control_realization(num: list[float], den: list[float]) -> None:
+    # python-control realizes the transfer function; tf() must recover it (den monic, no leading zeros)
+    sys = control.ss(control.tf(num, den))
+    got_num, got_den = Plant(sys.A, sys.B, sys.C, sys.D).tf()
+    np.testing.assert_allclose(got_den, np.asarray(den) / den[0], rtol=1e-9)
+    np.testing.assert_allclose(got_num, np.asarray(num) / den[0], rtol=1e-8, atol=1e-12 * max(map(abs, num)))
+
+
 def test_with_delay_adds() -> None:
     plant = mimo_plant().with_delay(input_delay=(0.01, 0.02), output_delay=0.1)
     assert plant.input_delay == pytest.approx((0.06, 0.15))

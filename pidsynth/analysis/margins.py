@@ -8,10 +8,12 @@ Measurement
 -----------
 ``L`` is evaluated on a dense logarithmic grid that is refined wherever the
 phase or the magnitude changes quickly between neighbours (delays,
-resonances). Crossings are then located by root bracketing (Brent) between
-the grid points and peaks by bounded scalar minimisation around the best
-grid points, both in ``log(omega)``, so results are accurate to roughly
-1e-9 relative, far below the grid spacing.
+resonances). Crossings are then located by root bracketing between the grid
+points and peaks by bracketing minimisation around the best grid points, both
+in ``log(omega)`` and for every crossing and peak at once (Chandrupatla's
+methods, ``scipy.optimize.elementwise``: one evaluation of ``L`` per
+iteration), so results are accurate to roughly 1e-9 relative, far below the
+grid spacing.
 
 * Gain crossovers: roots of ``log|L| = 0``.
 * Phase crossovers: roots of ``Im L / |L| = 0`` where ``Re L < 0``. The
@@ -40,10 +42,10 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from types import ModuleType
 from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy
 
 from pidsynth.controller.discretize import discretize_pid
 from pidsynth.controller.gains import PIDGains
@@ -334,13 +336,28 @@ def loop_response(
 
 
 # ---------------------------------------------------------------------- grid
-def _grid(loop: LoopResponse, points: int, max_points: int) -> tuple[np.ndarray, np.ndarray]:
-    """A log grid over the loop's range, refined where L changes quickly."""
+def _grid(
+    loop: LoopResponse, points: int, max_points: int, known: tuple[np.ndarray, np.ndarray] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """A log grid over the loop's range, refined where L changes quickly.
+
+    ``known`` is a grid and L on it that the caller has evaluated already; it
+    is the starting grid when it spans the range with at least ``points``
+    points.
+    """
     lo, hi = _extended_range(loop)
-    w = np.logspace(math.log10(lo), math.log10(hi), max(points, 16))
-    if loop.dt is not None:
-        w[-1] = math.pi / loop.dt
-    values = loop(w)
+    if (
+        known is not None
+        and known[0].size >= points
+        and math.isclose(known[0][0], lo, rel_tol=1e-9)
+        and math.isclose(known[0][-1], hi, rel_tol=1e-6)
+    ):
+        w, values = np.array(known[0], dtype=float), np.array(known[1], dtype=complex)
+    else:
+        w = np.logspace(math.log10(lo), math.log10(hi), max(points, 16))
+        if loop.dt is not None:
+            w[-1] = math.pi / loop.dt
+        values = loop(w)
     for _ in range(40):
         if w.size >= max_points:
             break
@@ -363,36 +380,64 @@ def _grid(loop: LoopResponse, points: int, max_points: int) -> tuple[np.ndarray,
 def _extended_range(loop: LoopResponse) -> tuple[float, float]:
     """Widen the hinted band by decades while a gain crossover may still lie beyond it."""
     lo, hi = loop.omega_range
-
-    def mag(x: float) -> float:
-        return abs(_value_at(loop, x))
-
-    for _ in range(12):
-        m_lo, m_below = mag(lo), mag(lo / 10.0)
-        if np.isfinite(m_below) and m_lo < 1.0 and m_below > 1.01 * m_lo:
-            lo /= 10.0
+    decades = 12
+    # every candidate decade at once: one evaluation of L below the band and one above it
+    below = _values_at(loop, lo / 10.0 ** np.arange(decades + 1))
+    m = np.abs(below)
+    for k in range(decades):
+        if np.isfinite(m[k + 1]) and m[k] < 1.0 and m[k + 1] > 1.01 * m[k]:
+            lo = lo / 10.0
         else:
             break
     if loop.dt is None:
-        for _ in range(12):
-            m_hi, m_above = mag(hi), mag(hi * 10.0)
-            if np.isfinite(m_above) and m_hi > 1.0 and m_above < m_hi / 1.01:
-                hi *= 10.0
+        m = np.abs(_values_at(loop, hi * 10.0 ** np.arange(decades + 1)))
+        for k in range(decades):
+            if np.isfinite(m[k + 1]) and m[k] > 1.0 and m[k + 1] < m[k] / 1.01:
+                hi = hi * 10.0
             else:
                 break
     return lo, hi
 
 
-def _brent(f: Callable[[float], float], a: float, b: float) -> float | None:
-    """Root of f(omega) bracketed in [a, b], searched in log(omega)."""
-    fa, fb = f(a), f(b)
-    if not (np.isfinite(fa) and np.isfinite(fb)) or fa * fb > 0:
-        # the grid's sign change was rounding noise (e.g. a loop whose phase sits on -180)
-        return None
-    root = scipy.optimize.brentq(
-        lambda x: f(math.exp(x)), math.log(a), math.log(b), xtol=1e-14, rtol=1e-14, maxiter=200
+def _elementwise() -> ModuleType:
+    """``scipy.optimize.elementwise``, loaded on first use.
+
+    scipy's lazy submodules do not include it, and importing it at module
+    level would load all of ``scipy.optimize`` (about 0.3 s) with every
+    command, ``pidsynth --help`` included.
+    """
+    import scipy.optimize.elementwise
+
+    return scipy.optimize.elementwise
+
+
+def _roots(
+    f: Callable[[np.ndarray, np.ndarray], np.ndarray], a: np.ndarray, b: np.ndarray, kind: np.ndarray
+) -> np.ndarray:
+    """Roots of the elementwise ``f(omega, kind)`` bracketed by ``[a_i, b_i]``, all at once, in ``log omega``.
+
+    nan where the bracket's sign change was rounding noise (e.g. a loop whose
+    phase sits on -180) or the search failed.
+    """
+    out = np.full(a.shape, np.nan)
+    if a.size == 0:
+        return out
+    with np.errstate(all="ignore"):
+        fa, fb = f(a, kind), f(b, kind)
+    ok = np.isfinite(fa) & np.isfinite(fb) & (fa * fb <= 0)
+    if not np.any(ok):
+        return out
+
+    def g(x: np.ndarray, which: np.ndarray) -> np.ndarray:
+        with np.errstate(all="ignore"):
+            return f(np.exp(x), which)
+
+    # Chandrupatla's bracketing method on every bracket at once: one evaluation of L per iteration
+    res = _elementwise().find_root(
+        g, (np.log(a[ok]), np.log(b[ok])), args=(kind[ok],), tolerances={"xatol": 1e-14, "xrtol": 1e-14}
     )
-    return math.exp(root)
+    out[ok] = np.where(res.success, np.exp(res.x), np.nan)
+    return out
 
 
 def _dedupe(values: list[float]) -> list[float]:
@@ -403,16 +448,14 @@ def _dedupe(values: list[float]) -> list[float]:
     return out
 
 
-def _gain_crossovers(loop: LoopResponse, w: np.ndarray, values: np.ndarray) -> list[float]:
-    with np.errstate(divide="ignore"):
-        f = np.log(np.abs(values))
-    found = [float(w[k]) for k in np.flatnonzero(f == 0.0)]
-    ok = np.isfinite(f[:-1]) & np.isfinite(f[1:])
-    for k in np.flatnonzero(ok & (f[:-1] * f[1:] < 0)):
-        root = _brent(lambda x: math.log(abs(complex(loop(x)))), float(w[k]), float(w[k + 1]))
-        if root is not None:
-            found.append(root)
-    return _dedupe(found)
+def _values_at(loop: LoopResponse, x: np.ndarray) -> np.ndarray:
+    """L at the frequencies ``x``; nan where it is singular (an integrator at omega = 0)."""
+    with np.errstate(all="ignore"):
+        try:
+            return loop(x)
+        except (np.linalg.LinAlgError, ZeroDivisionError):
+            # one singular point must not lose the others
+            return np.array([_value_at(loop, float(v)) for v in np.ravel(x)], dtype=complex).reshape(np.shape(x))
 
 
 def _value_at(loop: LoopResponse, x: float) -> complex:
@@ -438,61 +481,97 @@ def _static_value(loop: LoopResponse, w: np.ndarray, values: np.ndarray) -> comp
     return complex(math.nan, math.nan)
 
 
-def _phase_crossovers(loop: LoopResponse, w: np.ndarray, values: np.ndarray) -> list[float]:
-    def sin_phase(x: float) -> float:
-        v = complex(loop(x))
-        return v.imag / abs(v)
+def _crossovers(loop: LoopResponse, w: np.ndarray, values: np.ndarray) -> tuple[list[float], list[float]]:
+    """Gain crossovers (``log|L| = 0``) and phase crossovers (``Im L/|L| = 0`` with ``Re L < 0``).
 
+    Both are bracketed on the grid and polished in one search.
+    """
     with np.errstate(divide="ignore", invalid="ignore"):
+        f = np.log(np.abs(values))
         g = values.imag / np.abs(values)
+    wc = [float(w[k]) for k in np.flatnonzero(f == 0.0)]
+    ok = np.isfinite(f[:-1]) & np.isfinite(f[1:])
+    k_gain = np.flatnonzero(ok & (f[:-1] * f[1:] < 0))
     finite = np.isfinite(g)
-    found: list[float] = []
-    for k in np.flatnonzero(finite & (g == 0.0) & (values.real < 0)):
-        found.append(float(w[k]))
+    w180 = [float(w[k]) for k in np.flatnonzero(finite & (g == 0.0) & (values.real < 0))]
     bracket = finite[:-1] & finite[1:] & (g[:-1] * g[1:] < 0) & (values.real[:-1] < 0) & (values.real[1:] < 0)
-    for k in np.flatnonzero(bracket):
-        root = _brent(sin_phase, float(w[k]), float(w[k + 1]))
-        if root is None:
-            continue
-        v = complex(loop(root))
+    k_phase = np.flatnonzero(bracket)
+
+    def crossing(x: np.ndarray, kind: np.ndarray) -> np.ndarray:
+        v = loop(x)
+        return np.where(kind == 0, np.log(np.abs(v)), v.imag / np.abs(v))
+
+    k = np.concatenate([k_gain, k_phase])
+    kind = np.concatenate([np.zeros(k_gain.size, int), np.ones(k_phase.size, int)])
+    roots = _roots(crossing, w[k], w[k + 1], kind)
+    wc += [float(r) for r in roots[: k_gain.size] if np.isfinite(r)]
+    phase_roots = roots[k_gain.size :]
+    phase_roots = phase_roots[np.isfinite(phase_roots)]
+    if phase_roots.size:
+        v = loop(phase_roots)
         # a pole on the imaginary axis also flips the sign of Im L, through infinity
-        if v.real < 0 and abs(v.imag) <= 1e-6 * abs(v):
-            found.append(root)
+        keep = (v.real < 0) & (np.abs(v.imag) <= 1e-6 * np.abs(v))
+        w180 += [float(r) for r in phase_roots[keep]]
     # L is real at omega = 0 (if finite) and, for a discrete loop, at the Nyquist frequency
     ends = [(0.0, _static_value(loop, w, values))]
     if loop.dt is not None:
         ends.append((math.pi / loop.dt, _value_at(loop, math.pi / loop.dt)))
-    for x, v in ends:
-        if np.isfinite(v) and v.real < 0 and abs(v.imag) <= 1e-9 * abs(v):
-            found.append(x)
-    return _dedupe(found)
+    for x, v0 in ends:
+        if np.isfinite(v0) and v0.real < 0 and abs(v0.imag) <= 1e-9 * abs(v0):
+            w180.append(x)
+    return _dedupe(wc), _dedupe(w180)
 
 
-def _refine_peak(h: Callable[[float], float], w: np.ndarray, magnitude: np.ndarray, k: int) -> tuple[float, float]:
-    """Maximise h around grid point k (bounded, in log omega)."""
-    if k == 0 or k == w.size - 1:
-        return float(magnitude[k]), float(w[k])
-    a, b = math.log(w[k - 1]), math.log(w[k + 1])
-    res = scipy.optimize.minimize_scalar(
-        lambda x: -h(math.exp(x)), bounds=(a, b), method="bounded", options={"xatol": 1e-12}
-    )
-    if -res.fun >= magnitude[k]:
-        return float(-res.fun), float(math.exp(res.x))
-    return float(magnitude[k]), float(w[k])
-
-
-def _peak(
-    h: Callable[[float], float], w: np.ndarray, magnitude: np.ndarray, candidates: int = 4
-) -> tuple[float, float]:
+def _peak_candidates(magnitude: np.ndarray, candidates: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """The grid points whose neighbourhoods may hold the peak, and the grid with nan made -inf."""
     # nan (undefined) never wins; +inf (L = -1 on the grid) always does
     finite = np.where(np.isnan(magnitude), -np.inf, magnitude)
     interior = np.flatnonzero((finite[1:-1] >= finite[:-2]) & (finite[1:-1] >= finite[2:])) + 1
     picks = set(interior[np.argsort(finite[interior])[::-1][:candidates]].tolist())
     picks.add(int(np.argmax(finite)))
-    best = (-math.inf, math.nan)
-    for k in picks:
-        best = max(best, _refine_peak(h, w, finite, k))
-    return best
+    return np.array(sorted(picks), dtype=int), finite
+
+
+def _peaks(
+    loop: LoopResponse, w: np.ndarray, magnitudes: tuple[np.ndarray, np.ndarray]
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The peaks of ``|S|`` and ``|T|``: their best grid points polished all at once, in ``log omega``.
+
+    Each candidate is a local grid maximum; the bracketing minimisation of
+    ``-|S|`` or ``-|T|`` between its neighbours replaces it when it finds a
+    higher value.
+    """
+    picks, finites = zip(*(_peak_candidates(m) for m in magnitudes))
+    best = [(-math.inf, math.nan), (-math.inf, math.nan)]
+    kind, centre = [], []
+    for which, (ks, finite) in enumerate(zip(picks, finites)):
+        for k in ks:
+            best[which] = max(best[which], (float(finite[k]), float(w[k])))
+            if 0 < k < w.size - 1 and np.isfinite(finite[k]) and np.isfinite(finite[k - 1] + finite[k + 1]):
+                kind.append(which)
+                centre.append(k)
+    if centre:
+        which_arr, k_arr = np.array(kind), np.array(centre)
+
+        def negative_peak(x: np.ndarray, which: np.ndarray) -> np.ndarray:
+            with np.errstate(all="ignore"):
+                v = loop(np.exp(x))
+                return -np.where(which == 0, 1.0, np.abs(v)) / np.abs(1.0 + v)
+
+        x = np.log(w)
+        # Chandrupatla's bracketing minimisation on every candidate at once; a flat bracket
+        # (not strictly lower inside) is left at its grid value
+        with np.errstate(all="ignore"):
+            res = _elementwise().find_minimum(
+                negative_peak,
+                (x[k_arr - 1], x[k_arr], x[k_arr + 1]),
+                args=(which_arr,),
+                tolerances={"xatol": 1e-12},
+            )
+        for which, ok, value, at in zip(which_arr, res.success, -res.f_x, res.x):
+            if ok and np.isfinite(value):
+                best[which] = max(best[which], (float(value), float(math.exp(at))))
+    return best[0], best[1]
 
 
 def _sensitivity(loop: LoopResponse, w: np.ndarray, values: np.ndarray) -> SensitivityPeaks:
@@ -504,15 +583,7 @@ def _sensitivity(loop: LoopResponse, w: np.ndarray, values: np.ndarray) -> Sensi
     s_mag[infinite] = 0.0
     t_mag[infinite] = 1.0
 
-    def s_fun(x: float) -> float:
-        return 1.0 / abs(1.0 + complex(loop(x)))
-
-    def t_fun(x: float) -> float:
-        v = complex(loop(x))
-        return abs(v) / abs(1.0 + v)
-
-    ms, w_ms = _peak(s_fun, w, s_mag)
-    mt, w_mt = _peak(t_fun, w, t_mag)
+    (ms, w_ms), (mt, w_mt) = _peaks(loop, w, (s_mag, t_mag))
     v0 = _static_value(loop, w, values)
     if not np.isfinite(v0) and abs(values[0]) > 1.0 and mt < 1.0:
         # an integrating loop: |T| -> 1 as omega -> 0
@@ -542,6 +613,7 @@ def stability_margins(
     points: int = 2000,
     refine: bool = True,
     max_points: int = 100_000,
+    known: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Margins:
     """Gain, phase and delay margins and sensitivity peaks of a loop.
 
@@ -558,6 +630,10 @@ def stability_margins(
         grid maxima.
     max_points
         Upper bound on the refined grid's size.
+    known
+        ``(omega, L(omega))`` already evaluated by the caller over the whole
+        range (e.g. the verifier's frequency grid): the refinement starts from
+        it instead of evaluating a grid of its own.
 
     Examples
     --------
@@ -570,9 +646,8 @@ def stability_margins(
     (84.27, 1.0, 15.708)
     """
     if refine:
-        w, values = _grid(loop, points, max_points)
-        wc = _gain_crossovers(loop, w, values)
-        w180 = _phase_crossovers(loop, w, values)
+        w, values = _grid(loop, points, max_points, known)
+        wc, w180 = _crossovers(loop, w, values)
         peaks = _sensitivity(loop, w, values)
     else:
         w, values = _grid(loop, points, 0)

@@ -90,6 +90,9 @@ class Evaluation:
     loop_gain
         Optional callable ``(loop, omega) -> L_i(j omega)`` for exact margin
         refinement; ``None`` means measure on the grid only.
+    loop_gain_grid
+        ``L_i`` on ``omega`` (loops x len(omega)) when it was evaluated (the
+        margin refinement starts from it), else None.
     poles
         Closed-loop poles of the full MIMO loop (z-plane if ``dt`` else s-plane).
     dt
@@ -108,6 +111,7 @@ class Evaluation:
     poles: np.ndarray | None = None
     dt: float | None = None
     mimo: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None
+    loop_gain_grid: np.ndarray | None = None
     cache: dict = field(default_factory=dict, repr=False, compare=False)
 
 

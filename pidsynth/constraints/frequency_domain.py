@@ -59,7 +59,8 @@ class FrequencyRequirement(Requirement):
         w = ev.omega
         lo, hi = float(w[0]), float(w[-1])
         response = LoopResponse(evaluate=lambda omega: loop_gain(loop, omega), dt=ev.dt, omega_range=(lo, hi))
-        margins = stability_margins(response, points=max(2000, w.size))
+        known = (w, ev.loop_gain_grid[loop]) if ev.loop_gain_grid is not None else None
+        margins = stability_margins(response, points=max(2000, w.size), known=known)
         ev.cache[("margins", loop)] = margins
         return margins
 

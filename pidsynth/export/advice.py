@@ -20,7 +20,7 @@ import numpy as np
 from pidsynth.analysis.margins import LoopResponse, stability_margins
 from pidsynth.controller.gains import PIDGains
 from pidsynth.problem import Problem
-from pidsynth.verification.simulate import loop_gains, plant_response
+from pidsynth.verification.simulate import controller_response, loop_gains, plant_response
 
 TOO_SLOW = 0.5
 RECOMMENDED = 0.2
@@ -92,9 +92,9 @@ def _margins(problem: Problem, gains: list[PIDGains], index: int):
         w_hi = 100 * math.pi / problem.step
     else:
         w_hi = math.pi / problem.dt * (1 - 1e-9)
-    fr = plant_response(problem)
+    fr, cfr = plant_response(problem), controller_response(problem, gains)
     loop = LoopResponse(
-        evaluate=lambda w: loop_gains(problem, gains, w, fr)[index], dt=problem.dt, omega_range=(w_lo, w_hi)
+        evaluate=lambda w: loop_gains(problem, gains, w, fr, cfr)[index], dt=problem.dt, omega_range=(w_lo, w_hi)
     )
     return stability_margins(loop)
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import TYPE_CHECKING, TypedDict, Unpack, overload
 
 import numpy as np
@@ -38,7 +39,7 @@ from pidsynth.plant.realization import (
     states_seen_by,
     tf_to_state_space,
 )
-from pidsynth.plant.sampled import DiscretePlant, resolvent_response, sample_state_space
+from pidsynth.plant.sampled import DiscretePlant, Resolvent, sample_state_space
 
 if TYPE_CHECKING:
     import control
@@ -412,6 +413,11 @@ class Plant:
         return bool(np.all(self.poles().real < 0))
 
     # ------------------------------------------------------------------ responses
+    @cached_property
+    def resolvent(self) -> Resolvent:
+        """``s -> C (sI - A)^-1 B + D`` (delays excluded), with the Hessenberg form of ``A`` computed once."""
+        return Resolvent.of(self.A, self.B, self.C, self.D)
+
     def frequency_response(self, omega: ArrayLike) -> np.ndarray:
         """Exact complex frequency response, shape ``(p, m, len(omega))``, delays included."""
         w = np.atleast_1d(np.asarray(omega, dtype=float))
@@ -426,7 +432,7 @@ class Plant:
         elif n == 0:
             out[:] = self.D[:, :, None]
         else:
-            out[:] = resolvent_response(self.A, self.B, self.C, self.D, 1j * w)
+            out[:] = self.resolvent(1j * w)
         if self.has_delay:
             li = np.asarray(self.input_delay)[None, :, None]
             lo = np.asarray(self.output_delay)[:, None, None]
@@ -624,10 +630,21 @@ class Plant:
                 f"plant {self.name!r} reaches its output through channels with different dead times; "
                 "it has no single num/den (use frequency_response, or pade() for a rational model)"
             )
-        import control
-
-        sys = control.ss2tf(control.ss(self.A, self.B, self.C, self.D))
-        return np.asarray(sys.num[0][0], float), np.asarray(sys.den[0][0], float)
+        # G(s) = C (sI - A)^-1 B + D = (det(sI - A + B C) + (D - 1) det(sI - A)) / det(sI - A): numpy's
+        # characteristic polynomials, without importing python-control (and scipy.signal) for it
+        den = np.atleast_1d(np.poly(self.A)) if self.nstates else np.ones(1)
+        if not self.nstates:
+            return np.array([float(self.D[0, 0])]), den
+        closed = np.real(np.atleast_1d(np.poly(self.A - self.B @ self.C)))
+        den = np.real(den).astype(float)
+        d = float(self.D[0, 0])
+        num = closed + (d - 1.0) * den
+        # leading terms that cancel (the relative degree) are rounding noise of the two polynomials' size
+        scale = np.abs(closed) + abs(d - 1.0) * np.abs(den)
+        lead = 0
+        while lead < num.size - 1 and abs(num[lead]) <= 1e-12 * scale[lead]:
+            lead += 1
+        return num[lead:], den
 
     def with_delay(self, input_delay: ArrayLike | None = None, output_delay: ArrayLike | None = None) -> Plant:
         """The same plant with the given delays added to the present ones."""

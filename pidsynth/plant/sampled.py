@@ -12,6 +12,7 @@ delays become shift registers on the outputs.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -27,6 +28,7 @@ __all__ = [
     "DELAY_TOLERANCE",
     "DiscretePlant",
     "SampledStateSpace",
+    "Resolvent",
     "resolvent_response",
     "sample_state_space",
     "zoh_pieces",
@@ -88,6 +90,11 @@ class DiscretePlant:
             self.delay_method,
         )
 
+    @cached_property
+    def resolvent(self) -> Resolvent:
+        """``z -> C (zI - A)^-1 B + D``, with the Hessenberg form of ``A`` computed once."""
+        return Resolvent.of(self.A, self.B, self.C, self.D)
+
     def frequency_response(self, omega: ArrayLike) -> np.ndarray:
         """``G(exp(j*omega*dt))``, shape ``(p, m, len(omega))``."""
         w = np.atleast_1d(np.asarray(omega, dtype=float))
@@ -97,7 +104,7 @@ class DiscretePlant:
         if n == 0:
             out[:] = self.D[:, :, None]
             return out
-        out[:] = resolvent_response(self.A, self.B, self.C, self.D, z)
+        out[:] = self.resolvent(z)
         return out
 
     def simulate(self, u: ArrayLike, x0: ArrayLike | None = None) -> np.ndarray:
@@ -125,24 +132,44 @@ _RESOLVENT_CHUNK = 256  # points per stacked solve at most: (chunk, n, n) comple
 _RESOLVENT_ENTRIES = 2**20  # ... and at most this many matrix entries per chunk (16 MB, whatever n)
 
 
-def resolvent_response(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """``C (p I - A)^-1 B + D`` at each complex point ``p``, shape ``(outputs, inputs, len(points))``.
+@dataclass(frozen=True, eq=False)
+class Resolvent:
+    """``C (p I - A)^-1 B + D`` at any complex points, with ``A``'s Hessenberg form computed once.
 
     In Hessenberg form (accurate), with the solves stacked: one LAPACK call per
     chunk of points instead of one numpy call per point (the verifier's
-    margin refinement asks for thousands of single frequencies).
+    margin refinement asks for a few frequencies at a time, many times).
     """
-    n = A.shape[0]
-    H, Q = scipy.linalg.hessenberg(A, calc_q=True)
-    Bh, Ch = Q.T @ B, C @ Q
-    eye = np.eye(n)
-    out = np.empty((C.shape[0], B.shape[1], points.size), dtype=complex)
-    size = max(1, min(_RESOLVENT_CHUNK, _RESOLVENT_ENTRIES // max(n * n, 1)))
-    for start in range(0, points.size, size):
-        chunk = points[start : start + size]
-        X = np.linalg.solve(chunk[:, None, None] * eye - H, np.broadcast_to(Bh, (chunk.size, *Bh.shape)))
-        out[:, :, start : start + chunk.size] = np.moveaxis(Ch @ X + D, 0, -1)
-    return out
+
+    H: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+
+    @classmethod
+    def of(cls, A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray) -> Resolvent:
+        """The resolvent of the state-space model ``(A, B, C, D)``."""
+        H, Q = scipy.linalg.hessenberg(A, calc_q=True)
+        return cls(H, Q.T @ B, C @ Q, D)
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        """The response at each point, shape ``(outputs, inputs, len(points))``."""
+        n = self.H.shape[0]
+        eye = np.eye(n)
+        out = np.empty((self.C.shape[0], self.B.shape[1], points.size), dtype=complex)
+        size = max(1, min(_RESOLVENT_CHUNK, _RESOLVENT_ENTRIES // max(n * n, 1)))
+        for start in range(0, points.size, size):
+            chunk = points[start : start + size]
+            X = np.linalg.solve(
+                chunk[:, None, None] * eye - self.H, np.broadcast_to(self.B, (chunk.size, *self.B.shape))
+            )
+            out[:, :, start : start + chunk.size] = np.moveaxis(self.C @ X + self.D, 0, -1)
+        return out
+
+
+def resolvent_response(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``C (p I - A)^-1 B + D`` at each complex point ``p``, shape ``(outputs, inputs, len(points))``."""
+    return Resolvent.of(A, B, C, D)(points)
 
 
 def zoh_pieces(A: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:

@@ -15,6 +15,7 @@ code path:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -100,26 +101,43 @@ def simulate_scenarios(problem: Problem, gains: list[PIDGains], *, oversample: i
     return out
 
 
-def controller_responses(problem: Problem, gains: list[PIDGains], omega: np.ndarray) -> np.ndarray:
-    """Each loop's feedback path ``C_y`` at ``omega`` (loops x len(omega)): the exported recurrence at
-    ``z = e^{jωT}`` for a sampled design, ``C(jω)`` for a continuous one."""
+def controller_response(problem: Problem, gains: list[PIDGains]) -> Callable[[np.ndarray], np.ndarray]:
+    """``omega -> C_y`` of every loop (loops x len(omega)), with the recurrences built once: the
+    exported recurrence at ``z = e^{jωT}`` for a sampled design, ``C(jω)`` for a continuous one."""
     if problem.dt is None:
-        return np.array([g.frequency_response(omega) for g in gains])
-    return np.array([rec.frequency_response(omega) for rec in design_recurrences(problem, gains)])
+        return lambda omega: np.array([g.frequency_response(omega) for g in gains])
+    recs = design_recurrences(problem, gains)
+    return lambda omega: np.array([rec.frequency_response(omega) for rec in recs])
 
 
-def plant_response(problem: Problem):
+def controller_responses(problem: Problem, gains: list[PIDGains], omega: np.ndarray) -> np.ndarray:
+    """Each loop's feedback path ``C_y`` at ``omega`` (loops x len(omega)); see :func:`controller_response`."""
+    return controller_response(problem, gains)(omega)
+
+
+def plant_response(problem: Problem) -> Callable[[np.ndarray], np.ndarray]:
     """``omega -> G`` of the plant as the controller sees it (exact ZOH when sampled), built once."""
     if problem.dt is not None:
         return zoh_response(problem.plant, problem.dt)
     return problem.plant.frequency_response
 
 
-def loop_gains(problem: Problem, gains: list[PIDGains], omega: np.ndarray, plant_fr=None) -> np.ndarray:
-    """``L_i(j omega)`` of every loop with the other loops closed, shape (loops, len(omega))."""
+def loop_gains(
+    problem: Problem,
+    gains: list[PIDGains],
+    omega: np.ndarray,
+    plant_fr: Callable[[np.ndarray], np.ndarray] | None = None,
+    controller_fr: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> np.ndarray:
+    """``L_i(j omega)`` of every loop with the other loops closed, shape (loops, len(omega)).
+
+    ``plant_fr`` and ``controller_fr`` (from :func:`plant_response` and
+    :func:`controller_response`) save rebuilding them when called many times.
+    """
     w = np.atleast_1d(np.asarray(omega, dtype=float))
     G = (plant_fr or plant_response(problem))(w)
-    return loop_at_a_time(G, controller_responses(problem, gains, w), problem.pairing)
+    C = (controller_fr or controller_response(problem, gains))(w)
+    return loop_at_a_time(G, C, problem.pairing)
 
 
 def verification_grid(problem: Problem, points: int) -> np.ndarray:
@@ -158,19 +176,20 @@ def evaluate_design(problem: Problem, gains: list[PIDGains]) -> Evaluation:
     responses = simulate_scenarios(problem, gains, oversample=opts.oversample)
     omega = verification_grid(problem, opts.frequency_points)
     plant_fr = plant_response(problem)
-    L = loop_gains(problem, gains, omega, plant_fr)
+    controller_fr = controller_response(problem, gains)
+    L = loop_gains(problem, gains, omega, plant_fr, controller_fr)
     with np.errstate(divide="ignore", invalid="ignore"):
         S = 1.0 / (1.0 + L)
     poles, pole_dt = closed_loop_poles(problem, gains, oversample=opts.oversample)
 
     def loop_gain(i: int, w: np.ndarray) -> np.ndarray:
-        return loop_gains(problem, gains, w, plant_fr)[i]
+        return loop_gains(problem, gains, w, plant_fr, controller_fr)[i]
 
     def mimo(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         w = np.atleast_1d(np.asarray(w, dtype=float))
         G = plant_fr(w)
         paired = np.array([[G[lo.output, li.input] for li in problem.loops] for lo in problem.loops])
-        return paired, controller_responses(problem, gains, w)
+        return paired, controller_fr(w)
 
     return Evaluation(
         problem=problem,
@@ -181,4 +200,5 @@ def evaluate_design(problem: Problem, gains: list[PIDGains]) -> Evaluation:
         poles=poles,
         dt=pole_dt,
         mimo=mimo,
+        loop_gain_grid=L,
     )
