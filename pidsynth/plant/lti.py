@@ -782,15 +782,30 @@ class Plant:
         z-transform. Output delays must be whole samples unless the plant has
         one output (then they are moved to the inputs, which is exact). Delay
         channels are sampled one by one and summed per input.
+
+        The model is computed once per sample time and plant (the verifier
+        samples the same plant for every design it checks).
         """
-        sampled = sample_state_space(self.A, self.B, self.C, self.D, self.input_delay, self.output_delay, float(dt))
+        key = float(dt)
+        known = self.sampled_models.get(key)
+        if known is None:
+            known = self.sampled_models[key] = self._discretized(key)
+        return known
+
+    @cached_property
+    def sampled_models(self) -> dict[float, DiscretePlant]:
+        """The sampled models computed so far, by sample time (s)."""
+        return {}
+
+    def _discretized(self, dt: float) -> DiscretePlant:
+        sampled = sample_state_space(self.A, self.B, self.C, self.D, self.input_delay, self.output_delay, dt)
         M = self.channel_matrix()
         return DiscretePlant(
             sampled.A,
             sampled.B @ M,
             sampled.C,
             sampled.D @ M,
-            float(dt),
+            dt,
             self.input_names,
             self.output_names,
             self.input_units,

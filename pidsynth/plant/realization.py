@@ -65,10 +65,29 @@ def delay_free_step(A: np.ndarray, b: np.ndarray, c: np.ndarray, d: float, t: np
     M[:n, :n] = A
     M[:n, n] = b
     values = np.empty(t.shape)
-    # step along the grid, reusing exp(M*dt) when spacing is uniform
     diffs = np.diff(np.concatenate([[0.0], t]))
     z = np.zeros(n + 1)
     z[n] = 1.0
+    spacing = (t[-1] - t[0]) / (t.size - 1) if t.size > 64 else 0.0
+    if spacing > 0 and np.all(np.abs(t - (t[0] + spacing * np.arange(t.size))) <= 1e-9 * spacing):
+        # a uniform grid (the usual case): the states in blocks of columns, E^k z for k < B by steps and
+        # then whole blocks at once by E^B, about 2 sqrt(N) matrix products instead of N Python steps
+        E = scipy.linalg.expm(M * spacing)
+        first = scipy.linalg.expm(M * diffs[0]) @ z
+        count = t.size
+        width = math.isqrt(count - 1) + 1
+        block = np.empty((n + 1, width))
+        block[:, 0] = first
+        for k in range(1, width):
+            block[:, k] = E @ block[:, k - 1]
+        jump = np.linalg.matrix_power(E, width)
+        states = np.empty((n + 1, count))
+        for start in range(0, count, width):
+            stop = min(start + width, count)
+            states[:, start:stop] = block[:, : stop - start]
+            block = jump @ block
+        return c @ states[:n] + d
+    # a non-uniform grid: step along it, reusing exp(M*dt) for repeated spacings
     cache: dict[float, np.ndarray] = {}
     for k, h in enumerate(diffs):
         key = round(h, 15)

@@ -52,7 +52,15 @@ def design_recurrences(problem: Problem, gains: list[PIDGains], step: float | No
 
 
 def simulate_scenarios(problem: Problem, gains: list[PIDGains], *, oversample: int) -> dict[str, Response]:
-    """Closed-loop responses of every scenario on a fine grid (intersample included)."""
+    """Closed-loop responses of every scenario on a fine grid (intersample included).
+
+    The plant runs on the fine grid with the controller outputs held between
+    the controller's samples; the controllers are the exported direct-form
+    recurrences. The loop is stepped at the controller's rate, as one linear
+    map of the plant state and the recurrences' buffers (the plant's fine
+    steps within a sample composed exactly), and the fine-grid outputs are
+    read from each sample's state.
+    """
     if problem.dt is not None:
         ctrl_dt = problem.dt
         fine = oversample
@@ -65,7 +73,7 @@ def simulate_scenarios(problem: Problem, gains: list[PIDGains], *, oversample: i
     plant_h = problem.plant.discretize(h)
     if np.any(plant_h.D != 0):
         raise PlantError("plants with direct feedthrough (D != 0) are not supported in closed-loop verification")
-    A, B, C = plant_h.A, plant_h.B, plant_h.C
+    loop = _sampled_loop(plant_h.A, plant_h.B, plant_h.C, problem, recs, fine)
     m, p = plant_h.ninputs, plant_h.noutputs
     n_ctrl = math.ceil(problem.horizon / ctrl_dt) + 1
     n_fine = (n_ctrl - 1) * fine + 1
@@ -73,32 +81,83 @@ def simulate_scenarios(problem: Problem, gains: list[PIDGains], *, oversample: i
     out: dict[str, Response] = {}
     for sc in problem.scenarios:
         signals = problem.scenario_signals(sc)
-        r, d, target = signals.r, signals.d, signals.target
-        x = np.zeros(plant_h.nstates)
-        # direct-form buffers of past r, y, u per loop (newest first)
-        hist = [(np.zeros(len(rec.br)), np.zeros(len(rec.by)), np.zeros(max(len(rec.a) - 1, 0))) for rec in recs]
-        y_log = np.empty((p, n_fine))
-        u_log = np.zeros((m, n_fine))
-        u = np.zeros(m)
-        for k in range(n_fine):
-            y = C @ x
-            if k % fine == 0:
-                for i, (lp, rec) in enumerate(zip(problem.loops, recs)):
-                    rb, yb, ub = hist[i]
-                    rb[1:] = rb[:-1]
-                    rb[0] = r[i]
-                    yb[1:] = yb[:-1]
-                    yb[0] = y[lp.output]
-                    value = float(np.dot(rec.br, rb) - np.dot(rec.by, yb) - np.dot(rec.a[1:], ub))
-                    if ub.size:
-                        ub[1:] = ub[:-1]
-                        ub[0] = value
-                    u[lp.input] = value
-            y_log[:, k] = y
-            u_log[:, k] = u
-            x = A @ x + B @ (u + d)
-        out[sc.name] = Response(sc, t, y_log, u_log, target)
+        # the constant inputs (references per loop, disturbances per input) ride along as states
+        z = np.concatenate([np.zeros(loop.step.shape[0] - loop.inputs), signals.r, signals.d])
+        states = np.empty((z.size, n_ctrl))
+        with np.errstate(over="ignore", invalid="ignore"):
+            for k in range(n_ctrl):
+                states[:, k] = z
+                z = loop.step @ z
+            u_ctrl = loop.u_of_state @ states
+            # y at the fine steps j = 0 .. fine-1 after each controller sample
+            y_fine = np.einsum("jpz,zk->pkj", loop.y_of_state, states).reshape(p, n_ctrl * fine)
+        y_log = y_fine[:, :n_fine]
+        u_log = np.repeat(u_ctrl, fine, axis=1)[:, :n_fine]
+        out[sc.name] = Response(sc, t, y_log, u_log.reshape(m, n_fine), signals.target)
     return out
+
+
+@dataclass(frozen=True)
+class _SampledLoop:
+    """The closed loop at the controller's rate, on the state ``z = (x, buffers, r, d)``."""
+
+    step: np.ndarray  # z_{k+1} = step @ z_k
+    u_of_state: np.ndarray  # u_k = u_of_state @ z_k (inputs x states)
+    y_of_state: np.ndarray  # y at fine step j of sample k = y_of_state[j] @ z_k (fine x outputs x states)
+    inputs: int  # the trailing entries of z that are the constant r and d
+
+
+def _sampled_loop(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, problem: Problem, recs: tuple[Recurrence, ...], fine: int
+) -> _SampledLoop:
+    n, m = B.shape
+    loops = problem.loops
+    # state layout: x, then per loop its past references, past outputs and past controller outputs
+    sizes = [(len(rec.br) - 1, len(rec.by) - 1, len(rec.a) - 1) for rec in recs]
+    offsets = []
+    pos = n
+    for nr, ny, nu in sizes:
+        offsets.append((pos, pos + nr, pos + nr + ny))
+        pos += nr + ny + nu
+    r0, d0 = pos, pos + len(loops)
+    size = d0 + m
+    # each loop's output u_k as a row on z (the newest sample enters through r and y = C x)
+    ctrl = np.zeros((len(loops), size))
+    for i, (lp, rec, (o_r, o_y, o_u), (nr, ny, nu)) in enumerate(zip(loops, recs, offsets, sizes)):
+        ctrl[i, r0 + i] = rec.br[0]
+        ctrl[i, o_r : o_r + nr] = rec.br[1:]
+        ctrl[i, :n] = -rec.by[0] * C[lp.output]
+        ctrl[i, o_y : o_y + ny] = -np.asarray(rec.by[1:])
+        ctrl[i, o_u : o_u + nu] = -np.asarray(rec.a[1:])
+    u_of_state = np.zeros((m, size))
+    for i, lp in enumerate(loops):
+        u_of_state[lp.input] = ctrl[i]  # one loop per input (a later loop on the same input wins)
+    drive = u_of_state.copy()
+    drive[:, d0:] += np.eye(m)  # the plant's input is u + d
+    # the plant over one controller sample: x_{k,j} = A^j x_k + (sum_{i<j} A^i) B (u_k + d); only
+    # C A^j and the sums times B are formed (A is large when long delays are shift registers)
+    y_of_state = np.zeros((fine, C.shape[0], size))
+    c_power, power_b, sum_b = C, B, np.zeros((n, m))
+    for j in range(fine):
+        y_of_state[j] = C @ sum_b @ drive
+        y_of_state[j, :, :n] += c_power
+        c_power, sum_b, power_b = c_power @ A, sum_b + power_b, A @ power_b
+    step = np.zeros((size, size))
+    step[:n] = sum_b @ drive
+    step[:n, :n] += np.linalg.matrix_power(A, fine)
+    for i, (lp, (o_r, o_y, o_u), (nr, ny, nu)) in enumerate(zip(loops, offsets, sizes)):
+        # the buffers shift: the newest reference, output and controller output enter at the front
+        if nr:
+            step[o_r, r0 + i] = 1.0
+            step[o_r + 1 : o_r + nr, o_r : o_r + nr - 1] = np.eye(nr - 1)
+        if ny:
+            step[o_y, :n] = C[lp.output]
+            step[o_y + 1 : o_y + ny, o_y : o_y + ny - 1] = np.eye(ny - 1)
+        if nu:
+            step[o_u] = ctrl[i]
+            step[o_u + 1 : o_u + nu, o_u : o_u + nu - 1] = np.eye(nu - 1)
+    step[r0:, r0:] = np.eye(size - r0)  # r and d are constant
+    return _SampledLoop(step, u_of_state, y_of_state, size - r0)
 
 
 def controller_response(problem: Problem, gains: list[PIDGains]) -> Callable[[np.ndarray], np.ndarray]:
