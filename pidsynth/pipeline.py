@@ -37,6 +37,7 @@ from pidsynth.spec.robust import build_model_set
 from pidsynth.synthesis.convex.problem import synthesize_convex
 from pidsynth.synthesis.result import Progress, SynthesisResult, SynthesisStatus
 from pidsynth.synthesis.synthesize import synthesize
+from pidsynth.verification.blas import single_blas_thread
 from pidsynth.verification.nonlinear import NonlinearReport, verify_nonlinear
 from pidsynth.verification.verdict import Verdict
 
@@ -229,6 +230,11 @@ _MIN_SAMPLES = 20  # fewer samples per horizon than this is a unit slip, not a d
 
 def run_spec(spec: Spec, *, progress: Progress | None = None, time_limit: float | None = None) -> SynthesisResult:
     """Synthesize the controllers a spec asks for (no files written); ``time_limit`` in s bounds the whole synthesis."""
+    with single_blas_thread():
+        return _run_spec(spec, progress, time_limit)
+
+
+def _run_spec(spec: Spec, progress: Progress | None, time_limit: float | None) -> SynthesisResult:
     problem = problem_from_spec(spec)
     if problem.samples > 20000:
         raise SpecError(

@@ -31,6 +31,7 @@ from pidsynth.controller.discretize import Method, Recurrence, discretize_pid
 from pidsynth.controller.gains import PIDGains
 from pidsynth.errors import PlantError
 from pidsynth.problem import Problem
+from pidsynth.verification.blas import single_blas_thread
 
 
 @dataclass(frozen=True)
@@ -231,6 +232,11 @@ def closed_loop_poles(
 
 def evaluate_design(problem: Problem, gains: list[PIDGains]) -> Evaluation:
     """The independent evaluation of one set of gains (see the module docstring)."""
+    with single_blas_thread():
+        return _evaluate_design(problem, gains)
+
+
+def _evaluate_design(problem: Problem, gains: list[PIDGains]) -> Evaluation:
     opts = problem.verification
     responses = simulate_scenarios(problem, gains, oversample=opts.oversample)
     omega = verification_grid(problem, opts.frequency_points)
