@@ -20,6 +20,7 @@ from pidsynth.problem import ScenarioKind
 from pidsynth.reports import plots
 from pidsynth.reports.formatting import format_number
 from pidsynth.reports.gain_effects import METRICS, loop_metrics
+from pidsynth.reports.ticks import style_ticks
 from pidsynth.results import best_baseline, worse_than_baseline
 from pidsynth.synthesis.result import SynthesisResult
 from pidsynth.verification.simulate import evaluate_design
@@ -78,8 +79,7 @@ def _figure(title: str, panels: list[_Panel]) -> str:
         ax.set_title(panel.title, fontsize=8)
         ax.set_ylabel(panel.label, fontsize=8)
         ax.set_xlabel("time t [s]", fontsize=8)
-        ax.tick_params(labelsize=7)
-        ax.grid(True, alpha=0.3)
+        style_ticks(ax)
         if k == 0:
             ax.legend(fontsize=7, framealpha=0.85)
     return plots.to_svg(fig, title)

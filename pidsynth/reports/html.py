@@ -10,10 +10,11 @@ makes no request when it is opened.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
@@ -48,6 +49,9 @@ from pidsynth.verification.simulate import (
     simulate_scenarios,
 )
 from pidsynth.version import __version__
+
+if TYPE_CHECKING:
+    import jinja2
 
 SECTIONS = (
     ("verdict", "1. Verdict"),
@@ -608,18 +612,23 @@ def report_context(result: SynthesisResult) -> dict[str, Any]:
     }
 
 
-def render_html(context: dict[str, Any]) -> str:
-    """Fill the template with a :func:`report_context` (or one shaped like it)."""
+@functools.cache
+def _environment() -> jinja2.Environment:
+    """The template environment, made once per process: compiling the template is a tenth of a second."""
     import jinja2
 
-    env = jinja2.Environment(
+    return jinja2.Environment(
         loader=jinja2.PackageLoader("pidsynth.reports", "templates"),
         autoescape=jinja2.select_autoescape(["html", "j2"]),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
         lstrip_blocks=True,
     )
-    return env.get_template("report.html.j2").render(**context)
+
+
+def render_html(context: dict[str, Any]) -> str:
+    """Fill the template with a :func:`report_context` (or one shaped like it)."""
+    return _environment().get_template("report.html.j2").render(**context)
 
 
 def render_report(result: SynthesisResult) -> str:

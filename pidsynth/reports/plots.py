@@ -18,6 +18,8 @@ from typing import TYPE_CHECKING, TypedDict
 
 import numpy as np
 
+from pidsynth.reports.ticks import merge_ticks, style_ticks
+
 if TYPE_CHECKING:
     from matplotlib.artist import Artist
     from matplotlib.axes import Axes
@@ -144,6 +146,7 @@ def to_svg(fig: Figure, title: str) -> str:
     """
     import matplotlib
 
+    merge_ticks(fig)
     buf = io.StringIO()
     with matplotlib.rc_context({"svg.fonttype": "none", "svg.hashsalt": "pidsynth"}):
         fig.savefig(buf, format="svg", metadata={"Date": None, "Creator": None, "Format": None, "Type": None})
@@ -261,8 +264,7 @@ def plot_step_responses(
     axes[0, 1].set_title("actuator commands", fontsize=9)
     for ax in axes.ravel():
         if ax.get_visible():
-            ax.grid(True, alpha=0.3)
-            ax.tick_params(labelsize=7)
+            style_ticks(ax)
     _figure_legend(fig, [axes[0, 0], axes[0, 1], *axes[:, 0]], height=1.9 * rows + 0.6)
     return to_svg(fig, title)
 
@@ -405,8 +407,7 @@ def plot_loop_bode(title: str, curves: Sequence[LoopCurves]) -> str:
     ph_ax.set_xlabel("frequency ω [rad/s]")
     for ax in (mag_ax, ph_ax):
         _log_x(ax)
-        ax.grid(True, which="both", alpha=0.3)
-        ax.tick_params(labelsize=7)
+        style_ticks(ax, labelsize=7, grid="both")
     _figure_legend(fig, [mag_ax], height=4.6, ncol=3)
     return to_svg(fig, title)
 
@@ -439,8 +440,7 @@ def plot_nyquist(title: str, curves: Sequence[LoopCurves], ms_limit: float | Non
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("Re L(jω)")
     ax.set_ylabel("Im L(jω)")
-    ax.grid(True, alpha=0.3)
-    ax.tick_params(labelsize=7)
+    style_ticks(ax)
     _legend(ax, loc="lower right")
     return to_svg(fig, title)
 
@@ -487,8 +487,7 @@ def plot_sensitivities(
         ax.set_ylabel(f"|{which}| [dB]", fontsize=8)
         ax.set_xlabel("frequency ω [rad/s]")
         ax.set_ylim(-40.0, 15.0)
-        ax.grid(True, which="both", alpha=0.3)
-        ax.tick_params(labelsize=7)
+        style_ticks(ax, labelsize=7, grid="both")
         _legend(ax, loc="lower right" if which == "S" else "lower left")
     return to_svg(fig, title)
 
@@ -549,8 +548,7 @@ def plot_poles(
         ax.axvline(0.0, color="#444444", linewidth=0.9)
         ax.set_xlabel("Re s [1/s]")
         ax.set_ylabel("Im s [rad/s]")
-    ax.grid(True, alpha=0.3)
-    ax.tick_params(labelsize=7)
+    style_ticks(ax)
     _figure_legend(fig, [ax], height=4.8 + 0.4, ncol=3)
     return to_svg(fig, title)
 
@@ -572,8 +570,7 @@ def plot_plant_bode(title: str, omega: np.ndarray, G: np.ndarray, outputs: Seque
                 ax.plot(w, 20 * np.log10(np.where(mag > 0, mag, np.nan)), color=OPTIMUM_COLOUR, linewidth=1.2)
             _log_x(ax)
             ax.set_title(f"{outputs[i]} ← {inputs[j]}", fontsize=8)
-            ax.grid(True, which="both", alpha=0.3)
-            ax.tick_params(labelsize=6)
+            style_ticks(ax, labelsize=6, grid="both")
             if j == 0:
                 ax.set_ylabel("|G| [dB]", fontsize=7)
             if i == p - 1:
@@ -599,7 +596,6 @@ def plot_convergence(title: str, history: Sequence[tuple[int, float, float]]) ->
     axes[0, 1].set_ylabel("infeasibility", fontsize=8)
     for ax in axes.ravel():
         ax.set_xlabel("iteration")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.tick_params(labelsize=7)
+        style_ticks(ax, labelsize=7, grid="both")
         _legend(ax)
     return to_svg(fig, title)
