@@ -154,6 +154,8 @@ def _requirement_row(r: RequirementResult, nonlinear: NonlinearRow | None = None
         "limit_display": req.to_display(r.limit),
         "measured_display": req.to_display(r.measured),
         "claimed_display": req.to_display(r.claimed),
+        # by how much a failed requirement misses its limit, in its display unit (None when met)
+        "miss": req.describe_miss(r.measured) or None,
         "detail": r.detail,
         "nonlinear": _nonlinear_cell(nonlinear),
     }
@@ -329,6 +331,7 @@ def result_dict(result: SynthesisResult, *, exports: dict[str, Any] | None = Non
             "starts_tried": list(result.solver.starts_tried),
             "grid_rounds": result.solver.grid_rounds,
             "conflicting": list(result.solver.conflicting),
+            "compromise": result.solver.compromise,
             "history": [{"iteration": i, "objective": f, "infeasibility": inf} for i, f, inf in result.solver.history],
         },
         "baselines": [
@@ -412,6 +415,7 @@ def summary_text(result: SynthesisResult, *, exports: dict[str, Any] | None = No
         lines += ["", "claimed vs verified discrepancies:", *[f"  {d}" for d in result.discrepancies]]
     if result.solver.conflicting:
         lines += ["", "requirements that could not be met together: " + ", ".join(result.solver.conflicting)]
+    lines += _miss_lines(result)
     lines += _robust_lines(result)
     lines += ["", "classical baselines (verified the same way):"]
     for b in result.baselines:
@@ -433,6 +437,26 @@ def summary_text(result: SynthesisResult, *, exports: dict[str, Any] | None = No
             else f"code exports: none ({exports['skipped']})"
         )
     return "\n".join(lines) + "\n"
+
+
+def _miss_lines(result: SynthesisResult) -> list[str]:
+    """By how much each failed hard requirement misses its limit (verified), under a heading that says why."""
+    failed = [r for r in result.verdict.failed() if r.hard]
+    if not failed or not result.verdict.stable:
+        return []
+    heading = (
+        "best compromise (the limits in conflict moved by the least weighted fraction of each; "
+        "every other requirement kept), verified misses:"
+        if result.solver.compromise
+        else "verified misses:"
+    )
+    lines = ["", heading]
+    for r in failed:
+        req = r.requirement
+        where = f"{r.loop or 'all'}" + (f" / {r.scenario}" if r.scenario else "")
+        value = f"{_fmt(req.to_display(r.measured))} {req.unit}".strip()
+        lines.append(f"  {r.name} ({where}): {value}, limit {req.describe_limit()}: {req.describe_miss(r.measured)}")
+    return lines
 
 
 def _nonlinear_column(row: NonlinearRow | None) -> str:

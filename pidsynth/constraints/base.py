@@ -179,6 +179,7 @@ class Requirement(ABC):
     display_scale: ClassVar[float] = 1.0  # SI -> display unit
     upper: ClassVar[bool] = True  # measured <= limit (True) or measured >= limit
     needs_mimo: ClassVar[bool] = False  # measured from Evaluation.mimo (the NLP's claim has none)
+    relaxable: ClassVar[bool] = False  # has relaxed_constraints: the compromise may move its limit
 
     def __post_init__(self) -> None:
         if not isinstance(self.limit, (int, float)) or math.isnan(self.limit):
@@ -215,6 +216,34 @@ class Requirement(ABC):
         """Symbolic entries that must all be <= 0 (CasADi SX column); None if verified only."""
         return None
 
+    def relaxed_constraints(self, sym: Any, inst: Instance, limit: Any) -> Any:
+        """The rows of :meth:`constraints` with ``limit`` (a CasADi expression) in place of :attr:`limit`.
+
+        The compromise of an infeasible spec makes the limit of such a
+        requirement a decision variable (:attr:`relaxable`) and minimizes how
+        far it moves, in the requirement's own unit. At ``limit == self.limit``
+        the rows are those of :meth:`constraints`; every row is non-increasing
+        in a looser limit. None: the requirement has no such form (its rows
+        take a slack in their own units instead).
+        """
+        return None
+
+    def relaxation_scale(self, problem: Problem) -> float:
+        """The unit a relaxed limit's move is counted in: the limit itself, or a floor where it is near zero (SI).
+
+        So that a settling time 1 ms late and an overshoot 1 % point over
+        compare as fractions of what was asked (times :attr:`weight`).
+        """
+        return max(abs(self.limit), self.relaxation_floor(problem))
+
+    def relaxation_floor(self, problem: Problem) -> float:
+        """The smallest :meth:`relaxation_scale` (SI); 1 unit unless a requirement knows better."""
+        return 1.0
+
+    def relaxation_bound(self, problem: Problem) -> float:
+        """The loosest limit the compromise may move to (SI)."""
+        return abs(self.limit) * 100.0 + self.relaxation_floor(problem)
+
     def claim(self, claimed: Evaluation, inst: Instance) -> float | None:
         """The solver's claim: the value measured on the NLP's own evaluation (None where it has none)."""
         if self.needs_mimo and claimed.mimo is None:
@@ -234,6 +263,28 @@ class Requirement(ABC):
     def describe_limit(self) -> str:
         op = "<=" if self.upper else ">="
         return f"{op} {self.to_display(self.limit):.4g} {self.unit}".strip()
+
+    def describe_miss(self, measured: float) -> str:
+        """By how much a measured value misses the limit, in the display unit (``""`` if it is met).
+
+        E.g. ``misses by 2.3 ms``, ``by 1.5 % points``; ``never reaches it``
+        for an infinite value (a response that does not settle).
+        """
+        excess = self.violation(measured)
+        if not excess > 0:
+            return ""
+        if not math.isfinite(excess):
+            return "misses it by more than the horizon shows (not reached within it)"
+        return f"misses it by {_display_amount(excess, self.unit, self.display_scale)}"
+
+
+def _display_amount(amount: float, unit: str, scale: float) -> str:
+    """A difference of two values in a display unit: seconds below 1 s in ms or us, percentages in % points."""
+    if unit == "s" and scale == 1.0 and amount < 1.0:
+        return f"{amount * 1e3:.3g} ms" if amount >= 1e-3 else f"{amount * 1e6:.3g} us"
+    if unit == "%":
+        return f"{amount * scale:.3g} % points"
+    return f"{amount * scale:.4g} {unit}".strip()
 
 
 @dataclass(frozen=True)

@@ -32,6 +32,47 @@ def _normalized(resp: Response, output: int, size: float) -> np.ndarray:
     return resp.y[output] / size
 
 
+#: The relaxed rows of a time limit ``T`` hold ``s_k v_k - ONSET_MARGIN (1 - s_k) <= 0``: with the onset
+#: ``s_k`` at 0 (a sample before ``T``) a row is strictly inside its limit, never degenerate at zero.
+#: (A margin and an onset of a few samples smooth the corner where a sample leaves the limit's reach; with
+#: 1e-3 and one sample IPOPT did not converge on the stage's compromise in 300 iterations, with 0.02 and
+#: five it takes about 200, to the same compromise from either of its best starts.)
+ONSET_MARGIN = 0.02
+#: ... and ``s_k`` rises from 0 to 1 over this many samples before ``T``
+ONSET_SAMPLES = 5.0
+
+
+def _onset(sym: Any, k0: int, limit: Any) -> Any:
+    """The weight of each sample from ``k0`` on in a time-limit row: 0 before the onset, 1 from ``limit`` on.
+
+    A C1 smooth step (``3 u^2 - 2 u^3`` over :data:`ONSET_SAMPLES` samples), so the rows are
+    smooth in a limit that is a decision variable; at the spec's limit every
+    sample from ``k0 = ceil(limit / step)`` on has weight 1 (the hard rows).
+    """
+    import casadi as ca
+
+    t = ca.DM(np.arange(k0, sym.samples) * sym.step)
+    u = ca.fmin(ca.fmax((t - limit) / (ONSET_SAMPLES * sym.step) + 1.0, 0.0), 1.0)
+    return u * u * (3.0 - 2.0 * u)
+
+
+def _from_onset(weight: Any, rows: Any) -> Any:
+    """Rows ``v <= 0`` that apply with ``weight`` in [0, 1] (see :data:`ONSET_MARGIN`)."""
+    return weight * rows - ONSET_MARGIN * (1.0 - weight)
+
+
+class _TimeLimit:
+    """The relaxation scale and bound shared by the requirements whose limit is a time."""
+
+    def relaxation_floor(self, problem: Problem) -> float:
+        """One simulation step."""
+        return problem.step
+
+    def relaxation_bound(self, problem: Problem) -> float:
+        """The last sample of the horizon: the relaxed limit still asks for the property within it."""
+        return (problem.samples - 1) * problem.step
+
+
 # ---------------------------------------------------------------------- time domain
 @dataclass(frozen=True)
 class Overshoot(Requirement):
@@ -40,6 +81,7 @@ class Overshoot(Requirement):
     kind: ClassVar[str] = "overshoot"
     unit: ClassVar[str] = "%"
     display_scale: ClassVar[float] = 100.0
+    relaxable: ClassVar[bool] = True
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
         """Peak of the normalized step response above 1, and when it occurs."""
@@ -53,9 +95,22 @@ class Overshoot(Requirement):
         sc, out, size = _ref(sym.problem, inst)
         return sym.y[sc.name][out, :].T / size - (1.0 + self.limit * (1 - BACKOFF))
 
+    def relaxed_constraints(self, sym: Any, inst: Instance, limit: Any) -> Any:
+        """The rows of :meth:`constraints` below ``1 + limit`` (backed off)."""
+        sc, out, size = _ref(sym.problem, inst)
+        return sym.y[sc.name][out, :].T / size - (1.0 + limit * (1 - BACKOFF))
+
+    def relaxation_floor(self, problem: Problem) -> float:
+        """One % point: a move of a limit of 0 % still has a unit."""
+        return 0.01
+
+    def relaxation_bound(self, problem: Problem) -> float:
+        """100 % overshoot (or twice the limit, if larger)."""
+        return max(1.0, 2.0 * self.limit)
+
 
 @dataclass(frozen=True)
-class RiseTime(Requirement):
+class RiseTime(_TimeLimit, Requirement):
     """Time from ``levels[0]`` to ``levels[1]`` of the step (s).
 
     The NLP form is sufficient, not exact: the output stays above the upper
@@ -65,6 +120,7 @@ class RiseTime(Requirement):
     levels: tuple[float, float] = (0.1, 0.9)
     kind: ClassVar[str] = "rise_time"
     unit: ClassVar[str] = "s"
+    relaxable: ClassVar[bool] = True
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
         """Time from the lower to the upper level of the normalized step (inf if never reached)."""
@@ -82,14 +138,23 @@ class RiseTime(Requirement):
             return None
         return self.levels[1] - sym.y[sc.name][out, k0:].T / size
 
+    def relaxed_constraints(self, sym: Any, inst: Instance, limit: Any) -> Any:
+        """The rows of :meth:`constraints` from ``limit`` on (``limit`` at least the spec's), smoothly."""
+        sc, out, size = _ref(sym.problem, inst)
+        k0 = math.ceil(self.limit / sym.step - 1e-9)
+        if k0 >= sym.samples:
+            return None
+        return _from_onset(_onset(sym, k0, limit), self.levels[1] - sym.y[sc.name][out, k0:].T / size)
+
 
 @dataclass(frozen=True)
-class SettlingTime(Requirement):
+class SettlingTime(_TimeLimit, Requirement):
     """Time after which the output stays within ``band`` of the reference (s)."""
 
     band: float = 0.02
     kind: ClassVar[str] = "settling_time"
     unit: ClassVar[str] = "s"
+    relaxable: ClassVar[bool] = True
 
     def measure(self, ev: Evaluation, inst: Instance) -> Measurement:
         """Last time the step leaves the band (inf if it is not settled before the horizon ends)."""
@@ -115,6 +180,19 @@ class SettlingTime(Requirement):
         yn = sym.y[sc.name][out, k0:].T / size
         band = self.band * (1 - BACKOFF)
         return ca.vertcat(yn - 1.0 - band, 1.0 - band - yn)
+
+    def relaxed_constraints(self, sym: Any, inst: Instance, limit: Any) -> Any:
+        """The rows of :meth:`constraints` from ``limit`` on (``limit`` at least the spec's), smoothly."""
+        import casadi as ca
+
+        sc, out, size = _ref(sym.problem, inst)
+        k0 = math.ceil(self.limit / sym.step - 1e-9)
+        if k0 >= sym.samples:
+            return None
+        yn = sym.y[sc.name][out, k0:].T / size
+        band = self.band * (1 - BACKOFF)
+        weight = _onset(sym, k0, limit)
+        return ca.vertcat(_from_onset(weight, yn - 1.0 - band), _from_onset(weight, 1.0 - band - yn))
 
     def describe_limit(self) -> str:
         """The limit with its band, e.g. ``<= 0.05 s (2 % band)``."""

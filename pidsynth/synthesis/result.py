@@ -68,6 +68,9 @@ class SolverReport:
     elastic: bool = False
     grid_rounds: int = 1
     conflicting: tuple[str, ...] = ()
+    #: the design is the compromise of an infeasible spec: the relaxable limits in conflict were moved as
+    #: little as possible (a weighted fraction of each), the other requirements kept
+    compromise: bool = False
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -40,6 +41,8 @@ _DETUNE_FLOOR = 1e-3  # the smallest factor a start is detuned by to meet the re
 _DETUNE_BISECTIONS = 12
 #: the coarse grid start of a single loop: each free gain times 10^k for these k, around the best start
 _GRID_DECADES = (-2.0, -1.0, 0.0, 1.0, 2.0)
+_COMPROMISE_STARTS = 1  # the compromise is solved from the best-ranked start (each solve costs about 2 s)
+_UNBOUNDED_MISS = 1e6  # the fraction a miss without bound (a response that never settles) counts as
 
 
 @dataclass(frozen=True)
@@ -182,7 +185,29 @@ def synthesize(
         raise SolverError(
             f"the solver failed from every start ({', '.join(tried)}); rerun with --debug, or simplify the requirements"
         )
-    best = _best(candidates)
+    rank: Callable[[Verdict], tuple] = verdict_rank
+    if _needs_compromise(candidates) and time.perf_counter() < deadline:
+        # The requirements cannot all be met (as far as the starts tell) and some limit that failed can move:
+        # the compromise NLP makes every relaxable hard limit a variable and minimizes how far the limits
+        # move, each as a weighted fraction of itself, the other requirements kept by the exact penalty.
+        rank = _compromise_rank(problem)
+        relaxed = SynthesisNLP(problem, list(stable_starts[0].gains), compromise=True)
+        build_time += relaxed.build_time_s
+        say(f"no start met every requirement: solving for the best compromise ({relaxed.build_time_s:.2f} s build)")
+        for st in chosen[:_COMPROMISE_STARTS]:
+            try:
+                sol = relaxed.solve(list(st.gains), deadline=deadline)
+            except (RuntimeError, ValueError, ArithmeticError) as exc:
+                first_line = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+                say(f"compromise from {st.name}: failed ({type(exc).__name__}: {first_line})")
+                continue
+            solve_time += sol.solve_time_s
+            iterations += sol.iterations
+            claimed = _claims(problem, relaxed, sol.theta)
+            verdict, ev = verify_gains(problem, sol.gains, claimed)
+            say(f"compromise from {st.name}: {sol.status} after {sol.iterations} iterations ({sol.solve_time_s:.2f} s)")
+            candidates.append(Candidate(st, sol, verdict, ev, relaxed))
+    best = _best(candidates, rank)
     # Frequency constraints hold on the NLP grid; where the dense grid finds a
     # violation between grid points, add those frequencies and solve again. The
     # candidate refined is the best one that fails only so, also when a met but
@@ -209,7 +234,13 @@ def synthesize(
             continue
         rounds += 1
         omega = np.unique(np.concatenate([target.nlp.omega, extra]))
-        nlp = SynthesisNLP(problem, list(stable_starts[0].gains), omega=omega, elastic=target.nlp.elastic)
+        nlp = SynthesisNLP(
+            problem,
+            list(stable_starts[0].gains),
+            omega=omega,
+            elastic=target.nlp.elastic,
+            compromise=target.nlp.compromise,
+        )
         build_time += nlp.build_time_s
         sol = nlp.solve(list(target.solution.gains), deadline=deadline)
         solve_time += sol.solve_time_s
@@ -218,7 +249,7 @@ def synthesize(
         verdict, ev = verify_gains(problem, sol.gains, claimed)
         say(f"grid refinement {rounds} ({target.start.name}): {sol.status}, {'met' if verdict.met else 'not met'}")
         candidates.append(Candidate(target.start, sol, verdict, ev, nlp))
-        best = _best(candidates)
+        best = _best(candidates, rank)
 
     st, sol, verdict, ev, used = best.start, best.solution, best.verdict, best.evaluation, best.nlp
     gains = tuple(sol.gains)
@@ -267,6 +298,7 @@ def synthesize(
         elastic=bool(conflicting),
         grid_rounds=rounds,
         conflicting=conflicting,
+        compromise=fallback is None and used.compromise,
     )
     robust = None
     if problem.robust is not None:
@@ -473,8 +505,45 @@ def _random_starts(problem: Problem, nlp: SynthesisNLP, base: StartPoint, count:
     return out
 
 
-def _best(candidates: list[Candidate]) -> Candidate:
-    return min(candidates, key=lambda c: verdict_rank(c.verdict))
+def _best(candidates: list[Candidate], rank: Callable[[Verdict], tuple] = verdict_rank) -> Candidate:
+    return min(candidates, key=lambda c: rank(c.verdict))
+
+
+def _needs_compromise(candidates: list[Candidate]) -> bool:
+    """Whether no candidate meets every hard requirement and some stable one misses a relaxable limit."""
+    if any(c.verdict.met and c.verdict.stable for c in candidates):
+        return False
+    return any(
+        c.verdict.stable and any(r.hard and r.requirement.relaxable for r in c.verdict.failed()) for c in candidates
+    )
+
+
+def _compromise_rank(problem: Problem) -> Callable[[Verdict], tuple]:
+    """The sort key of designs when the requirements conflict, best first.
+
+    Stable; then the requirements that keep their limits (those that cannot
+    move) met, or missed by the least total fraction of their limits; then the
+    least weighted sum of the relaxable limits' misses, each a fraction of its
+    :meth:`~pidsynth.constraints.base.Requirement.relaxation_scale` (what the
+    compromise NLP minimizes); then the objective.
+    """
+
+    def fraction(miss: float, scale: float) -> float:
+        return min(miss / max(scale, 1e-12), _UNBOUNDED_MISS) if math.isfinite(miss) else _UNBOUNDED_MISS
+
+    def key(verdict: Verdict) -> tuple:
+        kept, relaxed = 0.0, 0.0
+        for r in verdict.failed():
+            if not r.hard:
+                continue
+            req = r.requirement
+            if req.relaxable:
+                relaxed += req.weight * fraction(-r.margin, req.relaxation_scale(problem))
+            else:
+                kept += fraction(-r.margin, abs(r.limit))
+        return (not verdict.stable, kept > 0, kept, relaxed, verdict.objective)
+
+    return key
 
 
 def _refinable(candidates: list[Candidate], best: Candidate, refined: set[int]) -> Candidate | None:

@@ -69,6 +69,11 @@ _MAX_EXCHANGE_ROUNDS = 8
 _RECENTRES = 3  # re-solves of a solution on the trust region's edge
 _EXCHANGE_TOLERANCE = 1e-4  # IPOPT's tol in the exchange rounds before the final one
 _ELASTIC_PENALTY = 1e4  # exact l1 penalty on the slack of a hard requirement (objective scaled to ~1)
+# The compromise's price of moving a relaxable limit by its own scale (100 % of the limit), times the
+# requirement's weight: far above the objective (scaled to ~1), far below the exact penalty of the
+# requirements kept, so that those stay met whenever moving the relaxable limits can meet them.
+_COMPROMISE_PENALTY = 1e2
+_RELAXATION_BISECTIONS = 40  # bisection steps of a consistent start of the relaxed limits
 _EXTRA_IPOPT: dict = {}  # extra IPOPT options for experiments (e.g. {"print_level": 5}); empty in normal use
 # Exchange rounds after the first start from the previous round's point and multipliers (the new rows'
 # multipliers at zero): about half the iterations of a cold restart. (Under the adaptive barrier strategy
@@ -125,7 +130,13 @@ class SynthesisNLP:
     """
 
     def __init__(
-        self, problem: Problem, reference: list[PIDGains], *, omega: np.ndarray | None = None, elastic: bool = False
+        self,
+        problem: Problem,
+        reference: list[PIDGains],
+        *,
+        omega: np.ndarray | None = None,
+        elastic: bool = False,
+        compromise: bool = False,
     ) -> None:
         import casadi as ca
 
@@ -133,7 +144,10 @@ class SynthesisNLP:
         self.problem = problem
         self.scaling = make_scaling(problem, reference)
         self.omega = omega if omega is not None else frequency_grid(problem, problem.solver.frequency_points)
-        self.elastic = elastic
+        # the compromise is an elastic NLP whose relaxable hard limits are decision variables
+        self.compromise = compromise
+        self.elastic = elastic or compromise
+        elastic = self.elastic
         self.sym = build_symbolic_loop(problem, self.scaling, self.omega)
         # robust synthesis: the closed loop of every further model on the same variables
         self.model_problems = tuple(problem.for_model(plant) for plant in problem.models)
@@ -164,6 +178,8 @@ class SynthesisNLP:
                 self._f_models = ca.vertcat(*values)
 
         g_parts, blocks, soft = [], [], []
+        relaxed: list[float] = []  # per block: the scale of its relaxed limit's variable (0: not relaxed)
+        slack_symbols: list[Any] = []  # the compromise's slack of each soft block (in the rows of a relaxed one)
         offset = 0
         requirements = list(problem.requirements)
         if not any(isinstance(r, Stability) for r in requirements):
@@ -171,20 +187,39 @@ class SynthesisNLP:
         for model, (sym_m, problem_m) in enumerate(zip(self.syms, self.model_problems)):
             for req in requirements:
                 for inst in req.instances(problem_m):
-                    expr = req.constraints(sym_m, inst)
+                    # stability is never relaxed: the starts are stable, and an unstable compromise is no answer
+                    is_soft = (elastic or not req.hard) and not isinstance(req, Stability)
+                    scale = 0.0
+                    if compromise and is_soft:
+                        symbol = ca.SX.sym(f"slack_{len(slack_symbols)}")
+                        if req.hard and req.relaxable:
+                            # the limit moves by scale * slack: the slack counts in the requirement's own unit
+                            scale = req.relaxation_scale(problem_m)
+                            expr = req.relaxed_constraints(sym_m, inst, req.limit + scale * symbol)
+                        else:
+                            expr = req.constraints(sym_m, inst)
+                    else:
+                        expr = req.constraints(sym_m, inst)
                     if expr is None:
                         continue
+                    if compromise and is_soft:
+                        slack_symbols.append(symbol)
                     size = expr.shape[0]
                     blocks.append(BlockInfo(req, inst, offset, offset + size, model))
-                    # stability is never relaxed: the starts are stable, and an unstable compromise is no answer
-                    soft.append((elastic or not req.hard) and not isinstance(req, Stability))
+                    soft.append(is_soft)
+                    relaxed.append(scale)
                     g_parts.append(expr)
                     offset += size
         self.blocks = tuple(blocks)
         self._soft = soft
         nslack = sum(soft)
         self.nslack = nslack
-        slack = ca.SX.sym("slack", nslack)
+        slack = ca.vertcat(*slack_symbols) if compromise and slack_symbols else ca.SX.sym("slack", nslack)
+        # per block: the scale of its relaxed limit (0: not relaxed); per row: whether it is such a block's
+        self.relaxation_scales = tuple(relaxed)
+        self._row_relaxed = np.zeros(offset, dtype=bool)
+        # per slack: the bound of a relaxed limit's variable (inf for the other slacks)
+        self._relax_bound = np.full(nslack, np.inf)
         # row -> slack index (-1: hard); the penalty of each soft block
         self._row_slack = np.full(offset, -1, dtype=int)
         self._always = np.zeros(offset, dtype=bool)
@@ -201,7 +236,7 @@ class SynthesisNLP:
         self._band_loop = np.zeros(offset, dtype=int)
         self._band_freq = np.zeros(offset, dtype=int)
         self._band_model = np.zeros(offset, dtype=int)
-        for bl, is_soft in zip(blocks, soft):
+        for bl, is_soft, scale in zip(blocks, soft, relaxed):
             if isinstance(bl.requirement, GainMargin):
                 self._band[bl.start : bl.stop] = True
                 self._band_loop[bl.start : bl.stop] = bl.instance.loop
@@ -221,18 +256,36 @@ class SynthesisNLP:
             if is_soft:
                 self._row_slack[bl.start : bl.stop] = k
                 w = bl.requirement.weight
-                penalty = penalty + (
-                    _ELASTIC_PENALTY * slack[k]
-                    if (elastic and bl.requirement.hard)
-                    else w * slack[k] ** 2 * 1e2 + w * slack[k]
-                )
+                if scale > 0:
+                    # the compromise: the weighted move of the limit, as a fraction of its scale
+                    self._row_relaxed[bl.start : bl.stop] = True
+                    self._relax_bound[k] = (
+                        max(bl.requirement.relaxation_bound(self.model_problems[bl.model]) - bl.requirement.limit, 0.0)
+                        / scale
+                    )
+                    penalty = penalty + _COMPROMISE_PENALTY * w * slack[k]
+                else:
+                    penalty = penalty + (
+                        _ELASTIC_PENALTY * slack[k]
+                        if (elastic and bl.requirement.hard)
+                        else w * slack[k] ** 2 * 1e2 + w * slack[k]
+                    )
                 k += 1
         self._slack = slack
         self._g_all = ca.vertcat(*g_parts) if g_parts else ca.SX(0, 1)
         # the rows and objectives are expressions of v = (theta, every model's trajectories); as functions
         # of theta, the trajectories come from their own (compiled) functions
         self._v = ca.vertcat(self.sym.theta, *[sm.trajectory for sm in self.syms])
-        self._g_all_fun = self._of_theta("g_all", [self._g_all])
+        # the rows' variables: v, and in the compromise the slacks too (the relaxed limits are in the rows)
+        self._rows_in = ca.vertcat(self._v, slack) if compromise else self._v
+        if compromise:
+            theta_mx, slack_mx = ca.MX.sym("theta", self.scaling.size), ca.MX.sym("slack", nslack)
+            rows_v = ca.Function("g_all_v", [self._rows_in], [self._g_all])
+            self._g_all_fun = ca.Function(
+                "g_all", [theta_mx, slack_mx], [rows_v(ca.vertcat(self._v_of(theta_mx), slack_mx))]
+            )
+        else:
+            self._g_all_fun = self._of_theta("g_all", [self._g_all])
         worst = self._f_models is not None
         self._f_raw = self._of_theta("f", [ca.mmax(self._f_models) if self._f_models is not None else f])
         self._outputs_of = [
@@ -287,11 +340,15 @@ class SynthesisNLP:
             jac_rows = None
             if self._built_constraints:
                 pointwise = np.flatnonzero(~self._stability_row)
-                jac_all = self._cached(("jacobian",), lambda: ca.jacobian(self._g_all[pointwise.tolist()], self._v))
+                jac_all = self._cached(
+                    ("jacobian",), lambda: ca.jacobian(self._g_all[pointwise.tolist()], self._rows_in)
+                )
                 jac_rows = jac_all[np.searchsorted(pointwise, main).tolist(), :]
             self._built_constraints += 1
-            parts.append(sx_function("constraints", self._v, self._g_all[main.tolist()], jac_rows)(v))
-            owners = self._row_slack[main]
+            rows_in = ca.vertcat(v, slack) if self.compromise else v
+            parts.append(sx_function("constraints", self._rows_in, self._g_all[main.tolist()], jac_rows)(rows_in))
+            # (a relaxed block's slack is inside its rows already)
+            owners = np.where(self._row_relaxed[main], -1, self._row_slack[main])
             if self.nslack and np.any(owners >= 0):
                 soft = np.flatnonzero(owners >= 0)
                 select = ca.DM(
@@ -396,9 +453,19 @@ class SynthesisNLP:
         )
         return ys, us, s
 
-    def _screen(self, theta: np.ndarray) -> np.ndarray:
+    def _rows_at(self, theta: np.ndarray, slack: np.ndarray | None = None) -> np.ndarray:
+        """Every row's value at ``theta`` (and, in the compromise, the relaxed limits of ``slack``; None: none moved).
+
+        A slack that enters its rows linearly is not in these values.
+        """
+        if not self.compromise:
+            return np.asarray(self._g_all_fun(theta)).ravel()
+        moved = np.zeros(self.nslack) if slack is None else np.where(self._relax_bound < np.inf, slack, 0.0)
+        return np.asarray(self._g_all_fun(theta, moved)).ravel()
+
+    def _screen(self, theta: np.ndarray, slack: np.ndarray | None = None) -> np.ndarray:
         """Rows that may matter near ``theta``: within their screening margin of the limit (or always kept)."""
-        values = np.asarray(self._g_all_fun(theta)).ravel()
+        values = self._rows_at(theta, slack)
         applicable = self._applicable(theta)
         return self._always | (applicable & ((values > -self._margin) | self._band)) | ~np.isfinite(values)
 
@@ -478,8 +545,18 @@ class SynthesisNLP:
         return theta0, np.maximum(lo, theta0 - _TRUST_REGION), np.minimum(hi, theta0 + _TRUST_REGION)
 
     def _hard_slack(self, sol: NLPSolution) -> float:
-        """The largest slack of a hard requirement (0: the hard problem is solved)."""
-        return max([max(v, 0.0) for k, v in sol.slacks.items() if self.blocks[k].requirement.hard], default=0.0)
+        """The largest slack of a hard requirement (0: the hard problem is solved), relaxed limits aside.
+
+        (The compromise's relaxed limits are priced by the merit.)
+        """
+        return max(
+            [
+                max(v, 0.0)
+                for k, v in sol.slacks.items()
+                if self.blocks[k].requirement.hard and not self.relaxation_scales[k] > 0
+            ],
+            default=0.0,
+        )
 
     def _merit(self, sol: NLPSolution, f_scale: float) -> float:
         """The NLP's own objective at a solution: scaled objective plus the slacks' penalty."""
@@ -508,16 +585,24 @@ class SynthesisNLP:
         ``max_iterations``).
         """
         theta0, lo, hi = self._trust_region(start)
-        keep = self._screen(theta0)
         # slacks start at their block's violation (a consistent start) and may grow tenfold at most
-        values0 = np.asarray(self._g_all_fun(theta0)).ravel()
-        slack0 = self._block_violations(values0, np.ones(self.ng, dtype=bool)) + 1e-3
+        every = np.ones(self.ng, dtype=bool)
+        values0 = self._rows_at(theta0)
+        slack0 = self._block_violations(values0, every) + 1e-3
+        relaxed = self._relax_bound < np.inf  # the compromise's relaxed limits: in [0, their bound]
+        if np.any(relaxed):
+            slack0 = np.where(relaxed, self._relaxations(theta0, every, np.zeros(self.nslack)), slack0)
+            slack0[relaxed] = np.minimum(slack0[relaxed] + 1e-3, self._relax_bound[relaxed])
+            values0 = self._rows_at(theta0, slack0)
+        keep = self._screen(theta0, slack0)
         nepi = self._epigraph.shape[0]
         # the epigraph variable starts at the worst model's (scaled) objective
         worst0 = float(self._f_raw(theta0)) / f_scale if nepi else 0.0
         epigraph0 = np.full(nepi, worst0 if math.isfinite(worst0) else 1.0)
         lbx = np.concatenate([lo, np.full(nepi, -np.inf), np.zeros(self.nslack)])
-        ubx = np.concatenate([hi, np.full(nepi, np.inf), np.maximum(10 * slack0, 1.0)])
+        ubx = np.concatenate(
+            [hi, np.full(nepi, np.inf), np.where(relaxed, self._relax_bound, np.maximum(10 * slack0, 1.0))]
+        )
         x0 = np.concatenate([theta0, epigraph0, slack0]) if self.nslack or nepi else theta0
         x_start, restarted = x0, False
         lam_row, lam_epigraph, lam_x = np.zeros(self.ng), np.zeros(0), np.zeros(x0.size)  # of the last round
@@ -574,9 +659,13 @@ class SynthesisNLP:
             x0 = np.asarray(res["x"]).ravel()
             x_solution = x0  # the next round's start may differ (raised slacks)
             theta = x0[: self.scaling.size]
-            values = np.asarray(self._g_all_fun(theta)).ravel()
+            values = self._rows_at(theta, x0[self._slack_offset :])
             slack_of_row = (
-                np.where(self._row_slack >= 0, x0[self._slack_offset + np.maximum(self._row_slack, 0)], 0.0)
+                np.where(
+                    (self._row_slack >= 0) & ~self._row_relaxed,
+                    x0[self._slack_offset + np.maximum(self._row_slack, 0)],
+                    0.0,
+                )
                 if self.nslack
                 else 0.0
             )
@@ -622,6 +711,9 @@ class SynthesisNLP:
                 x0 = x0.copy()
                 need = self._block_violations(values, keep)
                 current = x0[self._slack_offset :]
+                if np.any(relaxed):
+                    # a relaxed limit covers its kept rows when moved far enough
+                    need = np.where(relaxed, self._relaxations(theta, keep, np.maximum(current, 0.0)), need)
                 grow = need > np.maximum(current, 0.0) + 1e-9  # (slacks at their bound come back at -1e-8)
                 current[grow] = np.minimum(need[grow] + 1e-3, ubx[self._slack_offset :][grow])
         if not finished and complete is not None:
@@ -667,12 +759,43 @@ class SynthesisNLP:
         np.maximum.at(need, self._row_slack[soft], values[soft])
         return need
 
+    def _relaxations(self, theta: np.ndarray, rows: np.ndarray, low: np.ndarray) -> np.ndarray:
+        """The least move (from ``low`` up) of each relaxed limit that meets its selected rows at ``theta``.
+
+        Bisection on all relaxed limits at once (each block's rows depend on
+        its own limit only, and do not increase as it is relaxed); a limit no
+        move within its bound satisfies ends at the bound. The other slacks
+        are returned as 0.
+        """
+        relaxed = self._relax_bound < np.inf
+        lo = np.where(relaxed, np.minimum(low, self._relax_bound), 0.0)
+        hi = np.where(relaxed, self._relax_bound, 0.0)
+        owner = self._row_slack
+        mine = rows & self._row_relaxed
+
+        def unmet(slack: np.ndarray) -> np.ndarray:
+            values = self._rows_at(theta, slack)
+            bad = mine & ~(values <= 0.0)  # (a NaN row counts as violated)
+            out = np.zeros(self.nslack, dtype=bool)
+            out[owner[bad]] = True
+            return out
+
+        met_low = ~unmet(lo)
+        for _ in range(_RELAXATION_BISECTIONS):
+            if np.all(met_low | (hi - lo <= 1e-6 * np.maximum(hi, 1.0))):
+                break
+            middle = 0.5 * (lo + hi)
+            bad = unmet(middle)
+            lo = np.where(~met_low & bad, middle, lo)
+            hi = np.where(~met_low & ~bad, middle, hi)
+        return np.where(relaxed, np.where(met_low, lo, hi), 0.0)
+
     def max_violation(self, theta: np.ndarray) -> float:
         """Largest constraint value (> 0 violated) of the hard blocks at ``theta``."""
 
         if not self.blocks:
             return 0.0
-        return float(np.max(np.asarray(self._g_all_fun(theta))))
+        return float(np.max(self._rows_at(theta)))
 
 
 def _trajectories(sm: SymbolicLoop) -> Trajectories:
