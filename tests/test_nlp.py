@@ -23,6 +23,7 @@ from pidsynth.plant.lti import Plant
 from pidsynth.plant.xytheta import XYThetaLags, XYThetaParameters, xytheta_plant
 from pidsynth.problem import LoopConfig, Objective, Problem, Scenario
 from pidsynth.synthesis.nlp.solver import SynthesisNLP, frequency_grid
+from pidsynth.synthesis.nlp.symbolic_loop import interacting_blocks
 from pidsynth.verification.simulate import simulate_scenarios
 
 _FIVE_PERCENT_OVERSHOOT = (Overshoot(0.05),)
@@ -92,6 +93,56 @@ def test_symbolic_sensitivities_equal_loop_at_a_time():
     zinv = np.exp(-1j * w * problem.dt)
     C = []
     for g in STAGE_GAINS:
+        rec = discretize_pid(g, problem.dt)
+        C.append(sum(c * zinv**j for j, c in enumerate(rec.by)) / sum(c * zinv**j for j, c in enumerate(rec.a)))
+    L = loop_at_a_time(G, np.array(C), problem.pairing)
+    np.testing.assert_allclose(s, 1.0 / (1.0 + L), rtol=1e-8)
+
+
+BLOCK_PATTERNS = [
+    # (coupling of the loops' plant channels, the groups that interact): i -> j means G[out_i, in_j] != 0
+    ([], [[0], [1], [2], [3]]),
+    ([(0, 1)], [[0, 1], [2], [3]]),
+    ([(0, 1), (2, 3)], [[0, 1], [2, 3]]),
+    ([(3, 0)], [[0, 3], [1], [2]]),
+    ([(0, 1), (1, 2), (2, 3)], [[0, 1, 2, 3]]),
+]
+
+
+@pytest.mark.parametrize(("links", "groups"), BLOCK_PATTERNS)
+def test_interacting_blocks_are_the_connected_loops(links, groups):
+    pattern = np.zeros((4, 4, 3), dtype=complex)
+    for i in range(4):
+        pattern[i, i, :] = 1.0
+    for i, j in links:
+        pattern[i, j, 1] = 0.2j  # one grid frequency is enough to couple them
+    assert interacting_blocks(pattern) == groups
+
+
+def test_sensitivities_of_uncoupled_blocks_equal_loop_at_a_time():
+    # two blocks of two coupled loops: S_ii from each block alone equals the loop at a time of the whole
+    n = 4
+    A = -np.diag([1.0, 1.5, 2.0, 2.5])
+    B = np.eye(n) + 0.3 * (np.eye(n, k=1) + np.eye(n, k=-1))
+    B[1, 2] = B[2, 1] = 0.0
+    plant = Plant(A, B, np.eye(n), np.zeros((n, n)), input_delay=(0.1,) * n)
+    gains = [PIDGains(kp=0.8 + 0.1 * i, ki=0.6) for i in range(n)]
+    problem = Problem(
+        plant=plant,
+        loops=tuple(LoopConfig(f"l{i}", i, i, "pi") for i in range(n)),
+        scenarios=tuple(Scenario(f"step-{i}", "reference_step", 1.0, loop=i) for i in range(n)),
+        requirements=(Overshoot(0.2),),
+        objective=Objective(),
+        horizon=6.0,
+        dt=0.05,
+    )
+    nlp = SynthesisNLP(problem, gains)
+    _, _, s = nlp.outputs_at(_theta(nlp, gains))
+    w = nlp.omega
+    G = plant.discretize(problem.dt).frequency_response(w)
+    zinv = np.exp(-1j * w * problem.dt)
+    C = []
+    for g in gains:
         rec = discretize_pid(g, problem.dt)
         C.append(sum(c * zinv**j for j, c in enumerate(rec.by)) / sum(c * zinv**j for j, c in enumerate(rec.a)))
     L = loop_at_a_time(G, np.array(C), problem.pairing)

@@ -193,6 +193,7 @@ def _symbolic_sensitivities(
     s_im: list[list[Any]] = [[] for _ in range(nl)]
     controllers = []
     plant_loop = np.array([[G[li.output, lj.input, :] for lj in problem.loops] for li in problem.loops])
+    blocks = interacting_blocks(plant_loop)
     for k, wk in enumerate(omega):
         ctrl = []
         for i, lp in enumerate(problem.loops):
@@ -228,10 +229,38 @@ def _symbolic_sensitivities(
                     entry = entry + ComplexPair(1.0, 0.0)
                 row.append(entry)
             M.append(row)
-        det = determinant(M)
-        for i in range(nl):
-            cof = determinant(principal_minor(M, i)) if nl > 1 else ComplexPair(1.0, 0.0)
-            s = cof / det
-            s_re[i].append(s.re)
-            s_im[i].append(s.im)
+        for block in blocks:
+            # loops that do not interact: det(I + K G) is the product of the blocks' determinants, and
+            # S_ii = cof_ii / det needs only i's block, so the rows grow with the block size, not the loops
+            Mb = [[M[r][c] for c in block] for r in block]
+            det = determinant(Mb)
+            for pos, i in enumerate(block):
+                cof = determinant(principal_minor(Mb, pos)) if len(block) > 1 else ComplexPair(1.0, 0.0)
+                s = cof / det
+                s_re[i].append(s.re)
+                s_im[i].append(s.im)
     return [ca.vertcat(*v) for v in s_re], [ca.vertcat(*v) for v in s_im], controllers, plant_loop
+
+
+def interacting_blocks(plant_loop: np.ndarray) -> list[list[int]]:
+    """The loops in groups that interact through the plant: the connected components of the loops'
+    coupling graph (loop ``i`` and loop ``j`` are joined where ``G[out_i, in_j]`` or ``G[out_j, in_i]``
+    is not zero at some grid frequency), each sorted, in the order of their first loop."""
+    n = plant_loop.shape[0]
+    coupled = np.any(plant_loop != 0, axis=2)
+    coupled = coupled | coupled.T
+    blocks: list[list[int]] = []
+    seen: set[int] = set()
+    for first in range(n):
+        if first in seen:
+            continue
+        block, todo = set(), [first]
+        while todo:
+            i = todo.pop()
+            if i in block:
+                continue
+            block.add(i)
+            todo.extend(int(j) for j in np.flatnonzero(coupled[i]) if j not in block)
+        seen |= block
+        blocks.append(sorted(block))
+    return blocks
