@@ -19,6 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import scipy
 
 from pidsynth.analysis.closedloop import (
     continuous_closed_loop,
@@ -80,22 +81,36 @@ def simulate_scenarios(problem: Problem, gains: list[PIDGains], *, oversample: i
     n_fine = (n_ctrl - 1) * fine + 1
     t = np.arange(n_fine) * h
     out: dict[str, Response] = {}
+    # long dead times are shift registers: the step is then mostly a permutation, and a sparse product
+    # costs what the plant's own states cost instead of the square of the registers
+    step = scipy.sparse.csr_matrix(loop.step) if loop.step.shape[0] > _SPARSE_STEP else loop.step
     for sc in problem.scenarios:
         signals = problem.scenario_signals(sc)
         # the constant inputs (references per loop, disturbances per input) ride along as states
         z = np.concatenate([np.zeros(loop.step.shape[0] - loop.inputs), signals.r, signals.d])
-        states = np.empty((z.size, n_ctrl))
+        y_fine = np.empty((p, n_ctrl * fine))
+        u_ctrl = np.empty((m, n_ctrl))
+        states = np.empty((z.size, min(_BLOCK, n_ctrl)))
         with np.errstate(over="ignore", invalid="ignore"):
-            for k in range(n_ctrl):
-                states[:, k] = z
-                z = loop.step @ z
-            u_ctrl = loop.u_of_state @ states
-            # y at the fine steps j = 0 .. fine-1 after each controller sample
-            y_fine = np.einsum("jpz,zk->pkj", loop.y_of_state, states).reshape(p, n_ctrl * fine)
+            for start in range(0, n_ctrl, _BLOCK):
+                count = min(_BLOCK, n_ctrl - start)
+                for k in range(count):
+                    states[:, k] = z
+                    z = step @ z
+                block = states[:, :count]
+                u_ctrl[:, start : start + count] = loop.u_of_state @ block
+                # y at the fine steps j = 0 .. fine-1 after each controller sample
+                y_fine[:, start * fine : (start + count) * fine] = np.einsum(
+                    "jpz,zk->pkj", loop.y_of_state, block
+                ).reshape(p, count * fine)
         y_log = y_fine[:, :n_fine]
         u_log = np.repeat(u_ctrl, fine, axis=1)[:, :n_fine]
-        out[sc.name] = Response(sc, t, y_log, u_log.reshape(m, n_fine), signals.target)
+        out[sc.name] = Response(sc, t, y_log, u_log, signals.target)
     return out
+
+
+_SPARSE_STEP = 96  # states of the lifted loop above which its step is a sparse matrix
+_BLOCK = 512  # controller samples whose states are kept at a time
 
 
 @dataclass(frozen=True)
