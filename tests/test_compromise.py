@@ -61,7 +61,7 @@ def test_compromise_rows_at_the_specs_limits_are_the_specs_rows(tmp_path):
     assert relaxed.ng == elastic.ng and relaxed.nslack == elastic.nslack
     moved = [k for k, scale in enumerate(relaxed.relaxation_scales) if scale > 0]
     assert {relaxed.blocks[k].requirement.kind for k in moved} == {"overshoot", "settling_time"}
-    np.testing.assert_allclose(relaxed._rows_at(theta), np.asarray(elastic._g_all_fun(theta)).ravel(), atol=1e-12)
+    np.testing.assert_allclose(relaxed._rows_at(theta), elastic._rows_at(theta), atol=1e-12)
     # a looser settling limit never makes a row larger, and moving it by 10 limits frees the early samples
     settling = next(k for k in moved if relaxed.blocks[k].requirement.kind == "settling_time")
     slack = np.zeros(relaxed.nslack)

@@ -195,13 +195,13 @@ def test_stability_constraint_separates_stable_and_unstable_gains():
     nlp = SynthesisNLP(problem, STAGE_GAINS)
     recs = [discretize_pid(g, problem.dt) for g in STAGE_GAINS]
     assert np.max(np.abs(discrete_closed_loop(problem.plant.discretize(problem.dt), recs, problem.pairing).poles())) < 1
-    stable = float(np.max(np.asarray(nlp._g_all_fun(_theta(nlp, STAGE_GAINS)))))
+    stable = float(np.max(nlp._rows_at(_theta(nlp, STAGE_GAINS))))
     # ten times the gains on every loop: unstable (checked independently on the poles)
     loud = [PIDGains(kp=g.kp * 10, ki=g.ki * 10, kd=g.kd * 10, tf=g.tf, b=g.b, c=g.c) for g in STAGE_GAINS]
     recs = [discretize_pid(g, problem.dt) for g in loud]
     rho = np.max(np.abs(discrete_closed_loop(problem.plant.discretize(problem.dt), recs, problem.pairing).poles()))
     assert rho > 1
-    unstable = np.asarray(nlp._g_all_fun(_theta(nlp, loud))).ravel()
+    unstable = nlp._rows_at(_theta(nlp, loud))
     assert stable < 0
     # overflow (NaN/inf) makes IPOPT shorten its step; a finite value must be positive
     assert not np.all(unstable <= 0)
@@ -338,7 +338,7 @@ def test_margin_rows_that_leave_the_crossover_band_hold_no_slack_open():
     nlp = SynthesisNLP(problem, list(start.gains), elastic=True)
     sol = nlp.solve(list(start.gains))
     assert sol.success, sol.status
-    values = np.asarray(nlp._g_all_fun(sol.theta)).ravel()
+    values = nlp._rows_at(sol.theta)
     applicable = nlp._applicable(sol.theta)
     checked = 0
     for index, block in enumerate(nlp.blocks):
@@ -375,7 +375,7 @@ def test_an_exchange_cut_short_by_the_iteration_budget_says_so():
     if "last complete round" not in sol.status:
         assert not sol.success
     # the returned slacks are the solver's own at the returned point: none exceeds its block's worst row
-    values = np.asarray(nlp._g_all_fun(sol.theta)).ravel()
+    values = nlp._rows_at(sol.theta)
     for index, block in enumerate(nlp.blocks):
         if index in sol.slacks:
             assert sol.slacks[index] <= max(float(values[block.start : block.stop].max()), 0.0) + 1e-6

@@ -280,7 +280,7 @@ def test_the_nlp_solves_alike_compiled_and_unrolled():
         nlp = SynthesisNLP(problem, start)
         notes.append(nlp.simulation_note)
         theta0 = nlp.scaling.theta(start)
-        solutions.append((nlp, np.asarray(nlp._g_all_fun(theta0)).ravel(), nlp.solve(start)))
+        solutions.append((nlp, nlp._rows_at(theta0), nlp.solve(start)))
     assert notes == ["simulation not compiled: solver.compile is never", "simulation compiled"]
     (nlp_u, g_u, sol_u), (nlp_c, g_c, sol_c) = solutions
     assert np.max(np.abs(g_u - g_c)) <= 1e-10 * np.max(np.abs(g_u))

@@ -330,7 +330,10 @@ class Stability(Requirement):
         start gains, so the norm measures decay rather than units; a stable
         mode must decay by the balancing's condition within the span (for the
         default 100 horizons, a decay rate of a few 1/horizon-hundreds).
-        Evaluations that overflow (far unstable) make IPOPT shorten its step.
+        The power is normalized after every squaring and its logarithmic scale
+        carried along (``M^(2^j) = e^(L_j) m_j`` with ``||m_j||_F = 1``), so
+        neither the value nor its derivatives overflow far from the stable set;
+        ``sym.a_cl`` may be an SX or an MX matrix.
         """
         import casadi as ca
 
@@ -340,10 +343,14 @@ class Stability(Requirement):
         span = max(100 * sym.problem.horizon, (5.0 / self.limit) if self.limit > 0 else 0.0)
         k = max(1, math.ceil(math.log2(span / step)))
         m = sym.a_cl * math.exp(self.limit * step)
+        norm = ca.sqrt(ca.sumsqr(m) + 1e-300)
+        scale, m = ca.log(norm), m / norm
         for _ in range(k):
             m = ca.mtimes(m, m)
+            norm = ca.sqrt(ca.sumsqr(m) + 1e-300)
+            scale, m = 2 * scale + ca.log(norm), m / norm
         n = sym.a_cl.shape[0]
-        return ca.log(ca.sumsqr(m) / n + 1e-300)
+        return 2 * scale + ca.log(ca.sumsqr(m) + 1e-300) - math.log(n)
 
     def violation(self, measured: float) -> float:
         """``limit - rate``; with a zero limit, any rate that is not strictly positive is violated."""

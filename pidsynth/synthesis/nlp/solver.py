@@ -178,6 +178,7 @@ class SynthesisNLP:
                 self._f_models = ca.vertcat(*values)
 
         g_parts, blocks, soft = [], [], []
+        stability: list[tuple[int, int, Stability, Instance]] = []  # (row, model, requirement, instance)
         relaxed: list[float] = []  # per block: the scale of its relaxed limit's variable (0: not relaxed)
         slack_symbols: list[Any] = []  # the compromise's slack of each soft block (in the rows of a relaxed one)
         offset = 0
@@ -198,6 +199,14 @@ class SynthesisNLP:
                             expr = req.relaxed_constraints(sym_m, inst, req.limit + scale * symbol)
                         else:
                             expr = req.constraints(sym_m, inst)
+                    elif isinstance(req, Stability):
+                        # the matrix power as an SX expression grows with the cube of the states (long dead
+                        # times: hundreds of registers) times the squarings; in MX it is a few dense products.
+                        # Its rows are an MX function of the gains (self._stability_fun), zeros here.
+                        if sym_m.a_cl is None:
+                            continue
+                        stability.append((offset, model, req, inst))
+                        expr = ca.SX.zeros(1)
                     else:
                         expr = req.constraints(sym_m, inst)
                     if expr is None:
@@ -212,6 +221,14 @@ class SynthesisNLP:
                     offset += size
         self.blocks = tuple(blocks)
         self._soft = soft
+        self._stability_offsets = np.array([row for row, *_ in stability], dtype=int)
+        theta_mx = ca.MX.sym("theta", self.scaling.size)
+        stability_rows = []
+        for _row, model, req, inst in stability:
+            sm = self.syms[model]
+            a_cl = ca.Function("a_cl", [self.sym.theta], [sm.a_cl])(theta_mx)
+            stability_rows.append(req.constraints(replace(sm, a_cl=a_cl), inst))
+        self._stability_fun = ca.Function("stability", [theta_mx], [ca.vertcat(*stability_rows)])
         nslack = sum(soft)
         self.nslack = nslack
         slack = ca.vertcat(*slack_symbols) if compromise and slack_symbols else ca.SX.sym("slack", nslack)
@@ -356,12 +373,8 @@ class SynthesisNLP:
                 )
                 parts[0] = parts[0] - ca.mtimes(select, slack)
         if stab_rows.size:
-            parts.append(
-                self._cached(
-                    ("stability", stab_rows.tobytes()),
-                    lambda: sx_function("stability", self.sym.theta, self._g_all[stab_rows.tolist()]),
-                )(theta)
-            )
+            # as its own (MX) function its gradient is one reverse sweep through the matrix products
+            parts.append(self._stability_fun(theta)[np.searchsorted(self._stability_offsets, stab_rows).tolist()])
         penalty = self._penalty_function()(slack) if self.nslack else 0.0
         # the objective does not depend on the rows or the start: its function (and Jacobian) is built once
         if self._f_models is not None:
@@ -459,9 +472,13 @@ class SynthesisNLP:
         A slack that enters its rows linearly is not in these values.
         """
         if not self.compromise:
-            return np.asarray(self._g_all_fun(theta)).ravel()
-        moved = np.zeros(self.nslack) if slack is None else np.where(self._relax_bound < np.inf, slack, 0.0)
-        return np.asarray(self._g_all_fun(theta, moved)).ravel()
+            values = np.asarray(self._g_all_fun(theta)).ravel()
+        else:
+            moved = np.zeros(self.nslack) if slack is None else np.where(self._relax_bound < np.inf, slack, 0.0)
+            values = np.asarray(self._g_all_fun(theta, moved)).ravel()
+        if self._stability_offsets.size:
+            values[self._stability_offsets] = np.asarray(self._stability_fun(theta)).ravel()
+        return values
 
     def _screen(self, theta: np.ndarray, slack: np.ndarray | None = None) -> np.ndarray:
         """Rows that may matter near ``theta``: within their screening margin of the limit (or always kept)."""
