@@ -12,7 +12,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -181,65 +180,73 @@ def _symbolic_sensitivities(
     plant_d: DiscretePlant,
     omega: np.ndarray,
 ) -> tuple[list[Any], list[Any], list[list[ComplexPair]], np.ndarray]:
-    """``S_ii`` of every loop on the grid (re and im parts as SX columns), the controllers and the paired plant."""
+    """``S_ii`` of every loop on the grid (re and im parts as SX columns), the controllers and the paired plant.
+
+    The complex arithmetic runs on columns over the whole grid at once (CasADi's
+    elementwise operations), the same scalar operations as one frequency at a
+    time but without a Python call per frequency.
+    """
     import casadi as ca
 
-    nl = len(problem.loops)
+    def column(values: np.ndarray) -> Any:
+        return ca.DM(np.asarray(values, dtype=float).reshape(-1, 1))
+
     if problem.dt is not None:
         G = plant_d.frequency_response(omega)
     else:
         G = problem.plant.frequency_response(omega)
-    s_re: list[list[Any]] = [[] for _ in range(nl)]  # per loop: the SX entries of each grid point
-    s_im: list[list[Any]] = [[] for _ in range(nl)]
-    controllers = []
     plant_loop = np.array([[G[li.output, lj.input, :] for lj in problem.loops] for li in problem.loops])
     blocks = interacting_blocks(plant_loop)
-    for k, wk in enumerate(omega):
-        ctrl = []
-        for i, lp in enumerate(problem.loops):
-            if problem.dt is not None:
-                _, by, a = coeffs[i]
-                zinv = [complex(math.cos(wk * problem.dt * j), -math.sin(wk * problem.dt * j)) for j in range(len(a))]
-                num = ComplexPair(
-                    sum(by[j] * zinv[j].real for j in range(len(by))), sum(by[j] * zinv[j].imag for j in range(len(by)))
-                )
-                den = ComplexPair(
-                    sum(a[j] * zinv[j].real for j in range(len(a))), sum(a[j] * zinv[j].imag for j in range(len(a)))
-                )
-                ctrl.append(num / den)
-            else:
-                g = gains[i]
-                kd = g["kd"] if lp.structure.has_derivative else 0.0
-                tf = lp.derivative_filter(g["kp"], kd, g.get("n")) if lp.structure.has_derivative else 0.0
-                c = ComplexPair(g["kp"], 0.0)
-                if lp.structure.has_integral:
-                    c = c + ComplexPair(0.0, -g["ki"] / wk)
-                if lp.structure.has_derivative:
-                    c = c + ComplexPair(0.0, kd * wk) / ComplexPair(1.0, tf * wk)
-                ctrl.append(c)
-        controllers.append(ctrl)
-        # M = I + diag(C) Gl, Gl[i][j] = G[out_i, in_j]
-        M = []
-        for i, li in enumerate(problem.loops):
-            row = []
-            for j, lj in enumerate(problem.loops):
-                g = G[li.output, lj.input, k]
-                entry = ctrl[i] * ComplexPair(float(g.real), float(g.imag)) if g != 0 else ComplexPair(0.0, 0.0)
-                if i == j:
-                    entry = entry + ComplexPair(1.0, 0.0)
-                row.append(entry)
-            M.append(row)
-        for block in blocks:
-            # loops that do not interact: det(I + K G) is the product of the blocks' determinants, and
-            # S_ii = cof_ii / det needs only i's block, so the rows grow with the block size, not the loops
-            Mb = [[M[r][c] for c in block] for r in block]
-            det = determinant(Mb)
-            for pos, i in enumerate(block):
-                cof = determinant(principal_minor(Mb, pos)) if len(block) > 1 else ComplexPair(1.0, 0.0)
-                s = cof / det
-                s_re[i].append(s.re)
-                s_im[i].append(s.im)
-    return [ca.vertcat(*v) for v in s_re], [ca.vertcat(*v) for v in s_im], controllers, plant_loop
+    ctrl: list[ComplexPair] = []  # each loop's controller response, as columns over the grid
+    for i, lp in enumerate(problem.loops):
+        if problem.dt is not None:
+            _, by, a = coeffs[i]
+            phase = omega * problem.dt
+            cos = [column(np.cos(phase * j)) for j in range(len(a))]
+            sin = [column(-np.sin(phase * j)) for j in range(len(a))]
+            num = ComplexPair(sum(by[j] * cos[j] for j in range(len(by))), sum(by[j] * sin[j] for j in range(len(by))))
+            den = ComplexPair(sum(a[j] * cos[j] for j in range(len(a))), sum(a[j] * sin[j] for j in range(len(a))))
+            ctrl.append(num / den)
+        else:
+            g = gains[i]
+            kd = g["kd"] if lp.structure.has_derivative else 0.0
+            tf = lp.derivative_filter(g["kp"], kd, g.get("n")) if lp.structure.has_derivative else 0.0
+            c = ComplexPair(g["kp"] * column(np.ones(omega.size)), 0.0)
+            if lp.structure.has_integral:
+                c = c + ComplexPair(0.0, -g["ki"] / column(omega))
+            if lp.structure.has_derivative:
+                c = c + ComplexPair(0.0, kd * column(omega)) / ComplexPair(1.0, tf * column(omega))
+            ctrl.append(c)
+    # M = I + diag(C) Gl, Gl[i][j] = G[out_i, in_j]; an entry whose plant channel is zero stays a zero
+    M = []
+    for i in range(len(problem.loops)):
+        row = []
+        for j in range(len(problem.loops)):
+            g = plant_loop[i, j]
+            entry = ctrl[i] * ComplexPair(column(g.real), column(g.imag)) if np.any(g != 0) else ComplexPair(0.0, 0.0)
+            if i == j:
+                entry = entry + ComplexPair(1.0, 0.0)
+            row.append(entry)
+        M.append(row)
+    s_re: list[Any] = [None] * len(problem.loops)
+    s_im: list[Any] = [None] * len(problem.loops)
+    for block in blocks:
+        # loops that do not interact: det(I + K G) is the product of the blocks' determinants, and
+        # S_ii = cof_ii / det needs only i's block, so the rows grow with the block size, not the loops
+        Mb = [[M[r][c] for c in block] for r in block]
+        det = determinant(Mb)
+        for pos, i in enumerate(block):
+            cof = determinant(principal_minor(Mb, pos)) if len(block) > 1 else ComplexPair(1.0, 0.0)
+            s = cof / det
+            s_re[i], s_im[i] = s.re, s.im
+    # the controllers at each grid frequency, for the MIMO requirements
+    controllers = [[ComplexPair(_at(c.re, k), _at(c.im, k)) for c in ctrl] for k in range(omega.size)]
+    return s_re, s_im, controllers, plant_loop
+
+
+def _at(value: Any, k: int) -> Any:
+    """Entry ``k`` of a column over the grid (a plain number is the same at every frequency)."""
+    return value if isinstance(value, float) else value[k]
 
 
 def interacting_blocks(plant_loop: np.ndarray) -> list[list[int]]:
