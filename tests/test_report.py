@@ -128,6 +128,28 @@ def test_failed_requirement_is_marked_with_cross_and_text(context):
     assert 'class="req failrow"' in verdict
 
 
+def test_an_infeasible_spec_says_in_the_report_by_how_much_each_requirement_misses():
+    from pidsynth.pipeline import run_spec
+    from pidsynth.spec import parse_spec
+
+    # settling within 3 s is out of reach with 1 s of dead time, 1 % overshoot and Ms <= 1.6
+    text = SISO_SPEC.replace("limit: 10 %", "limit: 1 %").replace("limit: 12 s", "limit: 3 s")
+    infeasible = run_spec(parse_spec(text, source="infeasible.yaml"))
+    assert not infeasible.verdict.met
+    page = render_html(report_context(infeasible))
+    verdict = _section(page, "verdict")
+    for r in infeasible.verdict.failed():
+        req = r.requirement
+        # the miss in the report's own words, computed here from the verified value and the limit
+        excess = (r.measured - r.limit) if req.upper else (r.limit - r.measured)
+        assert excess > 0
+        assert req.describe_miss(r.measured) in verdict
+        if req.unit == "s" and math.isfinite(excess) and excess < 1:
+            assert f"misses it by {excess * 1e3:.3g} ms" in verdict
+        elif req.unit == "s" and math.isfinite(excess):
+            assert f"misses it by {excess:.4g} s" in verdict
+
+
 def test_no_external_reference_anywhere(page):
     for pattern in EXTERNAL:
         assert not pattern.search(page), f"external reference {pattern.pattern!r} in the report"

@@ -112,6 +112,8 @@ def requirement_row(r: RequirementResult) -> dict[str, Any]:
         "met": r.met,
         "hard": r.hard,
         "detail": r.detail,
+        # by how much a failed requirement misses its limit, in its own unit ("" when met)
+        "miss": "" if r.met else req.describe_miss(r.measured),
     }
 
 
@@ -522,6 +524,7 @@ def _solver(result: SynthesisResult) -> dict[str, Any]:
         "starts_tried": list(s.starts_tried),
         "grid_rounds": s.grid_rounds,
         "conflicting": list(s.conflicting),
+        "compromise": s.compromise,
         "elastic": s.elastic,
         "discrepancies": list(result.discrepancies),
         "history_svg": plots.plot_convergence("convergence of the winning solve", s.history) if s.history else None,
