@@ -1,0 +1,107 @@
+"""Benchmark: dead-time members of the AMIGO batch as ordinary specs, against the dedicated design.
+
+Run by hand::
+
+    python benchmarks/bench_amigo_spec.py                # the dead-time members of the test subset
+    python benchmarks/bench_amigo_spec.py --members G2:0.1 G1:1
+
+Each member (``e^{-s}/(1+sT)``, ``e^{-s}/(1+sT)^2``, ``e^{-sL}/(s(1+(1-L)s))``) is written as a YAML
+spec (transfer function with its exact dead time, a unit load step at the plant input, minimum IAE,
+Ms <= 1.4, PI or PID with N = 10) and run the way ``pidsynth run`` runs it (load_spec, run_spec),
+continuous and sampled at L/10. The reference is
+``pidsynth.synthesis.load_disturbance.tune_load_disturbance`` on the same plant, structure, sample time
+and horizon, verified by the same verifier. Printed per run: the whole synthesis' wall time, both
+verified IAEs and their ratio, and whether Ms <= 1.4 holds.
+"""
+
+from __future__ import annotations
+
+import atexit
+import os
+import shutil
+import tempfile
+
+if "PIDSYNTH_CACHE_DIR" not in os.environ:
+    os.environ["PIDSYNTH_CACHE_DIR"] = tempfile.mkdtemp(prefix="pidsynth-bench-")
+    atexit.register(shutil.rmtree, os.environ["PIDSYNTH_CACHE_DIR"], True)
+
+import argparse
+import time
+from pathlib import Path
+
+DEFAULT_MEMBERS = ("G1:0.1", "G1:1", "G1:10", "G2:0.1", "G2:1", "G6:0.5")
+
+SPEC = """\
+schema: 1
+name: {name}
+plant:
+  transfer_function: {{num: {num}, den: {den}, delay: {delay} s}}
+{sample_time}controller:
+  method: tustin
+  loops:
+    - {{output: 0, structure: {structure}{filter}}}
+scenarios:
+  - {{name: load, type: load_step, input: 0, size: 1}}
+horizon: {horizon} s
+objective:
+  type: iae
+  scenarios: [load]
+requirements:
+  - {{type: stability, min_decay_rate: 0}}
+  - {{type: ms, limit: 1.4}}
+"""
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--members", nargs="*", default=list(DEFAULT_MEMBERS), help="FAMILY:VALUE, e.g. G2:0.1")
+    args = parser.parse_args(argv)
+
+    from pidsynth.pipeline import run_spec
+    from pidsynth.plant.batches import batch_plant
+    from pidsynth.spec import load_spec
+    from pidsynth.synthesis.load_disturbance import default_horizon, tune_load_disturbance
+
+    print("member | structure | sample time | spec run | IAE (run) | IAE (dedicated) | ratio | Ms <= 1.4")
+    worst, slowest = 0.0, 0.0
+    with tempfile.TemporaryDirectory() as folder:
+        for member in args.members:
+            family, value = member.split(":")
+            bp = batch_plant(family, float(value))
+            num, den = (list(map(float, v)) for v in bp.plant.tf())
+            delay = bp.plant.total_delay(0, 0)
+            horizon = default_horizon(bp.plant)
+            for structure in ("pi", "pid"):
+                for dt in (None, delay / 10):
+                    text = SPEC.format(
+                        name=bp.label.replace(" ", "-").replace("=", ""),
+                        num=num,
+                        den=den,
+                        delay=delay,
+                        sample_time="" if dt is None else f"sample_time: {dt} s\n",
+                        structure=structure,
+                        filter=", derivative_filter: {ratio: 10}" if structure == "pid" else "",
+                        horizon=horizon,
+                    )
+                    path = Path(folder) / "member.pidsynth.yaml"
+                    path.write_text(text, encoding="utf-8")
+                    t0 = time.perf_counter()
+                    result = run_spec(load_spec(path))
+                    wall = time.perf_counter() - t0
+                    ms = next(r for r in result.verdict.requirements if r.requirement.kind == "ms")
+                    dedicated = tune_load_disturbance(bp.plant, structure=structure, dt=dt, horizon=horizon)
+                    reference = dedicated.iae
+                    ratio = result.verdict.objective / reference
+                    worst, slowest = max(worst, ratio), max(slowest, wall)
+                    print(
+                        f"{bp.label:10s} | {structure:3s} | {'continuous' if dt is None else f'{dt:g} s':10s} | "
+                        f"{wall:6.2f} s | {result.verdict.objective:9.4g} | {reference:9.4g} | {ratio:6.4f} | "
+                        f"{'yes' if ms.met else 'NO'} ({ms.measured:.4f})",
+                        flush=True,
+                    )
+    print(f"worst IAE ratio {worst:.4f}, slowest spec run {slowest:.2f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
