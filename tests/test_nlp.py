@@ -207,6 +207,21 @@ def test_stability_constraint_separates_stable_and_unstable_gains():
     assert not np.all(unstable <= 0)
 
 
+def test_an_nlp_on_a_refined_grid_reuses_the_simulation_and_has_the_same_rows():
+    problem = _stage_problem()
+    first = SynthesisNLP(problem, STAGE_GAINS)
+    omega = np.unique(np.concatenate([first.omega, [1234.5, 2345.6]]))
+    refined = SynthesisNLP(problem, STAGE_GAINS, omega=omega, reuse=first)
+    fresh = SynthesisNLP(problem, STAGE_GAINS, omega=omega)
+    assert refined.reused_simulation and not fresh.reused_simulation
+    assert refined.sym.trajectories is first.sym.trajectories
+    theta = _theta(first, STAGE_GAINS) + 0.05
+    np.testing.assert_allclose(refined._rows_at(theta), fresh._rows_at(theta), rtol=1e-12, atol=1e-12)
+    # another reference (another scaling) builds its own
+    other = [PIDGains(kp=2 * g.kp, ki=g.ki, kd=g.kd, tf=g.tf, b=g.b, c=g.c) for g in STAGE_GAINS]
+    assert not SynthesisNLP(problem, other, omega=omega, reuse=first).reused_simulation
+
+
 def test_frequency_grid_reaches_nyquist():
     problem = _stage_problem()
     w = frequency_grid(problem, 50)
@@ -394,9 +409,9 @@ def test_loose_exchange_rounds_end_at_the_optimum_of_tight_ones(monkeypatch):
         tolerances = []
         make = nlp._make_solver
 
-        def counting(f_scale, rows, warm=False, tolerance=None, make=make, tolerances=tolerances):
+        def counting(f_scale, rows, warm=False, tolerance=None, max_iterations=None, make=make, tolerances=tolerances):
             tolerances.append(tolerance)
-            return make(f_scale, rows, warm, tolerance)
+            return make(f_scale, rows, warm, tolerance, max_iterations)
 
         nlp._make_solver = counting
         sol = nlp.solve(STAGE_GAINS)
@@ -414,15 +429,34 @@ def _tolerances_of(nlp, solvers=None):
     tolerances = []
     make = nlp._make_solver
 
-    def counting(f_scale, rows, warm=False, tolerance=None):
+    def counting(f_scale, rows, warm=False, tolerance=None, max_iterations=None):
         tolerances.append(tolerance)
-        built = make(f_scale, rows, warm, tolerance)
+        built = make(f_scale, rows, warm, tolerance, max_iterations)
         if solvers is not None:
             solvers.append(built[0])
         return built
 
     nlp._make_solver = counting
     return tolerances
+
+
+def test_only_the_full_tolerance_re_solve_of_a_settled_set_has_a_short_iteration_budget():
+    problem = _stage_problem(requirements=(Overshoot(0.02), SensitivityPeak(1.8)))
+    nlp = SynthesisNLP(problem, STAGE_GAINS)
+    budgets = []
+    make = nlp._make_solver
+
+    def recording(f_scale, rows, warm=False, tolerance=None, max_iterations=None):
+        budgets.append((tolerance, max_iterations))
+        return make(f_scale, rows, warm, tolerance, max_iterations)
+
+    nlp._make_solver = recording
+    sol = nlp.solve(STAGE_GAINS)
+    assert sol.success, sol.status
+    loose = [b for t, b in budgets if t is not None]
+    polish = [b for t, b in budgets if t is None]
+    assert loose and all(b is None for b in loose)  # the exchange rounds have the spec's budget
+    assert polish == [min(problem.solver.max_iterations, 60)]
 
 
 def test_the_full_tolerance_round_runs_even_at_the_round_limit(monkeypatch):
@@ -484,8 +518,8 @@ def test_a_failed_full_tolerance_round_leaves_the_settled_point():
     nlp = SynthesisNLP(problem, STAGE_GAINS)
     make = nlp._make_solver
 
-    def failing_refinement(f_scale, rows, warm=False, tolerance=None):
-        solver, order = make(f_scale, rows, warm, tolerance)
+    def failing_refinement(f_scale, rows, warm=False, tolerance=None, max_iterations=None):
+        solver, order = make(f_scale, rows, warm, tolerance, max_iterations)
         return (_FailingSolver(solver) if tolerance is None else solver), order
 
     nlp._make_solver = failing_refinement

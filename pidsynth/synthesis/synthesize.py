@@ -191,7 +191,7 @@ def synthesize(
         # the compromise NLP makes every relaxable hard limit a variable and minimizes how far the limits
         # move, each as a weighted fraction of itself, the other requirements kept by the exact penalty.
         rank = _compromise_rank(problem)
-        relaxed = SynthesisNLP(problem, list(stable_starts[0].gains), compromise=True)
+        relaxed = SynthesisNLP(problem, list(stable_starts[0].gains), compromise=True, reuse=nlp)
         build_time += relaxed.build_time_s
         say(f"no start met every requirement: solving for the best compromise ({relaxed.build_time_s:.2f} s build)")
         for st in chosen[:_COMPROMISE_STARTS]:
@@ -240,6 +240,7 @@ def synthesize(
             omega=omega,
             elastic=target.nlp.elastic,
             compromise=target.nlp.compromise,
+            reuse=target.nlp,
         )
         build_time += nlp.build_time_s
         sol = nlp.solve(list(target.solution.gains), deadline=deadline)

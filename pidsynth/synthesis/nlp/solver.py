@@ -68,6 +68,10 @@ _SCREEN_MARGIN_STABILITY = 10.0  # log ||A^N||^2: kept once ||A^N|| > e^-5 (spec
 _MAX_EXCHANGE_ROUNDS = 8
 _RECENTRES = 3  # re-solves of a solution on the trust region's edge
 _EXCHANGE_TOLERANCE = 1e-4  # IPOPT's tol in the exchange rounds before the final one
+# The full-tolerance re-solve of a settled row set starts at that set's solution and takes a handful of
+# iterations (9 on the stage); one that has not converged by this many keeps the settled point instead
+# of spending the whole budget (a detuned start on 20 loops: 300 iterations, 7.9 s, for no better point).
+_POLISH_ITERATIONS = 60
 _ELASTIC_PENALTY = 1e4  # exact l1 penalty on the slack of a hard requirement (objective scaled to ~1)
 # The compromise's price of moving a relaxable limit by its own scale (100 % of the limit), times the
 # requirement's weight: far above the objective (scaled to ~1), far below the exact penalty of the
@@ -126,7 +130,9 @@ class SynthesisNLP:
     """The built NLP for one problem and grid; solve it from any start.
 
     Building (symbolic unrolling, derivatives, IPOPT set-up) is done once in
-    the constructor and timed in :attr:`build_time_s`.
+    the constructor and timed in :attr:`build_time_s`. ``reuse``, an NLP of the
+    same problem and reference (e.g. the one before a grid refinement), hands
+    on its simulation, which depends on neither the frequency grid nor the rows.
     """
 
     def __init__(
@@ -137,23 +143,35 @@ class SynthesisNLP:
         omega: np.ndarray | None = None,
         elastic: bool = False,
         compromise: bool = False,
+        reuse: SynthesisNLP | None = None,
     ) -> None:
         import casadi as ca
 
         t0 = time.perf_counter()
         self.problem = problem
         self.scaling = make_scaling(problem, reference)
+        #: whether the simulation was handed on by ``reuse`` (not built again)
+        self.reused_simulation = False
         self.omega = omega if omega is not None else frequency_grid(problem, problem.solver.frequency_points)
         # the compromise is an elastic NLP whose relaxable hard limits are decision variables
         self.compromise = compromise
         self.elastic = elastic or compromise
         elastic = self.elastic
-        self.sym = build_symbolic_loop(problem, self.scaling, self.omega)
+        # the simulated trajectories depend on the problem and the variables only (not on the frequency
+        # grid or the rows): an NLP of the same problem and scaling hands its simulation on
+        known: list[Trajectories | None] = [None] * len(problem.models)
+        if reuse is not None and reuse.problem is problem and reuse.scaling == self.scaling:
+            known = [sm.trajectories for sm in reuse.syms]
+            self.reused_simulation = True
+        self.sym = build_symbolic_loop(problem, self.scaling, self.omega, trajectories=known[0])
         # robust synthesis: the closed loop of every further model on the same variables
         self.model_problems = tuple(problem.for_model(plant) for plant in problem.models)
-        self.syms = (
+        self.syms: tuple[SymbolicLoop, ...] = (
             self.sym,
-            *(build_symbolic_loop(pm, self.scaling, self.omega, self.sym.theta) for pm in self.model_problems[1:]),
+            *(
+                build_symbolic_loop(pm, self.scaling, self.omega, self.sym.theta, trajectories=known[k + 1])
+                for k, pm in enumerate(self.model_problems[1:])
+            ),
         )
 
         self.u_scale = input_scales(problem)
@@ -332,7 +350,12 @@ class SynthesisNLP:
         self._built_constraints = 0
 
     def _make_solver(
-        self, f_scale: float, rows: np.ndarray, warm: bool = False, tolerance: float | None = None
+        self,
+        f_scale: float,
+        rows: np.ndarray,
+        warm: bool = False,
+        tolerance: float | None = None,
+        max_iterations: int | None = None,
     ) -> tuple[Any, np.ndarray]:
         """IPOPT over the given rows, and the row of each of its constraints (in solver order)."""
         import casadi as ca
@@ -389,7 +412,7 @@ class SynthesisNLP:
         nlp = {"x": x, "f": f_mx, "g": g_mx}
         ipopt = {
             "print_level": opts.print_level,
-            "max_iter": opts.max_iterations,
+            "max_iter": opts.max_iterations if max_iterations is None else max_iterations,
             "tol": opts.tolerance if tolerance is None else tolerance,
             "acceptable_tol": max(opts.tolerance * 1e3, 1e-6) if tolerance is None else 10 * tolerance,
             "max_wall_time": float(opts.time_limit),
@@ -642,10 +665,13 @@ class SynthesisNLP:
             warm = _round > 0 and not restarted
             polish = tight or settled is not None  # this round runs at the full tolerance
             tolerance = None if polish else _EXCHANGE_TOLERANCE
-            key = (f_scale, rows.tobytes(), warm, tolerance)
+            limit = min(self.problem.solver.max_iterations, _POLISH_ITERATIONS) if refine else None
+            key = (f_scale, rows.tobytes(), warm, tolerance, limit)
             if key not in self._solvers:
                 tb = time.perf_counter()
-                self._solvers = {key: self._make_solver(f_scale, rows, warm=warm, tolerance=tolerance)}
+                self._solvers = {
+                    key: self._make_solver(f_scale, rows, warm=warm, tolerance=tolerance, max_iterations=limit)
+                }
                 self.solver_build_time_s += time.perf_counter() - tb
             solver, order = self._solvers[key]
             warm_multipliers: dict[str, np.ndarray] = {}
