@@ -26,6 +26,7 @@ from pidsynth.analysis.margins import (
     loop_response,
     sensitivity_peaks,
     stability_margins,
+    stability_margins_of,
 )
 from pidsynth.controller.discretize import discretize_pid
 from pidsynth.controller.gains import PIDGains
@@ -327,3 +328,43 @@ def test_margins_as_dict():
 def test_bad_input(build, error, match):
     with pytest.raises(error, match=match):
         build()
+
+
+def test_margins_of_several_loops_polished_together_equal_each_loop_alone():
+    # three loops of different kinds: dead time, a lightly damped lag, a sampled loop
+    loops = [
+        loop_response(Plant.from_tf([1.0], [1.0, 1.0], delay=1.0), PIDGains(kp=0.4, ki=0.3)),
+        loop_response(Plant.from_tf([1.0], [0.01, 0.2, 1.0], delay=1.0), PIDGains(kp=0.5, ki=0.4, kd=0.1, tf=0.1)),
+        loop_response(Plant.from_tf([1.0], [1.0, 1.0], delay=1.0), PIDGains(kp=0.4, ki=0.3), dt=0.1),
+    ]
+    calls = []
+
+    def together(omega, which):
+        calls.append(omega.size)
+        out = np.empty(omega.shape, dtype=complex)
+        for i, loop in enumerate(loops):
+            out[which == i] = loop(omega[which == i])
+        return out
+
+    shared = stability_margins_of(loops, evaluate=together)
+    for loop, m in zip(loops, shared):
+        alone = stability_margins(loop)
+        assert m.all_gain_crossovers == pytest.approx(alone.all_gain_crossovers, rel=1e-9)
+        assert m.all_phase_crossovers == pytest.approx(alone.all_phase_crossovers, rel=1e-9)
+        assert m.pm == pytest.approx(alone.pm, rel=1e-9)
+        assert m.gm == pytest.approx(alone.gm, rel=1e-9)
+        assert m.ms == pytest.approx(alone.ms, rel=1e-12)
+        assert m.mt == pytest.approx(alone.mt, rel=1e-12)
+    # the searches of all loops share their evaluations: about as many calls as the longest search alone
+    alone_calls = []
+    for loop in loops:
+        own: list[int] = []
+
+        def counting(omega, which, loop=loop, own=own):
+            own.append(omega.size)
+            return loop(omega)
+
+        stability_margins_of([loop], evaluate=counting)
+        alone_calls.append(len(own))
+    assert len(calls) < sum(alone_calls)
+    assert len(calls) <= max(alone_calls) + 2

@@ -40,7 +40,7 @@ Conventions (those of python-control's ``stability_margins``)
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from types import ModuleType
 from typing import TYPE_CHECKING
@@ -57,11 +57,14 @@ if TYPE_CHECKING:
 
 __all__ = [
     "LoopResponse",
+    "LoopsEvaluation",
     "Margins",
     "SensitivityPeaks",
     "loop_response",
     "sensitivity_peaks",
+    "separately",
     "stability_margins",
+    "stability_margins_of",
     "zoh_response",
 ]
 
@@ -411,10 +414,8 @@ def _elementwise() -> ModuleType:
     return scipy.optimize.elementwise
 
 
-def _roots(
-    f: Callable[[np.ndarray, np.ndarray], np.ndarray], a: np.ndarray, b: np.ndarray, kind: np.ndarray
-) -> np.ndarray:
-    """Roots of the elementwise ``f(omega, kind)`` bracketed by ``[a_i, b_i]``, all at once, in ``log omega``.
+def _roots(f: Callable[..., np.ndarray], a: np.ndarray, b: np.ndarray, *args: np.ndarray) -> np.ndarray:
+    """Roots of the elementwise ``f(omega, *args)`` bracketed by ``[a_i, b_i]``, all at once, in ``log omega``.
 
     nan where the bracket's sign change was rounding noise (e.g. a loop whose
     phase sits on -180) or the search failed.
@@ -423,18 +424,21 @@ def _roots(
     if a.size == 0:
         return out
     with np.errstate(all="ignore"):
-        fa, fb = f(a, kind), f(b, kind)
+        fa, fb = f(a, *args), f(b, *args)
     ok = np.isfinite(fa) & np.isfinite(fb) & (fa * fb <= 0)
     if not np.any(ok):
         return out
 
-    def g(x: np.ndarray, which: np.ndarray) -> np.ndarray:
+    def g(x: np.ndarray, *rest: np.ndarray) -> np.ndarray:
         with np.errstate(all="ignore"):
-            return f(np.exp(x), which)
+            return f(np.exp(x), *rest)
 
     # Chandrupatla's bracketing method on every bracket at once: one evaluation of L per iteration
     res = _elementwise().find_root(
-        g, (np.log(a[ok]), np.log(b[ok])), args=(kind[ok],), tolerances={"xatol": 1e-14, "xrtol": 1e-14}
+        g,
+        (np.log(a[ok]), np.log(b[ok])),
+        args=tuple(arg[ok] for arg in args),
+        tolerances={"xatol": 1e-14, "xrtol": 1e-14},
     )
     out[ok] = np.where(res.success, np.exp(res.x), np.nan)
     return out
@@ -481,45 +485,77 @@ def _static_value(loop: LoopResponse, w: np.ndarray, values: np.ndarray) -> comp
     return complex(math.nan, math.nan)
 
 
-def _crossovers(loop: LoopResponse, w: np.ndarray, values: np.ndarray) -> tuple[list[float], list[float]]:
-    """Gain crossovers (``log|L| = 0``) and phase crossovers (``Im L/|L| = 0`` with ``Re L < 0``).
+#: ``evaluate(omega, loop) -> L_loop(omega)``, elementwise over two arrays of the same shape
+LoopsEvaluation = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
-    Both are bracketed on the grid and polished in one search.
+
+def separately(loops: Sequence[LoopResponse]) -> LoopsEvaluation:
+    """The :data:`LoopsEvaluation` of independent loops: each one's own ``L`` at its points."""
+
+    def evaluate(omega: np.ndarray, loop: np.ndarray) -> np.ndarray:
+        out = np.empty(np.shape(omega), dtype=complex)
+        for i in np.unique(loop):
+            mask = loop == i
+            out[mask] = loops[int(i)](omega[mask])
+        return out
+
+    return evaluate
+
+
+def _crossovers(
+    loops: Sequence[LoopResponse], grids: Sequence[tuple[np.ndarray, np.ndarray]], evaluate: LoopsEvaluation
+) -> list[tuple[list[float], list[float]]]:
+    """Each loop's gain crossovers (``log|L| = 0``) and phase crossovers (``Im L/|L| = 0`` with ``Re L < 0``).
+
+    Every loop's brackets on its grid are polished in one search.
     """
-    with np.errstate(divide="ignore", invalid="ignore"):
-        f = np.log(np.abs(values))
-        g = values.imag / np.abs(values)
-    wc = [float(w[k]) for k in np.flatnonzero(f == 0.0)]
-    ok = np.isfinite(f[:-1]) & np.isfinite(f[1:])
-    k_gain = np.flatnonzero(ok & (f[:-1] * f[1:] < 0))
-    finite = np.isfinite(g)
-    w180 = [float(w[k]) for k in np.flatnonzero(finite & (g == 0.0) & (values.real < 0))]
-    bracket = finite[:-1] & finite[1:] & (g[:-1] * g[1:] < 0) & (values.real[:-1] < 0) & (values.real[1:] < 0)
-    k_phase = np.flatnonzero(bracket)
+    found: list[tuple[list[float], list[float]]] = []
+    lo, hi, kind, which = [], [], [], []
+    for i, (w, values) in enumerate(grids):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f = np.log(np.abs(values))
+            g = values.imag / np.abs(values)
+        wc = [float(w[k]) for k in np.flatnonzero(f == 0.0)]
+        ok = np.isfinite(f[:-1]) & np.isfinite(f[1:])
+        k_gain = np.flatnonzero(ok & (f[:-1] * f[1:] < 0))
+        finite = np.isfinite(g)
+        w180 = [float(w[k]) for k in np.flatnonzero(finite & (g == 0.0) & (values.real < 0))]
+        bracket = finite[:-1] & finite[1:] & (g[:-1] * g[1:] < 0) & (values.real[:-1] < 0) & (values.real[1:] < 0)
+        k_phase = np.flatnonzero(bracket)
+        k = np.concatenate([k_gain, k_phase])
+        lo.append(w[k])
+        hi.append(w[k + 1])
+        kind.append(np.concatenate([np.zeros(k_gain.size, int), np.ones(k_phase.size, int)]))
+        which.append(np.full(k.size, i))
+        found.append((wc, w180))
 
-    def crossing(x: np.ndarray, kind: np.ndarray) -> np.ndarray:
-        v = loop(x)
+    def crossing(x: np.ndarray, kind: np.ndarray, which: np.ndarray) -> np.ndarray:
+        v = evaluate(x, which)
         return np.where(kind == 0, np.log(np.abs(v)), v.imag / np.abs(v))
 
-    k = np.concatenate([k_gain, k_phase])
-    kind = np.concatenate([np.zeros(k_gain.size, int), np.ones(k_phase.size, int)])
-    roots = _roots(crossing, w[k], w[k + 1], kind)
-    wc += [float(r) for r in roots[: k_gain.size] if np.isfinite(r)]
-    phase_roots = roots[k_gain.size :]
-    phase_roots = phase_roots[np.isfinite(phase_roots)]
-    if phase_roots.size:
-        v = loop(phase_roots)
+    kinds, loops_of = np.concatenate(kind), np.concatenate(which)
+    roots = _roots(crossing, np.concatenate(lo), np.concatenate(hi), kinds, loops_of)
+    good = np.isfinite(roots)
+    phase = good & (kinds == 1)
+    keep = np.zeros(roots.size, dtype=bool)
+    if np.any(phase):
+        v = evaluate(roots[phase], loops_of[phase])
         # a pole on the imaginary axis also flips the sign of Im L, through infinity
-        keep = (v.real < 0) & (np.abs(v.imag) <= 1e-6 * np.abs(v))
-        w180 += [float(r) for r in phase_roots[keep]]
-    # L is real at omega = 0 (if finite) and, for a discrete loop, at the Nyquist frequency
-    ends = [(0.0, _static_value(loop, w, values))]
-    if loop.dt is not None:
-        ends.append((math.pi / loop.dt, _value_at(loop, math.pi / loop.dt)))
-    for x, v0 in ends:
-        if np.isfinite(v0) and v0.real < 0 and abs(v0.imag) <= 1e-9 * abs(v0):
-            w180.append(x)
-    return _dedupe(wc), _dedupe(w180)
+        keep[phase] = (v.real < 0) & (np.abs(v.imag) <= 1e-6 * np.abs(v))
+    out = []
+    for i, (loop, (w, values), (wc, w180)) in enumerate(zip(loops, grids, found)):
+        mine = loops_of == i
+        wc += [float(r) for r in roots[mine & good & (kinds == 0)]]
+        w180 += [float(r) for r in roots[mine & keep]]
+        # L is real at omega = 0 (if finite) and, for a discrete loop, at the Nyquist frequency
+        ends = [(0.0, _static_value(loop, w, values))]
+        if loop.dt is not None:
+            ends.append((math.pi / loop.dt, _value_at(loop, math.pi / loop.dt)))
+        for x, v0 in ends:
+            if np.isfinite(v0) and v0.real < 0 and abs(v0.imag) <= 1e-9 * abs(v0):
+                w180.append(x)
+        out.append((_dedupe(wc), _dedupe(w180)))
+    return out
 
 
 def _peak_candidates(magnitude: np.ndarray, candidates: int = 4) -> tuple[np.ndarray, np.ndarray]:
@@ -533,67 +569,79 @@ def _peak_candidates(magnitude: np.ndarray, candidates: int = 4) -> tuple[np.nda
 
 
 def _peaks(
-    loop: LoopResponse, w: np.ndarray, magnitudes: tuple[np.ndarray, np.ndarray]
-) -> tuple[tuple[float, float], tuple[float, float]]:
-    """The peaks of ``|S|`` and ``|T|``: their best grid points polished all at once, in ``log omega``.
+    grids: Sequence[np.ndarray], magnitudes: Sequence[tuple[np.ndarray, np.ndarray]], evaluate: LoopsEvaluation
+) -> list[list[tuple[float, float]]]:
+    """Each loop's peaks of ``|S|`` and ``|T|``: the best grid points of every loop polished at once.
 
     Each candidate is a local grid maximum; the bracketing minimisation of
-    ``-|S|`` or ``-|T|`` between its neighbours replaces it when it finds a
-    higher value.
+    ``-|S|`` or ``-|T|`` between its neighbours, in ``log omega``, replaces it
+    when it finds a higher value.
     """
-    picks, finites = zip(*(_peak_candidates(m) for m in magnitudes))
-    best = [(-math.inf, math.nan), (-math.inf, math.nan)]
-    kind, centre = [], []
-    for which, (ks, finite) in enumerate(zip(picks, finites)):
-        for k in ks:
-            best[which] = max(best[which], (float(finite[k]), float(w[k])))
-            if 0 < k < w.size - 1 and np.isfinite(finite[k]) and np.isfinite(finite[k - 1] + finite[k + 1]):
-                kind.append(which)
-                centre.append(k)
-    if centre:
-        which_arr, k_arr = np.array(kind), np.array(centre)
-
-        def negative_peak(x: np.ndarray, which: np.ndarray) -> np.ndarray:
-            with np.errstate(all="ignore"):
-                v = loop(np.exp(x))
-                return -np.where(which == 0, 1.0, np.abs(v)) / np.abs(1.0 + v)
-
+    best = [[(-math.inf, math.nan), (-math.inf, math.nan)] for _ in grids]
+    left, centre, right, kind, which = [], [], [], [], []
+    for i, (w, mags) in enumerate(zip(grids, magnitudes)):
         x = np.log(w)
+        for k_s, magnitude in enumerate(mags):
+            ks, finite = _peak_candidates(magnitude)
+            for k in ks:
+                best[i][k_s] = max(best[i][k_s], (float(finite[k]), float(w[k])))
+                if 0 < k < w.size - 1 and np.isfinite(finite[k]) and np.isfinite(finite[k - 1] + finite[k + 1]):
+                    left.append(x[k - 1])
+                    centre.append(x[k])
+                    right.append(x[k + 1])
+                    kind.append(k_s)
+                    which.append(i)
+    if centre:
+        kinds, loops_of = np.array(kind), np.array(which)
+
+        def negative_peak(x: np.ndarray, kind: np.ndarray, which: np.ndarray) -> np.ndarray:
+            with np.errstate(all="ignore"):
+                v = evaluate(np.exp(x), which)
+                return -np.where(kind == 0, 1.0, np.abs(v)) / np.abs(1.0 + v)
+
         # Chandrupatla's bracketing minimisation on every candidate at once; a flat bracket
         # (not strictly lower inside) is left at its grid value
         with np.errstate(all="ignore"):
             res = _elementwise().find_minimum(
                 negative_peak,
-                (x[k_arr - 1], x[k_arr], x[k_arr + 1]),
-                args=(which_arr,),
+                (np.array(left), np.array(centre), np.array(right)),
+                args=(kinds, loops_of),
                 tolerances={"xatol": 1e-12},
             )
-        for which, ok, value, at in zip(which_arr, res.success, -res.f_x, res.x):
+        for i, k_s, ok, value, at in zip(loops_of, kinds, res.success, -res.f_x, res.x):
             if ok and np.isfinite(value):
-                best[which] = max(best[which], (float(value), float(math.exp(at))))
-    return best[0], best[1]
+                best[i][k_s] = max(best[i][k_s], (float(value), float(math.exp(at))))
+    return best
 
 
-def _sensitivity(loop: LoopResponse, w: np.ndarray, values: np.ndarray) -> SensitivityPeaks:
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s_mag = 1.0 / np.abs(1.0 + values)
-        t_mag = np.abs(values) / np.abs(1.0 + values)
-    # an integrator makes |T| -> 1 and |S| -> 0 as omega -> 0: nan-free limits
-    infinite = ~np.isfinite(values)
-    s_mag[infinite] = 0.0
-    t_mag[infinite] = 1.0
-
-    (ms, w_ms), (mt, w_mt) = _peaks(loop, w, (s_mag, t_mag))
-    v0 = _static_value(loop, w, values)
-    if not np.isfinite(v0) and abs(values[0]) > 1.0 and mt < 1.0:
-        # an integrating loop: |T| -> 1 as omega -> 0
-        mt, w_mt = 1.0, 0.0
-    if np.isfinite(v0) and v0 != -1:
-        if 1.0 / abs(1.0 + v0) > ms:
-            ms, w_ms = 1.0 / abs(1.0 + v0), 0.0
-        if abs(v0) / abs(1.0 + v0) > mt:
-            mt, w_mt = abs(v0) / abs(1.0 + v0), 0.0
-    return SensitivityPeaks(ms, w_ms, mt, w_mt)
+def _sensitivities(
+    loops: Sequence[LoopResponse], grids: Sequence[tuple[np.ndarray, np.ndarray]], evaluate: LoopsEvaluation
+) -> list[SensitivityPeaks]:
+    magnitudes = []
+    for _w, values in grids:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s_mag = 1.0 / np.abs(1.0 + values)
+            t_mag = np.abs(values) / np.abs(1.0 + values)
+        # an integrator makes |T| -> 1 and |S| -> 0 as omega -> 0: nan-free limits
+        infinite = ~np.isfinite(values)
+        s_mag[infinite] = 0.0
+        t_mag[infinite] = 1.0
+        magnitudes.append((s_mag, t_mag))
+    out = []
+    for loop, (w, values), ((ms, w_ms), (mt, w_mt)) in zip(
+        loops, grids, _peaks([w for w, _ in grids], magnitudes, evaluate)
+    ):
+        v0 = _static_value(loop, w, values)
+        if not np.isfinite(v0) and abs(values[0]) > 1.0 and mt < 1.0:
+            # an integrating loop: |T| -> 1 as omega -> 0
+            mt, w_mt = 1.0, 0.0
+        if np.isfinite(v0) and v0 != -1:
+            if 1.0 / abs(1.0 + v0) > ms:
+                ms, w_ms = 1.0 / abs(1.0 + v0), 0.0
+            if abs(v0) / abs(1.0 + v0) > mt:
+                mt, w_mt = abs(v0) / abs(1.0 + v0), 0.0
+        out.append(SensitivityPeaks(ms, w_ms, mt, w_mt))
+    return out
 
 
 def sensitivity_peaks(loop: LoopResponse, *, points: int = 2000, max_points: int = 100_000) -> SensitivityPeaks:
@@ -603,8 +651,7 @@ def sensitivity_peaks(loop: LoopResponse, *, points: int = 2000, max_points: int
     unstable closed loop the peaks are finite numbers without meaning; check
     stability separately (:mod:`pidsynth.analysis.closedloop`).
     """
-    w, values = _grid(loop, points, max_points)
-    return _sensitivity(loop, w, values)
+    return _sensitivities([loop], [_grid(loop, points, max_points)], separately([loop]))[0]
 
 
 def stability_margins(
@@ -646,23 +693,68 @@ def stability_margins(
     (84.27, 1.0, 15.708)
     """
     if refine:
-        w, values = _grid(loop, points, max_points, known)
-        wc, w180 = _crossovers(loop, w, values)
-        peaks = _sensitivity(loop, w, values)
-    else:
-        w, values = _grid(loop, points, 0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            wc = _linear_crossings(w, np.log(np.abs(values)))
-            g = np.where(values.real < 0, values.imag / np.abs(values), np.nan)
-            w180 = _linear_crossings(w, g)
-            s_mag = 1.0 / np.abs(1.0 + values)
-            t_mag = np.abs(values) / np.abs(1.0 + values)
-        ks, kt = int(np.nanargmax(s_mag)), int(np.nanargmax(t_mag))
-        peaks = SensitivityPeaks(float(s_mag[ks]), float(w[ks]), float(t_mag[kt]), float(w[kt]))
-
+        return stability_margins_of([loop], points=points, max_points=max_points, known=[known])[0]
+    w, values = _grid(loop, points, 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        wc = _linear_crossings(w, np.log(np.abs(values)))
+        g = np.where(values.real < 0, values.imag / np.abs(values), np.nan)
+        w180 = _linear_crossings(w, g)
+        s_mag = 1.0 / np.abs(1.0 + values)
+        t_mag = np.abs(values) / np.abs(1.0 + values)
+    ks, kt = int(np.nanargmax(s_mag)), int(np.nanargmax(t_mag))
+    peaks = SensitivityPeaks(float(s_mag[ks]), float(w[ks]), float(t_mag[kt]), float(w[kt]))
     wc_values = loop(np.asarray(wc, dtype=float)) if wc else np.zeros(0, complex)
-    pms = np.remainder(np.angle(wc_values, deg=True), 360.0) - 180.0
     w180_values = loop(np.asarray(w180, dtype=float)) if w180 else np.zeros(0, complex)
+    return _margins(wc, wc_values, w180, w180_values, peaks)
+
+
+def stability_margins_of(
+    loops: Sequence[LoopResponse],
+    *,
+    points: int = 2000,
+    max_points: int = 100_000,
+    known: Sequence[tuple[np.ndarray, np.ndarray] | None] | None = None,
+    evaluate: LoopsEvaluation | None = None,
+) -> list[Margins]:
+    """:func:`stability_margins` (refined) of several loops, their crossings and peaks polished together.
+
+    Parameters
+    ----------
+    loops
+        The loop gains.
+    points, max_points
+        As in :func:`stability_margins`.
+    known
+        Per loop, ``(omega, L(omega))`` already evaluated, or None.
+    evaluate
+        ``evaluate(omega, loop) -> L_loop(omega)`` over arrays of points of
+        several loops at once (default: each loop's own ``L`` at its points).
+        Loops of one MIMO plant (each with the others closed) come from one
+        evaluation of every loop's gain, so the polishing searches of all
+        loops share their evaluations.
+    """
+    evaluate = evaluate or separately(loops)
+    known = known if known is not None else [None] * len(loops)
+    grids = [_grid(loop, points, max_points, k) for loop, k in zip(loops, known)]
+    crossings = _crossovers(loops, grids, evaluate)
+    peaks = _sensitivities(loops, grids, evaluate)
+    # L at every crossing of every loop in one evaluation
+    at = [np.asarray([*wc, *w180], dtype=float) for wc, w180 in crossings]
+    which = np.concatenate([np.full(x.size, i) for i, x in enumerate(at)]) if at else np.zeros(0, int)
+    values = evaluate(np.concatenate(at), which) if which.size else np.zeros(0, complex)
+    out, offset = [], 0
+    for (wc, w180), pk, x in zip(crossings, peaks, at):
+        v = values[offset : offset + x.size]
+        offset += x.size
+        out.append(_margins(wc, v[: len(wc)], w180, v[len(wc) :], pk))
+    return out
+
+
+def _margins(
+    wc: list[float], wc_values: np.ndarray, w180: list[float], w180_values: np.ndarray, peaks: SensitivityPeaks
+) -> Margins:
+    """The margins from the crossings, L at them, and the sensitivity peaks."""
+    pms = np.remainder(np.angle(wc_values, deg=True), 360.0) - 180.0
     with np.errstate(divide="ignore"):
         gms = 1.0 / np.abs(w180_values)
 

@@ -93,6 +93,9 @@ class Evaluation:
     loop_gain_grid
         ``L_i`` on ``omega`` (loops x len(omega)) when it was evaluated (the
         margin refinement starts from it), else None.
+    loop_gains_at
+        Optional callable ``omega -> L`` of every loop (loops x len(omega)):
+        the margin refinements of all loops then share their evaluations.
     poles
         Closed-loop poles of the full MIMO loop (z-plane if ``dt`` else s-plane).
     dt
@@ -112,6 +115,7 @@ class Evaluation:
     dt: float | None = None
     mimo: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None
     loop_gain_grid: np.ndarray | None = None
+    loop_gains_at: Callable[[np.ndarray], np.ndarray] | None = None
     cache: dict = field(default_factory=dict, repr=False, compare=False)
 
 

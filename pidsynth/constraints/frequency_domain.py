@@ -7,6 +7,7 @@ verifier then measures the actual values.
 
 from __future__ import annotations
 
+import functools
 import math
 from abc import abstractmethod
 from dataclasses import dataclass
@@ -14,7 +15,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from pidsynth.analysis.margins import LoopResponse, Margins, stability_margins
+from pidsynth.analysis.margins import LoopResponse, Margins, stability_margins, stability_margins_of
 from pidsynth.constraints.base import (
     BACKOFF_FREQUENCY,
     CROSSOVER_BAND,
@@ -58,8 +59,27 @@ class FrequencyRequirement(Requirement):
             return cached
         w = ev.omega
         lo, hi = float(w[0]), float(w[-1])
+        grid = ev.loop_gain_grid
+        gains_at = ev.loop_gains_at
+        if gains_at is not None and grid is not None and grid.shape[0] > 1:
+            # every loop at once: each evaluation of the loop gains serves the searches of all loops
+            loops = [
+                LoopResponse(evaluate=functools.partial(loop_gain, i), dt=ev.dt, omega_range=(lo, hi))
+                for i in range(grid.shape[0])
+            ]
+
+            def together(omega: np.ndarray, which: np.ndarray) -> np.ndarray:
+                flat = np.ravel(omega)
+                return gains_at(flat)[np.ravel(which), np.arange(flat.size)].reshape(np.shape(omega))
+
+            every = stability_margins_of(
+                loops, points=max(2000, w.size), known=[(w, row) for row in grid], evaluate=together
+            )
+            for i, m in enumerate(every):
+                ev.cache[("margins", i)] = m
+            return every[loop]
         response = LoopResponse(evaluate=lambda omega: loop_gain(loop, omega), dt=ev.dt, omega_range=(lo, hi))
-        known = (w, ev.loop_gain_grid[loop]) if ev.loop_gain_grid is not None else None
+        known = (w, grid[loop]) if grid is not None else None
         margins = stability_margins(response, points=max(2000, w.size), known=known)
         ev.cache[("margins", loop)] = margins
         return margins

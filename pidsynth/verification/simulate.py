@@ -281,4 +281,5 @@ def _evaluate_design(problem: Problem, gains: list[PIDGains]) -> Evaluation:
         dt=pole_dt,
         mimo=mimo,
         loop_gain_grid=L,
+        loop_gains_at=lambda w: loop_gains(problem, gains, w, plant_fr, controller_fr),
     )
