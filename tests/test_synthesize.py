@@ -77,7 +77,9 @@ def test_optimum_beats_every_feasible_baseline(feasible):
 
 
 def test_result_names_its_start(feasible):
-    assert feasible.solver.start_point in ("amigo", "chr-setpoint-0", "pole-placement")
+    # a rule, pole placement, or the coarse grid around the best of them (a single loop)
+    assert feasible.solver.start_point in ("amigo", "chr-setpoint-0", "pole-placement", "grid")
+    assert feasible.solver.start_point in feasible.solver.starts_tried
     assert feasible.solver.iterations > 0 and feasible.solver.solve_time_s > 0
 
 

@@ -40,7 +40,8 @@ _DEFAULT_STARTS = 2  # the best two ranked starts are always solved
 _DETUNE_FLOOR = 1e-3  # the smallest factor a start is detuned by to meet the requirements
 _DETUNE_BISECTIONS = 12
 #: the coarse grid start of a single loop: each free gain times 10^k for these k, around the best start
-_GRID_DECADES = (-2.0, -1.0, 0.0, 1.0, 2.0)
+_GRID_DECADES = (-2.0, -1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5, 2.0)
+_GRID_DETUNED = 3  # the lowest-objective grid points that miss a requirement, detuned as starts
 _COMPROMISE_STARTS = 1  # the compromise is solved from the best-ranked start (each solve costs about 2 s)
 _UNBOUNDED_MISS = 1e6  # the fraction a miss without bound (a response that never settles) counts as
 
@@ -450,15 +451,18 @@ def _grid_start(problem: Problem, nlp: SynthesisNLP, base: StartPoint) -> StartP
     """The best point of a coarse log grid around ``base`` for a single loop, or None.
 
     Every free gain of the loop (kp, ki, kd where the structure has them) is multiplied by
-    ``10^k`` for ``k`` in :data:`_GRID_DECADES`, independently; among the points that meet every
-    requirement on the NLP's grid and give a stable loop, the one with the lowest objective is
-    a start (when it differs from ``base``). It guards a single loop against a basin the rules
-    all miss, at a few hundred evaluations of the NLP's own functions.
+    ``10^k`` for ``k`` in :data:`_GRID_DECADES`, independently. The points that meet every
+    requirement on the NLP's grid compete with the :data:`_GRID_DETUNED` lowest-objective points
+    that miss one, each detuned along its own direction until it meets them (an optimum on a
+    requirement's boundary has its best grid neighbours just outside); the stable one with the
+    lowest objective is a start when it improves on ``base``. It guards a single loop against a
+    basin the rules all miss, at a few hundred evaluations of the NLP's own functions.
     """
     loop = problem.loops[0]
     g = base.gains[0]
     names = [n for n in ("kp", "ki", "kd") if getattr(g, n) != 0]
-    best: tuple[float, PIDGains] | None = None
+    feasible: list[tuple[float, PIDGains]] = []
+    missing: list[tuple[float, PIDGains]] = []
     for factors in np.array(np.meshgrid(*[_GRID_DECADES] * len(names))).reshape(len(names), -1).T:
         if not np.any(factors):
             continue
@@ -467,24 +471,35 @@ def _grid_start(problem: Problem, nlp: SynthesisNLP, base: StartPoint) -> StartP
             continue
         try:
             theta = nlp.scaling.theta([changed])
-            if nlp.max_violation(theta) > 0:
-                continue
             value = nlp.objective_at([changed])
+            violated = nlp.max_violation(theta) > 0
         except (ValueError, RuntimeError):
             continue
-        if math.isfinite(value) and (best is None or value < best[0]):
-            best = (value, changed)
-    if best is None:
-        return None
+        if math.isfinite(value):
+            (missing if violated else feasible).append((value, changed))
+    note = f"the best of a coarse grid (each gain x 10^k, k in {list(_GRID_DECADES)}) around {base.name}"
+
+    def start(gains: PIDGains) -> StartPoint:
+        return StartPoint("grid", (gains,), (note,), "coarse grid around the best start (pidsynth)")
+
+    feasible.sort(key=lambda item: item[0])
+    missing.sort(key=lambda item: item[0])
+    detuned = _feasible_starts(problem, nlp, [start(gains) for _, gains in missing[:_GRID_DETUNED]])
+    candidates = [start(gains) for _, gains in feasible[:1]] + [replace(st, name="grid") for st in detuned]
     try:
         # a feasible base that is better already needs no grid start; an infeasible one always does
         base_feasible = nlp.max_violation(nlp.scaling.theta(list(base.gains))) <= 0
-        if (base_feasible and best[0] >= nlp.objective_at(list(base.gains))) or instability(problem, [best[1]]) >= 0:
-            return None
+        base_value = nlp.objective_at(list(base.gains)) if base_feasible else math.inf
+        scored = sorted((nlp.objective_at(list(st.gains)), k) for k, st in enumerate(candidates))
     except (ValueError, RuntimeError):
         return None
-    note = f"the best of a coarse grid (each gain x 10^k, k in {list(_GRID_DECADES)}) around {base.name}"
-    return StartPoint("grid", (best[1],), (note,), "coarse grid around the best start (pidsynth)")
+    for value, k in scored:
+        if value >= base_value:
+            break
+        best = candidates[k]
+        if instability(problem, list(best.gains)) < 0:
+            return best
+    return None
 
 
 def _random_starts(problem: Problem, nlp: SynthesisNLP, base: StartPoint, count: int) -> list[StartPoint]:
