@@ -10,8 +10,9 @@ spec (transfer function with its exact dead time, a unit load step at the plant 
 Ms <= 1.4, PI or PID with N = 10) and run the way ``pidsynth run`` runs it (load_spec, run_spec),
 continuous and sampled at L/10. The reference is
 ``pidsynth.synthesis.load_disturbance.tune_load_disturbance`` on the same plant, structure, sample time
-and horizon, verified by the same verifier. Printed per run: the whole synthesis' wall time, both
-verified IAEs and their ratio, and whether Ms <= 1.4 holds.
+and horizon, verified by the same verifier, run in the same process right after. Printed per run: the
+whole synthesis' wall time and the dedicated design's, both verified IAEs and their ratio, and whether
+Ms <= 1.4 holds. The first run of the process includes the imports' and the first solver's set-up.
 """
 
 from __future__ import annotations
@@ -62,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     from pidsynth.spec import load_spec
     from pidsynth.synthesis.load_disturbance import default_horizon, tune_load_disturbance
 
-    print("member | structure | sample time | spec run | IAE (run) | IAE (dedicated) | ratio | Ms <= 1.4")
+    print("member | structure | sample time | spec run | dedicated | IAE (run) | IAE (dedicated) | ratio | Ms <= 1.4")
     worst, slowest = 0.0, 0.0
     with tempfile.TemporaryDirectory() as folder:
         for member in args.members:
@@ -89,13 +90,16 @@ def main(argv: list[str] | None = None) -> int:
                     result = run_spec(load_spec(path))
                     wall = time.perf_counter() - t0
                     ms = next(r for r in result.verdict.requirements if r.requirement.kind == "ms")
+                    t0 = time.perf_counter()
                     dedicated = tune_load_disturbance(bp.plant, structure=structure, dt=dt, horizon=horizon)
+                    dedicated_wall = time.perf_counter() - t0
                     reference = dedicated.iae
                     ratio = result.verdict.objective / reference
                     worst, slowest = max(worst, ratio), max(slowest, wall)
                     print(
                         f"{bp.label:10s} | {structure:3s} | {'continuous' if dt is None else f'{dt:g} s':10s} | "
-                        f"{wall:6.2f} s | {result.verdict.objective:9.4g} | {reference:9.4g} | {ratio:6.4f} | "
+                        f"{wall:6.2f} s | {dedicated_wall:6.2f} s | "
+                        f"{result.verdict.objective:9.4g} | {reference:9.4g} | {ratio:6.4f} | "
                         f"{'yes' if ms.met else 'NO'} ({ms.measured:.4f})",
                         flush=True,
                     )

@@ -11,7 +11,8 @@ interact), PI loops sampled at 40 ms, one reference step per loop, minimum
 IAE subject to overshoot <= 5 % and Ms <= 1.6, AMIGO start. For each size:
 the NLP's model build (symbolic loop and compiled simulation), and the whole
 synthesis as ``pidsynth run`` does it (starts, baselines verified, solves,
-grid rounds), each wall-clock in this one process, with the figure per loop.
+grid rounds), each wall-clock in this one process, with the figure per loop and its ratio to the
+first size's per-loop figure (1.0 throughout would be linear growth).
 """
 
 from __future__ import annotations
@@ -68,7 +69,8 @@ def main(argv: list[str] | None = None) -> int:
     from pidsynth.synthesis.starts import classical_starts, stabilize_start
     from pidsynth.synthesis.synthesize import synthesize
 
-    print("loops | NLP build | whole synthesis | per loop | IPOPT | iterations | verified")
+    print("loops | NLP build | whole synthesis | per loop | vs first | IPOPT | iterations | verified")
+    first: float | None = None
     for n in args.loops:
         problem = block_problem(n)
         start = stabilize_start(problem, classical_starts(problem)[0])
@@ -81,8 +83,10 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         result = synthesize(problem)
         whole = time.perf_counter() - t0
+        first = first or whole / n
         print(
-            f"{n:5d} | {build:7.2f} s | {whole:13.2f} s | {whole / n:6.2f} s | {result.solver.solve_time_s:5.2f} s | "
+            f"{n:5d} | {build:7.2f} s | {whole:13.2f} s | {whole / n:6.2f} s | {whole / n / first:6.2f} | "
+            f"{result.solver.solve_time_s:5.2f} s | "
             f"{result.solver.iterations:10d} | {result.status}",
             flush=True,
         )

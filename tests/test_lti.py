@@ -215,6 +215,9 @@ TF_CASES = [
     ([5.0e8], [1.0, 1.2e3, 4.0e6, 1.0e8]),
     ([1.0e-6, 0.0, 3.0e-3], [1.0, 0.5, 1.0e-2, 2.0e-4]),
     ([-0.5, 1.0], [0.01, 0.3, 1.0]),
+    # a small gain beside fast poles: the zero must survive (its terms are small in any unit)
+    ([1e-8, 1e-8], [1.0, 1.0002e4, 2.0e4]),
+    ([1e-3, 1e-3], [1.0, 1.000000002e9, 2.0e9]),
 ]
 
 

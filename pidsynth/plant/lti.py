@@ -630,17 +630,21 @@ class Plant:
                 f"plant {self.name!r} reaches its output through channels with different dead times; "
                 "it has no single num/den (use frequency_response, or pade() for a rational model)"
             )
-        # G(s) = C (sI - A)^-1 B + D = (det(sI - A + B C) + (D - 1) det(sI - A)) / det(sI - A): numpy's
-        # characteristic polynomials, without importing python-control (and scipy.signal) for it
-        den = np.atleast_1d(np.poly(self.A)) if self.nstates else np.ones(1)
-        if not self.nstates:
-            return np.array([float(self.D[0, 0])]), den
-        closed = np.real(np.atleast_1d(np.poly(self.A - self.B @ self.C)))
-        den = np.real(den).astype(float)
+        # G(s) = C (sI - A)^-1 B + D: det(sI - A + a B C) = det(sI - A) (1 + a C (sI - A)^-1 B) for the
+        # rank-one B C, so the numerator is (det(sI - A + a B C) - det(sI - A)) / a + D det(sI - A), from
+        # numpy's characteristic polynomials (no python-control or scipy.signal import). B C is scaled to
+        # A's size by a, so that what cancels in the difference is judged against the numerator's own
+        # size, whatever the plant's gain and units.
+        den = np.real(np.atleast_1d(np.poly(self.A))).astype(float) if self.nstates else np.ones(1)
         d = float(self.D[0, 0])
-        num = closed + (d - 1.0) * den
+        bc = float(np.linalg.norm(self.B) * np.linalg.norm(self.C)) if self.nstates else 0.0
+        if bc == 0.0:  # no path from the input to the output through the states
+            return np.array([d]), den
+        a = max(float(np.linalg.norm(self.A)), 1.0) / bc
+        closed = np.real(np.atleast_1d(np.poly(self.A - a * self.B @ self.C)))
+        num = (closed - den) / a + d * den
         # leading terms that cancel (the relative degree) are rounding noise of the two polynomials' size
-        scale = np.abs(closed) + abs(d - 1.0) * np.abs(den)
+        scale = (np.abs(closed) + np.abs(den)) / a + abs(d) * np.abs(den)
         lead = 0
         while lead < num.size - 1 and abs(num[lead]) <= 1e-12 * scale[lead]:
             lead += 1
@@ -789,8 +793,15 @@ class Plant:
         key = float(dt)
         known = self.sampled_models.get(key)
         if known is None:
-            known = self.sampled_models[key] = self._discretized(key)
+            known = self._discretized(key)
+            for matrix in (known.A, known.B, known.C, known.D):
+                matrix.setflags(write=False)  # shared by every caller: nobody may change it in place
+            self.sampled_models[key] = known
         return known
+
+    def __getstate__(self) -> dict[str, object]:
+        """The fields only: the computed caches (sampled models, resolvent) are not pickled."""
+        return {k: v for k, v in self.__dict__.items() if k not in ("sampled_models", "resolvent")}
 
     @cached_property
     def sampled_models(self) -> dict[float, DiscretePlant]:
