@@ -394,14 +394,18 @@ def _rank_starts(nlp: SynthesisNLP, starts: list[StartPoint]) -> list[StartPoint
     return [s for _, _, s in scored]
 
 
-def _feasible_starts(problem: Problem, nlp: SynthesisNLP, starts: list[StartPoint]) -> list[StartPoint]:
+def _feasible_starts(
+    problem: Problem, nlp: SynthesisNLP, starts: list[StartPoint], *, stable_only: bool = True
+) -> list[StartPoint]:
     """Each start that violates a requirement on the NLP's grid, detuned along its own direction until it meets them.
 
     Every gain of every loop is multiplied by one factor ``a < 1`` (the filter is kept), the largest that
     meets every requirement as the NLP sees them (bisection on ``log a``), so that a rule whose design
     misses a limit slightly still starts the NLP from its own shape of controller, ranked by its objective
     beside the feasible starts, instead of losing to a feasible but poor one. A start no factor down to
-    :data:`_DETUNE_FLOOR` repairs is left out.
+    :data:`_DETUNE_FLOOR` repairs is left out, and so is one that ends unstable (unless
+    ``stable_only`` is False: the caller then checks the one it keeps, since the poles of a loop with
+    long dead times cost a large eigenvalue problem each).
     """
 
     def scaled(st: StartPoint, factor: float) -> list[PIDGains] | None:
@@ -440,7 +444,7 @@ def _feasible_starts(problem: Problem, nlp: SynthesisNLP, starts: list[StartPoin
             else:
                 low = middle
         gains = scaled(st, low)
-        if gains is None or instability(problem, gains) >= 0:
+        if gains is None or (stable_only and instability(problem, gains) >= 0):
             continue
         note = f"detuned: every gain x {low:.3g} to meet the requirements on the NLP grid"
         out.append(replace(st, name=f"{st.name} (detuned)", gains=tuple(gains), notes=(*st.notes, note)))
@@ -484,7 +488,8 @@ def _grid_start(problem: Problem, nlp: SynthesisNLP, base: StartPoint) -> StartP
 
     feasible.sort(key=lambda item: item[0])
     missing.sort(key=lambda item: item[0])
-    detuned = _feasible_starts(problem, nlp, [start(gains) for _, gains in missing[:_GRID_DETUNED]])
+    near = [start(gains) for _, gains in missing[:_GRID_DETUNED]]
+    detuned = _feasible_starts(problem, nlp, near, stable_only=False)
     candidates = [start(gains) for _, gains in feasible[:1]] + [replace(st, name="grid") for st in detuned]
     try:
         # a feasible base that is better already needs no grid start; an infeasible one always does
