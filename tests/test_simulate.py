@@ -19,7 +19,7 @@ from pidsynth.controller.gains import PIDGains
 from pidsynth.pipeline import problem_from_spec
 from pidsynth.problem import Problem
 from pidsynth.spec.loader import load_spec
-from pidsynth.verification.simulate import design_recurrences, simulate_scenarios
+from pidsynth.verification.simulate import design_recurrences, simulate_designs, simulate_scenarios
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -102,3 +102,35 @@ def test_unstable_design_grows_as_the_sample_by_sample_loop() -> None:
     name = problem.scenarios[0].name
     assert np.max(np.abs(expected[name])) > 1e3 * problem.scenarios[0].size  # it is unstable
     np.testing.assert_allclose(got[name].y, expected[name], rtol=1e-9, atol=1e-12)
+
+
+def test_designs_simulated_together_equal_each_design_alone():
+    # a continuous design with 1 s of dead time: hundreds of delay registers, so the designs are stepped
+    # together as one block-diagonal sparse matrix
+    from pidsynth.spec import parse_spec
+
+    text = """
+name: fopdt-continuous
+plant:
+  fopdt: {K: 1, T: 1 s, L: 1 s}
+controller:
+  loops: [{output: 0, structure: pi, gains: {kp: 0.3, ki: 0.3}}]
+scenarios:
+  - {name: step, size: 1}
+  - {name: load, type: load_step, input: 0, size: 1}
+horizon: 10 s
+requirements:
+  - {type: ms, limit: 1.6}
+"""
+    problem = problem_from_spec(parse_spec(text, source="fopdt-continuous.yaml"))
+    assert problem.dt is None and problem.plant.discretize(problem.step / 2).nstates > 96
+    designs = [[PIDGains(kp=0.3 * f, ki=0.3 * f)] for f in (0.5, 1.0, 4.0)]  # the last one is unstable
+    together = simulate_designs(problem, designs, oversample=2)
+    for design, got in zip(designs, together):
+        alone = simulate_scenarios(problem, design, oversample=2)
+        expected = reference_responses(problem, design, 2)
+        for name, response in alone.items():
+            np.testing.assert_array_equal(got[name].y, response.y)
+            np.testing.assert_array_equal(got[name].u, response.u)
+            scale = max(np.max(np.abs(expected[name])), 1e-300)
+            np.testing.assert_allclose(got[name].y, expected[name], rtol=1e-9, atol=1e-11 * scale)

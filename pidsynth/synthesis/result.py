@@ -17,7 +17,7 @@ from pidsynth.plots import figure_svg, step_responses
 from pidsynth.problem import Problem
 from pidsynth.synthesis.starts import StartPoint
 from pidsynth.verification.nonlinear import NonlinearReport
-from pidsynth.verification.robust import RobustReport, verify_gains
+from pidsynth.verification.robust import RobustReport, verify_designs
 from pidsynth.verification.simulate import design_recurrences
 from pidsynth.verification.verdict import Verdict
 
@@ -251,4 +251,5 @@ def _step_figure(result: SynthesisResult) -> str:
 
 def verify_baselines(problem: Problem, starts: list[StartPoint]) -> list[Baseline]:
     """Every classical rule's controller, verified like an optimum."""
-    return [Baseline(st.name, st.gains, verify_gains(problem, list(st.gains))[0], st.notes, st.source) for st in starts]
+    checked = verify_designs(problem, [list(st.gains) for st in starts])
+    return [Baseline(st.name, st.gains, verdict, st.notes, st.source) for st, (verdict, _) in zip(starts, checked)]

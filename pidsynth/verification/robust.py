@@ -22,6 +22,8 @@ from dataclasses import dataclass, replace
 from pidsynth.constraints.base import Evaluation, RequirementResult
 from pidsynth.controller.gains import PIDGains
 from pidsynth.problem import Problem, RobustObjective
+from pidsynth.verification.blas import single_blas_thread
+from pidsynth.verification.simulate import simulate_designs
 from pidsynth.verification.verdict import Verdict, verify_single_model
 
 __all__ = [
@@ -33,6 +35,7 @@ __all__ = [
     "combine_verdicts",
     "monte_carlo_check",
     "robust_report",
+    "verify_designs",
     "verify_gains",
     "verify_models",
 ]
@@ -265,3 +268,18 @@ def verify_gains(
     if claimed is not None and not isinstance(claimed, Evaluation):
         claimed = claimed[0] if claimed else None
     return verify_single_model(problem, gains, claimed)
+
+
+def verify_designs(problem: Problem, designs: Sequence[Sequence[PIDGains]]) -> list[tuple[Verdict, Evaluation]]:
+    """:func:`verify_gains` of several designs (e.g. the classical baselines), simulated together.
+
+    On a single-model problem the designs' closed loops are simulated at once
+    (:func:`~pidsynth.verification.simulate.simulate_designs`), which saves the
+    per-sample cost where long dead times make every loop a large sparse one;
+    the verdicts are the same as one design at a time.
+    """
+    if problem.robust is not None or not designs:
+        return [verify_gains(problem, list(g)) for g in designs]
+    with single_blas_thread():
+        responses = simulate_designs(problem, designs, oversample=problem.verification.oversample)
+        return [verify_single_model(problem, list(g), None, r) for g, r in zip(designs, responses)]

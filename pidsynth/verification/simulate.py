@@ -15,8 +15,9 @@ code path:
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy
@@ -63,6 +64,19 @@ def simulate_scenarios(problem: Problem, gains: list[PIDGains], *, oversample: i
     steps within a sample composed exactly), and the fine-grid outputs are
     read from each sample's state.
     """
+    return simulate_designs(problem, [gains], oversample=oversample)[0]
+
+
+def simulate_designs(
+    problem: Problem, designs: Sequence[Sequence[PIDGains]], *, oversample: int
+) -> list[dict[str, Response]]:
+    """:func:`simulate_scenarios` of several designs of one problem.
+
+    Where long dead times make each loop's step a large sparse matrix, the
+    designs' loops are stepped together, as one block-diagonal matrix: one
+    product per sample for all of them (the cost of a sample is then the
+    Python call, not the arithmetic).
+    """
     if problem.dt is not None:
         ctrl_dt = problem.dt
         fine = oversample
@@ -70,42 +84,55 @@ def simulate_scenarios(problem: Problem, gains: list[PIDGains], *, oversample: i
         # continuous design: the controller itself runs on the fine grid
         ctrl_dt = problem.step / oversample
         fine = 1
-    recs = design_recurrences(problem, gains, ctrl_dt)
     h = ctrl_dt / fine
     plant_h = problem.plant.discretize(h)
     if np.any(plant_h.D != 0):
         raise PlantError("plants with direct feedthrough (D != 0) are not supported in closed-loop verification")
-    loop = _sampled_loop(plant_h.A, plant_h.B, plant_h.C, problem, recs, fine)
-    m, p = plant_h.ninputs, plant_h.noutputs
+    loops = [
+        _sampled_loop(plant_h.A, plant_h.B, plant_h.C, problem, design_recurrences(problem, list(g), ctrl_dt), fine)
+        for g in designs
+    ]
     n_ctrl = math.ceil(problem.horizon / ctrl_dt) + 1
     n_fine = (n_ctrl - 1) * fine + 1
     t = np.arange(n_fine) * h
-    out: dict[str, Response] = {}
+    out: list[dict[str, Response]] = [{} for _ in loops]
     # long dead times are shift registers: the step is then mostly a permutation, and a sparse product
     # costs what the plant's own states cost instead of the square of the registers
-    step = scipy.sparse.csr_matrix(loop.step) if loop.step.shape[0] > _SPARSE_STEP else loop.step
-    for sc in problem.scenarios:
-        signals = problem.scenario_signals(sc)
-        # the constant inputs (references per loop, disturbances per input) ride along as states
-        z = np.concatenate([np.zeros(loop.step.shape[0] - loop.inputs), signals.r, signals.d])
-        y_fine = np.empty((p, n_ctrl * fine))
-        u_ctrl = np.empty((m, n_ctrl))
-        states = np.empty((z.size, min(_BLOCK, n_ctrl)))
-        with np.errstate(over="ignore", invalid="ignore"):
-            for start in range(0, n_ctrl, _BLOCK):
-                count = min(_BLOCK, n_ctrl - start)
-                for k in range(count):
-                    states[:, k] = z
-                    z = step @ z
-                block = states[:, :count]
-                u_ctrl[:, start : start + count] = loop.u_of_state @ block
-                # y at the fine steps j = 0 .. fine-1 after each controller sample
-                y_fine[:, start * fine : (start + count) * fine] = np.einsum(
-                    "jpz,zk->pkj", loop.y_of_state, block
-                ).reshape(p, count * fine)
-        y_log = y_fine[:, :n_fine]
-        u_log = np.repeat(u_ctrl, fine, axis=1)[:, :n_fine]
-        out[sc.name] = Response(sc, t, y_log, u_log, signals.target)
+    large = [k for k, lp in enumerate(loops) if lp.step.shape[0] > _SPARSE_STEP]
+    groups = [[k] for k in range(len(loops)) if k not in large] + ([large] if large else [])
+    for group in groups:
+        if len(group) == 1 and group[0] not in large:
+            step: Any = loops[group[0]].step
+        else:
+            step = scipy.sparse.block_diag([scipy.sparse.csr_matrix(loops[k].step) for k in group], format="csr")
+        sizes = [loops[k].step.shape[0] for k in group]
+        offsets = np.concatenate([[0], np.cumsum(sizes)])
+        for sc in problem.scenarios:
+            signals = problem.scenario_signals(sc)
+            # the constant inputs (references per loop, disturbances per input) ride along as states
+            z = np.concatenate(
+                [np.concatenate([np.zeros(n - loops[k].inputs), signals.r, signals.d]) for k, n in zip(group, sizes)]
+            )
+            y = [np.empty((loops[k].y_of_state.shape[1], n_ctrl * fine)) for k in group]
+            u = [np.empty((loops[k].u_of_state.shape[0], n_ctrl)) for k in group]
+            states = np.empty((z.size, min(_BLOCK, n_ctrl)))
+            with np.errstate(over="ignore", invalid="ignore"):
+                for start in range(0, n_ctrl, _BLOCK):
+                    count = min(_BLOCK, n_ctrl - start)
+                    for j in range(count):
+                        states[:, j] = z
+                        z = step @ z
+                    for pos, (k, lo, hi) in enumerate(zip(group, offsets[:-1], offsets[1:])):
+                        block = states[lo:hi, :count]
+                        u[pos][:, start : start + count] = loops[k].u_of_state @ block
+                        # y at the fine steps j = 0 .. fine-1 after each controller sample
+                        y[pos][:, start * fine : (start + count) * fine] = np.einsum(
+                            "jpz,zk->pkj", loops[k].y_of_state, block
+                        ).reshape(-1, count * fine)
+            for pos, k in enumerate(group):
+                out[k][sc.name] = Response(
+                    sc, t, y[pos][:, :n_fine], np.repeat(u[pos], fine, axis=1)[:, :n_fine], signals.target
+                )
     return out
 
 
@@ -245,15 +272,22 @@ def closed_loop_poles(
     return np.log(z) / h, None
 
 
-def evaluate_design(problem: Problem, gains: list[PIDGains]) -> Evaluation:
-    """The independent evaluation of one set of gains (see the module docstring)."""
+def evaluate_design(
+    problem: Problem, gains: list[PIDGains], responses: dict[str, Response] | None = None
+) -> Evaluation:
+    """The independent evaluation of one set of gains (see the module docstring).
+
+    ``responses``: the design's responses from :func:`simulate_designs` when
+    several designs were simulated together (None: simulated here).
+    """
     with single_blas_thread():
-        return _evaluate_design(problem, gains)
+        return _evaluate_design(problem, gains, responses)
 
 
-def _evaluate_design(problem: Problem, gains: list[PIDGains]) -> Evaluation:
+def _evaluate_design(problem: Problem, gains: list[PIDGains], responses: dict[str, Response] | None) -> Evaluation:
     opts = problem.verification
-    responses = simulate_scenarios(problem, gains, oversample=opts.oversample)
+    if responses is None:
+        responses = simulate_scenarios(problem, gains, oversample=opts.oversample)
     omega = verification_grid(problem, opts.frequency_points)
     plant_fr = plant_response(problem)
     controller_fr = controller_response(problem, gains)

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from pidsynth.constraints.base import (
     Evaluation,
     RequirementResult,
+    Response,
     evaluate_requirements,
 )
 from pidsynth.constraints.frequency_domain import FrequencyRequirement, Stability
@@ -50,10 +51,17 @@ def verdict_rank(verdict: Verdict) -> tuple:
 
 
 def verify_single_model(
-    problem: Problem, gains: list[PIDGains], claimed: Evaluation | None = None
+    problem: Problem,
+    gains: list[PIDGains],
+    claimed: Evaluation | None = None,
+    responses: dict[str, Response] | None = None,
 ) -> tuple[Verdict, Evaluation]:
-    """Verified requirement table and objective of one gain set on ``problem.plant`` alone."""
-    ev = evaluate_design(problem, gains)
+    """Verified requirement table and objective of one gain set on ``problem.plant`` alone.
+
+    ``responses``: the design's simulated responses when already at hand (see
+    :func:`~pidsynth.verification.simulate.simulate_designs`).
+    """
+    ev = evaluate_design(problem, gains, responses)
     requirements = list(problem.requirements)
     if not any(isinstance(r, Stability) for r in requirements):
         requirements.append(Stability(0.0))  # closed-loop stability is always checked
