@@ -18,13 +18,8 @@ import math
 import sys
 from pathlib import Path
 
-#: wording of the older outputs rewritten before comparing (project history names, renamed in 0.1)
-RENAMES = (
-    ("the X–Y–θ flexure-stage thesis chapter (seed 000)", "the thesis chapter on the X–Y–θ flexure stage"),
-    (" after E. K. Boukas (seed 001)", " after E. K. Boukas"),
-    ("(seed 001 Remark", "(the textbook chapter, Remark"),
-    ("(seed 001 §", "(the textbook chapter, §"),
-)
+#: (old, new) wording of older outputs rewritten before comparing, when a release renames a text
+RENAMES: tuple[tuple[str, str], ...] = ()
 
 #: keys whose values are wall-clock measurements
 TIMING_KEYS = frozenset({"solve_time_s", "build_time_s", "time_s", "wall_time_s", "elapsed_s"})
