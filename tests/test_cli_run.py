@@ -106,6 +106,19 @@ start:
 """
 
 
+# the same loop designed in continuous time (no sample_time: nothing to export), over a longer horizon: the
+# continuous verifier's fine step is a fixed fraction of the horizon, so the 1 s dead time takes fewer
+# delay registers (400 instead of 800), and the test half the time
+CONTINUOUS_SPEC = (
+    SISO_SPEC.replace("sample_time: 50 ms\n", "")
+    .replace("horizon: 20 s", "horizon: 40 s")
+    .replace(
+        "  - {type: overshoot, limit: 1 %}\n  - {type: settling_time, limit: 0.8 s}\n",
+        "  - {type: overshoot, limit: 5 %}\n",
+    )
+)
+
+
 def test_run_infeasible_exits_1_and_names_the_conflict(tmp_path, capsys):
     spec = tmp_path / "fopdt.yaml"
     spec.write_text(SISO_SPEC)
@@ -153,12 +166,7 @@ def test_stage_with_impossible_settling_time_is_a_named_compromise(tmp_path):
 def test_a_continuous_time_design_writes_its_result_without_code(tmp_path, capsys):
     """No sample time: nothing to export, but the run (default outputs: json export, report) still succeeds."""
     spec = tmp_path / "continuous.yaml"
-    spec.write_text(
-        SISO_SPEC.replace("sample_time: 50 ms\n", "").replace(
-            "  - {type: overshoot, limit: 1 %}\n  - {type: settling_time, limit: 0.8 s}\n",
-            "  - {type: overshoot, limit: 5 %}\n",
-        )
-    )
+    spec.write_text(CONTINUOUS_SPEC)
     out = tmp_path / "out"
     code = main(["run", str(spec), "--out", str(out)])
     captured = capsys.readouterr()
@@ -177,12 +185,7 @@ def test_a_continuous_time_design_writes_its_result_without_code(tmp_path, capsy
 def test_a_skipped_export_is_in_the_json_printed_under_quiet(tmp_path, capsys):
     """--quiet --json prints no progress line, so the skip must be in the printed result itself."""
     spec = tmp_path / "continuous.yaml"
-    spec.write_text(
-        SISO_SPEC.replace("sample_time: 50 ms\n", "").replace(
-            "  - {type: overshoot, limit: 1 %}\n  - {type: settling_time, limit: 0.8 s}\n",
-            "  - {type: overshoot, limit: 5 %}\n",
-        )
-    )
+    spec.write_text(CONTINUOUS_SPEC)
     code = main(["run", str(spec), "--out", str(tmp_path / "out"), "--quiet", "--json"])
     captured = capsys.readouterr()
     assert code == 0, captured.err
