@@ -377,16 +377,20 @@ class SynthesisNLP:
             # the first solver differentiates its rows only; once the exchange needs another row set, the
             # Jacobian of every row but the stability rows is formed once and later sets select from it
             # (the stage's seven solver builds: 0.3 s, against 0.4 s each differentiating its own rows)
-            jac_rows = None
-            if self._built_constraints:
-                pointwise = np.flatnonzero(~self._stability_row)
-                jac_all = self._cached(
-                    ("jacobian",), lambda: ca.jacobian(self._g_all[pointwise.tolist()], self._rows_in)
-                )
-                jac_rows = jac_all[np.searchsorted(pointwise, main).tolist(), :]
-            self._built_constraints += 1
+            # (a row set solved again, at the full tolerance or warm, reuses its function and Jacobian)
+            key = ("constraints", main.tobytes())
+            if key not in self._parts:
+                jac_rows = None
+                if self._built_constraints:
+                    pointwise = np.flatnonzero(~self._stability_row)
+                    jac_all = self._cached(
+                        ("jacobian",), lambda: ca.jacobian(self._g_all[pointwise.tolist()], self._rows_in)
+                    )
+                    jac_rows = jac_all[np.searchsorted(pointwise, main).tolist(), :]
+                self._built_constraints += 1
+                self._parts[key] = sx_function("constraints", self._rows_in, self._g_all[main.tolist()], jac_rows)
             rows_in = ca.vertcat(v, slack) if self.compromise else v
-            parts.append(sx_function("constraints", self._rows_in, self._g_all[main.tolist()], jac_rows)(rows_in))
+            parts.append(self._parts[key](rows_in))
             # (a relaxed block's slack is inside its rows already)
             owners = np.where(self._row_relaxed[main], -1, self._row_slack[main])
             if self.nslack and np.any(owners >= 0):
