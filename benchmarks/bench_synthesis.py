@@ -153,16 +153,9 @@ def run_differential_evolution(problem, start, *, generations: int, seed: int = 
 
 def scaling_study() -> None:
     """Solve time against horizon samples (stage) and against the number of loops (block-coupled chain)."""
-    from pidsynth.constraints.frequency_domain import SensitivityPeak
-    from pidsynth.constraints.time_domain import Overshoot
-    from pidsynth.plant.lti import Plant
-    from pidsynth.problem import (
-        LoopConfig,
-        Objective,
-        Problem,
-        Scenario,
-        SolverOptions,
-    )
+    # the block-coupled chain of benchmarks/bench_loops.py (this script's folder is on sys.path when run)
+    from bench_loops import block_problem
+
     from pidsynth.synthesis.starts import classical_starts, stabilize_start
     from pidsynth.synthesis.synthesize import synthesize
 
@@ -181,24 +174,7 @@ def scaling_study() -> None:
 
     print("\nsolve time vs loops (first-order channels, each coupled 20 % to its neighbours within blocks of 3):")
     for n in (1, 3, 6, 9):
-        A = -np.diag(1.0 + 0.2 * np.arange(n))
-        neighbour = np.eye(n, k=1)
-        for i in range(2, n - 1, 3):
-            neighbour[i, i + 1] = 0.0  # no coupling across blocks
-        B = np.eye(n) + 0.2 * (neighbour + neighbour.T)
-        plant = Plant(A, B, np.eye(n), np.zeros((n, n)), input_delay=(0.1,) * n)
-        loops = tuple(LoopConfig(f"l{i}", i, i, "pi") for i in range(n))
-        scenarios = tuple(Scenario(f"step-{i}", "reference_step", 1.0, loop=i) for i in range(n))
-        problem = Problem(
-            plant=plant,
-            loops=loops,
-            scenarios=scenarios,
-            requirements=(Overshoot(0.05), SensitivityPeak(1.6)),
-            objective=Objective(),
-            horizon=8.0,
-            dt=0.04,
-            solver=SolverOptions(start_rules=("amigo",)),
-        )
+        problem = block_problem(n)
         start = stabilize_start(problem, classical_starts(problem)[0])
         sol, verdict, build = run_pidsynth(problem, start)
         full = synthesize(problem)
