@@ -70,7 +70,7 @@ def _state_struct(loop: ExportLoop, real: str) -> list[str]:
 
 
 def _limit_lines(loop: ExportLoop, precision: str, src: str, indent: str) -> list[str]:
-    """Statements that set ``u`` to limit(src) like :func:`reference._limit`."""
+    """Statements that set ``u`` to limit(src), as the step of :mod:`pidsynth.controller.runtime` limits it."""
     lines = [f"{indent}u = {src};"]
     if loop.rate_limit != math.inf:
         step = _lit(loop.rate_limit * loop.dt, precision)

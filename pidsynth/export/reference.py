@@ -23,12 +23,6 @@ from pidsynth.controller.runtime import (
     with_limits,
 )
 
-# the helpers were importable from here before the step moved down a layer; keep them so
-from pidsynth.controller.runtime import _anti_windup_mode as _anti_windup_mode
-from pidsynth.controller.runtime import _finite_tuple as _finite_tuple
-from pidsynth.controller.runtime import _limit as _limit
-from pidsynth.controller.runtime import _velocity_denominator as _velocity_denominator
-
 __all__ = [
     "AntiWindup",
     "ControllerState",
