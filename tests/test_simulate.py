@@ -134,3 +134,27 @@ requirements:
             np.testing.assert_array_equal(got[name].u, response.u)
             scale = max(np.max(np.abs(expected[name])), 1e-300)
             np.testing.assert_allclose(got[name].y, expected[name], rtol=1e-9, atol=1e-11 * scale)
+
+
+def test_poles_are_remembered_per_problem_object_and_read_only():
+    """A repeat for the same problem object and gains is the same (read-only) array; any change computes again."""
+    from dataclasses import replace
+
+    from pidsynth.analysis.closedloop import discrete_closed_loop
+    from pidsynth.verification.simulate import closed_loop_poles
+
+    problem = _problem("delay_process.pidsynth.yaml")
+    gains = list(problem.start_gains)
+    poles, dt = closed_loop_poles(problem, gains)
+    again, _ = closed_loop_poles(problem, gains)
+    assert again is poles and not poles.flags.writeable
+    # an independent computation: the eigenvalues of the sampled loop itself
+    reference = np.linalg.eigvals(
+        discrete_closed_loop(problem.plant.discretize(dt), design_recurrences(problem, gains), problem.pairing).A
+    )
+    np.testing.assert_allclose(np.sort_complex(poles), np.sort_complex(reference), atol=1e-12)
+    louder = [replace(g, kp=2 * g.kp) for g in gains]
+    assert closed_loop_poles(problem, louder)[0] is not poles
+    equal_problem = replace(problem)
+    assert closed_loop_poles(equal_problem, gains)[0] is not poles
+    np.testing.assert_array_equal(closed_loop_poles(equal_problem, gains)[0], poles)

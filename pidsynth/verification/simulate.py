@@ -15,6 +15,9 @@ code path:
 from __future__ import annotations
 
 import math
+import threading
+import weakref
+from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -252,17 +255,45 @@ def verification_grid(problem: Problem, points: int) -> np.ndarray:
     return np.logspace(math.log10(w_lo), math.log10(w_hi), points)
 
 
+# A synthesis asks for the poles of the same gains more than once (a start's stability check and its
+# baseline's verification, the optimum's claim and its verdict); a continuous design with dead time
+# holds the delay as hundreds of states, so each repeat was a 0.05 s eigenvalue problem.
+_POLES_KEPT = 64
+_poles_cache: OrderedDict[tuple, tuple[weakref.ref, np.ndarray, float | None]] = OrderedDict()
+_poles_lock = threading.Lock()
+
+
 def closed_loop_poles(
     problem: Problem, gains: list[PIDGains], *, oversample: int = 8
 ) -> tuple[np.ndarray, float | None]:
-    """Poles of the full MIMO closed loop and the sample time they belong to (None: s-plane)."""
+    """Poles of the full MIMO closed loop and the sample time they belong to (None: s-plane).
+
+    The result is remembered for the last few (problem, gains) pairs of the process, keyed on the
+    problem object itself (a different but equal problem computes again); the array is read-only.
+    """
+    key = (id(problem), tuple(gains), oversample)
+    with _poles_lock:
+        hit = _poles_cache.get(key)
+        if hit is not None and hit[0]() is problem:
+            _poles_cache.move_to_end(key)
+            return hit[1], hit[2]
+    poles, dt = _closed_loop_poles(problem, gains, oversample)
+    poles.setflags(write=False)
+    with _poles_lock:
+        _poles_cache[key] = (weakref.ref(problem), poles, dt)
+        while len(_poles_cache) > _POLES_KEPT:
+            _poles_cache.popitem(last=False)
+    return poles, dt
+
+
+def _closed_loop_poles(problem: Problem, gains: list[PIDGains], oversample: int) -> tuple[np.ndarray, float | None]:
     if problem.dt is not None:
         plant_d = problem.plant.discretize(problem.dt)
         cl = discrete_closed_loop(plant_d, design_recurrences(problem, gains), problem.pairing)
-        return np.asarray(cl.poles()), problem.dt
+        return np.array(cl.poles()), problem.dt
     if not problem.plant.has_delay and all(g.kd == 0 or g.tf > 0 for g in gains):
         cl = continuous_closed_loop(problem.plant, gains, problem.pairing)
-        return np.asarray(cl.poles()), None
+        return np.array(cl.poles()), None
     # continuous design with dead time: poles of the fine-grid sampled loop mapped to the s-plane
     h = problem.step / oversample
     plant_h = problem.plant.discretize(h)
