@@ -18,6 +18,7 @@ import numpy as np
 from pidsynth.constraints.base import Evaluation
 from pidsynth.problem import ScenarioKind
 from pidsynth.reports import plots
+from pidsynth.reports.figures import Draw, draw_now
 from pidsynth.reports.formatting import format_number
 from pidsynth.reports.gain_effects import METRICS, loop_metrics
 from pidsynth.reports.ticks import style_ticks
@@ -85,7 +86,7 @@ def _figure(title: str, panels: list[_Panel]) -> str:
     return plots.to_svg(fig, title)
 
 
-def headline_context(result: SynthesisResult, optimum: Evaluation) -> dict[str, Any]:
+def headline_context(result: SynthesisResult, optimum: Evaluation, draw: Draw = draw_now) -> dict[str, Any]:
     """The template's view of the headline.
 
     Parameters
@@ -94,6 +95,8 @@ def headline_context(result: SynthesisResult, optimum: Evaluation) -> dict[str, 
         The synthesis result (verdict, gains, baselines).
     optimum
         The optimum's verified evaluation.
+    draw
+        Draws the figure (:class:`~pidsynth.reports.figures.FigureQueue`: later, with the report's others).
 
     Returns
     -------
@@ -149,5 +152,5 @@ def headline_context(result: SynthesisResult, optimum: Evaluation) -> dict[str, 
         },
         "loops": loops,
         "warning": worse_than_baseline(result),
-        "svg": _figure(title, _panels(result, designs)),
+        "svg": draw(_figure, title, _panels(result, designs)),
     }

@@ -32,6 +32,7 @@ from pidsynth.export.loops import loops_from_result
 from pidsynth.export.python import render_python
 from pidsynth.problem import Problem, ScenarioKind
 from pidsynth.reports import nonlinear, plots
+from pidsynth.reports.figures import Draw, FigureQueue, draw_now
 from pidsynth.reports.formatting import format_number
 from pidsynth.reports.gain_effects import gain_effects, gain_effects_context
 from pidsynth.reports.headline import headline_context
@@ -232,7 +233,9 @@ def _limit_of(problem: Problem, cls: type[_R], loop: int, scenario: str | None) 
     return None
 
 
-def _time_figures(problem: Problem, designs: list[Design], result: SynthesisResult) -> list[dict[str, str]]:
+def _time_figures(
+    problem: Problem, designs: list[Design], result: SynthesisResult, draw: Draw = draw_now
+) -> list[dict[str, str]]:
     plant, report = problem.plant, result.nonlinear
     figures = []
     # an unstable baseline diverges and would only hide the others: its row in the tables says so
@@ -275,7 +278,7 @@ def _time_figures(problem: Problem, designs: list[Design], result: SynthesisResu
             else plant.input_names[sc.input_index()]
         )
         title = f"{sc.name}: {kind} of {format_number(sc.size)} on {where}"
-        svg = plots.plot_step_responses(title, outputs, actuators)
+        svg = draw(plots.plot_step_responses, title, outputs, actuators)
         figures.append({"title": title, "svg": svg, "note": nonlinear.scenario_note(report, sc.name)})
     return figures
 
@@ -285,7 +288,7 @@ def _label(name: str, unit: str) -> str:
 
 
 # ---------------------------------------------------------------------- frequency domain
-def _frequency(problem: Problem, designs: list[Design], omega: np.ndarray) -> dict[str, Any]:
+def _frequency(problem: Problem, designs: list[Design], omega: np.ndarray, draw: Draw = draw_now) -> dict[str, Any]:
     idx = np.unique(np.linspace(0, omega.size - 1, min(_FREQUENCY_PLOT_POINTS, omega.size)).astype(int))
     w = omega[idx]
     plant_fr = plant_response(problem)
@@ -311,10 +314,15 @@ def _frequency(problem: Problem, designs: list[Design], omega: np.ndarray) -> di
         loops.append(
             {
                 "name": lp.name,
-                "bode": plots.plot_loop_bode(f"loop {lp.name}: L(jω) with the other loops closed", curves),
-                "nyquist": plots.plot_nyquist(f"loop {lp.name}: Nyquist", curves, ms_limit),
-                "sensitivity": plots.plot_sensitivities(
-                    f"loop {lp.name}: |S| and |T|", sens, ms_limit, mt.limit if mt else None, sigma
+                "bode": draw(plots.plot_loop_bode, f"loop {lp.name}: L(jω) with the other loops closed", curves),
+                "nyquist": draw(plots.plot_nyquist, f"loop {lp.name}: Nyquist", curves, ms_limit),
+                "sensitivity": draw(
+                    plots.plot_sensitivities,
+                    f"loop {lp.name}: |S| and |T|",
+                    sens,
+                    ms_limit,
+                    mt.limit if mt else None,
+                    sigma,
                 ),
                 "wc": format_number(wc),
                 "pm": format_number(pm),
@@ -331,7 +339,7 @@ def _frequency(problem: Problem, designs: list[Design], omega: np.ndarray) -> di
 
 
 # ---------------------------------------------------------------------- poles
-def _poles(problem: Problem, designs: list[Design]) -> dict[str, Any]:
+def _poles(problem: Problem, designs: list[Design], draw: Draw = draw_now) -> dict[str, Any]:
     opt = designs[0].evaluation
     discrete = opt is not None and opt.dt is not None
     sets = [
@@ -353,7 +361,8 @@ def _poles(problem: Problem, designs: list[Design]) -> dict[str, Any]:
             else:
                 title = f"root locus of loop {lp.name}: its controller × k, the other loops at the optimum"
                 optimum_poles = [(designs[0].trace, np.asarray(opt.poles))] if opt is not None else []
-                svg = plots.plot_poles(
+                svg = draw(
+                    plots.plot_poles,
                     title,
                     optimum_poles,
                     discrete=opt is not None and opt.dt is not None,
@@ -366,7 +375,7 @@ def _poles(problem: Problem, designs: list[Design]) -> dict[str, Any]:
     rate = float(-np.max(poles.real)) if poles.size and not discrete else None
     listed = sorted(poles, key=lambda p: -abs(p) if discrete else -p.real)[:12]
     return {
-        "svg": plots.plot_poles(title, sets, discrete=discrete, locus=locus),
+        "svg": draw(plots.plot_poles, title, sets, discrete=discrete, locus=locus),
         "discrete": discrete,
         "locus": locus is not None,
         "locus_skipped": not small,
@@ -385,7 +394,7 @@ def _complex(value: complex) -> str:
 
 
 # ---------------------------------------------------------------------- plant
-def _plant(problem: Problem, omega: np.ndarray) -> dict[str, Any]:
+def _plant(problem: Problem, omega: np.ndarray, draw: Draw = draw_now) -> dict[str, Any]:
     plant = problem.plant
     w = np.logspace(math.log10(omega[0]), math.log10(omega[-1]), 400)
     G = plant.frequency_response(w)
@@ -413,8 +422,13 @@ def _plant(problem: Problem, omega: np.ndarray) -> dict[str, Any]:
             {"loop": lp.name, "output": plant.output_names[lp.output], "input": plant.input_names[lp.input]}
             for lp in problem.loops
         ],
-        "bode": plots.plot_plant_bode(
-            "plant |G_ij(jω)| (continuous, exact delays)", w, G, plant.output_names, plant.input_names
+        "bode": draw(
+            plots.plot_plant_bode,
+            "plant |G_ij(jω)| (continuous, exact delays)",
+            w,
+            G,
+            plant.output_names,
+            plant.input_names,
         ),
         "parameters": [
             {"name": n, "value": format_number(v, 6), "unit": u or "–"} for n, v, u in problem.plant_parameters
@@ -513,7 +527,7 @@ def _controllers(result: SynthesisResult) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------- solver
-def _solver(result: SynthesisResult) -> dict[str, Any]:
+def _solver(result: SynthesisResult, draw: Draw = draw_now) -> dict[str, Any]:
     s = result.solver
     return {
         "status": s.status,
@@ -527,7 +541,9 @@ def _solver(result: SynthesisResult) -> dict[str, Any]:
         "compromise": s.compromise,
         "elastic": s.elastic,
         "discrepancies": list(result.discrepancies),
-        "history_svg": plots.plot_convergence("convergence of the winning solve", s.history) if s.history else None,
+        "history_svg": (
+            draw(plots.plot_convergence, "convergence of the winning solve", s.history) if s.history else None
+        ),
     }
 
 
@@ -586,7 +602,8 @@ def report_context(result: SynthesisResult) -> dict[str, Any]:
     failed = [
         requirement_row(r) for k, r in enumerate(result.verdict.requirements) if not r.met or k in nonlinear_failed
     ]
-    return {
+    draw = FigureQueue()
+    context = {
         "title": f"pidsynth report: {problem.name}",
         "name": problem.name,
         "version": __version__,
@@ -599,20 +616,21 @@ def report_context(result: SynthesisResult) -> dict[str, Any]:
         "gain_rows": _gain_rows(problem, designs, result),
         "comparison": _comparison(designs),
         "not_drawn": [f"{d.trace.label}: {d.note}" for d in designs if d.note],
-        "time_figures": _time_figures(problem, designs, result),
+        "time_figures": _time_figures(problem, designs, result, draw),
         "nonlinear": nonlinear.nonlinear_context(result),
-        "frequency": _frequency(problem, designs, omega),
-        "poles": _poles(problem, designs),
-        "headline": headline_context(result, optimum),
+        "frequency": _frequency(problem, designs, omega, draw),
+        "poles": _poles(problem, designs, draw),
+        "headline": headline_context(result, optimum, draw),
         "gain_effects": gain_effects_context(gain_effects(problem, tuple(result.gains), optimum)),
-        "plant": _plant(problem, omega),
+        "plant": _plant(problem, omega, draw),
         "interaction": interaction_context(problem, optimum),
         "controllers": _controllers(result),
-        "solver": _solver(result),
+        "solver": _solver(result, draw),
         "horizon": format_number(problem.horizon),
         "oversample": problem.verification.oversample,
         "robust": _robust(result),
     }
+    return draw.fill(context)
 
 
 @functools.cache

@@ -1,0 +1,171 @@
+"""Independent tasks run side by side in forked worker processes, or one after another.
+
+pidsynth's long steps are CPU-bound Python and native code (matplotlib, IPOPT) that threads do not
+run in parallel. Where the operating system can fork (Linux), :func:`forked_map` runs each task in a
+child process that inherits everything the parent has built (compiled functions, solvers, figures'
+data), so nothing is pickled on the way in and only the result comes back. Elsewhere, in a process
+that already runs other Python threads, in a daemonic process (a pool's worker: the pool already
+uses the cores) and with one worker, the tasks run in order in the calling process. Both ways give
+the same results.
+
+The number of workers is the number of CPUs this process may use, at most four; the environment
+variable ``PIDSYNTH_WORKERS`` overrides it (``1``: never fork).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import pickle
+import select
+import signal
+import sys
+import threading
+import warnings
+from collections.abc import Callable, Sequence
+from typing import TypeVar
+
+from pidsynth.errors import SpecError
+
+__all__ = ["WORKERS_VARIABLE", "forked_map", "worker_count"]
+
+T = TypeVar("T")
+
+#: the environment variable that sets the number of worker processes (1: run everything in order)
+WORKERS_VARIABLE = "PIDSYNTH_WORKERS"
+_MAX_DEFAULT = 4
+_CHUNK = 1 << 20
+_in_worker = False  # set in a worker: its tasks do not fork again
+
+
+def worker_count() -> int:
+    """How many tasks :func:`forked_map` runs at once here (1: in order, in this process).
+
+    Raises
+    ------
+    SpecError
+        ``PIDSYNTH_WORKERS`` is set but is not a positive integer.
+    """
+    text = os.environ.get(WORKERS_VARIABLE, "").strip()
+    if text:
+        try:
+            value = int(text)
+        except ValueError:
+            value = 0
+        if value < 1:
+            raise SpecError(f"{WORKERS_VARIABLE} must be a positive integer (1: no worker processes), found {text!r}")
+        requested = value
+    else:
+        try:
+            requested = min(len(os.sched_getaffinity(0)), _MAX_DEFAULT)
+        except AttributeError:  # (not on every platform)
+            requested = min(os.cpu_count() or 1, _MAX_DEFAULT)
+    return requested if _can_fork() else 1
+
+
+def _can_fork() -> bool:
+    """Whether forking is safe here: Linux, the main thread, no other Python thread, not a pool's worker."""
+    return (
+        not _in_worker
+        and sys.platform.startswith("linux")
+        and hasattr(os, "fork")
+        and threading.current_thread() is threading.main_thread()
+        and threading.active_count() == 1
+        and not multiprocessing.current_process().daemon
+    )
+
+
+def forked_map(tasks: Sequence[Callable[[], T]], *, workers: int | None = None) -> list[T]:
+    """The result of every task, in order, at most ``workers`` of them running at once.
+
+    Parameters
+    ----------
+    tasks
+        Callables without arguments. Each one's result must pickle (it crosses a pipe). A task must not
+        rely on side effects in the calling process: in a worker they are lost.
+    workers
+        At most this many tasks at once; None: :func:`worker_count`. With 1, one task, or where forking
+        is not safe, the tasks run in order in this process.
+
+    Returns
+    -------
+    list
+        ``tasks[i]()`` at position ``i``.
+
+    Notes
+    -----
+    A task that raises in a worker, or whose worker ends without a result (killed, or a result that
+    does not pickle), is run again in this process, where it raises (or returns) as it would have
+    without workers.
+    """
+    count = worker_count() if workers is None else min(max(int(workers), 1), worker_count())
+    if count <= 1 or len(tasks) <= 1:
+        return [task() for task in tasks]
+    results: dict[int, T] = {}
+    again: list[int] = []
+    waiting = list(range(len(tasks)))
+    running: dict[int, tuple[int, int, list[bytes]]] = {}  # read end -> (task, pid, data so far)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    try:
+        while waiting or running:
+            while waiting and len(running) < count:
+                index = waiting.pop(0)
+                read_end, write_end = os.pipe()
+                pid = _fork()
+                if pid == 0:  # the worker: run the task, send its result, leave without clean-up
+                    os.close(read_end)
+                    _work(tasks[index], write_end)
+                os.close(write_end)
+                running[read_end] = (index, pid, [])
+            ready, _, _ = select.select(list(running), [], [])
+            for fd in ready:
+                chunk = os.read(fd, _CHUNK)
+                if chunk:
+                    running[fd][2].append(chunk)
+                    continue
+                index, pid, data = running.pop(fd)
+                os.close(fd)
+                os.waitpid(pid, 0)
+                try:
+                    ok, value = pickle.loads(b"".join(data))
+                except Exception:  # the worker died before its result was complete
+                    ok, value = False, None
+                if ok:
+                    results[index] = value
+                else:
+                    again.append(index)
+    finally:
+        for fd, (_, pid, _) in running.items():  # interrupted: no worker outlives the call
+            os.close(fd)
+            try:
+                os.kill(pid, signal.SIGTERM)
+                os.waitpid(pid, 0)
+            except OSError:
+                pass
+    for index in sorted(again):
+        results[index] = tasks[index]()
+    return [results[i] for i in range(len(tasks))]
+
+
+def _fork() -> int:
+    with warnings.catch_warnings():
+        # (Python 3.12 warns whenever native threads exist: BLAS's idle pool is safe to fork, it has fork handlers)
+        warnings.filterwarnings("ignore", message=".*use of fork", category=DeprecationWarning)
+        return os.fork()
+
+
+def _work(task: Callable[[], object], write_end: int) -> None:
+    """The worker's side: never returns."""
+    global _in_worker
+    _in_worker = True
+    try:
+        try:
+            payload = pickle.dumps((True, task()), protocol=pickle.HIGHEST_PROTOCOL)
+        except BaseException:
+            payload = pickle.dumps((False, None))
+        view = memoryview(payload)
+        while view:
+            view = view[os.write(write_end, view) :]
+    finally:
+        os._exit(0)

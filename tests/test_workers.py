@@ -1,0 +1,118 @@
+"""Tasks side by side in forked workers: same results as in order, failures fall back, bad settings named."""
+
+from __future__ import annotations
+
+import os
+import threading
+
+import numpy as np
+import pytest
+
+from pidsynth.errors import SpecError
+from pidsynth.reports.figures import FigureQueue, draw_now
+from pidsynth.workers import WORKERS_VARIABLE, forked_map, worker_count
+
+PARENT = os.getpid()
+forks = pytest.mark.skipif(worker_count() < 2, reason="forking needs Linux and two CPUs")
+
+
+def _square(k: int) -> np.ndarray:
+    return np.arange(k, dtype=float) ** 2
+
+
+def test_results_come_back_in_order_and_equal_the_serial_ones():
+    tasks = [lambda k=k: _square(k) for k in (5, 1, 300, 0, 42)]
+    side_by_side = forked_map(tasks, workers=2)
+    in_order = forked_map(tasks, workers=1)
+    assert len(side_by_side) == len(tasks)
+    for a, b, k in zip(side_by_side, in_order, (5, 1, 300, 0, 42)):
+        np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(a, np.arange(k) ** 2)
+
+
+def test_a_large_result_crosses_the_pipe_whole():
+    big, small = forked_map([lambda: np.ones((600, 1000)), lambda: 0], workers=2)  # 4.8 MB: many pipe reads
+    np.testing.assert_array_equal(big, np.ones((600, 1000)))
+    assert small == 0
+
+
+@forks
+def test_tasks_run_in_other_processes():
+    pids = forked_map([os.getpid, os.getpid, os.getpid], workers=2)
+    assert PARENT not in pids
+    assert len(set(pids)) == 3
+
+
+@forks
+def test_a_worker_does_not_fork_again():
+    def nested() -> tuple[int, list[int]]:
+        return os.getpid(), forked_map([os.getpid, os.getpid], workers=2)
+
+    (outer, inner), _ = forked_map([nested, nested], workers=2)
+    assert outer != PARENT
+    assert inner == [outer, outer]
+
+
+def test_a_task_that_raises_raises_in_the_caller():
+    def fails() -> None:
+        raise ValueError("no such gain")
+
+    with pytest.raises(ValueError, match="no such gain"):
+        forked_map([lambda: 1, fails], workers=2)
+
+
+def test_a_worker_that_dies_or_cannot_send_its_result_is_run_again_here():
+    def dies_in_a_worker() -> str:
+        if os.getpid() != PARENT:
+            os._exit(3)
+        return "here"
+
+    unpicklable, _ = forked_map([lambda: lambda: 7, lambda: 0], workers=2)  # a lambda does not pickle
+    assert forked_map([dies_in_a_worker, lambda: "there"], workers=2)[0] == "here"
+    assert unpicklable() == 7
+
+
+def test_one_worker_runs_everything_here(monkeypatch):
+    monkeypatch.setenv(WORKERS_VARIABLE, "1")
+    assert worker_count() == 1
+    assert forked_map([os.getpid, os.getpid]) == [PARENT, PARENT]
+
+
+def test_no_fork_outside_the_main_thread():
+    seen: list[list[int]] = []
+    thread = threading.Thread(target=lambda: seen.append(forked_map([os.getpid, os.getpid], workers=2)))
+    thread.start()
+    thread.join()
+    assert seen == [[PARENT, PARENT]]
+
+
+@pytest.mark.parametrize("text", ["0", "-2", "two", "1.5"])
+def test_a_bad_worker_count_is_named(monkeypatch, text):
+    monkeypatch.setenv(WORKERS_VARIABLE, text)
+    with pytest.raises(SpecError, match=rf"{WORKERS_VARIABLE} must be a positive integer .*found '{text}'"):
+        worker_count()
+
+
+def _figure(title: str, scale: float) -> str:
+    return f"<svg>{title} {scale:g}</svg>"
+
+
+def test_figure_queue_fills_every_placeholder_with_its_own_figure():
+    queue = FigureQueue()
+    context = {
+        "a": queue(_figure, "first", 1.0),
+        "nested": [{"svg": queue(_figure, "second", scale=2.0)}, ("x", queue(_figure, "third", 3.0))],
+        "plain": "text",
+        "number": 4,
+        "none": None,
+    }
+    assert len(queue) == 3
+    assert "svg" not in context["a"]
+    filled = queue.fill(context)
+    assert filled == {
+        "a": draw_now(_figure, "first", 1.0),
+        "nested": [{"svg": "<svg>second 2</svg>"}, ("x", "<svg>third 3</svg>")],
+        "plain": "text",
+        "number": 4,
+        "none": None,
+    }
