@@ -122,6 +122,7 @@ def test_a_time_limit_before_any_solve_returns_the_best_verified_baseline():
 @needs_time_limit
 def test_a_time_limit_between_starts_keeps_the_first_solved_start(monkeypatch):
     """The clock jumps past the deadline during the first solve: no second start, the first one's result."""
+    monkeypatch.setenv("PIDSYNTH_WORKERS", "1")  # (the solves are counted here: one start after another)
     state = {"offset": 0.0}
     original = SynthesisNLP.solve
 
@@ -229,6 +230,7 @@ needs_recovery = pytest.mark.skipif(
 
 @needs_recovery
 def test_nan_from_one_start_loses_nothing(monkeypatch):
+    monkeypatch.setenv("PIDSYNTH_WORKERS", "1")  # (the solves are counted here: one start after another)
     problem = _problem()
     original = SynthesisNLP.solve
     calls = []
@@ -255,6 +257,7 @@ def test_nan_from_every_start_is_exit_3(monkeypatch, tmp_path):
 
 @needs_recovery
 def test_an_ipopt_exception_from_one_start_is_survived(monkeypatch):
+    monkeypatch.setenv("PIDSYNTH_WORKERS", "1")  # (the solves are counted here: one start after another)
     def fail(k, run):
         if k == 0:
             raise RuntimeError("Error in Function::call for 'pidsynth' [IpoptInterface] at .../casadi")

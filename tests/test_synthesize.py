@@ -445,3 +445,24 @@ def test_a_time_limit_result_keeps_to_the_gain_bounds():
     widened = dataclasses.replace(problem, loops=(dataclasses.replace(problem.loops[0], bounds={"ki": (0.0, 1.0)}),))
     result = synthesize(widened, time_limit=1e-9)
     assert result.status == "time_limit" and 0.0 <= result.gains[0].ki <= 1.0
+
+
+def test_starts_solved_side_by_side_give_the_result_of_one_after_another(monkeypatch):
+    """Worker processes change where the starts are solved, not what comes out (the quadruple tank, two starts)."""
+    from pathlib import Path
+
+    from pidsynth.pipeline import problem_from_spec
+    from pidsynth.spec import load_spec
+
+    spec = Path(__file__).resolve().parents[1] / "examples" / "quadruple_tank_minimum_phase.pidsynth.yaml"
+    results = []
+    for workers in ("1", "2"):
+        monkeypatch.setenv("PIDSYNTH_WORKERS", workers)
+        results.append(synthesize(problem_from_spec(load_spec(spec))))
+    serial, side_by_side = results
+    assert len(serial.solver.starts_tried) >= 2
+    assert side_by_side.gains == serial.gains
+    assert side_by_side.verdict == serial.verdict
+    assert side_by_side.solver.starts_tried == serial.solver.starts_tried
+    assert side_by_side.solver.iterations == serial.solver.iterations
+

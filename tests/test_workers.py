@@ -13,7 +13,13 @@ from pidsynth.reports.figures import FigureQueue, draw_now
 from pidsynth.workers import WORKERS_VARIABLE, forked_map, worker_count
 
 PARENT = os.getpid()
-forks = pytest.mark.skipif(worker_count() < 2, reason="forking needs Linux and two CPUs")
+
+
+@pytest.fixture
+def forks():
+    """Skip unless this process may fork now (Linux, two CPUs, no other thread left by an earlier test)."""
+    if worker_count() < 2:
+        pytest.skip("forking needs Linux, two CPUs and no other Python thread")
 
 
 def _square(k: int) -> np.ndarray:
@@ -36,14 +42,14 @@ def test_a_large_result_crosses_the_pipe_whole():
     assert small == 0
 
 
-@forks
+@pytest.mark.usefixtures("forks")
 def test_tasks_run_in_other_processes():
     pids = forked_map([os.getpid, os.getpid, os.getpid], workers=2)
     assert PARENT not in pids
     assert len(set(pids)) == 3
 
 
-@forks
+@pytest.mark.usefixtures("forks")
 def test_a_worker_does_not_fork_again():
     def nested() -> tuple[int, list[int]]:
         return os.getpid(), forked_map([os.getpid, os.getpid], workers=2)

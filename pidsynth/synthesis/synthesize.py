@@ -7,6 +7,7 @@ whose requirement verdicts are the **verified** numbers (see
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -33,6 +34,7 @@ from pidsynth.synthesis.starts import StartPoint, classical_starts, instability,
 from pidsynth.verification.robust import robust_report, verify_gains, verify_models
 from pidsynth.verification.simulate import evaluate_design
 from pidsynth.verification.verdict import Verdict, discrepancies, verdict_rank
+from pidsynth.workers import forked_map
 
 __all__ = ["Candidate", "synthesize"]
 
@@ -159,25 +161,20 @@ def synthesize(
     tried = []
     solve_time, iterations = 0.0, 0
     rounds = 1
-    for st in chosen:
-        if time.perf_counter() > deadline:
+    # the starts are independent: solved (and their optima verified) side by side where there are cores
+    for st, out in zip(chosen, _solve_starts(problem, nlp, chosen, deadline)):
+        if out.timed_out:
             timed_out = True
             say(f"time limit of {time_limit:g} s reached: no further starts")
             break
-        try:
-            sol = nlp.solve(list(st.gains), deadline=deadline)
-        except (RuntimeError, ValueError, ArithmeticError) as exc:
-            # one start's failure (an IPOPT or evaluation error) must not lose the others
-            tried.append(st.name)
-            first_line = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-            say(f"start {st.name}: failed ({type(exc).__name__}: {first_line})")
-            continue
         tried.append(st.name)
+        if out.solved is None:
+            say(f"start {st.name}: failed ({out.failure})")
+            continue
+        sol, verdict, ev = out.solved
         solve_time += sol.solve_time_s
         iterations += sol.iterations
         say(f"start {st.name}: {sol.status} after {sol.iterations} iterations ({sol.solve_time_s:.2f} s)")
-        claimed = _claims(problem, nlp, sol.theta)
-        verdict, ev = verify_gains(problem, sol.gains, claimed)
         candidates.append(Candidate(st, sol, verdict, ev, nlp))
 
     if not candidates:
@@ -195,17 +192,15 @@ def synthesize(
         relaxed = SynthesisNLP(problem, list(stable_starts[0].gains), compromise=True, reuse=nlp)
         build_time += relaxed.build_time_s
         say(f"no start met every requirement: solving for the best compromise ({relaxed.build_time_s:.2f} s build)")
-        for st in chosen[:_COMPROMISE_STARTS]:
-            try:
-                sol = relaxed.solve(list(st.gains), deadline=deadline)
-            except (RuntimeError, ValueError, ArithmeticError) as exc:
-                first_line = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-                say(f"compromise from {st.name}: failed ({type(exc).__name__}: {first_line})")
+        for st, out in zip(chosen, _solve_starts(problem, relaxed, chosen[:_COMPROMISE_STARTS], deadline)):
+            if out.timed_out:
+                break
+            if out.solved is None:
+                say(f"compromise from {st.name}: failed ({out.failure})")
                 continue
+            sol, verdict, ev = out.solved
             solve_time += sol.solve_time_s
             iterations += sol.iterations
-            claimed = _claims(problem, relaxed, sol.theta)
-            verdict, ev = verify_gains(problem, sol.gains, claimed)
             say(f"compromise from {st.name}: {sol.status} after {sol.iterations} iterations ({sol.solve_time_s:.2f} s)")
             candidates.append(Candidate(st, sol, verdict, ev, relaxed))
     best = _best(candidates, rank)
@@ -313,6 +308,46 @@ def synthesize(
     return SynthesisResult(
         problem, status, gains, verdict, report, tuple(baselines), discrepancies(problem, verdict), ev, robust
     )
+
+
+@dataclass(frozen=True)
+class _Solved:
+    """One start's solve and the verification of its optimum, as a worker process returns them."""
+
+    solved: tuple[NLPSolution, Verdict, Evaluation] | None = None  # the solution, its verdict and evaluation
+    failure: str = ""  # why the solve failed (an IPOPT or evaluation error)
+    timed_out: bool = False  # the time limit had passed before the solve began
+    solver_build_time_s: float = 0.0  # spent building IPOPT instances for this solve
+
+
+def _solve_start(problem: Problem, nlp: SynthesisNLP, start: StartPoint, deadline: float) -> _Solved:
+    """Solve from one start and verify the optimum (a task of :func:`_solve_starts`)."""
+    if time.perf_counter() > deadline:
+        return _Solved(timed_out=True)
+    built = nlp.solver_build_time_s
+    try:
+        sol = nlp.solve(list(start.gains), deadline=deadline)
+    except (RuntimeError, ValueError, ArithmeticError) as exc:
+        # one start's failure must not lose the others
+        first_line = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        return _Solved(
+            failure=f"{type(exc).__name__}: {first_line}", solver_build_time_s=nlp.solver_build_time_s - built
+        )
+    claimed = _claims(problem, nlp, sol.theta)
+    verdict, ev = verify_gains(problem, sol.gains, claimed)
+    return _Solved((sol, verdict, ev), solver_build_time_s=nlp.solver_build_time_s - built)
+
+
+def _solve_starts(problem: Problem, nlp: SynthesisNLP, starts: list[StartPoint], deadline: float) -> list[_Solved]:
+    """:func:`_solve_start` of every start, side by side in worker processes where there are cores.
+
+    A start solved in a worker leaves ``nlp`` as it was (its IPOPT instances stay there); the time spent
+    building them is counted in ``nlp.solver_build_time_s`` either way.
+    """
+    built = nlp.solver_build_time_s
+    outs = forked_map([functools.partial(_solve_start, problem, nlp, st, deadline) for st in starts])
+    nlp.solver_build_time_s = built + sum(out.solver_build_time_s for out in outs)
+    return outs
 
 
 def _stable_fallback(problem: Problem, starts: list[StartPoint]) -> tuple[StartPoint, Verdict, Evaluation] | None:

@@ -326,25 +326,62 @@ def _evaluate_design(problem: Problem, gains: list[PIDGains], responses: dict[st
     with np.errstate(divide="ignore", invalid="ignore"):
         S = 1.0 / (1.0 + L)
     poles, pole_dt = closed_loop_poles(problem, gains, oversample=opts.oversample)
-
-    def loop_gain(i: int, w: np.ndarray) -> np.ndarray:
-        return loop_gains(problem, gains, w, plant_fr, controller_fr)[i]
-
-    def mimo(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        w = np.atleast_1d(np.asarray(w, dtype=float))
-        G = plant_fr(w)
-        paired = np.array([[G[lo.output, li.input] for li in problem.loops] for lo in problem.loops])
-        return paired, controller_fr(w)
-
+    at = _DesignResponses(problem, gains, plant_fr, controller_fr)
     return Evaluation(
         problem=problem,
         responses=responses,
         omega=omega,
         sensitivity=S,
-        loop_gain=loop_gain,
+        loop_gain=at.loop_gain,
         poles=poles,
         dt=pole_dt,
-        mimo=mimo,
+        mimo=at.mimo,
         loop_gain_grid=L,
-        loop_gains_at=lambda w: loop_gains(problem, gains, w, plant_fr, controller_fr),
+        loop_gains_at=at.loop_gains_at,
     )
+
+
+class _DesignResponses:
+    """A design's loop gains and paired plant and controller responses at any frequency.
+
+    (Bound methods of this object are the evaluation's callables: unlike closures they pickle, so an
+    evaluation made in a worker process comes back whole; the responses are made again after.)
+    """
+
+    def __init__(
+        self,
+        problem: Problem,
+        gains: list[PIDGains],
+        plant_fr: Callable[[np.ndarray], np.ndarray] | None = None,
+        controller_fr: Callable[[np.ndarray], np.ndarray] | None = None,
+    ) -> None:
+        self.problem, self.gains = problem, list(gains)
+        self._plant_fr, self._controller_fr = plant_fr, controller_fr
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {"problem": self.problem, "gains": self.gains}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.problem, self.gains = state["problem"], state["gains"]
+        self._plant_fr = self._controller_fr = None
+
+    def _responses(self) -> tuple[Callable[[np.ndarray], np.ndarray], Callable[[np.ndarray], np.ndarray]]:
+        if self._plant_fr is None or self._controller_fr is None:
+            self._plant_fr = plant_response(self.problem)
+            self._controller_fr = controller_response(self.problem, self.gains)
+        return self._plant_fr, self._controller_fr
+
+    def loop_gains_at(self, w: np.ndarray) -> np.ndarray:
+        plant_fr, controller_fr = self._responses()
+        return loop_gains(self.problem, self.gains, w, plant_fr, controller_fr)
+
+    def loop_gain(self, i: int, w: np.ndarray) -> np.ndarray:
+        return self.loop_gains_at(w)[i]
+
+    def mimo(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        plant_fr, controller_fr = self._responses()
+        w = np.atleast_1d(np.asarray(w, dtype=float))
+        G = plant_fr(w)
+        loops = self.problem.loops
+        paired = np.array([[G[lo.output, li.input] for li in loops] for lo in loops])
+        return paired, controller_fr(w)
