@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import casadi as ca
@@ -227,6 +228,18 @@ def test_frequency_grid_reaches_nyquist():
     w = frequency_grid(problem, 50)
     assert w[-1] < math.pi / problem.dt and w[-1] > 0.99 * math.pi / problem.dt
     assert np.all(np.diff(w) > 0)
+
+
+def test_continuous_frequency_grid_covers_a_dead_time_shorter_than_the_step():
+    """e^{-0.01 s}/(s (0.99 s + 1)) over 100 s: the step (0.05 s) is five dead times, the grid reaches 5/L."""
+    from pidsynth.plant.batches import batch_plant
+
+    problem = dataclasses.replace(_fopdt_problem(), plant=batch_plant("G6", 0.01).plant, horizon=100.0, dt=None)
+    w = frequency_grid(problem, 50)
+    assert problem.step == pytest.approx(0.05)
+    assert w[-1] == pytest.approx(5 / 0.01)
+    longer = dataclasses.replace(problem, plant=batch_plant("G6", 1.0).plant)  # 20 steps of dead time
+    assert frequency_grid(longer, 50)[-1] == pytest.approx(20 * math.pi / 0.05 / 100)
 
 
 # ---------------------------------------------------------------------- several plant models (robust synthesis)

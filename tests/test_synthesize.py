@@ -466,3 +466,30 @@ def test_starts_solved_side_by_side_give_the_result_of_one_after_another(monkeyp
     assert side_by_side.solver.starts_tried == serial.solver.starts_tried
     assert side_by_side.solver.iterations == serial.solver.iterations
 
+
+def test_continuous_dead_time_far_below_the_step_meets_ms_and_the_dedicated_iae(tmp_path):
+    """AMIGO member G6 L = 0.01 (PID, continuous, 100 s horizon: the step is five dead times) as a spec.
+
+    The reference is the dedicated load-disturbance design on the same plant (its own search and
+    evaluator); before the NLP's grid reached 5/L its Ms rows stopped below the crossover and the run
+    missed Ms (1.409) with an IAE 25 % above it.
+    """
+    from pidsynth.pipeline import run_spec
+    from pidsynth.plant.batches import batch_plant
+    from pidsynth.spec import load_spec
+    from pidsynth.synthesis.load_disturbance import tune_load_disturbance
+
+    spec = tmp_path / "g6.pidsynth.yaml"
+    spec.write_text(
+        "schema: 1\nname: g6\n"
+        "plant:\n  transfer_function: {num: [1.0101010101010102], den: [1, 1.0101010101010102, 0], delay: 0.01 s}\n"
+        "controller:\n  loops:\n    - {output: 0, structure: pid, derivative_filter: {ratio: 10}}\n"
+        "scenarios:\n  - {name: load, type: load_step, input: 0, size: 1}\n"
+        "horizon: 100 s\nobjective: {type: iae, scenarios: [load]}\n"
+        "requirements:\n  - {type: stability, min_decay_rate: 0}\n  - {type: ms, limit: 1.4}\n",
+        encoding="utf-8",
+    )
+    result = run_spec(load_spec(spec))
+    dedicated = tune_load_disturbance(batch_plant("G6", 0.01).plant, structure="pid", horizon=100.0)
+    assert result.verdict.met
+    assert result.verdict.objective <= 1.01 * dedicated.iae

@@ -93,7 +93,15 @@ _WARM_IPOPT: dict = {
 def frequency_grid(problem: Problem, points: int) -> np.ndarray:
     """Log grid for the NLP's frequency constraints (rad/s)."""
     step = problem.step
-    w_hi = (math.pi / problem.dt) * 0.999 if problem.dt is not None else 20 * math.pi / step / 100
+    if problem.dt is not None:
+        w_hi = (math.pi / problem.dt) * 0.999
+    else:
+        w_hi = 20 * math.pi / step / 100
+        # a dead time much shorter than the simulation step still sets how fast the loop may be: the
+        # crossover of a tight loop is near 1/L, and its Ms peak above it (the responses are exact there)
+        delays = problem.plant.element_delays()
+        shortest = float(np.min(delays[delays > 0])) if np.any(delays > 0) else math.inf
+        w_hi = max(w_hi, 5.0 / shortest) if math.isfinite(shortest) else w_hi
     w_lo = 2 * math.pi / (problem.horizon * 20)
     return np.logspace(math.log10(w_lo), math.log10(w_hi), points)
 
