@@ -14,16 +14,19 @@ variable ``PIDSYNTH_WORKERS`` overrides it (``1``: never fork).
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import multiprocessing
 import os
 import pickle
 import select
 import signal
+import struct
 import sys
 import threading
 import warnings
 from collections.abc import Callable, Sequence
-from typing import TypeVar
+from typing import Any, TypeVar
 
 from pidsynth.errors import SpecError
 
@@ -35,6 +38,8 @@ T = TypeVar("T")
 WORKERS_VARIABLE = "PIDSYNTH_WORKERS"
 _MAX_DEFAULT = 4
 _CHUNK = 1 << 20
+_NUMBER = struct.Struct("<I")  # a task's number in the workers' queue
+_HEADER = struct.Struct("<IQ")  # a result's task number and length
 _in_worker = False  # set in a worker: its tasks do not fork again
 
 
@@ -75,7 +80,9 @@ def _can_fork() -> bool:
     )
 
 
-def forked_map(tasks: Sequence[Callable[[], T]], *, workers: int | None = None) -> list[T]:
+def forked_map(
+    tasks: Sequence[Callable[[], T]], *, workers: int | None = None, meanwhile: Callable[[], object] | None = None
+) -> list[T]:
     """The result of every task, in order, at most ``workers`` of them running at once.
 
     Parameters
@@ -86,6 +93,9 @@ def forked_map(tasks: Sequence[Callable[[], T]], *, workers: int | None = None) 
     workers
         At most this many tasks at once; None: :func:`worker_count`. With 1, one task, or where forking
         is not safe, the tasks run in order in this process.
+    meanwhile
+        Something to do in this process while the workers run (its value is dropped; without workers it
+        runs first).
 
     Returns
     -------
@@ -100,52 +110,78 @@ def forked_map(tasks: Sequence[Callable[[], T]], *, workers: int | None = None) 
     """
     count = worker_count() if workers is None else min(max(int(workers), 1), worker_count())
     if count <= 1 or len(tasks) <= 1:
+        if meanwhile is not None:
+            meanwhile()
         return [task() for task in tasks]
     results: dict[int, T] = {}
-    again: list[int] = []
-    waiting = list(range(len(tasks)))
-    running: dict[int, tuple[int, int, list[bytes]]] = {}  # read end -> (task, pid, data so far)
+    count = min(count, len(tasks))
     sys.stdout.flush()
     sys.stderr.flush()
+    # the workers take task numbers from one pipe, so a worker that finishes early takes the next task
+    # and each is set up (forked) only once
+    numbers_out, numbers_in = os.pipe()
+    os.write(numbers_in, b"".join(_NUMBER.pack(i) for i in range(len(tasks))))
+    os.close(numbers_in)
+    running: dict[int, tuple[int, bytearray]] = {}  # a worker's result pipe -> (its pid, data so far)
+    # a collection in a worker would touch every object it inherited, and so copy the whole heap page
+    # by page: the objects that exist now are left out of the workers' collections
+    gc.freeze()
     try:
-        while waiting or running:
-            while waiting and len(running) < count:
-                index = waiting.pop(0)
-                read_end, write_end = os.pipe()
-                pid = _fork()
-                if pid == 0:  # the worker: run the task, send its result, leave without clean-up
-                    os.close(read_end)
-                    _work(tasks[index], write_end)
-                os.close(write_end)
-                running[read_end] = (index, pid, [])
+        for _ in range(count):
+            read_end, write_end = os.pipe()
+            pid = _fork()
+            if pid == 0:  # the worker: never returns
+                os.close(read_end)
+                _work(tasks, numbers_out, write_end)
+            os.close(write_end)
+            running[read_end] = (pid, bytearray())
+        os.close(numbers_out)
+        numbers_out = -1
+        if meanwhile is not None:
+            meanwhile()
+        while running:
             ready, _, _ = select.select(list(running), [], [])
             for fd in ready:
                 chunk = os.read(fd, _CHUNK)
                 if chunk:
-                    running[fd][2].append(chunk)
+                    running[fd][1].extend(chunk)
                     continue
-                index, pid, data = running.pop(fd)
+                pid, data = running.pop(fd)
                 os.close(fd)
                 os.waitpid(pid, 0)
-                try:
-                    ok, value = pickle.loads(b"".join(data))
-                except Exception:  # the worker died before its result was complete
-                    ok, value = False, None
-                if ok:
-                    results[index] = value
-                else:
-                    again.append(index)
+                results.update(_received(data))
     finally:
-        for fd, (_, pid, _) in running.items():  # interrupted: no worker outlives the call
+        gc.unfreeze()
+        if numbers_out >= 0:
+            os.close(numbers_out)
+        for fd, (pid, _) in running.items():  # interrupted: no worker outlives the call
             os.close(fd)
             try:
                 os.kill(pid, signal.SIGTERM)
                 os.waitpid(pid, 0)
             except OSError:
                 pass
-    for index in sorted(again):
-        results[index] = tasks[index]()
+    # a task that failed in its worker, or whose worker died, runs here
+    for index in range(len(tasks)):
+        if index not in results:
+            results[index] = tasks[index]()
     return [results[i] for i in range(len(tasks))]
+
+
+def _received(data: bytearray) -> dict[int, Any]:
+    """The results a worker sent (number, length, pickle; a length of 0: the task failed there)."""
+    out: dict[int, Any] = {}
+    at = 0
+    while at + _HEADER.size <= len(data):
+        index, size = _HEADER.unpack_from(data, at)
+        at += _HEADER.size
+        if at + size > len(data):
+            break  # the worker died while sending
+        if size:
+            with contextlib.suppress(Exception):  # (a result that does not unpickle here: the task runs again)
+                out[index] = pickle.loads(data[at : at + size])
+        at += size
+    return out
 
 
 def _fork() -> int:
@@ -155,17 +191,19 @@ def _fork() -> int:
         return os.fork()
 
 
-def _work(task: Callable[[], object], write_end: int) -> None:
-    """The worker's side: never returns."""
+def _work(tasks: Sequence[Callable[[], object]], numbers: int, write_end: int) -> None:
+    """The worker's side: run the tasks whose numbers it reads, send each result; never returns."""
     global _in_worker
     _in_worker = True
     try:
-        try:
-            payload = pickle.dumps((True, task()), protocol=pickle.HIGHEST_PROTOCOL)
-        except BaseException:
-            payload = pickle.dumps((False, None))
-        view = memoryview(payload)
-        while view:
-            view = view[os.write(write_end, view) :]
+        while len(raw := os.read(numbers, _NUMBER.size)) == _NUMBER.size:
+            (index,) = _NUMBER.unpack(raw)
+            try:
+                payload = pickle.dumps(tasks[index](), protocol=pickle.HIGHEST_PROTOCOL)
+            except BaseException:
+                payload = b""
+            view = memoryview(_HEADER.pack(index, len(payload)) + payload)
+            while view:
+                view = view[os.write(write_end, view) :]
     finally:
         os._exit(0)

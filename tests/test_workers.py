@@ -44,9 +44,9 @@ def test_a_large_result_crosses_the_pipe_whole():
 
 @pytest.mark.usefixtures("forks")
 def test_tasks_run_in_other_processes():
-    pids = forked_map([os.getpid, os.getpid, os.getpid], workers=2)
+    pids = forked_map([os.getpid] * 5, workers=2)
     assert PARENT not in pids
-    assert len(set(pids)) == 3
+    assert 1 <= len(set(pids)) <= 2  # two workers take the five tasks between them
 
 
 @pytest.mark.usefixtures("forks")
@@ -122,3 +122,15 @@ def test_figure_queue_fills_every_placeholder_with_its_own_figure():
         "number": 4,
         "none": None,
     }
+
+
+@pytest.mark.usefixtures("forks")
+def test_a_worker_that_finishes_early_takes_the_next_tasks():
+    import time
+
+    def slow() -> int:
+        time.sleep(1.0)
+        return os.getpid()
+
+    pids = forked_map([slow, os.getpid, os.getpid, os.getpid, os.getpid], workers=2)
+    assert len(set(pids[1:])) == 1 and pids[1] != pids[0]  # the other worker took every quick task

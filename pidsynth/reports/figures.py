@@ -36,19 +36,26 @@ class FigureQueue:
     """Figures asked for while a context is built, drawn together by :meth:`fill`."""
 
     def __init__(self) -> None:
-        self._tasks: list[Callable[[], str]] = []
+        self._tasks: list[Callable[[], Any]] = []
 
     def __call__(self, plot: Callable[..., str], /, *args: Any, **kwargs: Any) -> str:
         """Queue a figure; its placeholder (replaced by the SVG text in :meth:`fill`)."""
-        self._tasks.append(functools.partial(plot, *args, **kwargs))
+        return self.later(plot, *args, **kwargs)
+
+    def later(self, part: Callable[..., Any], /, *args: Any, **kwargs: Any) -> str:
+        """Queue any other costly, independent part of the context (its value must pickle); its placeholder."""
+        self._tasks.append(functools.partial(part, *args, **kwargs))
         return f"{_MARK}{len(self._tasks) - 1}\x00"
 
     def __len__(self) -> int:
         return len(self._tasks)
 
-    def fill(self, context: Any) -> Any:
-        """``context`` with every placeholder replaced by its figure (lists, tuples and dicts are walked)."""
-        svgs = forked_map(self._tasks)
+    def fill(self, context: Any, *, meanwhile: Callable[[], object] | None = None) -> Any:
+        """``context`` with every placeholder replaced by its figure (lists, tuples and dicts are walked).
+
+        ``meanwhile`` runs in this process while the figures are drawn (e.g. compiling a template).
+        """
+        svgs = forked_map(self._tasks, meanwhile=meanwhile)
 
         def filled(value: Any) -> Any:
             if isinstance(value, str):

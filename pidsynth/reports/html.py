@@ -621,7 +621,7 @@ def report_context(result: SynthesisResult) -> dict[str, Any]:
         "frequency": _frequency(problem, designs, omega, draw),
         "poles": _poles(problem, designs, draw),
         "headline": headline_context(result, optimum, draw),
-        "gain_effects": gain_effects_context(gain_effects(problem, tuple(result.gains), optimum)),
+        "gain_effects": draw.later(_gain_effects, problem, tuple(result.gains), optimum),
         "plant": _plant(problem, omega, draw),
         "interaction": interaction_context(problem, optimum),
         "controllers": _controllers(result),
@@ -630,7 +630,13 @@ def report_context(result: SynthesisResult) -> dict[str, Any]:
         "oversample": problem.verification.oversample,
         "robust": _robust(result),
     }
-    return draw.fill(context)
+    # (compiling the template, a tenth of a second, while the figures are drawn)
+    return draw.fill(context, meanwhile=_template)
+
+
+def _gain_effects(problem: Problem, gains: tuple[PIDGains, ...], optimum: Evaluation) -> dict[str, Any] | None:
+    """The gain-effects table (ten re-verified designs: drawn beside the figures)."""
+    return gain_effects_context(gain_effects(problem, gains, optimum))
 
 
 @functools.cache
@@ -647,9 +653,13 @@ def _environment() -> jinja2.Environment:
     )
 
 
+def _template() -> jinja2.Template:
+    return _environment().get_template("report.html.j2")
+
+
 def render_html(context: dict[str, Any]) -> str:
     """Fill the template with a :func:`report_context` (or one shaped like it)."""
-    return _environment().get_template("report.html.j2").render(**context)
+    return _template().render(**context)
 
 
 def render_report(result: SynthesisResult) -> str:
