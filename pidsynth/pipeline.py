@@ -40,6 +40,7 @@ from pidsynth.synthesis.synthesize import synthesize
 from pidsynth.verification.blas import single_blas_thread
 from pidsynth.verification.nonlinear import NonlinearReport, verify_nonlinear
 from pidsynth.verification.verdict import Verdict
+from pidsynth.workers import worker_count
 
 
 def _default_horizon(resolved: ResolvedSpec) -> float:
@@ -230,6 +231,7 @@ _MIN_SAMPLES = 20  # fewer samples per horizon than this is a unit slip, not a d
 
 def run_spec(spec: Spec, *, progress: Progress | None = None, time_limit: float | None = None) -> SynthesisResult:
     """Synthesize the controllers a spec asks for (no files written); ``time_limit`` in s bounds the whole synthesis."""
+    worker_count()  # (a bad PIDSYNTH_WORKERS is bad input: said before any work)
     with single_blas_thread():
         return _run_spec(spec, progress, time_limit)
 

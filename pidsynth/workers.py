@@ -58,7 +58,10 @@ def worker_count() -> int:
         except ValueError:
             value = 0
         if value < 1:
-            raise SpecError(f"{WORKERS_VARIABLE} must be a positive integer (1: no worker processes), found {text!r}")
+            raise SpecError(
+                f"the environment variable {WORKERS_VARIABLE} must be a positive integer (1: no worker processes), "
+                f"found {text!r}"
+            )
         requested = value
     else:
         try:

@@ -134,3 +134,21 @@ def test_a_worker_that_finishes_early_takes_the_next_tasks():
 
     pids = forked_map([slow, os.getpid, os.getpid, os.getpid, os.getpid], workers=2)
     assert len(set(pids[1:])) == 1 and pids[1] != pids[0]  # the other worker took every quick task
+
+
+def test_a_bad_worker_count_stops_a_run_as_bad_input(monkeypatch, tmp_path):
+    import contextlib
+    import io
+
+    from pidsynth.cli import main
+
+    monkeypatch.setenv(WORKERS_VARIABLE, "none")
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = main(["demo", "--quiet", "--out", str(tmp_path / "out")])
+    assert code == 2
+    assert err.getvalue().strip().splitlines() == [
+        f"the environment variable {WORKERS_VARIABLE} must be a positive integer (1: no worker processes), "
+        "found 'none'"
+    ]
+    assert not (tmp_path / "out").exists()
