@@ -258,6 +258,7 @@ def test_nan_from_every_start_is_exit_3(monkeypatch, tmp_path):
 @needs_recovery
 def test_an_ipopt_exception_from_one_start_is_survived(monkeypatch):
     monkeypatch.setenv("PIDSYNTH_WORKERS", "1")  # (the solves are counted here: one start after another)
+
     def fail(k, run):
         if k == 0:
             raise RuntimeError("Error in Function::call for 'pidsynth' [IpoptInterface] at .../casadi")

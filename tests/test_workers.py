@@ -148,7 +148,6 @@ def test_a_bad_worker_count_stops_a_run_as_bad_input(monkeypatch, tmp_path):
         code = main(["demo", "--quiet", "--out", str(tmp_path / "out")])
     assert code == 2
     assert err.getvalue().strip().splitlines() == [
-        f"the environment variable {WORKERS_VARIABLE} must be a positive integer (1: no worker processes), "
-        "found 'none'"
+        f"the environment variable {WORKERS_VARIABLE} must be a positive integer (1: no worker processes), found 'none'"
     ]
     assert not (tmp_path / "out").exists()
