@@ -96,10 +96,16 @@ def synthesize(
         if problem.start_gains is not None
         else []
     )
-    # a design the spec stores (a published or the running controller) is compared like the rules
-    baselines = verify_baselines(problem, starts + stored)
-    say(f"{len(starts)} classical baselines" + (" and the stored gains" if stored else "") + " verified")
+    # a design the spec stores (a published or the running controller) is compared like the rules; the
+    # baselines are verified while the starts are solved (in workers), or now if no solve may start
+    baselines: list[Baseline] = []
+
+    def verify_the_baselines() -> None:
+        baselines.extend(verify_baselines(problem, starts + stored))
+        say(f"{len(starts)} classical baselines" + (" and the stored gains" if stored else "") + " verified")
+
     if time.perf_counter() > deadline:
+        verify_the_baselines()
         return _baseline_result(problem, baselines, say, t_start)
 
     stable_starts = [s for s in (stabilize_start(problem, st) for st in starts) if s is not None]
@@ -162,7 +168,7 @@ def synthesize(
     solve_time, iterations = 0.0, 0
     rounds = 1
     # the starts are independent: solved (and their optima verified) side by side where there are cores
-    for st, out in zip(chosen, _solve_starts(problem, nlp, chosen, deadline)):
+    for st, out in zip(chosen, _solve_starts(problem, nlp, chosen, deadline, meanwhile=verify_the_baselines)):
         if out.timed_out:
             timed_out = True
             say(f"time limit of {time_limit:g} s reached: no further starts")
@@ -338,14 +344,23 @@ def _solve_start(problem: Problem, nlp: SynthesisNLP, start: StartPoint, deadlin
     return _Solved((sol, verdict, ev), solver_build_time_s=nlp.solver_build_time_s - built)
 
 
-def _solve_starts(problem: Problem, nlp: SynthesisNLP, starts: list[StartPoint], deadline: float) -> list[_Solved]:
+def _solve_starts(
+    problem: Problem,
+    nlp: SynthesisNLP,
+    starts: list[StartPoint],
+    deadline: float,
+    *,
+    meanwhile: Callable[[], object] | None = None,
+) -> list[_Solved]:
     """:func:`_solve_start` of every start, side by side in worker processes where there are cores.
 
     A start solved in a worker leaves ``nlp`` as it was (its IPOPT instances stay there); the time spent
-    building them is counted in ``nlp.solver_build_time_s`` either way.
+    building them is counted in ``nlp.solver_build_time_s`` either way. ``meanwhile`` runs in this
+    process while the workers solve (before the solves without workers).
     """
     built = nlp.solver_build_time_s
-    outs = forked_map([functools.partial(_solve_start, problem, nlp, st, deadline) for st in starts])
+    tasks = [functools.partial(_solve_start, problem, nlp, st, deadline) for st in starts]
+    outs = forked_map(tasks, meanwhile=meanwhile)
     nlp.solver_build_time_s = built + sum(out.solver_build_time_s for out in outs)
     return outs
 
