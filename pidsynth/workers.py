@@ -134,7 +134,8 @@ def forked_map(
             read_end, write_end = os.pipe()
             pid = _fork()
             if pid == 0:  # the worker: never returns
-                os.close(read_end)
+                for fd in (read_end, *running):  # (an earlier worker's pipe must close when the caller closes it)
+                    os.close(fd)
                 _work(tasks, numbers_out, write_end)
             os.close(write_end)
             running[read_end] = (pid, bytearray())
@@ -160,7 +161,7 @@ def forked_map(
         for fd, (pid, _) in running.items():  # interrupted: no worker outlives the call
             os.close(fd)
             try:
-                os.kill(pid, signal.SIGTERM)
+                os.kill(pid, signal.SIGKILL)  # (a worker holds nothing worth saving)
                 os.waitpid(pid, 0)
             except OSError:
                 pass
@@ -199,6 +200,9 @@ def _work(tasks: Sequence[Callable[[], object]], numbers: int, write_end: int) -
     global _in_worker
     _in_worker = True
     try:
+        # an interrupt or a termination ends a worker at once (the caller's handlers are for the caller)
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
         while len(raw := os.read(numbers, _NUMBER.size)) == _NUMBER.size:
             (index,) = _NUMBER.unpack(raw)
             try:

@@ -298,10 +298,17 @@ def test_nyquist_ms_circle_is_optional():
 def test_write_report(tmp_path: Path, context, result, monkeypatch):
     from pidsynth.reports import html
 
-    monkeypatch.setattr(html, "report_context", lambda _r: context)  # skip re-drawing the figures
-    path = write_report(result, tmp_path / "out")
+    def ready(_result, *, meanwhile=None):  # skip re-drawing the figures
+        if meanwhile is not None:
+            meanwhile()
+        return context
+
+    monkeypatch.setattr(html, "report_context", ready)
+    done = []
+    path = write_report(result, tmp_path / "out", meanwhile=lambda: done.append(True))
     assert path == tmp_path / "out" / "report.html"
     assert path.read_text(encoding="utf-8") == render_html(context)
+    assert done == [True]
 
 
 def test_stage_report_shows_physical_parameters_and_allocation():

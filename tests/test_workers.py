@@ -19,7 +19,8 @@ PARENT = os.getpid()
 def forks():
     """Skip unless this process may fork now (Linux, two CPUs, no other thread left by an earlier test)."""
     if worker_count() < 2:
-        pytest.skip("forking needs Linux, two CPUs and no other Python thread")
+        others = ", ".join(t.name for t in threading.enumerate() if t is not threading.main_thread())
+        pytest.skip(f"forking needs Linux, two CPUs and no other Python thread (running: {others or 'none'})")
 
 
 def _square(k: int) -> np.ndarray:
@@ -151,3 +152,27 @@ def test_a_bad_worker_count_stops_a_run_as_bad_input(monkeypatch, tmp_path):
         f"the environment variable {WORKERS_VARIABLE} must be a positive integer (1: no worker processes), found 'none'"
     ]
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.usefixtures("forks")
+def test_an_interrupted_caller_leaves_no_worker_behind(tmp_path):
+    import time
+
+    marks = [tmp_path / "a", tmp_path / "b"]
+
+    def stuck(mark=marks[0]) -> None:
+        mark.write_text(str(os.getpid()))
+        time.sleep(60)
+
+    def interrupt() -> None:
+        while not all(m.exists() and m.read_text() for m in marks):
+            time.sleep(0.01)
+        raise KeyboardInterrupt
+
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        forked_map([stuck, lambda: stuck(marks[1])], workers=2, meanwhile=interrupt)
+    assert time.perf_counter() - t0 < 30
+    for mark in marks:
+        with pytest.raises(ProcessLookupError):
+            os.kill(int(mark.read_text()), 0)

@@ -177,16 +177,26 @@ def write_run_outputs(result: SynthesisResult, spec: Spec, out: Path, say: Calla
     stage = Path(tempfile.mkdtemp(prefix=_STAGING_PREFIX, dir=out))
     committed = False
     try:
-        exports = export_record(result, spec)
-        staged = write_outputs(result, stage, exports=exports)
-        _pause("write")
-        if exports["skipped"] is not None:
-            say(f"no controller code exported: {exports['skipped']}")
-        elif spec.outputs.export:
-            staged += write_exports(result, stage, tuple(spec.outputs.export), advice=result.problem.dt is not None)
+        staged: list[Path] = []
+
+        def write_the_rest() -> None:
+            exports = export_record(result, spec)
+            staged.extend(write_outputs(result, stage, exports=exports))
+            _pause("write")
+            if exports["skipped"] is not None:
+                say(f"no controller code exported: {exports['skipped']}")
+            elif spec.outputs.export:
+                staged.extend(
+                    write_exports(result, stage, tuple(spec.outputs.export), advice=result.problem.dt is not None)
+                )
+
         if spec.outputs.report:
             say("rendering the report")
-            staged.append(write_report(result, stage))
+            # (the other files are written while the report's figures are drawn)
+            report = write_report(result, stage, meanwhile=write_the_rest)
+            staged.append(report)
+        else:
+            write_the_rest()
         relative = [Path(p).resolve().relative_to(stage.resolve()) for p in staged]
         final = [out / r for r in relative]
         with _signals_held():

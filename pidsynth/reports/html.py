@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
@@ -590,8 +591,12 @@ def _robust(result: SynthesisResult) -> dict[str, Any] | None:
 
 
 # ---------------------------------------------------------------------- entry points
-def report_context(result: SynthesisResult) -> dict[str, Any]:
-    """Everything the template shows, as plain strings, numbers, lists and inline SVG."""
+def report_context(result: SynthesisResult, *, meanwhile: Callable[[], object] | None = None) -> dict[str, Any]:
+    """Everything the template shows, as plain strings, numbers, lists and inline SVG.
+
+    ``meanwhile`` runs in this process while the figures are drawn (in worker processes, where there
+    are cores).
+    """
     problem = result.problem
     designs = _designs(result)
     optimum = designs[0].evaluation
@@ -630,8 +635,13 @@ def report_context(result: SynthesisResult) -> dict[str, Any]:
         "oversample": problem.verification.oversample,
         "robust": _robust(result),
     }
-    # (compiling the template, a tenth of a second, while the figures are drawn)
-    return draw.fill(context, meanwhile=_template)
+
+    def meanwhile_here() -> None:
+        _template()  # (compiling the template, a tenth of a second, while the figures are drawn)
+        if meanwhile is not None:
+            meanwhile()
+
+    return draw.fill(context, meanwhile=meanwhile_here)
 
 
 def _gain_effects(problem: Problem, gains: tuple[PIDGains, ...], optimum: Evaluation) -> dict[str, Any] | None:
@@ -662,24 +672,29 @@ def render_html(context: dict[str, Any]) -> str:
     return _template().render(**context)
 
 
-def render_report(result: SynthesisResult) -> str:
+def render_report(result: SynthesisResult, *, meanwhile: Callable[[], object] | None = None) -> str:
     """The report of ``result`` as one self-contained HTML document.
 
     Parameters
     ----------
     result
         A verified synthesis result (:func:`pidsynth.pipeline.run_spec`).
+    meanwhile
+        Something to do in this process while the report's figures are drawn (e.g. writing the run's
+        other files); its value is dropped.
 
     Returns
     -------
     str
         HTML5 text with inline CSS and SVG figures; it references no URL.
     """
-    return render_html(report_context(result))
+    return render_html(report_context(result, meanwhile=meanwhile))
 
 
-def write_report(result: SynthesisResult, out_dir: str | Path) -> Path:
-    """Write ``out_dir/report.html`` atomically and return its path."""
+def write_report(
+    result: SynthesisResult, out_dir: str | Path, *, meanwhile: Callable[[], object] | None = None
+) -> Path:
+    """Write ``out_dir/report.html`` atomically and return its path (``meanwhile`` as in :func:`render_report`)."""
     path = Path(out_dir) / "report.html"
-    write_atomic(path, render_report(result))
+    write_atomic(path, render_report(result, meanwhile=meanwhile))
     return path
