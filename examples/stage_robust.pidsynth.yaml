@@ -15,12 +15,14 @@
 # worst-case objective minimizes the largest IAE of the three. `pidsynth run`
 # verifies the design as met on all three. The Monte Carlo check verifies it
 # on 20 further stages drawn uniformly from the ranges (not used in the
-# optimization): 10 of 20 meet everything; the others miss the 30 ms settling
-# time of x or y (worst 33.5 ms), i.e. the corners are not the worst case for
-# settling. Add models (e.g. `models: {corners: true, random: 4}`) to cover
+# optimization): all 20 meet everything (worst x settling 20.6 ms against the
+# 30 ms limit; an earlier design met 10 of 20, missing the settling
+# time of x or y by up to 3.5 ms: the corners are not the worst case for
+# settling). Add models (e.g. `models: {corners: true, random: 4}`) to cover
 # more of the box, at the price of a larger NLP.
 #
-# The loops store the gains that `pidsynth run` found, so
+# The loops store gains that an earlier `pidsynth run` found (worst-case IAE
+# 0.0251; the run now finds 0.0154 from them), so
 # `pytest --pidsynth-mode check` re-verifies them on every optimization model
 # without optimizing; each requirement is one item reporting its worst model.
 schema: 1
