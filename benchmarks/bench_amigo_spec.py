@@ -62,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--members", nargs="*", default=list(DEFAULT_MEMBERS), help="FAMILY:VALUE, e.g. G2:0.1")
     parser.add_argument("--all", action="store_true", help="every member of the batch (97 plants, 388 runs)")
     parser.add_argument("--structure", choices=("pi", "pid", "both"), default="both")
-    parser.add_argument("--out", default=None, help="also write one CSV row per run to this file")
+    parser.add_argument("--out", default=None, help="also write one CSV row per run to this file (as each ends)")
     args = parser.parse_args(argv)
 
     from pidsynth.pipeline import run_spec
@@ -78,7 +78,8 @@ def main(argv: list[str] | None = None) -> int:
         else [(m.split(":")[0], float(m.split(":")[1])) for m in args.members]
     )
     structures = ("pi", "pid") if args.structure == "both" else (args.structure,)
-    rows: list[dict[str, object]] = []
+    if args.out:
+        Path(args.out).write_text("", encoding="utf-8")  # (rows are appended as the runs finish)
     worst, slowest = 0.0, 0.0
     with tempfile.TemporaryDirectory() as folder:
         for family, value in members:
@@ -112,7 +113,8 @@ def main(argv: list[str] | None = None) -> int:
                     reference = dedicated.iae
                     ratio = result.verdict.objective / reference
                     worst, slowest = max(worst, ratio), max(slowest, wall)
-                    rows.append(
+                    _append_row(
+                        args.out,
                         {
                             "member": bp.label,
                             "structure": structure,
@@ -124,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
                             "ratio": f"{ratio:.5f}",
                             "ms": f"{ms.measured:.5f}",
                             "met": result.verdict.met,
-                        }
+                        },
                     )
                     print(
                         f"{bp.label:10s} | {structure:3s} | {'continuous' if dt is None else f'{dt:g} s':10s} | "
@@ -134,12 +136,19 @@ def main(argv: list[str] | None = None) -> int:
                         flush=True,
                     )
     print(f"worst IAE ratio {worst:.4f}, slowest spec run {slowest:.2f} s")
-    if args.out and rows:
-        with open(args.out, "w", newline="", encoding="utf-8") as handle:
-            writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
     return 0
+
+
+def _append_row(path: str | None, row: dict[str, object]) -> None:
+    """One run's row, appended as it finishes (an interrupted run keeps what it measured)."""
+    if path is None:
+        return
+    fresh = not Path(path).exists() or Path(path).stat().st_size == 0
+    with open(path, "a", newline="", encoding="utf-8") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(row))
+        if fresh:
+            writer.writeheader()
+        writer.writerow(row)
 
 
 if __name__ == "__main__":

@@ -455,11 +455,14 @@ def test_starts_solved_side_by_side_give_the_result_of_one_after_another(monkeyp
     from pidsynth.spec import load_spec
 
     spec = Path(__file__).resolve().parents[1] / "examples" / "quadruple_tank_minimum_phase.pidsynth.yaml"
-    results = []
+    results, problems = [], []
     for workers in ("1", "2"):
         monkeypatch.setenv("PIDSYNTH_WORKERS", workers)
-        results.append(synthesize(problem_from_spec(load_spec(spec))))
+        problems.append(problem_from_spec(load_spec(spec)))
+        results.append(synthesize(problems[-1]))
     serial, side_by_side = results
+    # the evaluation refers to the caller's own problem either way, not to a copy made in a worker
+    assert serial.evaluation.problem is problems[0] and side_by_side.evaluation.problem is problems[1]
     assert len(serial.solver.starts_tried) >= 2
     assert side_by_side.gains == serial.gains
     assert side_by_side.verdict == serial.verdict

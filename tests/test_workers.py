@@ -176,3 +176,20 @@ def test_an_interrupted_caller_leaves_no_worker_behind(tmp_path):
     for mark in marks:
         with pytest.raises(ProcessLookupError):
             os.kill(int(mark.read_text()), 0)
+
+
+def test_shared_objects_come_back_as_the_callers_own():
+    problem_like = {"plant": np.eye(3)}
+    got = forked_map([lambda: (problem_like, 1), lambda: [problem_like]], workers=2, shared=[problem_like])
+    assert got[0][0] is problem_like and got[1][0] is problem_like and got[0][1] == 1
+
+
+def test_many_small_tasks_fit_the_queue():
+    got = forked_map([lambda k=k: k * k for k in range(20000)], workers=2)
+    assert got == [k * k for k in range(20000)]
+
+
+def test_a_placeholder_inside_a_longer_string_is_an_error():
+    queue = FigureQueue()
+    with pytest.raises(RuntimeError, match="part of a longer string"):
+        queue.fill({"caption": "see " + queue(_figure, "lost", 1.0)})

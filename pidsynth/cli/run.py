@@ -19,6 +19,7 @@ import re
 import shutil
 import signal
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -37,6 +38,7 @@ from pidsynth.results import result_dict, summary_text, write_outputs
 from pidsynth.spec import Spec, load_spec, packaged_spec_path
 from pidsynth.synthesis.result import SynthesisResult
 from pidsynth.units import parse_quantity
+from pidsynth.workers import hold_during_forks
 
 # Test hook: "PHASE:FILE" makes a run stop at PHASE ("solve": once the NLP is built,
 # "write": with result.json staged but nothing renamed) until FILE can be opened
@@ -67,13 +69,41 @@ def progress_printer(quiet: bool, *, console: Console | None = None) -> Callable
 
         return plain
 
+    # (the spinner is redrawn by a ticker of our own, which the worker processes' forks can pause: rich's
+    # own refresh thread cannot be waited for, and a process with another thread does not fork)
     bar = Progress(
-        SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console, transient=True
+        SpinnerColumn(),
+        TextColumn("{task.description}"),
+        TimeElapsedColumn(),
+        console=console,
+        transient=True,
+        auto_refresh=False,
     )
     task = bar.add_task("reading the spec", total=None)
     state = {"live": False}
+    ticker: dict[str, Any] = {"thread": None, "done": None}
+
+    def tick(done: threading.Event) -> None:
+        while not done.wait(0.1):
+            bar.refresh()
+
+    def tick_start() -> None:
+        if state["live"] and ticker["thread"] is None:
+            done = threading.Event()
+            thread = threading.Thread(target=tick, args=(done,), daemon=True, name="progress")
+            ticker["done"], ticker["thread"] = done, thread
+            thread.start()
+
+    def tick_stop() -> None:
+        if ticker["thread"] is not None:
+            ticker["done"].set()
+            ticker["thread"].join()
+            ticker["thread"] = None
+
+    hold_during_forks(tick_stop, tick_start)
 
     def stop() -> None:
+        tick_stop()
         if state["live"]:
             state["live"] = False
             bar.stop()
@@ -82,10 +112,9 @@ def progress_printer(quiet: bool, *, console: Console | None = None) -> Callable
         if message.startswith("spec "):
             return "computing the classical starting points"
         if message.startswith("starting points"):
-            return "verifying the classical baselines"
-        if message.endswith("baselines verified"):
             return "building the NLP model"
-        if message.startswith(("NLP built", "start ", "grid refinement")):
+        if message.startswith(("NLP built", "start ", "grid refinement")) or message.endswith("baselines verified"):
+            # (the baselines are verified while the starts are solved)
             return "solving from the ranked starts, then verifying"
         if message.startswith("done in"):
             return "writing the outputs"
@@ -95,6 +124,7 @@ def progress_printer(quiet: bool, *, console: Console | None = None) -> Callable
         if not state["live"] and not message.startswith(("done in", "wrote ")):
             state["live"] = True
             bar.start()
+            tick_start()
             atexit.register(stop)
         if state["live"]:
             bar.update(task, description=phase(message), refresh=True)

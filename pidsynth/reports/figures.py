@@ -61,6 +61,8 @@ class FigureQueue:
             if isinstance(value, str):
                 if value.startswith(_MARK):
                     return svgs[int(value[len(_MARK) : -1])]
+                if _MARK in value:  # (inside a longer string the figure would be lost silently)
+                    raise RuntimeError("a figure's placeholder is part of a longer string: give it a value of its own")
                 return value
             if isinstance(value, dict):
                 return {k: filled(v) for k, v in value.items()}
@@ -70,4 +72,10 @@ class FigureQueue:
                 return tuple(filled(v) for v in value)
             return value
 
-        return filled(context)
+        out = filled(context)
+        if _MARK in repr(out):
+            # (a placeholder inside a longer string or another object: a figure would be lost silently)
+            raise RuntimeError(
+                "a figure placeholder was left in the report's context; put each one as a value of its own"
+            )
+        return out

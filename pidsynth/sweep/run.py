@@ -31,6 +31,7 @@ from pidsynth.sweep.points import PointResult, point_from_dict, point_to_dict, r
 from pidsynth.sweep.report import write_sweep_report
 from pidsynth.sweep.schema import Sweep
 from pidsynth.sweep.table import table_columns, table_rows, write_csv, write_parquet
+from pidsynth.workers import WORKERS_VARIABLE
 
 __all__ = ["SweepResult", "read_done", "run_sweep"]
 
@@ -128,9 +129,10 @@ def _pool(jobs: list[tuple], workers: int) -> Iterator[PointResult]:
     context = multiprocessing.get_context("spawn")
     # One BLAS thread per worker: the workers already fill the cores, and each worker's numpy would
     # otherwise start a thread per core (measured: no speed-up at all with 2 workers on 2 cores). A
-    # spawned worker reads its environment at start-up, which happens during the submits below.
-    saved = {key: os.environ.get(key) for key in _BLAS_THREADS}
-    os.environ.update(dict.fromkeys(_BLAS_THREADS, "1"))
+    # spawned worker reads its environment at start-up, which happens during the submits below. For the
+    # same reason a point does not fork worker processes of its own there (pidsynth.workers).
+    saved = {key: os.environ.get(key) for key in (*_BLAS_THREADS, WORKERS_VARIABLE)}
+    os.environ.update(dict.fromkeys((*_BLAS_THREADS, WORKERS_VARIABLE), "1"))
     try:
         with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
             futures = [pool.submit(run_job, job) for job in jobs]

@@ -170,9 +170,11 @@ def synthesize(
     # the starts are independent: solved (and their optima verified) side by side where there are cores
     for st, out in zip(chosen, _solve_starts(problem, nlp, chosen, deadline, meanwhile=verify_the_baselines)):
         if out.timed_out:
+            # (a later start may have been solved already, by another worker: it is kept)
+            if not timed_out:
+                say(f"time limit of {time_limit:g} s reached: no further starts")
             timed_out = True
-            say(f"time limit of {time_limit:g} s reached: no further starts")
-            break
+            continue
         tried.append(st.name)
         if out.solved is None:
             say(f"start {st.name}: failed ({out.failure})")
@@ -200,7 +202,7 @@ def synthesize(
         say(f"no start met every requirement: solving for the best compromise ({relaxed.build_time_s:.2f} s build)")
         for st, out in zip(chosen, _solve_starts(problem, relaxed, chosen[:_COMPROMISE_STARTS], deadline)):
             if out.timed_out:
-                break
+                continue
             if out.solved is None:
                 say(f"compromise from {st.name}: failed ({out.failure})")
                 continue
@@ -360,7 +362,9 @@ def _solve_starts(
     """
     built = nlp.solver_build_time_s
     tasks = [functools.partial(_solve_start, problem, nlp, st, deadline) for st in starts]
-    outs = forked_map(tasks, meanwhile=meanwhile)
+    # (an evaluation made in a worker refers to this process's problem and plants, not to copies)
+    shared = (problem, *problem.models)
+    outs = forked_map(tasks, meanwhile=meanwhile, shared=shared)
     nlp.solver_build_time_s = built + sum(out.solver_build_time_s for out in outs)
     return outs
 

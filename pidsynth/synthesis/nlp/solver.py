@@ -97,11 +97,14 @@ def frequency_grid(problem: Problem, points: int) -> np.ndarray:
         w_hi = (math.pi / problem.dt) * 0.999
     else:
         w_hi = 20 * math.pi / step / 100
-        # a dead time much shorter than the simulation step still sets how fast the loop may be: the
-        # crossover of a tight loop is near 1/L, and its Ms peak above it (the responses are exact there)
+        # a loop's dead time much shorter than the simulation step still sets how fast the loop may be:
+        # the crossover of a tight loop is near 1/L, and its Ms peak above it (the responses are exact
+        # there); never beyond the verifier's own grid
         delays = problem.plant.element_delays()
-        shortest = float(np.min(delays[delays > 0])) if np.any(delays > 0) else math.inf
-        w_hi = max(w_hi, 5.0 / shortest) if math.isfinite(shortest) else w_hi
+        paired = np.array([delays[lp.output, lp.input] for lp in problem.loops])
+        shortest = float(np.min(paired[paired > 0])) if np.any(paired > 0) else math.inf
+        if math.isfinite(shortest):
+            w_hi = min(max(w_hi, 5.0 / shortest), 100 * math.pi / step)
     w_lo = 2 * math.pi / (problem.horizon * 20)
     return np.logspace(math.log10(w_lo), math.log10(w_hi), points)
 
