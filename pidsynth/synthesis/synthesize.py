@@ -10,8 +10,9 @@ from __future__ import annotations
 import functools
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
+from typing import cast
 
 import numpy as np
 
@@ -44,6 +45,7 @@ _DETUNE_BISECTIONS = 12
 #: the coarse grid start of a single loop: each free gain times 10^k for these k, around the best start
 _GRID_DECADES = (-2.0, -1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5, 2.0)
 _GRID_DETUNED = 3  # the lowest-objective grid points that miss a requirement, detuned as starts
+_BASELINES_PER_TASK = 4  # classical baselines verified together (one simulation of their loops side by side)
 _COMPROMISE_STARTS = 1  # the compromise is solved from the best-ranked start (each solve costs about 2 s)
 _UNBOUNDED_MISS = 1e6  # the fraction a miss without bound (a response that never settles) counts as
 
@@ -99,9 +101,14 @@ def synthesize(
     # a design the spec stores (a published or the running controller) is compared like the rules; the
     # baselines are verified while the starts are solved (in workers), or now if no solve may start
     baselines: list[Baseline] = []
+    # (in groups of a fixed size, whatever the number of workers, so that the verdicts do not depend on it)
+    groups = [
+        (starts + stored)[k : k + _BASELINES_PER_TASK] for k in range(0, len(starts + stored), _BASELINES_PER_TASK)
+    ]
 
-    def verify_the_baselines() -> None:
-        baselines.extend(verify_baselines(problem, starts + stored))
+    def verify_the_baselines(verified: Sequence[list[Baseline]] | None = None) -> None:
+        done = verified if verified is not None else [verify_baselines(problem, group) for group in groups]
+        baselines.extend(b for group in done for b in group)
         say(f"{len(starts)} classical baselines" + (" and the stored gains" if stored else "") + " verified")
 
     if time.perf_counter() > deadline:
@@ -168,7 +175,9 @@ def synthesize(
     solve_time, iterations = 0.0, 0
     rounds = 1
     # the starts are independent: solved (and their optima verified) side by side where there are cores
-    for st, out in zip(chosen, _solve_starts(problem, nlp, chosen, deadline, meanwhile=verify_the_baselines)):
+    outs, verified = _solve_starts(problem, nlp, chosen, deadline, baselines=groups)
+    verify_the_baselines(verified)
+    for st, out in zip(chosen, outs):
         if out.timed_out:
             # (a later start may have been solved already, by another worker: it is kept)
             if not timed_out:
@@ -200,7 +209,7 @@ def synthesize(
         relaxed = SynthesisNLP(problem, list(stable_starts[0].gains), compromise=True, reuse=nlp)
         build_time += relaxed.build_time_s
         say(f"no start met every requirement: solving for the best compromise ({relaxed.build_time_s:.2f} s build)")
-        for st, out in zip(chosen, _solve_starts(problem, relaxed, chosen[:_COMPROMISE_STARTS], deadline)):
+        for st, out in zip(chosen, _solve_starts(problem, relaxed, chosen[:_COMPROMISE_STARTS], deadline)[0]):
             if out.timed_out:
                 continue
             if out.solved is None:
@@ -352,21 +361,29 @@ def _solve_starts(
     starts: list[StartPoint],
     deadline: float,
     *,
-    meanwhile: Callable[[], object] | None = None,
-) -> list[_Solved]:
-    """:func:`_solve_start` of every start, side by side in worker processes where there are cores.
+    baselines: Sequence[list[StartPoint]] = (),
+) -> tuple[list[_Solved], list[list[Baseline]]]:
+    """:func:`_solve_start` of every start, and the verification of each group of ``baselines``.
 
-    A start solved in a worker leaves ``nlp`` as it was (its IPOPT instances stay there); the time spent
-    building them is counted in ``nlp.solver_build_time_s`` either way. ``meanwhile`` runs in this
-    process while the workers solve (before the solves without workers).
+    They run side by side in worker processes where there are cores: the solves first, the groups of
+    baselines as workers come free, the last group in this process meanwhile. A start solved in a
+    worker leaves ``nlp`` as it was (its IPOPT instances stay there); the time spent building them is
+    counted in ``nlp.solver_build_time_s`` either way.
     """
     built = nlp.solver_build_time_s
-    tasks = [functools.partial(_solve_start, problem, nlp, st, deadline) for st in starts]
+    tasks: list[Callable[[], object]] = [functools.partial(_solve_start, problem, nlp, st, deadline) for st in starts]
+    tasks += [functools.partial(verify_baselines, problem, group) for group in baselines[:-1]]
+    last: list[list[Baseline]] = []
+
+    def verify_last() -> None:
+        last.append(verify_baselines(problem, baselines[-1]))
+
     # (an evaluation made in a worker refers to this process's problem and plants, not to copies)
     shared = (problem, *problem.models)
-    outs = forked_map(tasks, meanwhile=meanwhile, shared=shared)
-    nlp.solver_build_time_s = built + sum(out.solver_build_time_s for out in outs)
-    return outs
+    outs = forked_map(tasks, meanwhile=verify_last if baselines else None, shared=shared)
+    solved = cast(list[_Solved], outs[: len(starts)])
+    nlp.solver_build_time_s = built + sum(out.solver_build_time_s for out in solved)
+    return solved, [*cast(list[list[Baseline]], outs[len(starts) :]), *last]
 
 
 def _stable_fallback(problem: Problem, starts: list[StartPoint]) -> tuple[StartPoint, Verdict, Evaluation] | None:
