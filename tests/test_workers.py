@@ -193,3 +193,34 @@ def test_a_placeholder_inside_a_longer_string_is_an_error():
     queue = FigureQueue()
     with pytest.raises(RuntimeError, match="part of a longer string"):
         queue.fill({"caption": "see " + queue(_figure, "lost", 1.0)})
+
+
+@pytest.mark.usefixtures("forks")
+def test_a_registered_thread_is_paused_while_the_workers_are_forked():
+    """A ticker thread (as the terminal's spinner) would keep the workers from forking; registered, it pauses."""
+    from pidsynth.workers import hold_during_forks
+
+    ticker: dict = {"thread": None, "done": None}
+    log: list[str] = []
+
+    def start() -> None:
+        done = threading.Event()
+        ticker["done"], ticker["thread"] = done, threading.Thread(target=done.wait, daemon=True)
+        ticker["thread"].start()
+        log.append("resumed")
+
+    def stop() -> None:
+        ticker["done"].set()
+        ticker["thread"].join()
+        log.append("paused")
+
+    start()
+    assert worker_count() == 1  # (the thread is running)
+    release = hold_during_forks(stop, start)
+    try:
+        pids = forked_map([os.getpid, os.getpid], workers=2)
+    finally:
+        release()
+        stop()
+    assert PARENT not in pids
+    assert log == ["resumed", "paused", "resumed", "paused"]
