@@ -56,6 +56,8 @@ _STORE_FORMAT = 1  # part of a stored library's name: raise it when what is stor
 # digest of the C source and compiler -> (the loaded functions, or None and why not), least recently used first
 _compiled: OrderedDict[str, tuple[list[Any] | None, str]] = OrderedDict()
 
+_UNROLLED_SAMPLES = 5000  # one loop's simulation is unrolled (not compiled) up to this many samples
+
 
 @dataclass(frozen=True)
 class Trajectories:
@@ -430,8 +432,9 @@ def build_trajectories(problem: Problem, scaling: Any, compile_mode: str = "auto
     scaling
         The NLP's :class:`~pidsynth.synthesis.nlp.scaling.GainScaling`.
     compile_mode
-        ``"auto"``: compile when the problem has two loops or more and a C
-        compiler is found, else :func:`unrolled_trajectories`; ``"never"``:
+        ``"auto"``: compile when the problem has two loops or more (or one loop
+        over more than 5000 samples) and a C compiler is found, else
+        :func:`unrolled_trajectories`; ``"never"``:
         the unrolled graph;
         ``"always"``: compile or raise :class:`~pidsynth.errors.SolverError`.
     """
@@ -441,9 +444,10 @@ def build_trajectories(problem: Problem, scaling: Any, compile_mode: str = "auto
         raise SolverError(f"the compile mode must be one of {', '.join(COMPILE_MODES)}, found {compile_mode!r}")
     if compile_mode == "never":
         return replace(unrolled_trajectories(problem, scaling), compile_note="solver.compile is never")
-    if compile_mode == "auto" and len(problem.loops) < 2:
+    if compile_mode == "auto" and len(problem.loops) < 2 and problem.samples <= _UNROLLED_SAMPLES:
         # one loop: the unrolled graph is as fast (its delay shifts cost nothing; 0.15 ms against 0.21 ms
-        # for Jacobian and gradient of the delay-process example) and needs no compile (0.2-0.3 s)
+        # for Jacobian and gradient of the delay-process example) and needs no compile (0.2-0.3 s); over a
+        # long horizon its build costs more than a compile (20,000 samples: 1.6 s against 0.9 s)
         return replace(
             unrolled_trajectories(problem, scaling), compile_note="one loop, where the unrolled graph is as fast"
         )
