@@ -74,18 +74,19 @@ def hold_during_forks(pause: Callable[[], None], resume: Callable[[], None]) -> 
 @contextlib.contextmanager
 def _held() -> Iterator[Callable[[], None]]:
     """The registered threads paused; the function that resumes them (called at the latest on leaving)."""
-    holds = list(_holds)
-    for pause, _ in holds:
-        pause()
+    paused: list[Callable[[], None]] = []
     state = {"resumed": False}
 
     def resume() -> None:
         if not state["resumed"]:
             state["resumed"] = True
-            for _, start in reversed(holds):
+            for start in reversed(paused):
                 start()
 
     try:
+        for pause, start in list(_holds):
+            pause()
+            paused.append(start)
         yield resume
     finally:
         resume()

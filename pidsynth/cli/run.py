@@ -78,14 +78,18 @@ def progress_printer(quiet: bool, *, console: Console | None = None) -> Callable
         console=console,
         transient=True,
         auto_refresh=False,
+        redirect_stdout=False,  # (the run's summary goes to stdout, wherever that is redirected)
     )
     task = bar.add_task("reading the spec", total=None)
     state = {"live": False}
-    ticker: dict[str, Any] = {"thread": None, "done": None}
+    ticker: dict[str, Any] = {"thread": None, "done": None, "release": None}
 
     def tick(done: threading.Event) -> None:
-        while not done.wait(0.1):
-            bar.refresh()
+        try:
+            while not done.wait(0.1):
+                bar.refresh()
+        except Exception:  # (a terminal gone away: the spinner ends, the run goes on)
+            return
 
     def tick_start() -> None:
         if state["live"] and ticker["thread"] is None:
@@ -100,10 +104,11 @@ def progress_printer(quiet: bool, *, console: Console | None = None) -> Callable
             ticker["thread"].join()
             ticker["thread"] = None
 
-    hold_during_forks(tick_stop, tick_start)
-
     def stop() -> None:
         tick_stop()
+        if ticker["release"] is not None:
+            ticker["release"]()
+            ticker["release"] = None
         if state["live"]:
             state["live"] = False
             bar.stop()
@@ -118,19 +123,24 @@ def progress_printer(quiet: bool, *, console: Console | None = None) -> Callable
             return "solving from the ranked starts, then verifying"
         if message.startswith("done in"):
             return "writing the outputs"
+        if message.startswith("rendering the report"):
+            return "rendering the report"
         return "synthesizing"
 
     def say(message: str) -> None:
         if not state["live"] and not message.startswith(("done in", "wrote ")):
             state["live"] = True
             bar.start()
+            ticker["release"] = hold_during_forks(tick_stop, tick_start)
             tick_start()
-            atexit.register(stop)
+            if not state.get("at_exit"):
+                state["at_exit"] = True
+                atexit.register(stop)
         if state["live"]:
             bar.update(task, description=phase(message), refresh=True)
         elapsed = time.perf_counter() - start
         console.print(f"[dim]{elapsed:6.2f} s[/dim] {message}", highlight=False)
-        if message.startswith("done in"):
+        if message.startswith(("done in", "wrote ")):
             stop()
 
     return say

@@ -711,7 +711,7 @@ class SolverSpec(Section):
     convex-concave design of one PI/PID loop under its ms/mt requirements), and IPOPT's
     ``max_iterations`` (300), ``time_limit`` (60 s), ``tolerance`` (1e-8), ``frequency_points``
     of the NLP's frequency constraints (120), and ``compile``: ``auto`` (the default: with two loops or more, or
-    one loop over more than 5000 samples,
+    one loop sampled over more than 5000 samples,
     the NLP's simulation and its gain sensitivities run as C compiled at build time when a C
     compiler is found, about 1.5 s for the stage, once per problem and start in a process), ``never``
     (CasADi's unrolled graph, no compiler needed), ``always`` (compile, or fail when no compiler works)."""

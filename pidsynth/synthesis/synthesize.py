@@ -175,7 +175,8 @@ def synthesize(
     solve_time, iterations = 0.0, 0
     rounds = 1
     # the starts are independent: solved (and their optima verified) side by side where there are cores
-    outs, verified = _solve_starts(problem, nlp, chosen, deadline, baselines=groups)
+    # (under a time limit the caller verifies every group meanwhile, so that nothing waits behind the solves)
+    outs, verified = _solve_starts(problem, nlp, chosen, deadline, baselines=groups, in_workers=time_limit is None)
     verify_the_baselines(verified)
     for st, out in zip(chosen, outs):
         if out.timed_out:
@@ -362,21 +363,24 @@ def _solve_starts(
     deadline: float,
     *,
     baselines: Sequence[list[StartPoint]] = (),
+    in_workers: bool = True,
 ) -> tuple[list[_Solved], list[list[Baseline]]]:
     """:func:`_solve_start` of every start, and the verification of each group of ``baselines``.
 
     They run side by side in worker processes where there are cores: the solves first, the groups of
-    baselines as workers come free, the last group in this process meanwhile. A start solved in a
+    baselines as workers come free (all of them here with ``in_workers`` false), the last group in this
+    process meanwhile. A start solved in a
     worker leaves ``nlp`` as it was (its IPOPT instances stay there); the time spent building them is
     counted in ``nlp.solver_build_time_s`` either way.
     """
     built = nlp.solver_build_time_s
     tasks: list[Callable[[], object]] = [functools.partial(_solve_start, problem, nlp, st, deadline) for st in starts]
-    tasks += [functools.partial(verify_baselines, problem, group) for group in baselines[:-1]]
+    here = list(baselines) if not in_workers else list(baselines[-1:])
+    tasks += [functools.partial(verify_baselines, problem, group) for group in baselines[: len(baselines) - len(here)]]
     last: list[list[Baseline]] = []
 
     def verify_last() -> None:
-        last.append(verify_baselines(problem, baselines[-1]))
+        last.extend(verify_baselines(problem, group) for group in here)
 
     # (an evaluation made in a worker refers to this process's problem and plants, not to copies)
     shared = (problem, *problem.models)

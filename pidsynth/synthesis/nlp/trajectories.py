@@ -432,7 +432,7 @@ def build_trajectories(problem: Problem, scaling: Any, compile_mode: str = "auto
     scaling
         The NLP's :class:`~pidsynth.synthesis.nlp.scaling.GainScaling`.
     compile_mode
-        ``"auto"``: compile when the problem has two loops or more (or one loop
+        ``"auto"``: compile when the problem has two loops or more (or one sampled loop
         over more than 5000 samples) and a C compiler is found, else
         :func:`unrolled_trajectories`; ``"never"``:
         the unrolled graph;
