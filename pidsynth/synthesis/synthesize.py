@@ -368,10 +368,9 @@ def _solve_starts(
     """:func:`_solve_start` of every start, and the verification of each group of ``baselines``.
 
     They run side by side in worker processes where there are cores: the solves first, the groups of
-    baselines as workers come free (all of them here with ``in_workers`` false), the last group in this
-    process meanwhile. A start solved in a
-    worker leaves ``nlp`` as it was (its IPOPT instances stay there); the time spent building them is
-    counted in ``nlp.solver_build_time_s`` either way.
+    baselines as workers come free, the last group in this process meanwhile (every group here when
+    ``in_workers`` is false). A start solved in a worker leaves ``nlp`` as it was (its IPOPT instances
+    stay there); the time spent building them is counted in ``nlp.solver_build_time_s`` either way.
     """
     built = nlp.solver_build_time_s
     tasks: list[Callable[[], object]] = [functools.partial(_solve_start, problem, nlp, st, deadline) for st in starts]
