@@ -630,3 +630,18 @@ def test_phase_margin_rows_apply_everywhere_and_gain_margin_rows_near_the_phase_
             assert rows.all()
         seen.add(type(block.requirement).__name__)
     assert {"PhaseMargin", "GainMargin"} <= seen
+
+
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_objectives_at_many_designs_equal_one_at_a_time(monkeypatch, workers):
+    """The mapped evaluation (threads where worker processes would run) gives each design's own value."""
+    monkeypatch.setenv("PIDSYNTH_WORKERS", workers)
+    problem = _fopdt_problem()
+    designs = [[PIDGains(kp=kp, ki=ki)] for kp in (0.1, 0.5, 2.0, 40.0) for ki in (0.05, 0.6, 30.0)]
+    nlp = SynthesisNLP(problem, designs[4])
+    one_at_a_time = np.array([nlp.objective_at(d) for d in designs])
+    together = nlp.objectives_at(designs)
+    # bit for bit, non-finite values (an unstable design's overflow) included
+    np.testing.assert_array_equal(together, one_at_a_time)
+    assert np.isfinite(together[:6]).all()
+    assert nlp.objectives_at([]).shape == (0,)

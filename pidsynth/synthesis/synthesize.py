@@ -539,29 +539,37 @@ def _grid_start(problem: Problem, nlp: SynthesisNLP, base: StartPoint) -> StartP
     loop = problem.loops[0]
     g = base.gains[0]
     names = [n for n in ("kp", "ki", "kd") if getattr(g, n) != 0]
-    feasible: list[tuple[float, PIDGains]] = []
-    missing: list[tuple[float, PIDGains]] = []
+    grid: list[PIDGains] = []
     for factors in np.array(np.meshgrid(*[_GRID_DECADES] * len(names))).reshape(len(names), -1).T:
         if not np.any(factors):
             continue
         changed = loop.within_bounds(replace(g, **{n: getattr(g, n) * 10.0**k for n, k in zip(names, factors)}))
-        if changed is None:
-            continue
+        if changed is not None:
+            grid.append(changed)
+    values = nlp.objectives_at([[changed] for changed in grid])
+    points = [(float(value), changed) for value, changed in zip(values, grid) if math.isfinite(value)]
+    # only the lowest-objective feasible point and the _GRID_DETUNED lowest infeasible ones are used: the
+    # requirements are checked in the order of the objective until those are found (a stable sort: the
+    # same points as checking them all, at a few dozen checks instead of hundreds)
+    points.sort(key=lambda item: item[0])
+    feasible: list[tuple[float, PIDGains]] = []
+    missing: list[tuple[float, PIDGains]] = []
+    for value, changed in points:
+        if feasible and len(missing) >= _GRID_DETUNED:
+            break
         try:
-            theta = nlp.scaling.theta([changed])
-            value = nlp.objective_at([changed])
-            violated = nlp.max_violation(theta) > 0
+            violated = nlp.max_violation(nlp.scaling.theta([changed])) > 0
         except (ValueError, RuntimeError):
             continue
-        if math.isfinite(value):
-            (missing if violated else feasible).append((value, changed))
+        if not violated:
+            feasible.append((value, changed))
+        elif len(missing) < _GRID_DETUNED:
+            missing.append((value, changed))
     note = f"the best of a coarse grid (each gain x 10^k, k in {list(_GRID_DECADES)}) around {base.name}"
 
     def start(gains: PIDGains) -> StartPoint:
         return StartPoint("grid", (gains,), (note,), "coarse grid around the best start (pidsynth)")
 
-    feasible.sort(key=lambda item: item[0])
-    missing.sort(key=lambda item: item[0])
     near = [start(gains) for _, gains in missing[:_GRID_DETUNED]]
     detuned = _feasible_starts(problem, nlp, near, stable_only=False)
     candidates = [start(gains) for _, gains in feasible[:1]] + [replace(st, name="grid") for st in detuned]

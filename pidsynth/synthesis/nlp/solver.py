@@ -60,6 +60,7 @@ from pidsynth.synthesis.nlp.symbolic_loop import SymbolicLoop, build_symbolic_lo
 from pidsynth.synthesis.nlp.symbols import sx_function
 from pidsynth.synthesis.nlp.trajectories import Trajectories
 from pidsynth.synthesis.starts import instability
+from pidsynth.workers import worker_count
 
 _TRUST_REGION = math.log(30.0)  # each gain within a factor 30 of its start
 _SCREEN_MARGIN = 0.05  # pointwise rows further than this (normalized) from their limit start out screened
@@ -491,6 +492,37 @@ class SynthesisNLP:
     def objective_at(self, gains: list[PIDGains]) -> float:
         """The (unscaled) objective of a gain set as the NLP sees it."""
         return float(self._f_raw(self.scaling.theta(gains)))
+
+    def objectives_at(self, designs: list[list[PIDGains]]) -> np.ndarray:
+        """:meth:`objective_at` of many gain sets in one call (NaN where a set has no variables' value).
+
+        One mapped evaluation saves the per-call overhead of CasADi, which is about a third of the
+        time of a short simulation (a coarse grid of hundreds of points), and its columns are shared
+        among threads where worker processes would be.
+        """
+        values = np.full(len(designs), np.nan)
+        thetas, kept = [], []
+        for k, gains in enumerate(designs):
+            try:
+                thetas.append(self.scaling.theta(gains))
+            except ValueError:
+                continue
+            kept.append(k)
+        if not kept:
+            return values
+        # as many threads as worker processes would run here (1 inside a worker, or with PIDSYNTH_WORKERS=1)
+        threads = worker_count()
+        mapped = self._f_raw.map(len(kept), "thread", threads) if threads > 1 else self._f_raw.map(len(kept))
+        try:
+            values[kept] = np.asarray(mapped(np.column_stack(thetas))).ravel()
+        except RuntimeError:
+            # (one set whose evaluation fails must not lose the others)
+            for k, theta in zip(kept, thetas):
+                try:
+                    values[k] = float(self._f_raw(theta))
+                except RuntimeError:
+                    continue
+        return values
 
     def outputs_at(self, theta: np.ndarray, model: int = 0) -> tuple[dict, dict, np.ndarray]:
         """The NLP model's own responses and sensitivities at ``theta`` (for the claim) on one plant model."""
