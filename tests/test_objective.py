@@ -83,6 +83,20 @@ def test_the_smoothed_iae_is_within_its_bound_of_the_exact_one():
     assert exact - e.size * ABS_SMOOTHING * DT <= value <= exact
 
 
+@pytest.mark.parametrize(("kind", "weight"), [("iae", lambda t: 1.0), ("itae", lambda t: t)])
+@pytest.mark.parametrize("scale", [1e-3, 0.05])
+def test_an_error_scale_shrinks_the_smoothing_in_proportion(kind, weight, scale):
+    """d = ABS_SMOOTHING * scale for the scenario named; the bound tightens with it."""
+    nlp = SynthesisNLP(_problem(Objective(kind)), GAINS, error_scale={"step": scale})
+    t, e, _ = _reference_signals()
+    d = ABS_SMOOTHING * scale
+    expected = float(np.sum(weight(t) * (np.sqrt(e**2 + d**2) - d)) * DT)
+    assert nlp.objective_at(GAINS) == pytest.approx(expected, rel=1e-9)
+    # a scale for another scenario's name changes nothing
+    other = SynthesisNLP(_problem(Objective(kind)), GAINS, error_scale={"elsewhere": scale})
+    assert other.objective_at(GAINS) == pytest.approx(float(np.sum(weight(t) * _smoothed_abs(e)) * DT), rel=1e-9)
+
+
 def test_max_integral_gain_is_minus_the_log_scaled_integral_gain():
     reference = [PIDGains(kp=0.4, ki=0.2)]
     nlp = SynthesisNLP(_problem(Objective("max_integral_gain")), reference)

@@ -496,3 +496,35 @@ def test_continuous_dead_time_far_below_the_step_meets_ms_and_the_dedicated_iae(
     dedicated = tune_load_disturbance(batch_plant("G6", 0.01).plant, structure="pid", horizon=100.0)
     assert result.verdict.met
     assert result.verdict.objective <= 1.01 * dedicated.iae
+
+
+def test_a_lag_dominated_load_response_is_smoothed_at_its_own_error_scale(tmp_path):
+    """AMIGO member G2 T = 500 (e^{-s}/(1+500s)^2, PID, continuous) as a spec, against the dedicated design.
+
+    The optimum's load errors peak at about 5e-4 of the step, far below the objective's first
+    smoothing scale: the synthesis solves again from the optimum at the errors' own scale. With the
+    first smoothing alone the verified IAE was 2.2 % above the dedicated design's.
+    """
+    from pidsynth.pipeline import run_spec
+    from pidsynth.plant.batches import batch_plant
+    from pidsynth.spec import load_spec
+    from pidsynth.synthesis.load_disturbance import default_horizon, tune_load_disturbance
+
+    plant = batch_plant("G2", 500.0).plant
+    horizon = default_horizon(plant)
+    spec = tmp_path / "g2.pidsynth.yaml"
+    spec.write_text(
+        "schema: 1\nname: g2\n"
+        "plant:\n  transfer_function: {num: [1.0], den: [250000.0, 1000.0, 1.0], delay: 1 s}\n"
+        "controller:\n  loops:\n    - {output: 0, structure: pid, derivative_filter: {ratio: 10}}\n"
+        "scenarios:\n  - {name: load, type: load_step, input: 0, size: 1}\n"
+        f"horizon: {horizon} s\nobjective: {{type: iae, scenarios: [load]}}\n"
+        "requirements:\n  - {type: stability, min_decay_rate: 0}\n  - {type: ms, limit: 1.4}\n",
+        encoding="utf-8",
+    )
+    messages: list[str] = []
+    result = run_spec(load_spec(spec), progress=messages.append)
+    dedicated = tune_load_disturbance(plant, structure="pid", horizon=horizon)
+    assert result.verdict.met
+    assert result.verdict.objective <= 1.01 * dedicated.iae
+    assert any(m.startswith("smoothing at the optimum's error scale") for m in messages)

@@ -20,7 +20,7 @@ from pidsynth.constraints.base import Evaluation, RequirementResult
 from pidsynth.constraints.frequency_domain import FrequencyRequirement
 from pidsynth.controller.gains import PIDGains
 from pidsynth.errors import SolverError
-from pidsynth.problem import Problem
+from pidsynth.problem import ObjectiveKind, Problem, ScenarioKind
 from pidsynth.synthesis.convex.problem import convex_start
 from pidsynth.synthesis.nlp.solver import NLPSolution, SynthesisNLP, claimed_evaluation
 from pidsynth.synthesis.result import (
@@ -48,6 +48,10 @@ _GRID_DETUNED = 3  # the lowest-objective grid points that miss a requirement, d
 _BASELINES_PER_TASK = 4  # classical baselines verified together (one simulation of their loops side by side)
 _COMPROMISE_STARTS = 1  # the compromise is solved from the best-ranked start (each solve costs about 2 s)
 _UNBOUNDED_MISS = 1e6  # the fraction a miss without bound (a response that never settles) counts as
+#: a second solve smooths |e| at the optimum's error scale when its peak error is below this fraction of
+#: the scale smoothed at (see pidsynth.synthesis.nlp.objective)
+_RESMOOTH_BELOW = 0.1
+_MIN_ERROR_SCALE = 1e-6  # (the smoothing never below ABS_SMOOTHING times this)
 
 
 @dataclass(frozen=True)
@@ -222,6 +226,29 @@ def synthesize(
             say(f"compromise from {st.name}: {sol.status} after {sol.iterations} iterations ({sol.solve_time_s:.2f} s)")
             candidates.append(Candidate(st, sol, verdict, ev, relaxed))
     best = _best(candidates, rank)
+    scales = _error_scales(problem, best)
+    if scales and time.perf_counter() < deadline:
+        # the optimum's errors are far below the smoothing's scale: solve again from it, smoothing at theirs
+        nlp = SynthesisNLP(
+            problem,
+            list(stable_starts[0].gains),
+            omega=best.nlp.omega,
+            elastic=best.nlp.elastic,
+            reuse=best.nlp,
+            error_scale=scales,
+        )
+        build_time += nlp.build_time_s
+        sol = nlp.solve(list(best.solution.gains), deadline=deadline)
+        solve_time += sol.solve_time_s
+        iterations += sol.iterations
+        verdict, ev = verify_gains(problem, sol.gains, _claims(problem, nlp, sol.theta))
+        say(
+            f"smoothing at the optimum's error scale ({', '.join(f'{k} {v:.2g}' for k, v in scales.items())}; "
+            f"{best.start.name}): {sol.status} after {sol.iterations} iterations, "
+            f"objective {verdict.objective:.4g} ({'met' if verdict.met else 'not met'})"
+        )
+        candidates.append(Candidate(best.start, sol, verdict, ev, nlp))
+        best = _best(candidates, rank)
     # Frequency constraints hold on the NLP grid; where the dense grid finds a
     # violation between grid points, add those frequencies and solve again. The
     # candidate refined is the best one that fails only so, also when a met but
@@ -255,6 +282,7 @@ def synthesize(
             elastic=target.nlp.elastic,
             compromise=target.nlp.compromise,
             reuse=target.nlp,
+            error_scale=target.nlp.error_scale,
         )
         build_time += nlp.build_time_s
         sol = nlp.solve(list(target.solution.gains), deadline=deadline)
@@ -399,6 +427,36 @@ def _stable_fallback(problem: Problem, starts: list[StartPoint]) -> tuple[StartP
     if not scored:
         return None
     return min(scored, key=lambda c: verdict_rank(c[1]))
+
+
+def _error_scales(problem: Problem, best: Candidate) -> dict[str, float]:
+    """Scenarios whose errors at a met optimum lie far below the objective's smoothing: name to their scale.
+
+    The scale is a load or disturbance step's peak normalized error in the verified response, where it is
+    below :data:`_RESMOOTH_BELOW` of the scale the NLP smoothed at (1 at first), for an IAE or ITAE
+    objective of a single-model problem; empty when no scenario is so (or the optimum is not met, or a
+    compromise, whose objective is the misses).
+    """
+    if (
+        problem.objective.kind not in (ObjectiveKind.IAE, ObjectiveKind.ITAE)
+        or problem.robust is not None
+        or not best.verdict.met
+        or best.nlp.compromise
+    ):
+        return {}
+    weights = problem.objective.weights
+    scales: dict[str, float] = {}
+    for sc in problem.scenarios:
+        if sc.kind is ScenarioKind.REFERENCE or weights.get(sc.name, 1.0) == 0:
+            continue
+        response = best.evaluation.responses[sc.name]
+        peak = max(
+            float(np.max(np.abs(response.y[lp.output] - response.target[lp.output]))) / problem.reference_size(j)
+            for j, lp in enumerate(problem.loops)
+        )
+        if math.isfinite(peak) and peak < _RESMOOTH_BELOW * best.nlp.error_scale.get(sc.name, 1.0):
+            scales[sc.name] = max(peak, _MIN_ERROR_SCALE)
+    return scales
 
 
 def _claims(problem: Problem, nlp: SynthesisNLP, theta: np.ndarray) -> Evaluation | tuple[Evaluation, ...]:

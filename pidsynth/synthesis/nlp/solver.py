@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -145,6 +146,8 @@ class SynthesisNLP:
     the constructor and timed in :attr:`build_time_s`. ``reuse``, an NLP of the
     same problem and reference (e.g. the one before a grid refinement), hands
     on its simulation, which depends on neither the frequency grid nor the rows.
+    ``error_scale`` sets, per scenario name, the scale of the errors that the
+    objective's smoothed ``|e|`` follows (see :mod:`.objective`; 1 where absent).
     """
 
     def __init__(
@@ -156,6 +159,7 @@ class SynthesisNLP:
         elastic: bool = False,
         compromise: bool = False,
         reuse: SynthesisNLP | None = None,
+        error_scale: Mapping[str, float] | None = None,
     ) -> None:
         import casadi as ca
 
@@ -187,7 +191,9 @@ class SynthesisNLP:
         )
 
         self.u_scale = input_scales(problem)
-        f = objective_expression(self.sym, problem, self.scaling, self.u_scale)
+        #: per scenario, the scale of its errors that the objective's smoothed |e| follows (1 where absent)
+        self.error_scale: dict[str, float] = dict(error_scale or {})
+        f = objective_expression(self.sym, problem, self.scaling, self.u_scale, self.error_scale)
         self._f_models = None  # the vector of model objectives (epigraph form of a worst-case objective)
         # (several models imply problem.robust; the condition says so for the type checker)
         if (
@@ -198,7 +204,7 @@ class SynthesisNLP:
             values = [
                 f,
                 *(
-                    objective_expression(sm, pm, self.scaling, self.u_scale)
+                    objective_expression(sm, pm, self.scaling, self.u_scale, self.error_scale)
                     for sm, pm in zip(self.syms[1:], self.model_problems[1:])
                 ),
             ]
