@@ -10,7 +10,7 @@ is ``met`` only when both hold (:func:`with_nonlinear`).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -229,14 +229,25 @@ def _physical_description(spec: Spec) -> tuple[Rows, tuple[tuple[float, ...], ..
 _MIN_SAMPLES = 20  # fewer samples per horizon than this is a unit slip, not a design
 
 
-def run_spec(spec: Spec, *, progress: Progress | None = None, time_limit: float | None = None) -> SynthesisResult:
-    """Synthesize the controllers a spec asks for (no files written); ``time_limit`` in s bounds the whole synthesis."""
+def run_spec(
+    spec: Spec,
+    *,
+    progress: Progress | None = None,
+    time_limit: float | None = None,
+    meanwhile: Callable[[], object] | None = None,
+) -> SynthesisResult:
+    """Synthesize the controllers a spec asks for (no files written); ``time_limit`` in s bounds the whole synthesis.
+
+    ``meanwhile`` is done at most once while the starts are solved (see :func:`~pidsynth.synthesis.synthesize`).
+    """
     worker_count()  # (a bad PIDSYNTH_WORKERS is bad input: said before any work)
     with single_blas_thread():
-        return _run_spec(spec, progress, time_limit)
+        return _run_spec(spec, progress, time_limit, meanwhile)
 
 
-def _run_spec(spec: Spec, progress: Progress | None, time_limit: float | None) -> SynthesisResult:
+def _run_spec(
+    spec: Spec, progress: Progress | None, time_limit: float | None, meanwhile: Callable[[], object] | None
+) -> SynthesisResult:
     problem = problem_from_spec(spec)
     if problem.samples > 20000:
         raise SpecError(
@@ -258,7 +269,7 @@ def _run_spec(spec: Spec, progress: Progress | None, time_limit: float | None) -
         except NotApplicableError as exc:
             raise SpecError(f"solver.method convex: {exc}", file=spec.source, field="solver.method") from exc
     else:
-        result = synthesize(problem, progress=progress, time_limit=time_limit)
+        result = synthesize(problem, progress=progress, time_limit=time_limit, meanwhile=meanwhile)
     report = nonlinear_check(spec, result.problem, result.gains, result.verdict, result.evaluation)
     if report is not None and progress is not None:
         on_model = "met" if report.met else "NOT met"

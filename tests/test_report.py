@@ -491,3 +491,17 @@ def test_model_plant_report_says_linearized_and_warns_of_the_rhp_zero():
     (rhp,) = transmission_zeros(result.problem.manipulated_plant()).right_half_plane
     (shown,) = re.findall(r'data-zero="([^"]+)"', plant)
     assert float(shown.split()[0]) == pytest.approx(rhp.real, rel=1e-5)
+
+
+def test_prepare_report_sets_matplotlib_up_in_this_process():
+    """The report's set-up (done while a synthesis waits for its workers) leaves the SVG backend loaded."""
+    import subprocess
+    import sys
+
+    # (in a fresh process: this one may have drawn figures already)
+    code = (
+        "import sys; from pidsynth.reports import prepare_report; "
+        "assert 'matplotlib' not in sys.modules; prepare_report(); "
+        "assert 'matplotlib.backends.backend_svg' in sys.modules"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -528,3 +528,16 @@ def test_a_lag_dominated_load_response_is_smoothed_at_its_own_error_scale(tmp_pa
     assert result.verdict.met
     assert result.verdict.objective <= 1.01 * dedicated.iae
     assert any(m.startswith("smoothing at the optimum's error scale") for m in messages)
+
+
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_the_callers_meanwhile_runs_once_and_changes_nothing(monkeypatch, feasible, workers):
+    """``meanwhile`` runs in the calling process (its effects stay there), once, and the result is the same."""
+    import os
+
+    monkeypatch.setenv("PIDSYNTH_WORKERS", workers)
+    calls: list[int] = []
+    result = synthesize(_siso((Overshoot(0.05), SensitivityPeak(1.4))), meanwhile=lambda: calls.append(os.getpid()))
+    assert calls == [os.getpid()]
+    assert result.gains == feasible.gains
+    assert result.verdict.objective == feasible.verdict.objective

@@ -33,7 +33,7 @@ from pidsynth.cli.common import EXIT_OK, handle_errors
 from pidsynth.errors import NotApplicableError
 from pidsynth.export import write_exports
 from pidsynth.pipeline import exit_code, run_spec
-from pidsynth.reports import write_report
+from pidsynth.reports import prepare_report, write_report
 from pidsynth.results import result_dict, summary_text, write_outputs
 from pidsynth.spec import Spec, load_spec, packaged_spec_path
 from pidsynth.synthesis.result import SynthesisResult
@@ -257,7 +257,9 @@ def _run(spec_path: Path, out: Path, *, quiet: bool, as_json: bool, time_limit: 
     spec = load_spec(spec_path)
     say(f"spec {spec_path} loaded")
     limit = {} if time_limit is None else {"time_limit": time_limit}
-    result = run_spec(spec, progress=_with_hooks(say), **limit)
+    # (the report's set-up is done while the synthesis waits for its workers; the figures' workers inherit it)
+    prepare = prepare_report if spec.outputs.report else None
+    result = run_spec(spec, progress=_with_hooks(say), meanwhile=prepare, **limit)
     paths = write_run_outputs(result, spec, out, say)
     for p in paths:
         say(f"wrote {p}")

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from pidsynth.reports.html import (
+    prepare_report,
     render_html,
     render_report,
     report_context,
     write_report,
 )
 
-__all__ = ["render_html", "render_report", "report_context", "write_report"]
+__all__ = ["prepare_report", "render_html", "render_report", "report_context", "write_report"]

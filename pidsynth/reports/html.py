@@ -667,6 +667,17 @@ def _template() -> jinja2.Template:
     return _environment().get_template("report.html.j2")
 
 
+def prepare_report() -> None:
+    """A report's set-up ahead of it: matplotlib (:func:`pidsynth.reports.plots.prepare`) and the template.
+
+    Worth doing where the process would otherwise wait, e.g. as the ``meanwhile`` of
+    :func:`pidsynth.pipeline.run_spec`: the report's figures are drawn in worker processes, which
+    then inherit both.
+    """
+    plots.prepare()
+    _template()
+
+
 def render_html(context: dict[str, Any]) -> str:
     """Fill the template with a :func:`report_context` (or one shaped like it)."""
     return _template().render(**context)

@@ -160,6 +160,20 @@ def to_svg(fig: Figure, title: str) -> str:
     return text.replace(">", f"><title>{label}</title>", 1)
 
 
+def prepare() -> None:
+    """Set matplotlib up in this process (its modules, the SVG backend, the font) by one small figure.
+
+    A process that forks workers to draw the figures does this first, where it would wait anyway;
+    else every worker pays for it (about a quarter of a second each).
+    """
+    fig, axes = figure(1, 1, width=2.0, height=1.5)
+    axes[0, 0].plot([1.0, 10.0], [0.0, 1.0], label="y")
+    _log_x(axes[0, 0])
+    axes[0, 0].set_xlabel("ω (rad/s)")
+    _legend(axes[0, 0])
+    to_svg(fig, "set-up")
+
+
 def _escape(text: str) -> str:
     return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace('"', "&quot;")
 

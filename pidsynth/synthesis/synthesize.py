@@ -67,7 +67,11 @@ class Candidate:
 
 # ---------------------------------------------------------------------- main entry
 def synthesize(
-    problem: Problem, *, progress: Progress | None = None, time_limit: float | None = None
+    problem: Problem,
+    *,
+    progress: Progress | None = None,
+    time_limit: float | None = None,
+    meanwhile: Callable[[], object] | None = None,
 ) -> SynthesisResult:
     """Tune all loops of ``problem`` at once and verify the result.
 
@@ -82,6 +86,10 @@ def synthesize(
         starts after it and no IPOPT run is allowed longer; the best verified
         design so far is returned with status ``"time_limit"`` (the best stable
         classical baseline when no solve finished).
+    meanwhile
+        Something of the caller's to do in this process, at most once, while the starts are solved
+        (in worker processes where there are cores), e.g. preparing what follows the synthesis; its
+        value is dropped.
 
     Returns
     -------
@@ -180,7 +188,9 @@ def synthesize(
     rounds = 1
     # the starts are independent: solved (and their optima verified) side by side where there are cores
     # (under a time limit the caller verifies every group meanwhile, so that nothing waits behind the solves)
-    outs, verified = _solve_starts(problem, nlp, chosen, deadline, baselines=groups, in_workers=time_limit is None)
+    outs, verified = _solve_starts(
+        problem, nlp, chosen, deadline, baselines=groups, in_workers=time_limit is None, meanwhile=meanwhile
+    )
     verify_the_baselines(verified)
     for st, out in zip(chosen, outs):
         if out.timed_out:
@@ -392,13 +402,15 @@ def _solve_starts(
     *,
     baselines: Sequence[list[StartPoint]] = (),
     in_workers: bool = True,
+    meanwhile: Callable[[], object] | None = None,
 ) -> tuple[list[_Solved], list[list[Baseline]]]:
     """:func:`_solve_start` of every start, and the verification of each group of ``baselines``.
 
     They run side by side in worker processes where there are cores: the solves first, the groups of
     baselines as workers come free, the last group in this process meanwhile (every group here when
-    ``in_workers`` is false). A start solved in a worker leaves ``nlp`` as it was (its IPOPT instances
-    stay there); the time spent building them is counted in ``nlp.solver_build_time_s`` either way.
+    ``in_workers`` is false), then ``meanwhile``. A start solved in a worker leaves ``nlp`` as it was
+    (its IPOPT instances stay there); the time spent building them is counted in
+    ``nlp.solver_build_time_s`` either way.
     """
     built = nlp.solver_build_time_s
     tasks: list[Callable[[], object]] = [functools.partial(_solve_start, problem, nlp, st, deadline) for st in starts]
@@ -406,12 +418,14 @@ def _solve_starts(
     tasks += [functools.partial(verify_baselines, problem, group) for group in baselines[: len(baselines) - len(here)]]
     last: list[list[Baseline]] = []
 
-    def verify_last() -> None:
+    def here_meanwhile() -> None:
         last.extend(verify_baselines(problem, group) for group in here)
+        if meanwhile is not None:
+            meanwhile()
 
     # (an evaluation made in a worker refers to this process's problem and plants, not to copies)
     shared = (problem, *problem.models)
-    outs = forked_map(tasks, meanwhile=verify_last if baselines else None, shared=shared)
+    outs = forked_map(tasks, meanwhile=here_meanwhile if baselines or meanwhile else None, shared=shared)
     solved = cast(list[_Solved], outs[: len(starts)])
     nlp.solver_build_time_s = built + sum(out.solver_build_time_s for out in solved)
     return solved, [*cast(list[list[Baseline]], outs[len(starts) :]), *last]
