@@ -505,3 +505,18 @@ def test_prepare_report_sets_matplotlib_up_in_this_process():
         "assert 'matplotlib.backends.backend_svg' in sys.modules"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_a_loop_whose_locus_cannot_be_traced_has_no_locus_figure(monkeypatch):
+    """The locus is traced where its figure is drawn; a loop without one is left out, the others stay."""
+    import pidsynth.reports.html as html_module
+
+    traced = html_module.loop_locus
+
+    def only_the_first(problem, gains, loop, factors):
+        return traced(problem, gains, loop, factors) if loop == 0 else None
+
+    monkeypatch.setattr(html_module, "loop_locus", only_the_first)  # (forked workers inherit the patch)
+    poles = report_context(_stored_result(MIMO_SPEC))["poles"]
+    assert [entry["name"] for entry in poles["loop_loci"]] == ["top"]
+    assert poles["loop_loci"][0]["svg"].startswith("<svg")

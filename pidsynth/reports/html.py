@@ -353,22 +353,15 @@ def _poles(problem: Problem, designs: list[Design], draw: Draw = draw_now) -> di
     # each locus point is one eigenvalue problem of the closed loop: skip it for long delay chains
     small = opt is not None and opt.poles is not None and np.asarray(opt.poles).size <= _LOCUS_MAX_POLES
     if small:
-        for i, lp in enumerate(problem.loops):
-            branches = loop_locus(problem, designs[0].gains, i, _LOCUS_FACTORS)
-            if branches is None:
-                continue
-            if len(problem.loops) == 1:
-                locus = (_LOCUS_FACTORS, branches)
-            else:
+        if len(problem.loops) == 1:
+            branches = loop_locus(problem, designs[0].gains, 0, _LOCUS_FACTORS)
+            locus = (_LOCUS_FACTORS, branches) if branches is not None else None
+        else:
+            optimum_poles = [(designs[0].trace, np.asarray(opt.poles))] if opt is not None else []
+            for i, lp in enumerate(problem.loops):
                 title = f"root locus of loop {lp.name}: its controller × k, the other loops at the optimum"
-                optimum_poles = [(designs[0].trace, np.asarray(opt.poles))] if opt is not None else []
-                svg = draw(
-                    plots.plot_poles,
-                    title,
-                    optimum_poles,
-                    discrete=opt is not None and opt.dt is not None,
-                    locus=(_LOCUS_FACTORS, branches),
-                )
+                # (each locus, a few dozen eigenvalue problems, is computed where its figure is drawn)
+                svg = draw(_loop_locus_figure, problem, designs[0].gains, i, title, optimum_poles, discrete)
                 loop_loci.append({"name": lp.name, "svg": svg})
     title = "closed-loop poles (z-plane)" if discrete else "closed-loop poles (s-plane)"
     poles = np.asarray(opt.poles) if opt is not None and opt.poles is not None else np.array([])
@@ -386,6 +379,21 @@ def _poles(problem: Problem, designs: list[Design], draw: Draw = draw_now) -> di
         "rate": format_number(rate, 6) if rate is not None else None,
         "dominant": [_complex(p) for p in listed],
     }
+
+
+def _loop_locus_figure(
+    problem: Problem,
+    gains: tuple[PIDGains, ...],
+    loop: int,
+    title: str,
+    optimum_poles: list[tuple[Trace, np.ndarray]],
+    discrete: bool,
+) -> str:
+    """One loop's root locus drawn over the optimum's poles; "" when the locus has no branches to draw."""
+    branches = loop_locus(problem, gains, loop, _LOCUS_FACTORS)
+    if branches is None:
+        return ""
+    return plots.plot_poles(title, optimum_poles, discrete=discrete, locus=(_LOCUS_FACTORS, branches))
 
 
 def _complex(value: complex) -> str:
@@ -641,7 +649,10 @@ def report_context(result: SynthesisResult, *, meanwhile: Callable[[], object] |
         if meanwhile is not None:
             meanwhile()
 
-    return draw.fill(context, meanwhile=meanwhile_here)
+    filled = draw.fill(context, meanwhile=meanwhile_here)
+    # (a loop whose locus could not be traced has no figure)
+    filled["poles"]["loop_loci"] = [entry for entry in filled["poles"]["loop_loci"] if entry["svg"]]
+    return filled
 
 
 def _gain_effects(problem: Problem, gains: tuple[PIDGains, ...], optimum: Evaluation) -> dict[str, Any] | None:
