@@ -36,7 +36,7 @@ from pidsynth.errors import SpecError
 if sys.platform != "win32":
     import fcntl
 
-__all__ = ["WORKERS_VARIABLE", "forked_map", "hold_during_forks", "worker_count"]
+__all__ = ["WORKERS_VARIABLE", "forked_map", "hold_during_forks", "thread_count", "will_fork", "worker_count"]
 
 T = TypeVar("T")
 
@@ -100,6 +100,32 @@ def worker_count() -> int:
     SpecError
         ``PIDSYNTH_WORKERS`` is set but is not a positive integer.
     """
+    requested = _requested()
+    return requested if _can_fork() else 1
+
+
+def thread_count() -> int:
+    """How many threads native code may use here: as many as worker processes would run.
+
+    ``PIDSYNTH_WORKERS`` (or the CPUs the process may use, at most four); 1 inside a worker, or while
+    this process's workers run. Other Python threads do not count (threads are not forked).
+
+    Raises
+    ------
+    SpecError
+        ``PIDSYNTH_WORKERS`` is set but is not a positive integer.
+    """
+    requested = _requested()
+    return 1 if _in_worker or _running else requested
+
+
+def will_fork(tasks: int) -> bool:
+    """Whether :func:`forked_map` would run ``tasks`` tasks in worker processes here (else in order)."""
+    return tasks > 1 and not _running and not _in_worker and worker_count() > 1
+
+
+def _requested() -> int:
+    """``PIDSYNTH_WORKERS``, or the CPUs the process may use (at most ``_MAX_DEFAULT``)."""
     text = os.environ.get(WORKERS_VARIABLE, "").strip()
     if text:
         try:
@@ -117,7 +143,7 @@ def worker_count() -> int:
             requested = min(len(os.sched_getaffinity(0)), _MAX_DEFAULT)
         except AttributeError:  # (not on every platform)
             requested = min(os.cpu_count() or 1, _MAX_DEFAULT)
-    return requested if _can_fork() else 1
+    return requested
 
 
 def _can_fork() -> bool:

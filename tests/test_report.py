@@ -11,6 +11,8 @@ from __future__ import annotations
 import copy
 import math
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -495,9 +497,6 @@ def test_model_plant_report_says_linearized_and_warns_of_the_rhp_zero():
 
 def test_prepare_report_sets_matplotlib_up_in_this_process():
     """The report's set-up (done while a synthesis waits for its workers) leaves the SVG backend loaded."""
-    import subprocess
-    import sys
-
     # (in a fresh process: this one may have drawn figures already)
     code = (
         "import sys; from pidsynth.reports import prepare_report; "

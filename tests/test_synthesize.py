@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 
 import numpy as np
 import pytest
@@ -498,17 +499,11 @@ def test_continuous_dead_time_far_below_the_step_meets_ms_and_the_dedicated_iae(
     assert result.verdict.objective <= 1.01 * dedicated.iae
 
 
-def test_a_lag_dominated_load_response_is_smoothed_at_its_own_error_scale(tmp_path):
-    """AMIGO member G2 T = 500 (e^{-s}/(1+500s)^2, PID, continuous) as a spec, against the dedicated design.
-
-    The optimum's load errors peak at about 5e-4 of the step, far below the objective's first
-    smoothing scale: the synthesis solves again from the optimum at the errors' own scale. With the
-    first smoothing alone the verified IAE was 2.2 % above the dedicated design's.
-    """
-    from pidsynth.pipeline import run_spec
+def _lag_dominated_spec(tmp_path):
+    """AMIGO member G2 T = 500 (e^{-s}/(1+500s)^2), PID, continuous, unit load step, min IAE s.t. Ms <= 1.4."""
     from pidsynth.plant.batches import batch_plant
     from pidsynth.spec import load_spec
-    from pidsynth.synthesis.load_disturbance import default_horizon, tune_load_disturbance
+    from pidsynth.synthesis.load_disturbance import default_horizon
 
     plant = batch_plant("G2", 500.0).plant
     horizon = default_horizon(plant)
@@ -522,8 +517,22 @@ def test_a_lag_dominated_load_response_is_smoothed_at_its_own_error_scale(tmp_pa
         "requirements:\n  - {type: stability, min_decay_rate: 0}\n  - {type: ms, limit: 1.4}\n",
         encoding="utf-8",
     )
+    return load_spec(spec), plant, horizon
+
+
+def test_a_lag_dominated_load_response_is_smoothed_at_its_own_error_scale(tmp_path):
+    """G2 T = 500 as a spec, against the dedicated load-disturbance design (its own search and evaluator).
+
+    The optimum's load errors peak at about 5e-4 of the step, far below the objective's first
+    smoothing scale: the synthesis solves again from the optimum at the errors' own scale. With the
+    first smoothing alone the verified IAE was 2.2 % above the dedicated design's.
+    """
+    from pidsynth.pipeline import run_spec
+    from pidsynth.synthesis.load_disturbance import tune_load_disturbance
+
+    spec, plant, horizon = _lag_dominated_spec(tmp_path)
     messages: list[str] = []
-    result = run_spec(load_spec(spec), progress=messages.append)
+    result = run_spec(spec, progress=messages.append)
     dedicated = tune_load_disturbance(plant, structure="pid", horizon=horizon)
     assert result.verdict.met
     assert result.verdict.objective <= 1.01 * dedicated.iae
@@ -533,11 +542,47 @@ def test_a_lag_dominated_load_response_is_smoothed_at_its_own_error_scale(tmp_pa
 @pytest.mark.parametrize("workers", ["1", "2"])
 def test_the_callers_meanwhile_runs_once_and_changes_nothing(monkeypatch, feasible, workers):
     """``meanwhile`` runs in the calling process (its effects stay there), once, and the result is the same."""
-    import os
-
     monkeypatch.setenv("PIDSYNTH_WORKERS", workers)
     calls: list[int] = []
     result = synthesize(_siso((Overshoot(0.05), SensitivityPeak(1.4))), meanwhile=lambda: calls.append(os.getpid()))
     assert calls == [os.getpid()]
     assert result.gains == feasible.gains
     assert result.verdict.objective == feasible.verdict.objective
+
+
+def test_a_failing_second_smoothing_solve_keeps_the_met_optimum(tmp_path, monkeypatch):
+    """An error in the second solve is reported and the first optimum stands (as a failed start would)."""
+    from pidsynth.pipeline import run_spec
+    from pidsynth.synthesis.nlp.solver import SynthesisNLP
+
+    solve = SynthesisNLP.solve
+
+    def failing_when_rescaled(self, *args, **kwargs):
+        if self.error_scale:
+            raise RuntimeError("IPOPT failed\nsecond line")
+        return solve(self, *args, **kwargs)
+
+    monkeypatch.setattr(SynthesisNLP, "solve", failing_when_rescaled)
+    spec, _, _ = _lag_dominated_spec(tmp_path)
+    messages: list[str] = []
+    result = run_spec(spec, progress=messages.append)
+    assert result.verdict.met
+    (line,) = [m for m in messages if m.startswith("smoothing at the optimum's error scale")]
+    assert line.endswith("failed (RuntimeError: IPOPT failed)")
+
+
+def test_without_workers_the_callers_meanwhile_runs_after_the_solves(monkeypatch):
+    """In order in one process, ``meanwhile`` must not spend a time limit before any start is solved."""
+    from pidsynth.synthesis.nlp.solver import SynthesisNLP
+
+    monkeypatch.setenv("PIDSYNTH_WORKERS", "1")
+    events: list[str] = []
+    solve = SynthesisNLP.solve
+
+    def recorded(self, *args, **kwargs):
+        events.append("solve")
+        return solve(self, *args, **kwargs)
+
+    monkeypatch.setattr(SynthesisNLP, "solve", recorded)
+    synthesize(_siso((Overshoot(0.05), SensitivityPeak(1.4))), meanwhile=lambda: events.append("meanwhile"))
+    assert events.index("meanwhile") == 2 and events[:2] == ["solve", "solve"]

@@ -10,7 +10,7 @@ import pytest
 
 from pidsynth.errors import SpecError
 from pidsynth.reports.figures import FigureQueue, draw_now
-from pidsynth.workers import WORKERS_VARIABLE, forked_map, worker_count
+from pidsynth.workers import WORKERS_VARIABLE, forked_map, thread_count, will_fork, worker_count
 
 PARENT = os.getpid()
 
@@ -224,3 +224,21 @@ def test_a_registered_thread_is_paused_while_the_workers_are_forked():
         stop()
     assert PARENT not in pids
     assert log == ["resumed", "paused", "resumed", "paused"]
+
+
+def test_threads_are_counted_beside_other_python_threads_but_not_inside_a_worker(monkeypatch):
+    """Native threads need no fork: another Python thread leaves their count; a worker gets one."""
+    monkeypatch.setenv(WORKERS_VARIABLE, "3")
+    seen: list[tuple[int, int, bool]] = []
+    thread = threading.Thread(target=lambda: seen.append((thread_count(), worker_count(), will_fork(2))))
+    thread.start()
+    thread.join()
+    assert seen == [(3, 1, False)]
+    monkeypatch.setenv(WORKERS_VARIABLE, "1")
+    assert thread_count() == 1 and not will_fork(2)
+
+
+def test_will_fork_says_what_forked_map_does(forks):
+    assert will_fork(2) and not will_fork(1)
+    # (counted inside the workers: one each)
+    assert forked_map([thread_count, thread_count]) == [1, 1]

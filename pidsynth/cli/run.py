@@ -118,7 +118,9 @@ def progress_printer(quiet: bool, *, console: Console | None = None) -> Callable
             return "computing the classical starting points"
         if message.startswith("starting points"):
             return "building the NLP model"
-        if message.startswith(("NLP built", "start ", "grid refinement")) or message.endswith("baselines verified"):
+        if message.startswith(("NLP built", "start ", "grid refinement", "smoothing at")) or message.endswith(
+            "baselines verified"
+        ):
             # (the baselines are verified while the starts are solved)
             return "solving from the ranked starts, then verifying"
         if message.startswith("done in"):

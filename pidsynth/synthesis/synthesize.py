@@ -35,7 +35,7 @@ from pidsynth.synthesis.starts import StartPoint, classical_starts, instability,
 from pidsynth.verification.robust import robust_report, verify_gains, verify_models
 from pidsynth.verification.simulate import evaluate_design
 from pidsynth.verification.verdict import Verdict, discrepancies, verdict_rank
-from pidsynth.workers import forked_map
+from pidsynth.workers import forked_map, will_fork
 
 __all__ = ["Candidate", "synthesize"]
 
@@ -237,28 +237,40 @@ def synthesize(
             candidates.append(Candidate(st, sol, verdict, ev, relaxed))
     best = _best(candidates, rank)
     scales = _error_scales(problem, best)
-    if scales and time.perf_counter() < deadline:
+    if scales:
         # the optimum's errors are far below the smoothing's scale: solve again from it, smoothing at theirs
-        nlp = SynthesisNLP(
-            problem,
-            list(stable_starts[0].gains),
-            omega=best.nlp.omega,
-            elastic=best.nlp.elastic,
-            reuse=best.nlp,
-            error_scale=scales,
-        )
-        build_time += nlp.build_time_s
-        sol = nlp.solve(list(best.solution.gains), deadline=deadline)
-        solve_time += sol.solve_time_s
-        iterations += sol.iterations
-        verdict, ev = verify_gains(problem, sol.gains, _claims(problem, nlp, sol.theta))
-        say(
-            f"smoothing at the optimum's error scale ({', '.join(f'{k} {v:.2g}' for k, v in scales.items())}; "
-            f"{best.start.name}): {sol.status} after {sol.iterations} iterations, "
-            f"objective {verdict.objective:.4g} ({'met' if verdict.met else 'not met'})"
-        )
-        candidates.append(Candidate(best.start, sol, verdict, ev, nlp))
-        best = _best(candidates, rank)
+        what = f"smoothing at the optimum's error scale ({', '.join(f'{k} {v:.2g}' for k, v in scales.items())}; "
+        try:
+            smoothed = (
+                SynthesisNLP(
+                    problem,
+                    list(stable_starts[0].gains),
+                    omega=best.nlp.omega,
+                    elastic=best.nlp.elastic,
+                    reuse=best.nlp,
+                    error_scale=scales,
+                )
+                if time.perf_counter() < deadline
+                else None
+            )
+            if smoothed is not None:
+                build_time += smoothed.build_time_s
+            if smoothed is None or time.perf_counter() > deadline:
+                timed_out = True
+            else:
+                sol = smoothed.solve(list(best.solution.gains), deadline=deadline)
+                solve_time += sol.solve_time_s
+                iterations += sol.iterations
+                verdict, ev = verify_gains(problem, sol.gains, _claims(problem, smoothed, sol.theta))
+                say(
+                    f"{what}{best.start.name}): {sol.status} after {sol.iterations} iterations, "
+                    f"objective {verdict.objective:.4g} ({'met' if verdict.met else 'not met'})"
+                )
+                candidates.append(Candidate(best.start, sol, verdict, ev, smoothed))
+                best = _best(candidates, rank)
+        except (RuntimeError, ValueError, ArithmeticError) as exc:
+            # (as a start's failure in _solve_start: the met optimum stands)
+            say(f"{what}{best.start.name}): failed ({_failure(exc)})")
     # Frequency constraints hold on the NLP grid; where the dense grid finds a
     # violation between grid points, add those frequencies and solve again. The
     # candidate refined is the best one that fails only so, also when a met but
@@ -385,10 +397,7 @@ def _solve_start(problem: Problem, nlp: SynthesisNLP, start: StartPoint, deadlin
         sol = nlp.solve(list(start.gains), deadline=deadline)
     except (RuntimeError, ValueError, ArithmeticError) as exc:
         # one start's failure must not lose the others
-        first_line = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-        return _Solved(
-            failure=f"{type(exc).__name__}: {first_line}", solver_build_time_s=nlp.solver_build_time_s - built
-        )
+        return _Solved(failure=_failure(exc), solver_build_time_s=nlp.solver_build_time_s - built)
     claimed = _claims(problem, nlp, sol.theta)
     verdict, ev = verify_gains(problem, sol.gains, claimed)
     return _Solved((sol, verdict, ev), solver_build_time_s=nlp.solver_build_time_s - built)
@@ -408,7 +417,8 @@ def _solve_starts(
 
     They run side by side in worker processes where there are cores: the solves first, the groups of
     baselines as workers come free, the last group in this process meanwhile (every group here when
-    ``in_workers`` is false), then ``meanwhile``. A start solved in a worker leaves ``nlp`` as it was
+    ``in_workers`` is false), then ``meanwhile`` (after the solves where they run in order here). A
+    start solved in a worker leaves ``nlp`` as it was
     (its IPOPT instances stay there); the time spent building them is counted in
     ``nlp.solver_build_time_s`` either way.
     """
@@ -418,17 +428,29 @@ def _solve_starts(
     tasks += [functools.partial(verify_baselines, problem, group) for group in baselines[: len(baselines) - len(here)]]
     last: list[list[Baseline]] = []
 
+    # the caller's meanwhile runs beside the workers; without them, after the solves (so that it spends
+    # none of a time limit before them)
+    beside = meanwhile if meanwhile is not None and will_fork(len(tasks)) else None
+
     def here_meanwhile() -> None:
         last.extend(verify_baselines(problem, group) for group in here)
-        if meanwhile is not None:
-            meanwhile()
+        if beside is not None:
+            beside()
 
     # (an evaluation made in a worker refers to this process's problem and plants, not to copies)
     shared = (problem, *problem.models)
-    outs = forked_map(tasks, meanwhile=here_meanwhile if baselines or meanwhile else None, shared=shared)
+    outs = forked_map(tasks, meanwhile=here_meanwhile if baselines or beside else None, shared=shared)
+    if meanwhile is not None and beside is None:
+        meanwhile()
     solved = cast(list[_Solved], outs[: len(starts)])
     nlp.solver_build_time_s = built + sum(out.solver_build_time_s for out in solved)
     return solved, [*cast(list[list[Baseline]], outs[len(starts) :]), *last]
+
+
+def _failure(exc: Exception) -> str:
+    """A solve's failure in one line: the exception's type and its message's first line."""
+    first_line = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+    return f"{type(exc).__name__}: {first_line}"
 
 
 def _stable_fallback(problem: Problem, starts: list[StartPoint]) -> tuple[StartPoint, Verdict, Evaluation] | None:

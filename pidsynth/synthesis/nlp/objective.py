@@ -6,7 +6,8 @@ IAE and ITAE use a smoothed absolute value, ``sqrt(e^2 + d^2) - d``, so the
 objective has a gradient at e = 0 (it lies below ``|e|`` by less than ``d`` per
 sample). ``d`` is ``ABS_SMOOTHING`` times the scenario's error scale, 1 unless
 given: a reference step's error starts at the full step. A load or disturbance
-step's errors can be a thousandth of its size or less (a lag-dominated plant
+step's errors (normalized like every error: by the loop's reference step, or 1
+without one) can be a thousandth of 1 or less (a lag-dominated plant
 under a high-gain PID), where a fixed ``d`` smooths them quadratically and the
 NLP no longer sees what an oscillating tail adds to the exact IAE; the
 synthesis then solves again with the optimum's own error scale. The verifier

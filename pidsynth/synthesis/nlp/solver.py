@@ -61,7 +61,7 @@ from pidsynth.synthesis.nlp.symbolic_loop import SymbolicLoop, build_symbolic_lo
 from pidsynth.synthesis.nlp.symbols import sx_function
 from pidsynth.synthesis.nlp.trajectories import Trajectories
 from pidsynth.synthesis.starts import instability
-from pidsynth.workers import worker_count
+from pidsynth.workers import thread_count
 
 _TRUST_REGION = math.log(30.0)  # each gain within a factor 30 of its start
 _SCREEN_MARGIN = 0.05  # pointwise rows further than this (normalized) from their limit start out screened
@@ -517,7 +517,7 @@ class SynthesisNLP:
         if not kept:
             return values
         # as many threads as worker processes would run here (1 inside a worker, or with PIDSYNTH_WORKERS=1)
-        threads = worker_count()
+        threads = thread_count()
         mapped = self._f_raw.map(len(kept), "thread", threads) if threads > 1 else self._f_raw.map(len(kept))
         try:
             values[kept] = np.asarray(mapped(np.column_stack(thetas))).ravel()
