@@ -586,3 +586,27 @@ def test_without_workers_the_callers_meanwhile_runs_after_the_solves(monkeypatch
     monkeypatch.setattr(SynthesisNLP, "solve", recorded)
     synthesize(_siso((Overshoot(0.05), SensitivityPeak(1.4))), meanwhile=lambda: events.append("meanwhile"))
     assert events.index("meanwhile") == 2 and events[:2] == ["solve", "solve"]
+
+
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_starts_stabilized_in_workers_equal_those_stabilized_here_and_leave_their_poles(monkeypatch, workers):
+    """The forked stabilization gives the same starts; the poles it found need no computing again here."""
+    from pidsynth.synthesis import synthesize as synthesis_module
+    from pidsynth.synthesis.starts import classical_starts, stabilize_start
+    from pidsynth.verification import simulate
+
+    monkeypatch.setenv("PIDSYNTH_WORKERS", workers)
+    monkeypatch.setattr(synthesis_module, "_STABILIZE_IN_WORKERS_AFTER", 0.0)  # (in workers whenever possible)
+    problem = _siso((Overshoot(0.05), SensitivityPeak(1.4)), structure="pid", rules=None)
+    starts = classical_starts(problem)
+    calls: list[int] = []
+    stable = synthesis_module._stabilized_starts(problem, starts, meanwhile=lambda: calls.append(os.getpid()))
+    assert calls == [os.getpid()]
+    expected = [st for st in (stabilize_start(problem, s) for s in starts) if st is not None]
+    assert [(st.name, st.gains, st.notes) for st in stable] == [(st.name, st.gains, st.notes) for st in expected]
+    computed: list[int] = []
+    found = simulate._closed_loop_poles
+    monkeypatch.setattr(simulate, "_closed_loop_poles", lambda *a: computed.append(1) or found(*a))
+    for st in starts[1:]:
+        simulate.closed_loop_poles(problem, list(st.gains))
+    assert computed == []

@@ -33,7 +33,7 @@ from pidsynth.synthesis.result import (
 )
 from pidsynth.synthesis.starts import StartPoint, classical_starts, instability, stabilize_start
 from pidsynth.verification.robust import robust_report, verify_gains, verify_models
-from pidsynth.verification.simulate import evaluate_design
+from pidsynth.verification.simulate import closed_loop_poles, evaluate_design, remember_poles
 from pidsynth.verification.verdict import Verdict, discrepancies, verdict_rank
 from pidsynth.workers import forked_map, will_fork
 
@@ -52,6 +52,8 @@ _UNBOUNDED_MISS = 1e6  # the fraction a miss without bound (a response that neve
 #: the scale smoothed at (see pidsynth.synthesis.nlp.objective)
 _RESMOOTH_BELOW = 0.1
 _MIN_ERROR_SCALE = 1e-6  # (the smoothing never below ABS_SMOOTHING times this)
+#: the other starts are stabilized in workers when the first one's time times their number is above this (s)
+_STABILIZE_IN_WORKERS_AFTER = 0.06
 
 
 @dataclass(frozen=True)
@@ -127,10 +129,14 @@ def synthesize(
         verify_the_baselines()
         return _baseline_result(problem, baselines, say, t_start)
 
-    stable_starts = [s for s in (stabilize_start(problem, st) for st in starts) if s is not None]
-    if problem.solver.start_rules is None or "convex" in problem.solver.start_rules:
-        convex = convex_start(problem)  # single PI/PID loop with an ms requirement; None otherwise
-        convex = stabilize_start(problem, convex) if convex is not None else None
+    # the convex start (single PI/PID loop with an ms requirement; None otherwise) is found meanwhile
+    found: list[StartPoint | None] = []
+    wants_convex = problem.solver.start_rules is None or "convex" in problem.solver.start_rules
+    stable_starts = _stabilized_starts(
+        problem, starts, meanwhile=(lambda: found.append(convex_start(problem))) if wants_convex else None
+    )
+    if wants_convex:
+        convex = stabilize_start(problem, found[0]) if found and found[0] is not None else None
         if convex is not None:
             stable_starts.append(convex)
             say(f"convex start: {convex.notes[0]}")
@@ -445,6 +451,52 @@ def _solve_starts(
     solved = cast(list[_Solved], outs[: len(starts)])
     nlp.solver_build_time_s = built + sum(out.solver_build_time_s for out in solved)
     return solved, [*cast(list[list[Baseline]], outs[len(starts) :]), *last]
+
+
+def _stabilized_starts(
+    problem: Problem, starts: list[StartPoint], *, meanwhile: Callable[[], object] | None = None
+) -> list[StartPoint]:
+    """Every start that :func:`stabilize_start` makes stable, in order; ``meanwhile`` runs once here.
+
+    The first is stabilized here; when that took long enough for workers to pay (a long delay
+    chain's eigenvalue problems, many loops), the others are stabilized side by side in worker
+    processes, and the closed-loop poles they found for a start's own gains and for its stable gains
+    are kept here as if found here (the baselines' verification asks for them again).
+    """
+    if not starts:
+        if meanwhile is not None:
+            meanwhile()
+        return []
+    t0 = time.perf_counter()
+    first = stabilize_start(problem, starts[0])
+    rest = starts[1:]
+    if (time.perf_counter() - t0) * len(rest) < _STABILIZE_IN_WORKERS_AFTER or not will_fork(len(rest)):
+        if meanwhile is not None:
+            meanwhile()
+        out = [first, *(stabilize_start(problem, st) for st in rest)]
+    else:
+        tasks = [functools.partial(_stabilized, problem, st) for st in rest]
+        results = forked_map(tasks, meanwhile=meanwhile, shared=(problem, *problem.models))
+        for _, seeds in results:
+            for gains, poles, dt in seeds:
+                remember_poles(problem, list(gains), poles, dt)
+        out = [first, *(st for st, _ in results)]
+    return [st for st in out if st is not None]
+
+
+def _stabilized(
+    problem: Problem, start: StartPoint
+) -> tuple[StartPoint | None, list[tuple[tuple[PIDGains, ...], np.ndarray, float | None]]]:
+    """:func:`stabilize_start` of one start, and the poles of its own and of its stable gains (one model only)."""
+    stable = stabilize_start(problem, start)
+    if problem.robust is not None:
+        return stable, []  # (each model's poles belong to a problem made for the check)
+    seeds = []
+    for st in (start, stable):
+        if st is not None:
+            poles, dt = closed_loop_poles(problem, list(st.gains))
+            seeds.append((tuple(st.gains), np.asarray(poles), dt))
+    return stable, seeds
 
 
 def _failure(exc: Exception) -> str:

@@ -278,12 +278,24 @@ def closed_loop_poles(
             _poles_cache.move_to_end(key)
             return hit[1], hit[2]
     poles, dt = _closed_loop_poles(problem, gains, oversample)
+    remember_poles(problem, gains, poles, dt, oversample=oversample)
+    return poles, dt
+
+
+def remember_poles(
+    problem: Problem, gains: list[PIDGains], poles: np.ndarray, dt: float | None, *, oversample: int = 8
+) -> None:
+    """Keep poles found elsewhere (e.g. in a worker process) as :func:`closed_loop_poles` would keep its own.
+
+    ``poles`` and ``dt`` must be what :func:`closed_loop_poles` returns for the same arguments; the
+    array is made read-only.
+    """
+    poles = np.asarray(poles)
     poles.setflags(write=False)
     with _poles_lock:
-        _poles_cache[key] = (weakref.ref(problem), poles, dt)
+        _poles_cache[(id(problem), tuple(gains), oversample)] = (weakref.ref(problem), poles, dt)
         while len(_poles_cache) > _POLES_KEPT:
             _poles_cache.popitem(last=False)
-    return poles, dt
 
 
 def _closed_loop_poles(problem: Problem, gains: list[PIDGains], oversample: int) -> tuple[np.ndarray, float | None]:
