@@ -36,7 +36,7 @@ from pidsynth.errors import SpecError
 if sys.platform != "win32":
     import fcntl
 
-__all__ = ["WORKERS_VARIABLE", "forked_map", "hold_during_forks", "thread_count", "will_fork", "worker_count"]
+__all__ = ["WORKERS_VARIABLE", "forked_map", "hold_during_forks", "thread_count", "worker_count"]
 
 T = TypeVar("T")
 
@@ -119,11 +119,6 @@ def thread_count() -> int:
     return 1 if _in_worker or _running else requested
 
 
-def will_fork(tasks: int) -> bool:
-    """Whether :func:`forked_map` would run ``tasks`` tasks in worker processes here (else in order)."""
-    return tasks > 1 and not _running and not _in_worker and worker_count() > 1
-
-
 def _requested() -> int:
     """``PIDSYNTH_WORKERS``, or the CPUs the process may use (at most ``_MAX_DEFAULT``)."""
     text = os.environ.get(WORKERS_VARIABLE, "").strip()
@@ -165,6 +160,7 @@ def forked_map(
     workers: int | None = None,
     meanwhile: Callable[[], object] | None = None,
     shared: Sequence[object] = (),
+    idle: Callable[[], object] | None = None,
 ) -> list[T]:
     """The result of every task, in order, at most ``workers`` of them running at once.
 
@@ -182,6 +178,10 @@ def forked_map(
     shared
         Objects of the caller that results may refer to (e.g. the problem): a result refers to the
         caller's object itself, as it would without workers, instead of a copy.
+    idle
+        Something more to do in this process that only uses spare time: while the workers run, after
+        ``meanwhile``; without workers, after the tasks (so that it delays none of them). Its value
+        is dropped.
 
     Returns
     -------
@@ -196,11 +196,21 @@ def forked_map(
     caller died is killed by the system.
     """
     if len(tasks) <= 1 or _running or _in_worker:
-        if meanwhile is not None:
-            meanwhile()
-        return [task() for task in tasks]
+        return _in_order(tasks, meanwhile, idle)
     with _held() as resume:
-        return _forked_map(tasks, workers, meanwhile, shared, resume)
+        return _forked_map(tasks, workers, meanwhile, shared, resume, idle)
+
+
+def _in_order(
+    tasks: Sequence[Callable[[], T]], meanwhile: Callable[[], object] | None, idle: Callable[[], object] | None
+) -> list[T]:
+    """:func:`forked_map` without workers: ``meanwhile``, the tasks, then ``idle``."""
+    if meanwhile is not None:
+        meanwhile()
+    results = [task() for task in tasks]
+    if idle is not None:
+        idle()
+    return results
 
 
 def _forked_map(
@@ -209,6 +219,7 @@ def _forked_map(
     meanwhile: Callable[[], object] | None,
     shared: Sequence[object],
     resume: Callable[[], None],
+    idle: Callable[[], object] | None,
 ) -> list[T]:
     global _running
     count = worker_count() if workers is None else min(max(int(workers), 1), worker_count())
@@ -223,9 +234,7 @@ def _forked_map(
             count = 1
     if count <= 1 or len(tasks) <= 1:
         resume()
-        if meanwhile is not None:
-            meanwhile()
-        return [task() for task in tasks]
+        return _in_order(tasks, meanwhile, idle)
     results: dict[int, T] = {}
     sys.stdout.flush()
     sys.stderr.flush()
@@ -253,6 +262,8 @@ def _forked_map(
         resume()  # (the workers exist: the caller's threads may run again)
         if meanwhile is not None:
             meanwhile()
+        if idle is not None:
+            idle()
         while running:
             for key, _ in selector.select():
                 fd = int(key.fd)

@@ -589,24 +589,39 @@ def test_without_workers_the_callers_meanwhile_runs_after_the_solves(monkeypatch
 
 
 @pytest.mark.parametrize("workers", ["1", "2"])
-def test_starts_stabilized_in_workers_equal_those_stabilized_here_and_leave_their_poles(monkeypatch, workers):
-    """The forked stabilization gives the same starts; the poles it found need no computing again here."""
+@pytest.mark.parametrize("bounds", [None, {"kp": (0.0, 0.3)}])
+def test_starts_stabilized_in_workers_equal_those_stabilized_here_and_leave_their_poles(monkeypatch, workers, bounds):
+    """The forked stabilization gives the same starts; the poles it found need no computing again here.
+
+    With a bound on kp the gains checked for stability are clipped, the rule's own are not: both kinds
+    of poles must be kept (the baselines' verification asks for the rule's own).
+    """
+    from pidsynth import workers as workers_module
     from pidsynth.synthesis import synthesize as synthesis_module
     from pidsynth.synthesis.starts import classical_starts, stabilize_start
     from pidsynth.verification import simulate
 
     monkeypatch.setenv("PIDSYNTH_WORKERS", workers)
     monkeypatch.setattr(synthesis_module, "_STABILIZE_IN_WORKERS_AFTER", 0.0)  # (in workers whenever possible)
-    problem = _siso((Overshoot(0.05), SensitivityPeak(1.4)), structure="pid", rules=None)
+    forked: list[int] = []
+    fork = workers_module._fork
+    monkeypatch.setattr(workers_module, "_fork", lambda: forked.append(1) or fork())
+    may_fork = workers_module.worker_count() > 1  # (not beside another thread left by an earlier test)
+    problem = dataclasses.replace(
+        _siso((Overshoot(0.05), SensitivityPeak(1.4)), structure="pid", rules=None),
+        loops=(LoopConfig("y", 0, 0, "pid", **({"bounds": bounds} if bounds else {})),),
+    )
     starts = classical_starts(problem)
     calls: list[int] = []
     stable = synthesis_module._stabilized_starts(problem, starts, meanwhile=lambda: calls.append(os.getpid()))
     assert calls == [os.getpid()]
-    expected = [st for st in (stabilize_start(problem, s) for s in starts) if st is not None]
-    assert [(st.name, st.gains, st.notes) for st in stable] == [(st.name, st.gains, st.notes) for st in expected]
+    assert bool(forked) == may_fork
     computed: list[int] = []
     found = simulate._closed_loop_poles
     monkeypatch.setattr(simulate, "_closed_loop_poles", lambda *a: computed.append(1) or found(*a))
-    for st in starts[1:]:
+    for st in [*starts[1:], *stable[1:]]:
         simulate.closed_loop_poles(problem, list(st.gains))
     assert computed == []
+    monkeypatch.setattr(simulate, "_closed_loop_poles", found)
+    expected = [st for st in (stabilize_start(problem, s) for s in starts) if st is not None]
+    assert [(st.name, st.gains, st.notes) for st in stable] == [(st.name, st.gains, st.notes) for st in expected]

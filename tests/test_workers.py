@@ -10,7 +10,7 @@ import pytest
 
 from pidsynth.errors import SpecError
 from pidsynth.reports.figures import FigureQueue, draw_now
-from pidsynth.workers import WORKERS_VARIABLE, forked_map, thread_count, will_fork, worker_count
+from pidsynth.workers import WORKERS_VARIABLE, forked_map, hold_during_forks, thread_count, worker_count
 
 PARENT = os.getpid()
 
@@ -229,16 +229,49 @@ def test_a_registered_thread_is_paused_while_the_workers_are_forked():
 def test_threads_are_counted_beside_other_python_threads_but_not_inside_a_worker(monkeypatch):
     """Native threads need no fork: another Python thread leaves their count; a worker gets one."""
     monkeypatch.setenv(WORKERS_VARIABLE, "3")
-    seen: list[tuple[int, int, bool]] = []
-    thread = threading.Thread(target=lambda: seen.append((thread_count(), worker_count(), will_fork(2))))
+    seen: list[tuple[int, int]] = []
+    thread = threading.Thread(target=lambda: seen.append((thread_count(), worker_count())))
     thread.start()
     thread.join()
-    assert seen == [(3, 1, False)]
+    assert seen == [(3, 1)]
     monkeypatch.setenv(WORKERS_VARIABLE, "1")
-    assert thread_count() == 1 and not will_fork(2)
+    assert thread_count() == 1
 
 
-def test_will_fork_says_what_forked_map_does(forks):
-    assert will_fork(2) and not will_fork(1)
+def test_idle_runs_after_the_tasks_without_workers(monkeypatch):
+    monkeypatch.setenv(WORKERS_VARIABLE, "1")
+    order: list[str] = []
+    tasks = [lambda: order.append("task"), lambda: order.append("task")]
+    forked_map(tasks, meanwhile=lambda: order.append("meanwhile"), idle=lambda: order.append("idle"))
+    assert order == ["meanwhile", "task", "task", "idle"]
+
+
+def test_idle_runs_here_while_the_workers_run_also_beside_a_paused_thread(forks):
+    """A registered thread (a spinner's ticker) is paused for the fork: the workers still run the tasks."""
+    here: list[tuple[str, int]] = []
+    ticker: dict[str, threading.Thread | threading.Event] = {}
+
+    def start() -> None:
+        done = threading.Event()
+        ticker["done"], ticker["thread"] = done, threading.Thread(target=done.wait)
+        ticker["thread"].start()
+
+    def pause() -> None:
+        ticker["done"].set()
+        ticker["thread"].join()
+
+    start()
+    release = hold_during_forks(pause, start)
+    try:
+        pids = forked_map(
+            [os.getpid, os.getpid],
+            meanwhile=lambda: here.append(("meanwhile", os.getpid())),
+            idle=lambda: here.append(("idle", os.getpid())),
+        )
+    finally:
+        release()
+        pause()
+    assert here == [("meanwhile", PARENT), ("idle", PARENT)]
+    assert PARENT not in pids
     # (counted inside the workers: one each)
     assert forked_map([thread_count, thread_count]) == [1, 1]

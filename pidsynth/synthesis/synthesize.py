@@ -33,9 +33,9 @@ from pidsynth.synthesis.result import (
 )
 from pidsynth.synthesis.starts import StartPoint, classical_starts, instability, stabilize_start
 from pidsynth.verification.robust import robust_report, verify_gains, verify_models
-from pidsynth.verification.simulate import closed_loop_poles, evaluate_design, remember_poles
+from pidsynth.verification.simulate import POLES_OVERSAMPLE, closed_loop_poles, evaluate_design, remember_poles
 from pidsynth.verification.verdict import Verdict, discrepancies, verdict_rank
-from pidsynth.workers import forked_map, will_fork
+from pidsynth.workers import forked_map
 
 __all__ = ["Candidate", "synthesize"]
 
@@ -434,20 +434,14 @@ def _solve_starts(
     tasks += [functools.partial(verify_baselines, problem, group) for group in baselines[: len(baselines) - len(here)]]
     last: list[list[Baseline]] = []
 
-    # the caller's meanwhile runs beside the workers; without them, after the solves (so that it spends
-    # none of a time limit before them)
-    beside = meanwhile if meanwhile is not None and will_fork(len(tasks)) else None
-
-    def here_meanwhile() -> None:
+    def verify_last() -> None:
         last.extend(verify_baselines(problem, group) for group in here)
-        if beside is not None:
-            beside()
 
     # (an evaluation made in a worker refers to this process's problem and plants, not to copies)
     shared = (problem, *problem.models)
-    outs = forked_map(tasks, meanwhile=here_meanwhile if baselines or beside else None, shared=shared)
-    if meanwhile is not None and beside is None:
-        meanwhile()
+    # the caller's meanwhile runs beside the workers; without them, after the solves (so that it spends
+    # none of a time limit before them)
+    outs = forked_map(tasks, meanwhile=verify_last if baselines else None, shared=shared, idle=meanwhile)
     solved = cast(list[_Solved], outs[: len(starts)])
     nlp.solver_build_time_s = built + sum(out.solver_build_time_s for out in solved)
     return solved, [*cast(list[list[Baseline]], outs[len(starts) :]), *last]
@@ -470,16 +464,17 @@ def _stabilized_starts(
     t0 = time.perf_counter()
     first = stabilize_start(problem, starts[0])
     rest = starts[1:]
-    if (time.perf_counter() - t0) * len(rest) < _STABILIZE_IN_WORKERS_AFTER or not will_fork(len(rest)):
+    if (time.perf_counter() - t0) * len(rest) < _STABILIZE_IN_WORKERS_AFTER:
         if meanwhile is not None:
             meanwhile()
         out = [first, *(stabilize_start(problem, st) for st in rest)]
     else:
+        # (in order here too where forking is not possible: the poles are then this process's already)
         tasks = [functools.partial(_stabilized, problem, st) for st in rest]
         results = forked_map(tasks, meanwhile=meanwhile, shared=(problem, *problem.models))
         for _, seeds in results:
             for gains, poles, dt in seeds:
-                remember_poles(problem, list(gains), poles, dt)
+                remember_poles(problem, list(gains), poles, dt, oversample=POLES_OVERSAMPLE)
         out = [first, *(st for st, _ in results)]
     return [st for st in out if st is not None]
 
@@ -494,7 +489,10 @@ def _stabilized(
     seeds = []
     for st in (start, stable):
         if st is not None:
-            poles, dt = closed_loop_poles(problem, list(st.gains))
+            try:
+                poles, dt = closed_loop_poles(problem, list(st.gains), oversample=POLES_OVERSAMPLE)
+            except (ValueError, np.linalg.LinAlgError):
+                continue  # (no closed loop for these gains: nothing to keep; instability() says inf)
             seeds.append((tuple(st.gains), np.asarray(poles), dt))
     return stable, seeds
 

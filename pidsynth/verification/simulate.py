@@ -263,8 +263,12 @@ _poles_cache: OrderedDict[tuple, tuple[weakref.ref, np.ndarray, float | None]] =
 _poles_lock = threading.Lock()
 
 
+#: the fine steps per step of a continuous design's poles with dead time, unless given (as the verifier's default)
+POLES_OVERSAMPLE = 8
+
+
 def closed_loop_poles(
-    problem: Problem, gains: list[PIDGains], *, oversample: int = 8
+    problem: Problem, gains: list[PIDGains], *, oversample: int = POLES_OVERSAMPLE
 ) -> tuple[np.ndarray, float | None]:
     """Poles of the full MIMO closed loop and the sample time they belong to (None: s-plane).
 
@@ -283,7 +287,7 @@ def closed_loop_poles(
 
 
 def remember_poles(
-    problem: Problem, gains: list[PIDGains], poles: np.ndarray, dt: float | None, *, oversample: int = 8
+    problem: Problem, gains: list[PIDGains], poles: np.ndarray, dt: float | None, *, oversample: int = POLES_OVERSAMPLE
 ) -> None:
     """Keep poles found elsewhere (e.g. in a worker process) as :func:`closed_loop_poles` would keep its own.
 
