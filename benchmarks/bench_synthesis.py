@@ -192,13 +192,14 @@ def main() -> None:
     args = parser.parse_args()
 
     from pidsynth.synthesis.nlp.solver import SynthesisNLP
+    from pidsynth.synthesis.start_search import rank_starts
     from pidsynth.synthesis.starts import classical_starts, stabilize_start
-    from pidsynth.synthesis.synthesize import _rank_starts, synthesize
+    from pidsynth.synthesis.synthesize import synthesize
 
     problem = _stage_problem()
     starts = [s for s in (stabilize_start(problem, st) for st in classical_starts(problem)) if s is not None]
     ranker = SynthesisNLP(problem, list(starts[0].gains), elastic=True)
-    start = _rank_starts(ranker, starts)[0]
+    start = rank_starts(ranker, starts)[0]
     print(
         f"problem: {problem.name}, {len(problem.loops)} loops, {problem.samples} samples x "
         f"{len(problem.scenarios)} scenarios, start '{start.name}'"

@@ -344,8 +344,8 @@ def test_random_starts_are_stable_closed_loops():
     """Perturbations of a start near the stability boundary are detuned until stable (or dropped)."""
     from pidsynth.controller.gains import PIDGains
     from pidsynth.synthesis.nlp.solver import SynthesisNLP
+    from pidsynth.synthesis.start_search import random_starts
     from pidsynth.synthesis.starts import StartPoint
-    from pidsynth.synthesis.synthesize import _random_starts
 
     problem = _siso((Overshoot(0.05),))
     # G = e^-s/(s+1) has Ku ~ 2.26: a PI at kp = 1.9 is stable with little room
@@ -354,7 +354,7 @@ def test_random_starts_are_stable_closed_loops():
     plant = FOPDT.discretize(problem.dt)
     assert discrete_closed_loop(plant, [rec], problem.pairing).spectral_radius() < 1
     nlp = SynthesisNLP(problem, list(base.gains))
-    starts = _random_starts(problem, nlp, base, 12)
+    starts = random_starts(problem, nlp, base, 12)
     assert starts
     for st in starts:
         recs = [discretize_pid(g, problem.dt) for g in st.gains]
@@ -414,7 +414,7 @@ def test_the_design_keeps_to_its_gain_bounds():
 
 def test_random_starts_are_numbered_among_the_kept_ones(monkeypatch):
     """A dropped perturbation (no stable detuning) leaves no gap in the random-k names."""
-    import pidsynth.synthesis.synthesize as synth_module
+    import pidsynth.synthesis.start_search as synth_module
     from pidsynth.controller.gains import PIDGains
     from pidsynth.synthesis.nlp.solver import SynthesisNLP
     from pidsynth.synthesis.starts import StartPoint
@@ -428,7 +428,7 @@ def test_random_starts_are_numbered_among_the_kept_ones(monkeypatch):
         return start if len(calls) % 2 else None
 
     monkeypatch.setattr(synth_module, "stabilize_start", every_other)
-    starts = synth_module._random_starts(problem, SynthesisNLP(problem, list(base.gains)), base, 6)
+    starts = synth_module.random_starts(problem, SynthesisNLP(problem, list(base.gains)), base, 6)
     assert len(calls) == 6
     assert [st.name for st in starts] == ["random-1", "random-2", "random-3"]
 
@@ -597,7 +597,7 @@ def test_starts_stabilized_in_workers_equal_those_stabilized_here_and_leave_thei
     of poles must be kept (the baselines' verification asks for the rule's own).
     """
     from pidsynth import workers as workers_module
-    from pidsynth.synthesis import synthesize as synthesis_module
+    from pidsynth.synthesis import start_search as synthesis_module
     from pidsynth.synthesis.starts import classical_starts, stabilize_start
     from pidsynth.verification import simulate
 
@@ -613,7 +613,7 @@ def test_starts_stabilized_in_workers_equal_those_stabilized_here_and_leave_thei
     )
     starts = classical_starts(problem)
     calls: list[int] = []
-    stable = synthesis_module._stabilized_starts(problem, starts, meanwhile=lambda: calls.append(os.getpid()))
+    stable = synthesis_module.stabilized_starts(problem, starts, meanwhile=lambda: calls.append(os.getpid()))
     assert calls == [os.getpid()]
     assert bool(forked) == may_fork
     computed: list[int] = []
