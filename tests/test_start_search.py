@@ -98,3 +98,25 @@ def test_starts_stabilized_in_workers_equal_those_stabilized_here_and_leave_thei
     monkeypatch.setattr(simulate, "_closed_loop_poles", found)
     expected = [st for st in (stabilize_start(problem, s) for s in starts) if st is not None]
     assert [(st.name, st.gains, st.notes) for st in stable] == [(st.name, st.gains, st.notes) for st in expected]
+
+
+@pytest.mark.parametrize("stable_only", [True, False])
+def test_starts_detuned_in_workers_equal_those_detuned_here(monkeypatch, stable_only):
+    from pidsynth import workers as workers_module
+    from pidsynth.synthesis import start_search
+    from pidsynth.synthesis.nlp.solver import SynthesisNLP
+    from pidsynth.synthesis.starts import classical_starts, stabilize_start
+
+    problem = _siso((Overshoot(0.02), SensitivityPeak(1.3)), structure="pid", rules=None)
+    starts = [st for st in (stabilize_start(problem, s) for s in classical_starts(problem)) if st is not None]
+    nlp = SynthesisNLP(problem, list(starts[0].gains), elastic=True)
+    monkeypatch.setattr(start_search, "_DETUNE_IN_WORKERS_AFTER", float("inf"))
+    here = start_search.feasible_starts(problem, nlp, starts, stable_only=stable_only)
+    assert len(here) >= 2  # (several starts need detuning: the comparison means something)
+    forked: list[int] = []
+    fork = workers_module._fork
+    monkeypatch.setattr(workers_module, "_fork", lambda: forked.append(1) or fork())
+    monkeypatch.setattr(start_search, "_DETUNE_IN_WORKERS_AFTER", -1.0)  # (the rest in workers from the first)
+    beside = start_search.feasible_starts(problem, nlp, starts, stable_only=stable_only)
+    assert bool(forked) == (workers_module.worker_count() > 1)
+    assert [(st.name, st.gains, st.notes) for st in beside] == [(st.name, st.gains, st.notes) for st in here]

@@ -33,6 +33,8 @@ _GRID_DECADES = (-2.0, -1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5, 2.0)
 _GRID_DETUNED = 3  # the lowest-objective grid points that miss a requirement, detuned as starts
 #: the other starts are stabilized in workers when the first one's time times their number is above this (s)
 _STABILIZE_IN_WORKERS_AFTER = 0.06
+#: the starts left are detuned in workers once detuning has taken this long (s)
+_DETUNE_IN_WORKERS_AFTER = 0.05
 
 
 def stabilized_starts(
@@ -118,10 +120,26 @@ def feasible_starts(
     beside the feasible starts, instead of losing to a feasible but poor one. A start no factor down to
     :data:`_DETUNE_FLOOR` repairs is left out, and so is one that ends unstable (unless
     ``stable_only`` is False: the caller then checks the one it keeps, since the poles of a loop with
-    long dead times cost a large eigenvalue problem each).
+    long dead times cost a large eigenvalue problem each). Once detuning has taken
+    :data:`_DETUNE_IN_WORKERS_AFTER`, the starts left are detuned side by side in worker processes.
     """
 
-    def scaled(st: StartPoint, factor: float) -> list[PIDGains] | None:
+    out: list[StartPoint | None] = []
+    t0 = time.perf_counter()
+    for k, st in enumerate(starts):
+        if time.perf_counter() - t0 > _DETUNE_IN_WORKERS_AFTER and len(starts) - k > 1:
+            # (the checks are slow here, e.g. a long delay chain's poles: the rest side by side in workers)
+            tasks = [functools.partial(_detuned, problem, nlp, other, stable_only) for other in starts[k:]]
+            out += forked_map(tasks, shared=(problem, *problem.models))
+            break
+        out.append(_detuned(problem, nlp, st, stable_only))
+    return [st for st in out if st is not None]
+
+
+def _detuned(problem: Problem, nlp: SynthesisNLP, st: StartPoint, stable_only: bool) -> StartPoint | None:
+    """One start of :func:`feasible_starts`: detuned into feasibility, or None (also when it needs no detuning)."""
+
+    def scaled(factor: float) -> list[PIDGains] | None:
         out = []
         for lp, g in zip(problem.loops, st.gains):
             clipped = lp.within_bounds(replace(g, kp=g.kp * factor, ki=g.ki * factor, kd=g.kd * factor))
@@ -130,8 +148,8 @@ def feasible_starts(
             out.append(clipped)
         return out
 
-    def violation(st: StartPoint, factor: float) -> float:
-        gains = scaled(st, factor)
+    def violation(factor: float) -> float:
+        gains = scaled(factor)
         if gains is None:
             return math.inf
         try:
@@ -140,28 +158,25 @@ def feasible_starts(
             return math.inf
         return value if math.isfinite(value) else math.inf
 
-    out = []
-    for st in starts:
-        if violation(st, 1.0) <= 0:
-            continue
-        # the first feasible factor on a halving ladder, then bisection between it and the infeasible one above
-        high, low = 1.0, 0.5
-        while low >= _DETUNE_FLOOR and violation(st, low) > 0:
-            high, low = low, low / 2
-        if low < _DETUNE_FLOOR:
-            continue
-        for _ in range(_DETUNE_BISECTIONS):
-            middle = math.sqrt(high * low)
-            if violation(st, middle) > 0:
-                high = middle
-            else:
-                low = middle
-        gains = scaled(st, low)
-        if gains is None or (stable_only and instability(problem, gains) >= 0):
-            continue
-        note = f"detuned: every gain x {low:.3g} to meet the requirements on the NLP grid"
-        out.append(replace(st, name=f"{st.name} (detuned)", gains=tuple(gains), notes=(*st.notes, note)))
-    return out
+    if violation(1.0) <= 0:
+        return None
+    # the first feasible factor on a halving ladder, then bisection between it and the infeasible one above
+    high, low = 1.0, 0.5
+    while low >= _DETUNE_FLOOR and violation(low) > 0:
+        high, low = low, low / 2
+    if low < _DETUNE_FLOOR:
+        return None
+    for _ in range(_DETUNE_BISECTIONS):
+        middle = math.sqrt(high * low)
+        if violation(middle) > 0:
+            high = middle
+        else:
+            low = middle
+    gains = scaled(low)
+    if gains is None or (stable_only and instability(problem, gains) >= 0):
+        return None
+    note = f"detuned: every gain x {low:.3g} to meet the requirements on the NLP grid"
+    return replace(st, name=f"{st.name} (detuned)", gains=tuple(gains), notes=(*st.notes, note))
 
 
 def grid_start(problem: Problem, nlp: SynthesisNLP, base: StartPoint) -> StartPoint | None:
