@@ -75,7 +75,7 @@ def test_starts_stabilized_in_workers_equal_those_stabilized_here_and_leave_thei
     from pidsynth.verification import simulate
 
     monkeypatch.setenv("PIDSYNTH_WORKERS", workers)
-    monkeypatch.setattr(synthesis_module, "_STABILIZE_IN_WORKERS_AFTER", 0.0)  # (in workers whenever possible)
+    monkeypatch.setattr(synthesis_module, "_IN_WORKERS_AFTER", -1.0)  # (in workers from the first start)
     forked: list[int] = []
     fork = workers_module._fork
     monkeypatch.setattr(workers_module, "_fork", lambda: forked.append(1) or fork())
@@ -110,13 +110,13 @@ def test_starts_detuned_in_workers_equal_those_detuned_here(monkeypatch, stable_
     problem = _siso((Overshoot(0.02), SensitivityPeak(1.3)), structure="pid", rules=None)
     starts = [st for st in (stabilize_start(problem, s) for s in classical_starts(problem)) if st is not None]
     nlp = SynthesisNLP(problem, list(starts[0].gains), elastic=True)
-    monkeypatch.setattr(start_search, "_DETUNE_IN_WORKERS_AFTER", float("inf"))
+    monkeypatch.setattr(start_search, "_IN_WORKERS_AFTER", float("inf"))
     here = start_search.feasible_starts(problem, nlp, starts, stable_only=stable_only)
     assert len(here) >= 2  # (several starts need detuning: the comparison means something)
     forked: list[int] = []
     fork = workers_module._fork
     monkeypatch.setattr(workers_module, "_fork", lambda: forked.append(1) or fork())
-    monkeypatch.setattr(start_search, "_DETUNE_IN_WORKERS_AFTER", -1.0)  # (the rest in workers from the first)
+    monkeypatch.setattr(start_search, "_IN_WORKERS_AFTER", -1.0)  # (in workers from the first start)
     beside = start_search.feasible_starts(problem, nlp, starts, stable_only=stable_only)
     assert bool(forked) == (workers_module.worker_count() > 1)
     assert [(st.name, st.gains, st.notes) for st in beside] == [(st.name, st.gains, st.notes) for st in here]

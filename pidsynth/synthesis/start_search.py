@@ -11,8 +11,9 @@ from __future__ import annotations
 import functools
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import replace
+from typing import TypeVar
 
 import numpy as np
 
@@ -26,15 +27,15 @@ from pidsynth.workers import forked_map
 
 __all__ = ["feasible_starts", "grid_start", "random_starts", "rank_starts", "stabilized_starts"]
 
+T = TypeVar("T")
+
 _DETUNE_FLOOR = 1e-3  # the smallest factor a start is detuned by to meet the requirements
 _DETUNE_BISECTIONS = 12
 #: the coarse grid start of a single loop: each free gain times 10^k for these k, around the best start
 _GRID_DECADES = (-2.0, -1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5, 2.0)
 _GRID_DETUNED = 3  # the lowest-objective grid points that miss a requirement, detuned as starts
-#: the other starts are stabilized in workers when the first one's time times their number is above this (s)
-_STABILIZE_IN_WORKERS_AFTER = 0.06
-#: the starts left are detuned in workers once detuning has taken this long (s)
-_DETUNE_IN_WORKERS_AFTER = 0.05
+#: the starts left are stabilized or detuned in worker processes once the work has taken this long here (s)
+_IN_WORKERS_AFTER = 0.05
 
 
 def stabilized_starts(
@@ -42,33 +43,37 @@ def stabilized_starts(
 ) -> list[StartPoint]:
     """Every start that :func:`~pidsynth.synthesis.starts.stabilize_start` makes stable, in order.
 
-    ``meanwhile`` runs once in this process (beside the workers where there are any).
-
-    The first is stabilized here; when that took long enough for workers to pay (a long delay
-    chain's eigenvalue problems, many loops), the others are stabilized side by side in worker
-    processes, and the closed-loop poles they found for a start's own gains and for its stable gains
-    are kept here as if found here (the baselines' verification asks for them again).
+    Once stabilizing has taken :data:`_IN_WORKERS_AFTER` (a long delay chain's eigenvalue problems,
+    many loops), the starts left are stabilized side by side in worker processes, and the closed-loop
+    poles found there for a start's own gains and for its stable gains are kept here as if found here
+    (the baselines' verification asks for them again). ``meanwhile`` runs once in this process
+    (beside the workers where there are any, else at the end).
     """
-    if not starts:
-        if meanwhile is not None:
-            meanwhile()
-        return []
+    results = _in_order_then_workers(problem, [functools.partial(_stabilized, problem, st) for st in starts], meanwhile)
+    for _, seeds in results:
+        for gains, poles, dt in seeds:
+            remember_poles(problem, list(gains), poles, dt, oversample=POLES_OVERSAMPLE)
+    return [st for st, _ in results if st is not None]
+
+
+def _in_order_then_workers(
+    problem: Problem, tasks: Sequence[Callable[[], T]], meanwhile: Callable[[], object] | None = None
+) -> list[T]:
+    """Each task's result, in order: run here until they have taken :data:`_IN_WORKERS_AFTER`, the rest
+    side by side in worker processes (``meanwhile`` beside them, or at the end when none are needed).
+
+    Quick work stays in this process (forking costs about 10 ms); the results do not depend on where
+    each task ran.
+    """
+    out: list[T] = []
     t0 = time.perf_counter()
-    first = stabilize_start(problem, starts[0])
-    rest = starts[1:]
-    if (time.perf_counter() - t0) * len(rest) < _STABILIZE_IN_WORKERS_AFTER:
-        if meanwhile is not None:
-            meanwhile()
-        out = [first, *(stabilize_start(problem, st) for st in rest)]
-    else:
-        # (in order here too where forking is not possible: the poles are then this process's already)
-        tasks = [functools.partial(_stabilized, problem, st) for st in rest]
-        results = forked_map(tasks, meanwhile=meanwhile, shared=(problem, *problem.models))
-        for _, seeds in results:
-            for gains, poles, dt in seeds:
-                remember_poles(problem, list(gains), poles, dt, oversample=POLES_OVERSAMPLE)
-        out = [first, *(st for st, _ in results)]
-    return [st for st in out if st is not None]
+    for k, task in enumerate(tasks):
+        if time.perf_counter() - t0 > _IN_WORKERS_AFTER and len(tasks) - k > 1:
+            return out + forked_map(tasks[k:], meanwhile=meanwhile, shared=(problem, *problem.models))
+        out.append(task())
+    if meanwhile is not None:
+        meanwhile()
+    return out
 
 
 def _stabilized(
@@ -121,19 +126,11 @@ def feasible_starts(
     :data:`_DETUNE_FLOOR` repairs is left out, and so is one that ends unstable (unless
     ``stable_only`` is False: the caller then checks the one it keeps, since the poles of a loop with
     long dead times cost a large eigenvalue problem each). Once detuning has taken
-    :data:`_DETUNE_IN_WORKERS_AFTER`, the starts left are detuned side by side in worker processes.
+    :data:`_IN_WORKERS_AFTER`, the starts left are detuned side by side in worker processes.
     """
 
-    out: list[StartPoint | None] = []
-    t0 = time.perf_counter()
-    for k, st in enumerate(starts):
-        if time.perf_counter() - t0 > _DETUNE_IN_WORKERS_AFTER and len(starts) - k > 1:
-            # (the checks are slow here, e.g. a long delay chain's poles: the rest side by side in workers)
-            tasks = [functools.partial(_detuned, problem, nlp, other, stable_only) for other in starts[k:]]
-            out += forked_map(tasks, shared=(problem, *problem.models))
-            break
-        out.append(_detuned(problem, nlp, st, stable_only))
-    return [st for st in out if st is not None]
+    tasks = [functools.partial(_detuned, problem, nlp, st, stable_only) for st in starts]
+    return [st for st in _in_order_then_workers(problem, tasks) if st is not None]
 
 
 def _detuned(problem: Problem, nlp: SynthesisNLP, st: StartPoint, stable_only: bool) -> StartPoint | None:

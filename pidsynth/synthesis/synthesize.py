@@ -236,40 +236,36 @@ def synthesize(
             candidates.append(Candidate(st, sol, verdict, ev, relaxed))
     best = _best(candidates, rank)
     scales = _error_scales(problem, best)
-    if scales:
+    if scales and time.perf_counter() > deadline:
+        timed_out = True
+    elif scales:
         # the optimum's errors are far below the smoothing's scale: solve again from it, smoothing at theirs
+        smoothed = SynthesisNLP(
+            problem,
+            list(stable_starts[0].gains),
+            omega=best.nlp.omega,
+            elastic=best.nlp.elastic,
+            reuse=best.nlp,
+            error_scale=scales,
+        )
+        build_time += smoothed.build_time_s
+        out = _solve_start(problem, smoothed, replace(best.start, gains=tuple(best.solution.gains)), deadline)
         what = f"smoothing at the optimum's error scale ({', '.join(f'{k} {v:.2g}' for k, v in scales.items())}; "
-        try:
-            smoothed = (
-                SynthesisNLP(
-                    problem,
-                    list(stable_starts[0].gains),
-                    omega=best.nlp.omega,
-                    elastic=best.nlp.elastic,
-                    reuse=best.nlp,
-                    error_scale=scales,
-                )
-                if time.perf_counter() < deadline
-                else None
+        if out.timed_out:
+            timed_out = True
+        elif out.solved is None:
+            # (as a start's failure: the met optimum stands)
+            say(f"{what}{best.start.name}): failed ({out.failure})")
+        else:
+            sol, verdict, ev = out.solved
+            solve_time += sol.solve_time_s
+            iterations += sol.iterations
+            say(
+                f"{what}{best.start.name}): {sol.status} after {sol.iterations} iterations, "
+                f"objective {verdict.objective:.4g} ({'met' if verdict.met else 'not met'})"
             )
-            if smoothed is not None:
-                build_time += smoothed.build_time_s
-            if smoothed is None or time.perf_counter() > deadline:
-                timed_out = True
-            else:
-                sol = smoothed.solve(list(best.solution.gains), deadline=deadline)
-                solve_time += sol.solve_time_s
-                iterations += sol.iterations
-                verdict, ev = verify_gains(problem, sol.gains, _claims(problem, smoothed, sol.theta))
-                say(
-                    f"{what}{best.start.name}): {sol.status} after {sol.iterations} iterations, "
-                    f"objective {verdict.objective:.4g} ({'met' if verdict.met else 'not met'})"
-                )
-                candidates.append(Candidate(best.start, sol, verdict, ev, smoothed))
-                best = _best(candidates, rank)
-        except (RuntimeError, ValueError, ArithmeticError) as exc:
-            # (as a start's failure in _solve_start: the met optimum stands)
-            say(f"{what}{best.start.name}): failed ({_failure(exc)})")
+            candidates.append(Candidate(best.start, sol, verdict, ev, smoothed))
+            best = _best(candidates, rank)
     # Frequency constraints hold on the NLP grid; where the dense grid finds a
     # violation between grid points, add those frequencies and solve again. The
     # candidate refined is the best one that fails only so, also when a met but

@@ -35,7 +35,7 @@ from pidsynth.constraints.base import Evaluation, Response
 from pidsynth.controller.discretize import Method, Recurrence, discretize_pid
 from pidsynth.controller.gains import PIDGains
 from pidsynth.errors import PlantError
-from pidsynth.problem import Problem
+from pidsynth.problem import Problem, VerificationOptions
 from pidsynth.verification.blas import single_blas_thread
 
 
@@ -263,8 +263,8 @@ _poles_cache: OrderedDict[tuple, tuple[weakref.ref, np.ndarray, float | None]] =
 _poles_lock = threading.Lock()
 
 
-#: the fine steps per step of a continuous design's poles with dead time, unless given (as the verifier's default)
-POLES_OVERSAMPLE = 8
+#: the fine steps per step of a continuous design's poles with dead time, unless given: the verifier's default
+POLES_OVERSAMPLE = VerificationOptions().oversample
 
 
 def closed_loop_poles(
