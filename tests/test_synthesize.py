@@ -527,4 +527,5 @@ def test_without_workers_the_callers_meanwhile_runs_after_the_solves(monkeypatch
 
     monkeypatch.setattr(SynthesisNLP, "solve", recorded)
     synthesize(_siso((Overshoot(0.05), SensitivityPeak(1.4))), meanwhile=lambda: events.append("meanwhile"))
+    # (the two best-ranked starts are solved by default, SolverOptions.multistart = 0: both before it)
     assert events.index("meanwhile") == 2 and events[:2] == ["solve", "solve"]
