@@ -6,12 +6,14 @@ import math
 
 import numpy as np
 import pytest
+from problem_cases import fopdt_siso
 
 from pidsynth.constraints.frequency_domain import PhaseMargin, SensitivityPeak
 from pidsynth.constraints.time_domain import Overshoot, SettlingTime
 from pidsynth.pipeline import problem_from_spec
 from pidsynth.results import summary_text
 from pidsynth.spec import load_spec, packaged_spec_path
+from pidsynth.synthesis import synthesize as synthesize_module
 from pidsynth.synthesis.nlp.solver import SynthesisNLP
 from pidsynth.synthesis.starts import classical_starts, stabilize_start
 from pidsynth.synthesis.synthesize import synthesize
@@ -73,6 +75,32 @@ def test_compromise_rows_at_the_specs_limits_are_the_specs_rows(tmp_path):
     late = t[t >= 1.5e-3 - 1e-12]
     early = np.concatenate([late, late]) < 1.5e-3 * 11 - 5 * problem.step - 1e-12  # before the onset of the limit
     assert np.all(after[early] < 0)
+
+
+# ---------------------------------------------------------------------- solved beside the other starts
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_compromise_solved_beside_the_other_starts_is_the_one_solved_after_them(monkeypatch, workers):
+    """With workers, the first start's task solves the compromise once its optimum misses a movable limit.
+
+    No overshoot and 2 % settling within 1.5 s behind a dead time of 1 s: no PI meets both. The result
+    is the same as the compromise solved after every start (one worker), and with workers no second
+    round of solves is needed for it.
+    """
+    monkeypatch.setenv("PIDSYNTH_WORKERS", workers)
+    rounds: list[int] = []
+    solve_starts = synthesize_module._solve_starts
+    monkeypatch.setattr(synthesize_module, "_solve_starts", lambda *a, **k: rounds.append(1) or solve_starts(*a, **k))
+    ahead = synthesize_module.worker_count() > 1  # (not beside another thread left by an earlier test)
+    result = synthesize(fopdt_siso((Overshoot(0.0), SettlingTime(1.5, band=0.02))))
+    assert result.status == "not_met" and result.verdict.stable and result.solver.compromise
+    assert len(rounds) == (1 if ahead else 2)
+    monkeypatch.setenv("PIDSYNTH_WORKERS", "1")
+    after = synthesize(fopdt_siso((Overshoot(0.0), SettlingTime(1.5, band=0.02))))
+    assert result.gains == after.gains
+    assert result.solver.iterations == after.solver.iterations
+    assert [(r.name, r.measured) for r in result.verdict.requirements] == [
+        (r.name, r.measured) for r in after.verdict.requirements
+    ]
 
 
 # ---------------------------------------------------------------------- the stage asked too much

@@ -20,6 +20,7 @@ from pidsynth.constraints.base import Evaluation, RequirementResult
 from pidsynth.constraints.frequency_domain import FrequencyRequirement
 from pidsynth.errors import SolverError
 from pidsynth.problem import ObjectiveKind, Problem, ScenarioKind
+from pidsynth.synthesis.compromise import compromise_nlp, compromise_rank, misses_relaxable, needs_compromise
 from pidsynth.synthesis.convex.problem import convex_start
 from pidsynth.synthesis.nlp.solver import NLPSolution, SynthesisNLP, claimed_evaluation
 from pidsynth.synthesis.result import (
@@ -35,14 +36,13 @@ from pidsynth.synthesis.starts import StartPoint, classical_starts, stabilize_st
 from pidsynth.verification.robust import robust_report, verify_gains, verify_models
 from pidsynth.verification.simulate import evaluate_design
 from pidsynth.verification.verdict import Verdict, discrepancies, verdict_rank
-from pidsynth.workers import forked_map
+from pidsynth.workers import forked_map, worker_count
 
 __all__ = ["Candidate", "synthesize"]
 
 _DEFAULT_STARTS = 2  # the best two ranked starts are always solved
 _BASELINES_PER_TASK = 4  # classical baselines verified together (one simulation of their loops side by side)
 _COMPROMISE_STARTS = 1  # the compromise is solved from the best-ranked start (each solve costs about 2 s)
-_UNBOUNDED_MISS = 1e6  # the fraction a miss without bound (a response that never settles) counts as
 #: a second solve smooths |e| at the optimum's error scale when its peak error is below this fraction of
 #: the scale smoothed at (see pidsynth.synthesis.nlp.objective)
 _RESMOOTH_BELOW = 0.1
@@ -188,7 +188,14 @@ def synthesize(
     # the starts are independent: solved (and their optima verified) side by side where there are cores
     # (under a time limit the caller verifies every group meanwhile, so that nothing waits behind the solves)
     outs, verified = _solve_starts(
-        problem, nlp, chosen, deadline, baselines=groups, in_workers=time_limit is None, meanwhile=meanwhile
+        problem,
+        nlp,
+        chosen,
+        deadline,
+        baselines=groups,
+        in_workers=time_limit is None,
+        meanwhile=meanwhile,
+        compromise=functools.partial(compromise_nlp, problem, stable_starts[0], nlp),
     )
     verify_the_baselines(verified)
     for st, out in zip(chosen, outs):
@@ -215,15 +222,21 @@ def synthesize(
             f"the solver failed from every start ({', '.join(tried)}); rerun with --debug, or simplify the requirements"
         )
     rank: Callable[[Verdict], tuple] = verdict_rank
-    if _needs_compromise(candidates) and time.perf_counter() < deadline:
+    if needs_compromise([c.verdict for c in candidates]) and time.perf_counter() < deadline:
         # The requirements cannot all be met (as far as the starts tell) and some limit that failed can move:
         # the compromise NLP makes every relaxable hard limit a variable and minimizes how far the limits
         # move, each as a weighted fraction of itself, the other requirements kept by the exact penalty.
-        rank = _compromise_rank(problem)
-        relaxed = SynthesisNLP(problem, list(stable_starts[0].gains), compromise=True, reuse=nlp)
+        rank = compromise_rank(problem)
+        relaxed = compromise_nlp(problem, stable_starts[0], nlp)
         build_time += relaxed.build_time_s
         say(f"no start met every requirement: solving for the best compromise ({relaxed.build_time_s:.2f} s build)")
-        for st, out in zip(chosen, _solve_starts(problem, relaxed, chosen[:_COMPROMISE_STARTS], deadline)[0]):
+        # (a start whose optimum missed a relaxable limit had its compromise solved beside the other starts)
+        ahead = [out.compromise for out in outs[:_COMPROMISE_STARTS] if out.compromise is not None]
+        if len(ahead) < min(_COMPROMISE_STARTS, len(chosen)):
+            ahead = _solve_starts(problem, relaxed, chosen[:_COMPROMISE_STARTS], deadline)[0]
+        else:
+            relaxed.solver_build_time_s += sum(out.solver_build_time_s for out in ahead)
+        for st, out in zip(chosen, ahead):
             if out.timed_out:
                 continue
             if out.solved is None:
@@ -381,10 +394,21 @@ class _Solved:
     failure: str = ""  # why the solve failed (an IPOPT or evaluation error)
     timed_out: bool = False  # the time limit had passed before the solve began
     solver_build_time_s: float = 0.0  # spent building IPOPT instances for this solve
+    compromise: _Solved | None = None  # the compromise solved from the same start, when its optimum missed
 
 
-def _solve_start(problem: Problem, nlp: SynthesisNLP, start: StartPoint, deadline: float) -> _Solved:
-    """Solve from one start and verify the optimum (a task of :func:`_solve_starts`)."""
+def _solve_start(
+    problem: Problem,
+    nlp: SynthesisNLP,
+    start: StartPoint,
+    deadline: float,
+    compromise: Callable[[], SynthesisNLP] | None = None,
+) -> _Solved:
+    """Solve from one start and verify the optimum (a task of :func:`_solve_starts`).
+
+    With ``compromise`` (the compromise NLP's maker), an optimum that is stable but misses a relaxable
+    hard limit has the compromise solved from the same start too, in :attr:`_Solved.compromise`.
+    """
     if time.perf_counter() > deadline:
         return _Solved(timed_out=True)
     built = nlp.solver_build_time_s
@@ -395,7 +419,10 @@ def _solve_start(problem: Problem, nlp: SynthesisNLP, start: StartPoint, deadlin
         return _Solved(failure=_failure(exc), solver_build_time_s=nlp.solver_build_time_s - built)
     claimed = _claims(problem, nlp, sol.theta)
     verdict, ev = verify_gains(problem, sol.gains, claimed)
-    return _Solved((sol, verdict, ev), solver_build_time_s=nlp.solver_build_time_s - built)
+    out = _Solved((sol, verdict, ev), solver_build_time_s=nlp.solver_build_time_s - built)
+    if compromise is not None and misses_relaxable(verdict):
+        out = replace(out, compromise=_solve_start(problem, compromise(), start, deadline))
+    return out
 
 
 def _solve_starts(
@@ -407,6 +434,7 @@ def _solve_starts(
     baselines: Sequence[list[StartPoint]] = (),
     in_workers: bool = True,
     meanwhile: Callable[[], object] | None = None,
+    compromise: Callable[[], SynthesisNLP] | None = None,
 ) -> tuple[list[_Solved], list[list[Baseline]]]:
     """:func:`_solve_start` of every start, and the verification of each group of ``baselines``.
 
@@ -415,10 +443,14 @@ def _solve_starts(
     ``in_workers`` is false), then ``meanwhile`` (after the solves where they run in order here). A
     start solved in a worker leaves ``nlp`` as it was
     (its IPOPT instances stay there); the time spent building them is counted in
-    ``nlp.solver_build_time_s`` either way.
+    ``nlp.solver_build_time_s`` either way. With ``compromise`` and workers, the first start's task
+    solves the compromise too where its optimum misses a relaxable limit (see :func:`_solve_start`), so
+    that a conflict's compromise does not wait for the other starts; without workers it is not guessed at.
     """
     built = nlp.solver_build_time_s
     tasks: list[Callable[[], object]] = [functools.partial(_solve_start, problem, nlp, st, deadline) for st in starts]
+    if compromise is not None and starts and in_workers and worker_count() > 1:
+        tasks[0] = functools.partial(_solve_start, problem, nlp, starts[0], deadline, compromise)
     here = list(baselines) if not in_workers else list(baselines[-1:])
     tasks += [functools.partial(verify_baselines, problem, group) for group in baselines[: len(baselines) - len(here)]]
     last: list[list[Baseline]] = []
@@ -533,43 +565,6 @@ def _baseline_result(problem: Problem, baselines: list[Baseline], say: Progress,
 
 def _best(candidates: list[Candidate], rank: Callable[[Verdict], tuple] = verdict_rank) -> Candidate:
     return min(candidates, key=lambda c: rank(c.verdict))
-
-
-def _needs_compromise(candidates: list[Candidate]) -> bool:
-    """Whether no candidate meets every hard requirement and some stable one misses a relaxable limit."""
-    if any(c.verdict.met and c.verdict.stable for c in candidates):
-        return False
-    return any(
-        c.verdict.stable and any(r.hard and r.requirement.relaxable for r in c.verdict.failed()) for c in candidates
-    )
-
-
-def _compromise_rank(problem: Problem) -> Callable[[Verdict], tuple]:
-    """The sort key of designs when the requirements conflict, best first.
-
-    Stable; then the requirements that keep their limits (those that cannot
-    move) met, or missed by the least total fraction of their limits; then the
-    least weighted sum of the relaxable limits' misses, each a fraction of its
-    :meth:`~pidsynth.constraints.base.Requirement.relaxation_scale` (what the
-    compromise NLP minimizes); then the objective.
-    """
-
-    def fraction(miss: float, scale: float) -> float:
-        return min(miss / max(scale, 1e-12), _UNBOUNDED_MISS) if math.isfinite(miss) else _UNBOUNDED_MISS
-
-    def key(verdict: Verdict) -> tuple:
-        kept, relaxed = 0.0, 0.0
-        for r in verdict.failed():
-            if not r.hard:
-                continue
-            req = r.requirement
-            if req.relaxable:
-                relaxed += req.weight * fraction(-r.margin, req.relaxation_scale(problem))
-            else:
-                kept += fraction(-r.margin, abs(r.limit))
-        return (not verdict.stable, kept > 0, kept, relaxed, verdict.objective)
-
-    return key
 
 
 def _refinable(candidates: list[Candidate], best: Candidate, refined: set[int]) -> Candidate | None:
