@@ -36,7 +36,7 @@ from pidsynth.errors import SpecError
 if sys.platform != "win32":
     import fcntl
 
-__all__ = ["WORKERS_VARIABLE", "forked_map", "hold_during_forks", "thread_count", "worker_count"]
+__all__ = ["WORKERS_VARIABLE", "forked_map", "hold_during_forks", "in_worker", "thread_count", "worker_count"]
 
 T = TypeVar("T")
 
@@ -102,6 +102,15 @@ def worker_count() -> int:
     """
     requested = _requested()
     return requested if _can_fork() else 1
+
+
+def in_worker() -> bool:
+    """Whether this code runs in a worker process of :func:`forked_map` (a task run beside others).
+
+    A task may do more there than it would in order in the caller (work whose result may be dropped
+    costs nothing but a core that would otherwise be idle).
+    """
+    return _in_worker
 
 
 def thread_count() -> int:

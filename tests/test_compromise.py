@@ -78,29 +78,87 @@ def test_compromise_rows_at_the_specs_limits_are_the_specs_rows(tmp_path):
 
 
 # ---------------------------------------------------------------------- solved beside the other starts
+def _conflict():
+    """No overshoot and 2 % settling within 1.5 s behind a dead time of 1 s: no PI meets both."""
+    return fopdt_siso((Overshoot(0.0), SettlingTime(1.5, band=0.02)))
+
+
+def _first_start(problem):
+    start = stabilize_start(problem, next(s for s in classical_starts(problem) if s.name == "chr-setpoint-0"))
+    return start, SynthesisNLP(problem, list(start.gains), elastic=True)
+
+
 @pytest.mark.parametrize("workers", ["1", "2"])
 def test_compromise_solved_beside_the_other_starts_is_the_one_solved_after_them(monkeypatch, workers):
     """With workers, the first start's task solves the compromise once its optimum misses a movable limit.
 
-    No overshoot and 2 % settling within 1.5 s behind a dead time of 1 s: no PI meets both. The result
-    is the same as the compromise solved after every start (one worker), and with workers no second
-    round of solves is needed for it.
+    The result is the same as the compromise solved after every start (one worker), and with workers
+    no second round of solves is needed for it.
     """
+    from pidsynth import workers as workers_module
+
     monkeypatch.setenv("PIDSYNTH_WORKERS", workers)
+    if workers != "1" and workers_module.worker_count() == 1:
+        pytest.skip("this process cannot fork (another thread, e.g. Dask's, is running)")
     rounds: list[int] = []
     solve_starts = synthesize_module._solve_starts
     monkeypatch.setattr(synthesize_module, "_solve_starts", lambda *a, **k: rounds.append(1) or solve_starts(*a, **k))
-    ahead = synthesize_module.worker_count() > 1  # (not beside another thread left by an earlier test)
-    result = synthesize(fopdt_siso((Overshoot(0.0), SettlingTime(1.5, band=0.02))))
+    result = synthesize(_conflict())
     assert result.status == "not_met" and result.verdict.stable and result.solver.compromise
-    assert len(rounds) == (1 if ahead else 2)
+    assert len(rounds) == (2 if workers == "1" else 1)
     monkeypatch.setenv("PIDSYNTH_WORKERS", "1")
-    after = synthesize(fopdt_siso((Overshoot(0.0), SettlingTime(1.5, band=0.02))))
+    after = synthesize(_conflict())
     assert result.gains == after.gains
     assert result.solver.iterations == after.solver.iterations
     assert [(r.name, r.measured) for r in result.verdict.requirements] == [
         (r.name, r.measured) for r in after.verdict.requirements
     ]
+
+
+@pytest.mark.parametrize(
+    ("requirements", "in_worker", "guessed"),
+    [
+        ((Overshoot(0.0), SettlingTime(1.5, band=0.02)), True, True),  # misses a movable limit, in a worker
+        ((Overshoot(0.0), SettlingTime(1.5, band=0.02)), False, False),  # the same in order here: no guess
+        ((Overshoot(0.3),), True, False),  # met: nothing to compromise on
+    ],
+)
+def test_a_start_guesses_the_compromise_only_in_a_worker_and_only_when_it_misses(
+    monkeypatch, requirements, in_worker, guessed
+):
+    problem = fopdt_siso(requirements)
+    start, nlp = _first_start(problem)
+    made: list[SynthesisNLP] = []
+
+    def make():
+        made.append(synthesize_module.compromise_nlp(problem, start, nlp))
+        return made[-1]
+
+    monkeypatch.setattr(synthesize_module, "in_worker", lambda: in_worker)
+    out = synthesize_module._solve_start(problem, nlp, start, math.inf, make)
+    assert out.solved is not None
+    assert bool(made) == guessed and (out.compromise is not None) == guessed
+    if guessed:
+        # the guess is the compromise the caller would solve itself, from the same start
+        assert out.compromise is not None and out.compromise.solved is not None
+        here = synthesize_module._solve_start(
+            problem, synthesize_module.compromise_nlp(problem, start, nlp), start, math.inf
+        )
+        assert here.solved is not None
+        assert out.compromise.solved[0].gains == here.solved[0].gains
+
+
+def test_a_guess_that_fails_keeps_the_starts_own_optimum(monkeypatch):
+    problem = _conflict()
+    start, nlp = _first_start(problem)
+
+    def broken():
+        raise KeyError("no compromise NLP today")
+
+    monkeypatch.setattr(synthesize_module, "in_worker", lambda: True)
+    out = synthesize_module._solve_start(problem, nlp, start, math.inf, broken)
+    assert out.solved is not None and not out.solved[1].met
+    assert out.compromise is None  # (the caller solves it again should it need it)
 
 
 # ---------------------------------------------------------------------- the stage asked too much

@@ -7,6 +7,7 @@ whose requirement verdicts are the **verified** numbers (see
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import time
@@ -36,7 +37,7 @@ from pidsynth.synthesis.starts import StartPoint, classical_starts, stabilize_st
 from pidsynth.verification.robust import robust_report, verify_gains, verify_models
 from pidsynth.verification.simulate import evaluate_design
 from pidsynth.verification.verdict import Verdict, discrepancies, verdict_rank
-from pidsynth.workers import forked_map, worker_count
+from pidsynth.workers import forked_map, in_worker
 
 __all__ = ["Candidate", "synthesize"]
 
@@ -185,6 +186,8 @@ def synthesize(
     tried = []
     solve_time, iterations = 0.0, 0
     rounds = 1
+    # (a robust problem's compromise NLP takes seconds to build, and the caller would build it again)
+    guess = functools.partial(compromise_nlp, problem, stable_starts[0], nlp) if problem.robust is None else None
     # the starts are independent: solved (and their optima verified) side by side where there are cores
     # (under a time limit the caller verifies every group meanwhile, so that nothing waits behind the solves)
     outs, verified = _solve_starts(
@@ -195,7 +198,7 @@ def synthesize(
         baselines=groups,
         in_workers=time_limit is None,
         meanwhile=meanwhile,
-        compromise=functools.partial(compromise_nlp, problem, stable_starts[0], nlp),
+        compromise=guess,
     )
     verify_the_baselines(verified)
     for st, out in zip(chosen, outs):
@@ -230,13 +233,12 @@ def synthesize(
         relaxed = compromise_nlp(problem, stable_starts[0], nlp)
         build_time += relaxed.build_time_s
         say(f"no start met every requirement: solving for the best compromise ({relaxed.build_time_s:.2f} s build)")
-        # (a start whose optimum missed a relaxable limit had its compromise solved beside the other starts)
-        ahead = [out.compromise for out in outs[:_COMPROMISE_STARTS] if out.compromise is not None]
-        if len(ahead) < min(_COMPROMISE_STARTS, len(chosen)):
-            ahead = _solve_starts(problem, relaxed, chosen[:_COMPROMISE_STARTS], deadline)[0]
-        else:
-            relaxed.solver_build_time_s += sum(out.solver_build_time_s for out in ahead)
-        for st, out in zip(chosen, ahead):
+        # (a start whose optimum missed a relaxable limit in a worker had its compromise solved there)
+        ahead: list[_Solved | None] = [out.compromise for out in outs[:_COMPROMISE_STARTS]]
+        missing = [st for st, out in zip(chosen, ahead) if out is None]
+        solved_here = iter(_solve_starts(problem, relaxed, missing, deadline)[0] if missing else [])
+        relaxed.solver_build_time_s += sum(out.solver_build_time_s for out in ahead if out is not None)
+        for st, out in zip(chosen, [out if out is not None else next(solved_here) for out in ahead]):
             if out.timed_out:
                 continue
             if out.solved is None:
@@ -394,7 +396,8 @@ class _Solved:
     failure: str = ""  # why the solve failed (an IPOPT or evaluation error)
     timed_out: bool = False  # the time limit had passed before the solve began
     solver_build_time_s: float = 0.0  # spent building IPOPT instances for this solve
-    compromise: _Solved | None = None  # the compromise solved from the same start, when its optimum missed
+    #: the compromise solved from the same start in a worker, when the optimum missed a movable limit
+    compromise: _Solved | None = None
 
 
 def _solve_start(
@@ -406,8 +409,9 @@ def _solve_start(
 ) -> _Solved:
     """Solve from one start and verify the optimum (a task of :func:`_solve_starts`).
 
-    With ``compromise`` (the compromise NLP's maker), an optimum that is stable but misses a relaxable
-    hard limit has the compromise solved from the same start too, in :attr:`_Solved.compromise`.
+    With ``compromise`` (the compromise NLP's maker), in a worker process, an optimum that is stable
+    but misses a relaxable hard limit has the compromise solved from the same start too, in
+    :attr:`_Solved.compromise` (None where that fails: the caller solves it again if it needs it).
     """
     if time.perf_counter() > deadline:
         return _Solved(timed_out=True)
@@ -420,8 +424,10 @@ def _solve_start(
     claimed = _claims(problem, nlp, sol.theta)
     verdict, ev = verify_gains(problem, sol.gains, claimed)
     out = _Solved((sol, verdict, ev), solver_build_time_s=nlp.solver_build_time_s - built)
-    if compromise is not None and misses_relaxable(verdict):
-        out = replace(out, compromise=_solve_start(problem, compromise(), start, deadline))
+    if compromise is not None and in_worker() and misses_relaxable(verdict):
+        # (a guess that fails must not lose this start's optimum: the caller solves it again if it needs it)
+        with contextlib.suppress(Exception):
+            out = replace(out, compromise=_solve_start(problem, compromise(), start, deadline))
     return out
 
 
@@ -443,14 +449,16 @@ def _solve_starts(
     ``in_workers`` is false), then ``meanwhile`` (after the solves where they run in order here). A
     start solved in a worker leaves ``nlp`` as it was
     (its IPOPT instances stay there); the time spent building them is counted in
-    ``nlp.solver_build_time_s`` either way. With ``compromise`` and workers, the first start's task
-    solves the compromise too where its optimum misses a relaxable limit (see :func:`_solve_start`), so
-    that a conflict's compromise does not wait for the other starts; without workers it is not guessed at.
+    ``nlp.solver_build_time_s`` either way. With ``compromise``, the tasks of the first
+    ``_COMPROMISE_STARTS`` starts that run in a worker solve the compromise too where their optimum
+    misses a relaxable limit (see :func:`_solve_start`), so that a conflict's compromise does not wait
+    for the other starts; in order in this process it is not guessed at.
     """
     built = nlp.solver_build_time_s
-    tasks: list[Callable[[], object]] = [functools.partial(_solve_start, problem, nlp, st, deadline) for st in starts]
-    if compromise is not None and starts and in_workers and worker_count() > 1:
-        tasks[0] = functools.partial(_solve_start, problem, nlp, starts[0], deadline, compromise)
+    tasks: list[Callable[[], object]] = [
+        functools.partial(_solve_start, problem, nlp, st, deadline, compromise if k < _COMPROMISE_STARTS else None)
+        for k, st in enumerate(starts)
+    ]
     here = list(baselines) if not in_workers else list(baselines[-1:])
     tasks += [functools.partial(verify_baselines, problem, group) for group in baselines[: len(baselines) - len(here)]]
     last: list[list[Baseline]] = []
