@@ -17,13 +17,13 @@ from typing import cast
 
 import numpy as np
 
-from pidsynth.constraints.base import Evaluation, RequirementResult
-from pidsynth.constraints.frequency_domain import FrequencyRequirement
+from pidsynth.constraints.base import Evaluation
 from pidsynth.errors import SolverError
 from pidsynth.problem import ObjectiveKind, Problem, ScenarioKind
 from pidsynth.synthesis.compromise import compromise_nlp, compromise_rank, misses_relaxable, needs_compromise
 from pidsynth.synthesis.convex.problem import convex_start
 from pidsynth.synthesis.nlp.solver import NLPSolution, SynthesisNLP, claimed_evaluation
+from pidsynth.synthesis.refinement import Candidate, peak_frequencies, refinable
 from pidsynth.synthesis.result import (
     Baseline,
     Progress,
@@ -39,7 +39,7 @@ from pidsynth.verification.simulate import evaluate_design
 from pidsynth.verification.verdict import Verdict, discrepancies, verdict_rank
 from pidsynth.workers import forked_map, in_worker
 
-__all__ = ["Candidate", "synthesize"]
+__all__ = ["synthesize"]
 
 _DEFAULT_STARTS = 2  # the best two ranked starts are always solved
 _BASELINES_PER_TASK = 4  # classical baselines verified together (one simulation of their loops side by side)
@@ -48,17 +48,6 @@ _COMPROMISE_STARTS = 1  # the compromise is solved from the best-ranked start (e
 #: the scale smoothed at (see pidsynth.synthesis.nlp.objective)
 _RESMOOTH_BELOW = 0.1
 _MIN_ERROR_SCALE = 1e-6  # (the smoothing never below ABS_SMOOTHING times this)
-
-
-@dataclass(frozen=True)
-class Candidate:
-    """One solved start: its solution, its verified verdict and evaluation, and the NLP that solved it."""
-
-    start: StartPoint
-    solution: NLPSolution
-    verdict: Verdict
-    evaluation: Evaluation
-    nlp: SynthesisNLP
 
 
 # ---------------------------------------------------------------------- main entry
@@ -286,19 +275,19 @@ def synthesize(
     # candidate refined is the best one that fails only so, also when a met but
     # poorer candidate exists (a near miss of a good start must not lose to it).
     refined: set[int] = set()
-    while rounds < 4 and (target := _refinable(candidates, best, refined)) is not None:
+    while rounds < 4 and (target := refinable(candidates, best, refined)) is not None:
         if time.perf_counter() > deadline:
             timed_out = True
             break
         refined.add(id(target))
-        extra = _peak_frequencies(problem, target.evaluation, target.verdict)
+        extra = peak_frequencies(problem, target.evaluation, target.verdict)
         if problem.robust is not None:
             # the violation may be on any model: add every model's sensitivity peaks
             extra = np.concatenate(
                 [
                     extra,
                     *(
-                        _peak_frequencies(pm, evaluate_design(pm, target.solution.gains), target.verdict)
+                        peak_frequencies(pm, evaluate_design(pm, target.solution.gains), target.verdict)
                         for pm in target.nlp.model_problems[1:]
                     ),
                 ]
@@ -573,69 +562,3 @@ def _baseline_result(problem: Problem, baselines: list[Baseline], say: Progress,
 
 def _best(candidates: list[Candidate], rank: Callable[[Verdict], tuple] = verdict_rank) -> Candidate:
     return min(candidates, key=lambda c: rank(c.verdict))
-
-
-def _refinable(candidates: list[Candidate], best: Candidate, refined: set[int]) -> Candidate | None:
-    """The candidate to solve again on a refined grid, or None.
-
-    While no candidate meets every requirement: the best one, when some of its failures lie
-    between grid points. Once one does: the lowest-objective candidate below its objective whose
-    only failures lie between grid points (a near miss of a good start must not lose to a met but
-    poorer design).
-    """
-    if not best.verdict.met:
-        return best if id(best) not in refined and _frequency_failures(best.verdict) else None
-    pool = [
-        c
-        for c in candidates
-        if id(c) not in refined
-        and c.verdict.stable
-        and c.verdict.objective < best.verdict.objective
-        and c.verdict.failed()
-        and len(_frequency_failures(c.verdict)) == len(c.verdict.failed())
-    ]
-    return min(pool, key=lambda c: c.verdict.objective) if pool else None
-
-
-def _frequency_failures(verdict: Verdict) -> list[RequirementResult]:
-    """Frequency requirements that fail on the dense grid although the NLP may hold them on its own.
-
-    Per-loop ones count when the solver claimed them met on its grid; full-loop
-    ones (MIMO, which the NLP's claim cannot measure) when the verifier says
-    where the violation is, since the NLP's grid holds them only at its points.
-    """
-    out: list[RequirementResult] = []
-    for r in verdict.failed():
-        if isinstance(r.requirement, FrequencyRequirement) and r.claimed is not None:
-            if r.requirement.violation(r.claimed) <= 1e-9 * max(1.0, abs(r.limit)):
-                out.append(r)
-        elif r.requirement.needs_mimo and r.claimed is None and r.frequency is not None:
-            out.append(r)
-    return out
-
-
-def _peak_frequencies(problem: Problem, ev: Evaluation, verdict: Verdict) -> np.ndarray:
-    """Frequencies to add to the NLP grid.
-
-    Where every loop's verified sensitivity peaks, where each failed per-loop
-    frequency requirement is measured (a phase margin at its gain crossover, a
-    gain margin at its phase crossover), and where each failed full-loop one peaks.
-    """
-    extra: list[float] = []
-    for i in range(len(problem.loops)):
-        mag = np.abs(ev.sensitivity[i])
-        k = int(np.argmax(mag))
-        lo, hi = max(k - 3, 0), min(k + 4, mag.size)
-        extra.extend(ev.omega[lo:hi])
-    names = [lp.name for lp in problem.loops]
-    top = math.pi / problem.dt if problem.dt is not None else math.inf
-    for r in verdict.failed():
-        if r.requirement.needs_mimo and r.frequency is not None and math.isfinite(r.frequency):
-            extra.extend(v for v in r.frequency * (1 + 1e-3 * np.arange(-3, 4)) if 0 < v < top)
-            continue
-        if not isinstance(r.requirement, FrequencyRequirement) or r.loop not in names:
-            continue
-        w = r.requirement.measured_frequency(ev, names.index(r.loop))
-        if w is not None:
-            extra.extend(v for v in w * (1 + 1e-3 * np.arange(-3, 4)) if v < top)
-    return np.asarray(extra)
