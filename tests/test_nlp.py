@@ -422,9 +422,11 @@ def test_loose_exchange_rounds_end_at_the_optimum_of_tight_ones(monkeypatch):
         tolerances = []
         make = nlp._make_solver
 
-        def counting(f_scale, rows, warm=False, tolerance=None, max_iterations=None, make=make, tolerances=tolerances):
-            tolerances.append(tolerance)
-            return make(f_scale, rows, warm, tolerance, max_iterations)
+        def counting(
+            f_scale, rows, warm=False, tolerance=None, max_iterations=None, polish=False, make=make, seen=tolerances
+        ):
+            seen.append(tolerance)
+            return make(f_scale, rows, warm, tolerance, max_iterations, polish)
 
         nlp._make_solver = counting
         sol = nlp.solve(STAGE_GAINS)
@@ -442,9 +444,9 @@ def _tolerances_of(nlp, solvers=None):
     tolerances = []
     make = nlp._make_solver
 
-    def counting(f_scale, rows, warm=False, tolerance=None, max_iterations=None):
+    def counting(f_scale, rows, warm=False, tolerance=None, max_iterations=None, polish=False):
         tolerances.append(tolerance)
-        built = make(f_scale, rows, warm, tolerance, max_iterations)
+        built = make(f_scale, rows, warm, tolerance, max_iterations, polish)
         if solvers is not None:
             solvers.append(built[0])
         return built
@@ -456,12 +458,13 @@ def _tolerances_of(nlp, solvers=None):
 def test_only_the_full_tolerance_re_solve_of_a_settled_set_has_a_short_iteration_budget():
     problem = _stage_problem(requirements=(Overshoot(0.02), SensitivityPeak(1.8)))
     nlp = SynthesisNLP(problem, STAGE_GAINS)
-    budgets = []
+    budgets, polished = [], []
     make = nlp._make_solver
 
-    def recording(f_scale, rows, warm=False, tolerance=None, max_iterations=None):
+    def recording(f_scale, rows, warm=False, tolerance=None, max_iterations=None, polish=False):
         budgets.append((tolerance, max_iterations))
-        return make(f_scale, rows, warm, tolerance, max_iterations)
+        polished.append(polish)
+        return make(f_scale, rows, warm, tolerance, max_iterations, polish)
 
     nlp._make_solver = recording
     sol = nlp.solve(STAGE_GAINS)
@@ -470,6 +473,8 @@ def test_only_the_full_tolerance_re_solve_of_a_settled_set_has_a_short_iteration
     polish = [b for t, b in budgets if t is None]
     assert loose and all(b is None for b in loose)  # the exchange rounds have the spec's budget
     assert polish == [min(problem.solver.max_iterations, 60)]
+    # ... and only it uses the barrier oracle of a re-solve from an optimum
+    assert polished == [t is None for t, _ in budgets]
 
 
 def test_the_full_tolerance_round_runs_even_at_the_round_limit(monkeypatch):
@@ -531,8 +536,8 @@ def test_a_failed_full_tolerance_round_leaves_the_settled_point():
     nlp = SynthesisNLP(problem, STAGE_GAINS)
     make = nlp._make_solver
 
-    def failing_refinement(f_scale, rows, warm=False, tolerance=None, max_iterations=None):
-        solver, order = make(f_scale, rows, warm, tolerance, max_iterations)
+    def failing_refinement(f_scale, rows, warm=False, tolerance=None, max_iterations=None, polish=False):
+        solver, order = make(f_scale, rows, warm, tolerance, max_iterations, polish)
         return (_FailingSolver(solver) if tolerance is None else solver), order
 
     nlp._make_solver = failing_refinement

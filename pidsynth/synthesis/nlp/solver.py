@@ -90,6 +90,11 @@ _WARM_IPOPT: dict = {
     "warm_start_bound_push": 1e-6,
     "warm_start_mult_bound_push": 1e-6,
 }
+# The re-solve of a settled row set at the full tolerance starts at that set's optimum (to 1e-4): there
+# the probing (Mehrotra predictor-corrector) barrier oracle takes the barrier down in about half the
+# iterations of the quality-function oracle (the stage: 19 against 37, the same optimum to 1e-11). From a
+# cold or an exchanged start it is not used: there it reached another, poorer optimum from some starts.
+_POLISH_IPOPT: dict = {"mu_oracle": "probing"}
 
 
 def frequency_grid(problem: Problem, points: int) -> np.ndarray:
@@ -374,8 +379,12 @@ class SynthesisNLP:
         warm: bool = False,
         tolerance: float | None = None,
         max_iterations: int | None = None,
+        polish: bool = False,
     ) -> tuple[Any, np.ndarray]:
-        """IPOPT over the given rows, and the row of each of its constraints (in solver order)."""
+        """IPOPT over the given rows, and the row of each of its constraints (in solver order).
+
+        ``polish``: the re-solve of a settled row set from its optimum (see ``_POLISH_IPOPT``).
+        """
         import casadi as ca
 
         opts = self.problem.solver
@@ -446,6 +455,7 @@ class SynthesisNLP:
             "sb": "yes",
             **_EXTRA_IPOPT,
             **(_WARM_IPOPT if warm else {}),
+            **(_POLISH_IPOPT if polish else {}),
         }
         # evaluations that overflow (far outside the stable set) are normal: IPOPT shortens its step
         solver = ca.nlpsol(
@@ -719,11 +729,13 @@ class SynthesisNLP:
             polish = tight or settled is not None  # this round runs at the full tolerance
             tolerance = None if polish else _EXCHANGE_TOLERANCE
             limit = min(self.problem.solver.max_iterations, _POLISH_ITERATIONS) if refine else None
-            key = (f_scale, rows.tobytes(), warm, tolerance, limit)
+            key = (f_scale, rows.tobytes(), warm, tolerance, limit, refine)
             if key not in self._solvers:
                 tb = time.perf_counter()
                 self._solvers = {
-                    key: self._make_solver(f_scale, rows, warm=warm, tolerance=tolerance, max_iterations=limit)
+                    key: self._make_solver(
+                        f_scale, rows, warm=warm, tolerance=tolerance, max_iterations=limit, polish=refine
+                    )
                 }
                 self.solver_build_time_s += time.perf_counter() - tb
             solver, order = self._solvers[key]
