@@ -436,16 +436,40 @@ def _comparable(rows):
     return [{k: v for k, v in row.items() if k not in TIMING_COLUMNS} for row in rows]
 
 
+_DASK_RUN = """
+import json, sys
+import distributed
+from pidsynth.sweep import load_sweep, run_sweep
+
+cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+try:
+    result = run_sweep(load_sweep(sys.argv[1]), sys.argv[2], scheduler=cluster.scheduler_address, report=False)
+finally:
+    cluster.close()
+print(json.dumps({"skipped": result.skipped, "status": [p.status for p in result.points],
+                  "workers": sorted({str(p.worker) for p in result.points})}))
+"""
+
+
 def test_dask_local_cluster_gives_the_serial_table(siso, tmp_path):
-    distributed = pytest.importorskip("distributed")
-    sweep, _serial, out, _lines = siso
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
-    try:
-        result = run_sweep(sweep, tmp_path / "dask", scheduler=cluster.scheduler_address, report=False)
-    finally:
-        cluster.close()
-    assert result.skipped == 0 and [p.status for p in result.points] == ["met"] * 3
-    assert len({p.worker for p in result.points}) >= 1
+    import subprocess
+    import sys
+
+    pytest.importorskip("distributed")
+    _sweep, _serial, out, _lines = siso
+    # in a child process: Dask leaves a thread running in the process that used it, and a process with
+    # another thread does not fork, so the worker tests run after this one in the same process would skip
+    child = subprocess.run(
+        [sys.executable, "-c", _DASK_RUN, str(out.parent / "s.sweep.yaml"), str(tmp_path / "dask")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert child.returncode == 0, child.stderr[-2000:]
+    result = json.loads(child.stdout.strip().splitlines()[-1])
+    assert result["skipped"] == 0 and result["status"] == ["met"] * 3
+    assert len(result["workers"]) >= 1
     serial_rows = read_csv(out / "sweep.csv")
     dask_rows = read_csv(tmp_path / "dask" / "sweep.csv")
     assert list(serial_rows[0]) == list(dask_rows[0])
