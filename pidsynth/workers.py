@@ -170,6 +170,7 @@ def forked_map(
     meanwhile: Callable[[], object] | None = None,
     shared: Sequence[object] = (),
     idle: Callable[[], object] | None = None,
+    on_result: Callable[[int, T], object] | None = None,
 ) -> list[T]:
     """The result of every task, in order, at most ``workers`` of them running at once.
 
@@ -191,6 +192,10 @@ def forked_map(
         Something more to do in this process that only uses spare time: while the workers run, after
         ``meanwhile``; without workers, after the tasks (so that it delays none of them). Its value
         is dropped.
+    on_result
+        Called in this process with each task's index and result as soon as it is here (e.g. for a
+        progress line): in the order the workers finish them (once ``meanwhile`` and ``idle`` are
+        done), or in order without workers. Once per task.
 
     Returns
     -------
@@ -205,18 +210,25 @@ def forked_map(
     caller died is killed by the system.
     """
     if len(tasks) <= 1 or _running or _in_worker:
-        return _in_order(tasks, meanwhile, idle)
+        return _in_order(tasks, meanwhile, idle, on_result)
     with _held() as resume:
-        return _forked_map(tasks, workers, meanwhile, shared, resume, idle)
+        return _forked_map(tasks, workers, meanwhile, shared, resume, idle, on_result)
 
 
 def _in_order(
-    tasks: Sequence[Callable[[], T]], meanwhile: Callable[[], object] | None, idle: Callable[[], object] | None
+    tasks: Sequence[Callable[[], T]],
+    meanwhile: Callable[[], object] | None,
+    idle: Callable[[], object] | None,
+    on_result: Callable[[int, T], object] | None,
 ) -> list[T]:
     """:func:`forked_map` without workers: ``meanwhile``, the tasks, then ``idle``."""
     if meanwhile is not None:
         meanwhile()
-    results = [task() for task in tasks]
+    results = []
+    for index, task in enumerate(tasks):
+        results.append(task())
+        if on_result is not None:
+            on_result(index, results[-1])
     if idle is not None:
         idle()
     return results
@@ -229,6 +241,7 @@ def _forked_map(
     shared: Sequence[object],
     resume: Callable[[], None],
     idle: Callable[[], object] | None,
+    on_result: Callable[[int, T], object] | None,
 ) -> list[T]:
     global _running
     count = worker_count() if workers is None else min(max(int(workers), 1), worker_count())
@@ -243,7 +256,7 @@ def _forked_map(
             count = 1
     if count <= 1 or len(tasks) <= 1:
         resume()
-        return _in_order(tasks, meanwhile, idle)
+        return _in_order(tasks, meanwhile, idle, on_result)
     results: dict[int, T] = {}
     sys.stdout.flush()
     sys.stderr.flush()
@@ -279,11 +292,17 @@ def _forked_map(
                 chunk = os.read(fd, _CHUNK)
                 if chunk:
                     received[fd].extend(chunk)
+                    arrived, used = _received(received[fd], shared)
+                    del received[fd][:used]  # (only an incomplete result stays)
+                    results.update(arrived)
+                    if on_result is not None:
+                        for index, value in arrived.items():
+                            on_result(index, value)
                     continue
                 selector.unregister(fd)
                 os.close(fd)
                 _reap(running.pop(fd))
-                results.update(_received(received.pop(fd), shared))
+                del received[fd]
     finally:
         _running = False
         if frozen:
@@ -301,6 +320,8 @@ def _forked_map(
     for index in range(len(tasks)):
         if index not in results:
             results[index] = tasks[index]()
+            if on_result is not None:
+                on_result(index, results[index])
     return [results[i] for i in range(len(tasks))]
 
 
@@ -379,23 +400,27 @@ def _reap(pid: int) -> None:
         os.waitpid(pid, 0)
 
 
-def _received(data: bytearray, shared: Sequence[object]) -> dict[int, Any]:
-    """The results a worker sent (number, length, pickle; a length of 0: the task failed there)."""
+def _received(data: bytearray, shared: Sequence[object]) -> tuple[dict[int, Any], int]:
+    """The complete results in what a worker sent so far, and how many bytes they take.
+
+    Each is its task's number, its length and its pickle (a length of 0: the task failed there); an
+    incomplete one at the end is still on its way, or was cut short by the worker's death.
+    """
     out: dict[int, Any] = {}
-    view = memoryview(data)
     at = 0
-    while at + _HEADER.size <= len(view):
-        index, size = _HEADER.unpack_from(view, at)
-        at += _HEADER.size
-        if at + size > len(view):
-            break  # the worker died while sending
-        if size:
-            with contextlib.suppress(Exception):  # (a result that does not unpickle here: the task runs again)
-                unpickler = pickle.Unpickler(io.BytesIO(view[at : at + size]))
-                unpickler.persistent_load = shared.__getitem__  # type: ignore[method-assign]
-                out[index] = unpickler.load()
-        at += size
-    return out
+    with memoryview(data) as view:  # (released before the caller trims ``data``)
+        while at + _HEADER.size <= len(view):
+            index, size = _HEADER.unpack_from(view, at)
+            if at + _HEADER.size + size > len(view):
+                break  # (the rest of it is still on its way)
+            at += _HEADER.size
+            if size:
+                with contextlib.suppress(Exception):  # (a result that does not unpickle here: the task runs again)
+                    unpickler = pickle.Unpickler(io.BytesIO(view[at : at + size]))
+                    unpickler.persistent_load = shared.__getitem__  # type: ignore[method-assign]
+                    out[index] = unpickler.load()
+            at += size
+    return out, at
 
 
 def _work(tasks: Sequence[Callable[[], object]], shared: Sequence[object], numbers: int, write_end: int) -> None:

@@ -327,6 +327,25 @@ def test_the_load_disturbance_design_refuses_an_optimized_filter():
         tune_load_disturbance(optimized)
 
 
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_each_solved_start_says_how_it_ended_once(monkeypatch, workers):
+    """A start's progress line comes as its solve comes back (from a worker: before the others), once."""
+    import re
+
+    monkeypatch.setenv("PIDSYNTH_WORKERS", workers)
+    lines: list[str] = []
+    result = synthesize(_siso((Overshoot(0.1), SensitivityPeak(1.6))), progress=lines.append)
+    assert len(result.solver.starts_tried) >= 2
+    for name in result.solver.starts_tried:
+        said = [
+            line
+            for line in lines
+            if re.fullmatch(rf"start {re.escape(name)}: \S.* after \d+ iterations \(.* s\)", line)
+        ]
+        assert len(said) == 1, (name, lines)
+    assert lines.index(next(line for line in lines if line.startswith("done in"))) == len(lines) - 1
+
+
 def test_gain_bounds_that_exclude_every_stable_loop_are_a_solver_error():
     """ki >= 2 admits no stable PI on e^-s/(s+1) (tests/test_starts.py checks that independently).
 

@@ -79,6 +79,38 @@ def test_a_worker_that_dies_or_cannot_send_its_result_is_run_again_here():
     assert unpicklable() == 7
 
 
+@pytest.mark.parametrize("workers", [1, 2])
+def test_each_result_is_announced_once_as_it_arrives(workers):
+    """``on_result`` sees every task's own result once: those that die in a worker after their rerun here."""
+
+    def dies_in_a_worker() -> str:
+        if os.getpid() != PARENT:
+            os._exit(3)
+        return "here"
+
+    tasks = [lambda: _square(4), dies_in_a_worker, lambda: "there", lambda: _square(0)]
+    seen: list[tuple[int, object]] = []
+    results = forked_map(tasks, workers=workers, on_result=lambda i, r: seen.append((i, r)))
+    assert sorted(i for i, _ in seen) == [0, 1, 2, 3]
+    for i, value in seen:
+        assert value is results[i]
+    if workers == 1:
+        assert [i for i, _ in seen] == [0, 1, 2, 3]  # in order here
+
+
+@pytest.mark.usefixtures("forks")
+def test_a_result_is_announced_before_a_slow_task_ends():
+    import time
+
+    def slow() -> float:
+        time.sleep(1.0)
+        return time.monotonic()
+
+    arrived: dict[int, float] = {}
+    results = forked_map([slow, lambda: 1], workers=2, on_result=lambda i, _r: arrived.setdefault(i, time.monotonic()))
+    assert arrived[1] < results[0] <= arrived[0]  # the quick one was here while the slow one still slept
+
+
 def test_one_worker_runs_everything_here(monkeypatch):
     monkeypatch.setenv(WORKERS_VARIABLE, "1")
     assert worker_count() == 1

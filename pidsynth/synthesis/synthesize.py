@@ -188,6 +188,7 @@ def synthesize(
         in_workers=time_limit is None,
         meanwhile=meanwhile,
         compromise=guess,
+        on_solved=functools.partial(_say_solved, say),
     )
     verify_the_baselines(verified)
     for st, out in zip(chosen, outs):
@@ -199,12 +200,10 @@ def synthesize(
             continue
         tried.append(st.name)
         if out.solved is None:
-            say(f"start {st.name}: failed ({out.failure})")
             continue
         sol, verdict, ev = out.solved
         solve_time += sol.solve_time_s
         iterations += sol.iterations
-        say(f"start {st.name}: {sol.status} after {sol.iterations} iterations ({sol.solve_time_s:.2f} s)")
         candidates.append(Candidate(st, sol, verdict, ev, nlp))
 
     if not candidates:
@@ -430,6 +429,7 @@ def _solve_starts(
     in_workers: bool = True,
     meanwhile: Callable[[], object] | None = None,
     compromise: Callable[[], SynthesisNLP] | None = None,
+    on_solved: Callable[[StartPoint, _Solved], object] | None = None,
 ) -> tuple[list[_Solved], list[list[Baseline]]]:
     """:func:`_solve_start` of every start, and the verification of each group of ``baselines``.
 
@@ -441,7 +441,8 @@ def _solve_starts(
     ``nlp.solver_build_time_s`` either way. With ``compromise``, the tasks of the first
     ``_COMPROMISE_STARTS`` starts that run in a worker solve the compromise too where their optimum
     misses a relaxable limit (see :func:`_solve_start`), so that a conflict's compromise does not wait
-    for the other starts; in order in this process it is not guessed at.
+    for the other starts; in order in this process it is not guessed at. ``on_solved`` is called with each
+    start and its outcome as soon as that is here (for its progress line).
     """
     built = nlp.solver_build_time_s
     tasks: list[Callable[[], object]] = [
@@ -457,12 +458,28 @@ def _solve_starts(
 
     # (an evaluation made in a worker refers to this process's problem and plants, not to copies)
     shared = (problem, *problem.models)
+
     # the caller's meanwhile runs beside the workers; without them, after the solves (so that it spends
     # none of a time limit before them)
-    outs = forked_map(tasks, meanwhile=verify_last if baselines else None, shared=shared, idle=meanwhile)
+    def arrived(index: int, out: object) -> None:
+        if on_solved is not None and index < len(starts):
+            on_solved(starts[index], cast(_Solved, out))
+
+    outs = forked_map(
+        tasks, meanwhile=verify_last if baselines else None, shared=shared, idle=meanwhile, on_result=arrived
+    )
     solved = cast(list[_Solved], outs[: len(starts)])
     nlp.solver_build_time_s = built + sum(out.solver_build_time_s for out in solved)
     return solved, [*cast(list[list[Baseline]], outs[len(starts) :]), *last]
+
+
+def _say_solved(say: Progress, start: StartPoint, out: _Solved) -> None:
+    """A start's progress line: how its solve ended (nothing for a start the time limit left out)."""
+    if out.solved is not None:
+        sol = out.solved[0]
+        say(f"start {start.name}: {sol.status} after {sol.iterations} iterations ({sol.solve_time_s:.2f} s)")
+    elif not out.timed_out:
+        say(f"start {start.name}: failed ({out.failure})")
 
 
 def _failure(exc: Exception) -> str:
