@@ -474,7 +474,7 @@ def test_only_the_full_tolerance_re_solve_of_a_settled_set_has_a_short_iteration
     assert loose and all(b is None for b in loose)  # the exchange rounds have the spec's budget
     assert polish == [min(problem.solver.max_iterations, 60)]
     # ... and only it uses the barrier oracle of a re-solve from an optimum
-    assert polished == [t is None for t, _ in budgets]
+    assert polished == [b is not None for _, b in budgets] and any(polished)
 
 
 def test_the_full_tolerance_round_runs_even_at_the_round_limit(monkeypatch):

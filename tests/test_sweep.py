@@ -437,7 +437,7 @@ def _comparable(rows):
 
 
 _DASK_RUN = """
-import json, sys
+import json, os, sys
 import distributed
 from pidsynth.sweep import load_sweep, run_sweep
 
@@ -447,7 +447,7 @@ try:
 finally:
     cluster.close()
 print(json.dumps({"skipped": result.skipped, "status": [p.status for p in result.points],
-                  "workers": sorted({str(p.worker) for p in result.points})}))
+                  "workers": [p.worker for p in result.points], "here": os.getpid()}))
 """
 
 
@@ -469,7 +469,8 @@ def test_dask_local_cluster_gives_the_serial_table(siso, tmp_path):
     assert child.returncode == 0, child.stderr[-2000:]
     result = json.loads(child.stdout.strip().splitlines()[-1])
     assert result["skipped"] == 0 and result["status"] == ["met"] * 3
-    assert len(result["workers"]) >= 1
+    # every point ran in a Dask worker process, not in the process that drove the sweep
+    assert all(w is not None and int(w.rsplit(":", 1)[1]) != result["here"] for w in result["workers"])
     serial_rows = read_csv(out / "sweep.csv")
     dask_rows = read_csv(tmp_path / "dask" / "sweep.csv")
     assert list(serial_rows[0]) == list(dask_rows[0])

@@ -82,18 +82,20 @@ _COMPROMISE_PENALTY = 1e2
 _RELAXATION_BISECTIONS = 40  # bisection steps of a consistent start of the relaxed limits
 _EXTRA_IPOPT: dict = {}  # extra IPOPT options for experiments (e.g. {"print_level": 5}); empty in normal use
 # Exchange rounds after the first start from the previous round's point and multipliers (the new rows'
-# multipliers at zero): about half the iterations of a cold restart. (Under the adaptive barrier strategy
-# mu_init made no difference to the iterations here, from 1e-2 to 1e-5.)
+# multipliers at zero): about half the iterations of a cold restart. (mu_init is not set: IPOPT uses it
+# under the monotone barrier strategy only, not under the adaptive one used here.)
 _WARM_IPOPT: dict = {
     "warm_start_init_point": "yes",
-    "mu_init": 1e-3,
     "warm_start_bound_push": 1e-6,
     "warm_start_mult_bound_push": 1e-6,
 }
-# The re-solve of a settled row set at the full tolerance starts at that set's optimum (to 1e-4): there
-# the probing (Mehrotra predictor-corrector) barrier oracle takes the barrier down in about half the
-# iterations of the quality-function oracle (the stage: 19 against 37, the same optimum to 1e-11). From a
-# cold or an exchanged start it is not used: there it reached another, poorer optimum from some starts.
+# The re-solve of a settled row set at the full tolerance starts at that set's optimum (to 1e-4). Both
+# barrier oracles take mu to its floor within a few iterations there, but the quality function raises it
+# again now and then, where Mehrotra's probing heuristic keeps it down: the stage's benchmark solve
+# re-solves in 19 iterations against 37, to the same optimum (1e-11). Over a hundred small test problems'
+# starts this re-solve hit its iteration budget less often (12 against 17 times), and ended lower in 10 and
+# higher in 4. For the other rounds it is not used: from a cold or an exchanged start it reached another,
+# poorer optimum from some starts.
 _POLISH_IPOPT: dict = {"mu_oracle": "probing"}
 
 
@@ -787,6 +789,7 @@ class SynthesisNLP:
                 keep = keep | added | self._stability_row
                 pinned |= dropped & keep
                 x0 = x_start
+                refine = False  # (a cold restart is an exchange round again, not the re-solve of a settled set)
                 continue
             # gain-margin rows kept from an earlier round whose frequency has left the phase crossover: there they
             # are a needless restriction, and one that binds (active, with a multiplier) distorts the
