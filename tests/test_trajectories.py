@@ -124,6 +124,40 @@ def test_compiled_trajectories_equal_the_unrolled_graph(make, gains):
     assert np.max(np.abs(j_c - j_u)) <= 1e-10 * np.max(np.abs(j_u))
 
 
+def _tower_top(base: int, samples: int) -> int:
+    """The steps of the level CasADi's mapaccum builds above the last digit of ``samples`` in ``base``."""
+    top = base
+    while top <= samples:
+        top *= base
+    return top
+
+
+@pytest.mark.parametrize("samples", [1, 7, 64, 100, 201, 401, 1000, 4000, 5001, 12000, 19999, 20000])
+def test_the_horizons_tower_builds_about_the_horizon(samples):
+    base = trajectories._horizon_base(samples)
+    assert 8 <= base <= 64
+    # CasADi's default base 10 builds up to ten times the horizon (100,000 steps for 20,000)
+    assert _tower_top(base, samples) <= max(1.27 * samples, 8)
+    assert _tower_top(base, samples) <= _tower_top(10, samples)
+
+
+@needs_compiler
+def test_the_towers_base_leaves_the_trajectories_as_they_are(monkeypatch):
+    """The same steps in the same order: bit for bit the trajectories and the Jacobian of base 10."""
+    problem = _fopdt()
+    scaling = make_scaling(problem, [PIDGains(kp=0.6, ki=0.5)])
+    theta0 = _theta(scaling)
+    assert trajectories._horizon_base(problem.samples) != 10  # (else the test compares a tower with itself)
+    chosen = build_trajectories(problem, scaling, "always")
+    monkeypatch.setattr(trajectories, "_horizon_base", lambda samples: 10)
+    default = build_trajectories(problem, scaling, "always")
+    assert chosen.compiled and default.compiled
+    y_c, j_c = _values_and_jacobian(chosen, theta0)
+    y_d, j_d = _values_and_jacobian(default, theta0)
+    np.testing.assert_array_equal(y_c, y_d)
+    np.testing.assert_array_equal(j_c, j_d)
+
+
 @pytest.mark.parametrize(("make", "gains"), CASES)
 @pytest.mark.parametrize("mode", MODES)
 def test_trajectory_jacobian_equals_central_differences(make, gains, mode):

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import math
 import os
 import platform
 import shlex
@@ -56,6 +57,9 @@ _STORE_FORMAT = 1  # part of a stored library's name: raise it when what is stor
 # digest of the C source and compiler -> (the loaded functions, or None and why not), least recently used first
 _compiled: OrderedDict[str, tuple[list[Any] | None, str]] = OrderedDict()
 
+# the mapaccum tower's base: each level unrolls at most _MAX_HORIZON_BASE calls of the one below, and at
+# least _MIN_HORIZON_BASE, so that the calls between levels add at most 1/7 to the steps' own calls
+_MIN_HORIZON_BASE, _MAX_HORIZON_BASE = 8, 64
 _UNROLLED_SAMPLES = 5000  # one loop's simulation is unrolled (not compiled) up to this many samples
 
 
@@ -187,11 +191,32 @@ def _scenario_functions(
         "sensitivity_step", [z, s, p, dp], [ca.project(z_next, z.sparsity()), ca.project(s_next, s.sparsity()), d_out]
     )
     pm, dpm = ca.MX.sym("p", np_), ca.MX.sym("dp", dp_sparsity)
-    _, y = primal.mapaccum("horizon", samples, [0], [0])(ca.DM(z.sparsity(), 0.0), pm)
-    _, _, d_y = sensitivity.mapaccum("horizon_sensitivity", samples, [0, 1], [0, 1])(
+    tower = {"base": _horizon_base(samples)}
+    _, y = primal.mapaccum("horizon", samples, [0], [0], tower)(ca.DM(z.sparsity(), 0.0), pm)
+    _, _, d_y = sensitivity.mapaccum("horizon_sensitivity", samples, [0, 1], [0, 1], tower)(
         ca.DM(z.sparsity(), 0.0), ca.DM(s.sparsity(), 0.0), pm, dpm
     )
     return ca.Function("responses", [pm], [y]), ca.Function("sensitivities", [pm, dpm], [d_y])
+
+
+def _horizon_base(samples: int) -> int:
+    """The ``base`` of CasADi's ``mapaccum`` tower for a horizon of ``samples`` steps (8 to 64).
+
+    ``mapaccum`` writes ``samples`` in that base, one level of the tower per digit (each level repeats the
+    one below ``base`` times), and builds one level beyond the last digit: its construction costs about
+    4 µs per step of that top level, ``base ** digits`` steps. CasADi's default base 10 builds 100,000 steps
+    for a horizon of 20,000 (0.3 s of the NLP's build); the base whose top level is the smallest power
+    above the horizon (12 there: 20,736) builds about the horizon itself. The arithmetic of the steps,
+    their order, and so the trajectories, are the same in any base.
+    """
+    best, best_top = 10, math.inf
+    for base in range(_MIN_HORIZON_BASE, _MAX_HORIZON_BASE + 1):
+        top = base
+        while top <= samples:
+            top *= base
+        if top < best_top:
+            best, best_top = base, top
+    return best
 
 
 def _compiler() -> list[str] | str | None:
