@@ -132,13 +132,17 @@ def _tower_top(base: int, samples: int) -> int:
     return top
 
 
-@pytest.mark.parametrize("samples", [1, 7, 64, 100, 201, 401, 1000, 4000, 5001, 12000, 19999, 20000])
-def test_the_horizons_tower_builds_about_the_horizon(samples):
+@pytest.mark.parametrize("samples", [10_000, 12_000, 19_999, 20_000, 50_000, 99_999])
+def test_a_long_horizons_tower_builds_about_the_horizon(samples):
     base = trajectories._horizon_base(samples)
     assert 8 <= base <= 64
-    # CasADi's default base 10 builds up to ten times the horizon (100,000 steps for 20,000)
-    assert _tower_top(base, samples) <= max(1.27 * samples, 8)
-    assert _tower_top(base, samples) <= _tower_top(10, samples)
+    # CasADi's default base 10 builds up to ten times the horizon there (100,000 steps for 10,000 to 99,999)
+    assert _tower_top(base, samples) <= min(1.15 * samples, _tower_top(10, samples))
+
+
+@pytest.mark.parametrize("samples", [1, 7, 201, 1000, 5001, 9999])
+def test_a_shorter_horizon_keeps_casadis_default_base(samples):
+    assert trajectories._horizon_base(samples) == 10
 
 
 @needs_compiler
@@ -147,7 +151,10 @@ def test_the_towers_base_leaves_the_trajectories_as_they_are(monkeypatch):
     problem = _fopdt()
     scaling = make_scaling(problem, [PIDGains(kp=0.6, ki=0.5)])
     theta0 = _theta(scaling)
-    assert trajectories._horizon_base(problem.samples) != 10  # (else the test compares a tower with itself)
+    # (the 401 samples of this loop in the base a 10,000-sample horizon would take: another tower than 10's)
+    long_base = trajectories._horizon_base(10_000)
+    assert long_base != 10
+    monkeypatch.setattr(trajectories, "_horizon_base", lambda samples: long_base)
     chosen = build_trajectories(problem, scaling, "always")
     monkeypatch.setattr(trajectories, "_horizon_base", lambda samples: 10)
     default = build_trajectories(problem, scaling, "always")

@@ -57,9 +57,10 @@ _STORE_FORMAT = 1  # part of a stored library's name: raise it when what is stor
 # digest of the C source and compiler -> (the loaded functions, or None and why not), least recently used first
 _compiled: OrderedDict[str, tuple[list[Any] | None, str]] = OrderedDict()
 
-# the mapaccum tower's base: each level unrolls at most _MAX_HORIZON_BASE calls of the one below, and at
-# least _MIN_HORIZON_BASE, so that the calls between levels add at most 1/7 to the steps' own calls
-_MIN_HORIZON_BASE, _MAX_HORIZON_BASE = 8, 64
+# the mapaccum tower's base from _TOWER_FROM samples on: each level unrolls at most _MAX_HORIZON_BASE calls
+# of the one below, and at least _MIN_HORIZON_BASE, so that the calls between levels add at most 1/7 to the
+# steps' own calls (below _TOWER_FROM: CasADi's default, 10)
+_TOWER_FROM, _MIN_HORIZON_BASE, _MAX_HORIZON_BASE = 10_000, 8, 64
 _UNROLLED_SAMPLES = 5000  # one loop's simulation is unrolled (not compiled) up to this many samples
 
 
@@ -200,15 +201,20 @@ def _scenario_functions(
 
 
 def _horizon_base(samples: int) -> int:
-    """The ``base`` of CasADi's ``mapaccum`` tower for a horizon of ``samples`` steps (8 to 64).
+    """The ``base`` of CasADi's ``mapaccum`` tower for a horizon of ``samples`` steps.
 
     ``mapaccum`` writes ``samples`` in that base, one level of the tower per digit (each level repeats the
     one below ``base`` times), and builds one level beyond the last digit: its construction costs about
     4 µs per step of that top level, ``base ** digits`` steps. CasADi's default base 10 builds 100,000 steps
-    for a horizon of 20,000 (0.3 s of the NLP's build); the base whose top level is the smallest power
-    above the horizon (12 there: 20,736) builds about the horizon itself. The arithmetic of the steps,
-    their order, and so the trajectories, are the same in any base.
+    for a horizon of 10,000 to 99,999 (0.3–0.4 s of the NLP's build at 20,000); from 10,000 samples on, the
+    base from 8 to 64 whose top level is the smallest power above the horizon is taken (12 for 20,000:
+    20,736 steps). Below that the default stays: a larger base puts more calls into the generated C (its
+    digits' sum, and ``base`` calls per level), and the compile of a new problem took up to 0.5 s longer
+    (1,000 to 8,000 samples) for a construction that costs at most 0.1 s there. The arithmetic of the
+    steps, their order, and so the trajectories, are the same in any base.
     """
+    if samples < _TOWER_FROM:
+        return 10
     best, best_top = 10, math.inf
     for base in range(_MIN_HORIZON_BASE, _MAX_HORIZON_BASE + 1):
         top = base
