@@ -195,7 +195,8 @@ def forked_map(
     on_result
         Called in this process with each task's index and result as soon as it is here (e.g. for a
         progress line): in the order the workers finish them (once ``meanwhile`` and ``idle`` are
-        done), or in order without workers. Once per task.
+        done), or in order without workers. Once per task. Should it raise, the workers are killed and
+        the exception reaches the caller (the results that had arrived are lost).
 
     Returns
     -------
