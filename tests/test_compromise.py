@@ -88,8 +88,7 @@ def _first_start(problem):
     return start, SynthesisNLP(problem, list(start.gains), elastic=True)
 
 
-@pytest.mark.parametrize("workers", ["1", "2"])
-def test_compromise_solved_beside_the_other_starts_is_the_one_solved_after_them(monkeypatch, workers):
+def test_compromise_solved_beside_the_other_starts_is_the_one_solved_after_them(monkeypatch):
     """With workers, the first start's task solves the compromise once its optimum misses a movable limit.
 
     The result is the same as the compromise solved after every start (one worker), and with workers
@@ -97,17 +96,18 @@ def test_compromise_solved_beside_the_other_starts_is_the_one_solved_after_them(
     """
     from pidsynth import workers as workers_module
 
-    monkeypatch.setenv("PIDSYNTH_WORKERS", workers)
-    if workers != "1" and workers_module.worker_count() == 1:
+    monkeypatch.setenv("PIDSYNTH_WORKERS", "2")
+    if workers_module.worker_count() == 1:
         pytest.skip("this process cannot fork (another thread, e.g. Dask's, is running)")
     rounds: list[int] = []
     solve_starts = synthesize_module._solve_starts
     monkeypatch.setattr(synthesize_module, "_solve_starts", lambda *a, **k: rounds.append(1) or solve_starts(*a, **k))
     result = synthesize(_conflict())
     assert result.status == "not_met" and result.verdict.stable and result.solver.compromise
-    assert len(rounds) == (2 if workers == "1" else 1)
+    assert len(rounds) == 1  # (the compromise came back with the first start's solve)
     monkeypatch.setenv("PIDSYNTH_WORKERS", "1")
     after = synthesize(_conflict())
+    assert len(rounds) == 3  # (one worker: the starts, then the compromise in a round of its own)
     assert result.gains == after.gains
     assert result.solver.iterations == after.solver.iterations
     assert [(r.name, r.measured) for r in result.verdict.requirements] == [
