@@ -188,7 +188,7 @@ def synthesize(
         in_workers=time_limit is None,
         meanwhile=meanwhile,
         compromise=guess,
-        on_solved=functools.partial(_say_solved, say),
+        on_solved=lambda st, out: _say_solved(say, f"start {st.name}", out),
     )
     verify_the_baselines(verified)
     for st, out in zip(chosen, outs):
@@ -227,15 +227,12 @@ def synthesize(
         solved_here = iter(_solve_starts(problem, relaxed, missing, deadline)[0] if missing else [])
         relaxed.solver_build_time_s += sum(out.solver_build_time_s for out in ahead if out is not None)
         for st, out in zip(chosen, [out if out is not None else next(solved_here) for out in ahead]):
-            if out.timed_out:
-                continue
+            _say_solved(say, f"compromise from {st.name}", out)
             if out.solved is None:
-                say(f"compromise from {st.name}: failed ({out.failure})")
                 continue
             sol, verdict, ev = out.solved
             solve_time += sol.solve_time_s
             iterations += sol.iterations
-            say(f"compromise from {st.name}: {sol.status} after {sol.iterations} iterations ({sol.solve_time_s:.2f} s)")
             candidates.append(Candidate(st, sol, verdict, ev, relaxed))
     best = _best(candidates, rank)
     scales = _error_scales(problem, best)
@@ -459,12 +456,12 @@ def _solve_starts(
     # (an evaluation made in a worker refers to this process's problem and plants, not to copies)
     shared = (problem, *problem.models)
 
-    # the caller's meanwhile runs beside the workers; without them, after the solves (so that it spends
-    # none of a time limit before them)
     def arrived(index: int, out: object) -> None:
         if on_solved is not None and index < len(starts):
             on_solved(starts[index], cast(_Solved, out))
 
+    # the caller's meanwhile runs beside the workers; without them, after the solves (so that it spends
+    # none of a time limit before them)
     outs = forked_map(
         tasks, meanwhile=verify_last if baselines else None, shared=shared, idle=meanwhile, on_result=arrived
     )
@@ -473,13 +470,13 @@ def _solve_starts(
     return solved, [*cast(list[list[Baseline]], outs[len(starts) :]), *last]
 
 
-def _say_solved(say: Progress, start: StartPoint, out: _Solved) -> None:
-    """A start's progress line: how its solve ended (nothing for a start the time limit left out)."""
+def _say_solved(say: Progress, what: str, out: _Solved) -> None:
+    """The progress line of a solve (``what``: e.g. ``start imc``): how it ended; nothing if it never ran."""
     if out.solved is not None:
         sol = out.solved[0]
-        say(f"start {start.name}: {sol.status} after {sol.iterations} iterations ({sol.solve_time_s:.2f} s)")
+        say(f"{what}: {sol.status} after {sol.iterations} iterations ({sol.solve_time_s:.2f} s)")
     elif not out.timed_out:
-        say(f"start {start.name}: failed ({out.failure})")
+        say(f"{what}: failed ({out.failure})")
 
 
 def _failure(exc: Exception) -> str:

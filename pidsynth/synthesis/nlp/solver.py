@@ -731,7 +731,7 @@ class SynthesisNLP:
             polish = tight or settled is not None  # this round runs at the full tolerance
             tolerance = None if polish else _EXCHANGE_TOLERANCE
             limit = min(self.problem.solver.max_iterations, _POLISH_ITERATIONS) if refine else None
-            key = (f_scale, rows.tobytes(), warm, tolerance, limit, refine)
+            key = (f_scale, rows.tobytes(), warm, tolerance, limit)  # (a limit: the re-solve, polish=refine)
             if key not in self._solvers:
                 tb = time.perf_counter()
                 self._solvers = {

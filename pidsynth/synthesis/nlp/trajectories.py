@@ -61,6 +61,7 @@ _compiled: OrderedDict[str, tuple[list[Any] | None, str]] = OrderedDict()
 # of the one below, and at least _MIN_HORIZON_BASE, so that the calls between levels add at most 1/7 to the
 # steps' own calls (below _TOWER_FROM: CasADi's default, 10)
 _TOWER_FROM, _MIN_HORIZON_BASE, _MAX_HORIZON_BASE = 10_000, 8, 64
+_CASADI_BASE = 10  # mapaccum's own default
 _UNROLLED_SAMPLES = 5000  # one loop's simulation is unrolled (not compiled) up to this many samples
 
 
@@ -214,8 +215,8 @@ def _horizon_base(samples: int) -> int:
     steps, their order, and so the trajectories, are the same in any base.
     """
     if samples < _TOWER_FROM:
-        return 10
-    best, best_top = 10, math.inf
+        return _CASADI_BASE
+    best, best_top = _CASADI_BASE, math.inf
     for base in range(_MIN_HORIZON_BASE, _MAX_HORIZON_BASE + 1):
         top = base
         while top <= samples:
